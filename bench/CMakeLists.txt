@@ -1,0 +1,4 @@
+# Google Benchmark suite. Not run by the tests: timings are measured here, never asserted.
+find_package(benchmark REQUIRED CONFIG)
+add_executable(model_bench model_bench.cc)
+target_link_libraries(model_bench PRIVATE mmst::model_testing benchmark::benchmark mmst::tcmalloc mmst::warnings)

@@ -1,0 +1,87 @@
+// Model benchmarks (DESIGN.md section 2 sizes): one training step (batch 64, n = 32, SPS) and
+// inference (encode once + decode k) for every preset. Synthetic inputs of the real shapes.
+#include <benchmark/benchmark.h>
+
+#include <cstdlib>
+
+#include "model/losses.h"
+#include "model/mmst.h"
+#include "model/sampling.h"
+#include "model/sps.h"
+#include "model/testing/synthetic.h"
+#include "model/threads.h"
+
+namespace {
+
+// A preset name, or "custom" for the config file named by MMST_BENCH_CONFIG (for sizing new presets).
+mmst::MmstConfig PresetOrDie(const std::string& name) {
+  auto c = name == "custom" ? mmst::LoadMmstConfig(std::getenv("MMST_BENCH_CONFIG")) : mmst::Preset(name);
+  if (!c.ok()) std::abort();
+  return *c;
+}
+
+void BM_TrainStep(benchmark::State& state, const std::string& preset) {
+  const auto config = PresetOrDie(preset);
+  torch::manual_seed(0);
+  mmst::Mmst model(config);
+  model->train();
+  mmst::SPS optimizer(model->parameters(), mmst::SPSOptions(1.0));
+  mmst::LossConfig loss_config;  // paper: alpha 1, beta 0.01, n 32, L2
+  auto sample = mmst::testing::MakeSyntheticBatch(config, 64, 1);
+  auto step = [&] {
+    optimizer.zero_grad();
+    auto out = model->ForwardTrain(sample.batch, sample.future, loss_config.n_samples);
+    auto loss = mmst::ComputeMmstLoss(out.predictions, sample.future, out.posterior.mu,
+                                      out.posterior.logvar, loss_config);
+    loss.total.backward();
+    optimizer.StepWithLoss(loss.total);
+  };
+  step();  // warm-up: oneDNN builds its kernels on the first pass
+  for (auto _ : state) step();
+  state.counters["agents/s"] = benchmark::Counter(64.0, benchmark::Counter::kIsIterationInvariantRate);
+}
+
+void BM_Inference(benchmark::State& state, const std::string& preset) {
+  const auto config = PresetOrDie(preset);
+  const int64_t agents = state.range(0), k = state.range(1);
+  torch::manual_seed(0);
+  mmst::Mmst model(config);
+  model->eval();
+  auto sample = mmst::testing::MakeSyntheticBatch(config, agents, 2);
+  for (int i = 0; i < 3; ++i) mmst::SampleTrajectories(model, sample.batch, k, 7);  // warm-up
+  for (auto _ : state) {
+    auto out = mmst::SampleTrajectories(model, sample.batch, k, 7);
+    benchmark::DoNotOptimize(out.data_ptr());
+  }
+  state.counters["trajectories/s"] =
+      benchmark::Counter(static_cast<double>(agents * k), benchmark::Counter::kIsIterationInvariantRate);
+}
+
+void InferenceArgs(benchmark::internal::Benchmark* b) {
+  b->ArgNames({"agents", "k"})->Args({1, 10})->Args({1, 100})->Args({1, 1000})->Args({64, 10});
+  b->Unit(benchmark::kMillisecond)->UseRealTime();
+}
+
+}  // namespace
+
+BENCHMARK_CAPTURE(BM_TrainStep, cpu, std::string("cpu"))->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);
+BENCHMARK_CAPTURE(BM_TrainStep, paper, std::string("paper"))->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(3);
+BENCHMARK_CAPTURE(BM_Inference, cpu, std::string("cpu"))->Apply(InferenceArgs);
+BENCHMARK_CAPTURE(BM_Inference, paper, std::string("paper"))->Apply(InferenceArgs);
+
+int main(int argc, char** argv) {
+  // Threads: MMST_BENCH_THREADS, else every CPU this process may use.
+  const char* threads = std::getenv("MMST_BENCH_THREADS");
+  mmst::ConfigureTorchThreads(threads ? std::atoi(threads) : 0);
+  if (std::getenv("MMST_BENCH_CONFIG")) {
+    benchmark::RegisterBenchmark("BM_TrainStep/custom", BM_TrainStep, std::string("custom"))
+        ->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);
+    benchmark::RegisterBenchmark("BM_Inference/custom", BM_Inference, std::string("custom"))
+        ->Apply(InferenceArgs);
+  }
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

@@ -1,0 +1,19 @@
+# Third-party dependencies, all from Debian 12 packages (scripts/install-deps.sh).
+
+# LibTorch (libtorch-dev). Its config adds flags we do not want on our own targets, so we only
+# take the imported target.
+find_package(Torch REQUIRED CONFIG)
+find_package(nlohmann_json 3.10 REQUIRED CONFIG)
+find_package(CLI11 REQUIRED CONFIG)
+find_package(Threads REQUIRED)
+find_package(absl REQUIRED CONFIG)
+
+# tcmalloc: first-touch of freshly mapped memory is slow on these VMs and glibc hands big blocks
+# back to the OS, which made a training step 14x slower (DESIGN.md section 5). Every binary that
+# runs the model links mmst::tcmalloc. --no-as-needed keeps the library even though no symbol of it
+# is referenced directly: it replaces malloc by being loaded.
+find_library(TCMALLOC_LIBRARY NAMES tcmalloc_minimal tcmalloc REQUIRED)
+add_library(mmst_tcmalloc INTERFACE)
+target_link_libraries(mmst_tcmalloc INTERFACE
+  "-Wl,--push-state,--no-as-needed" ${TCMALLOC_LIBRARY} "-Wl,--pop-state")
+add_library(mmst::tcmalloc ALIAS mmst_tcmalloc)

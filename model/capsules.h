@@ -1,0 +1,81 @@
+#pragma once
+// Capsule layers (Sabour, Frosst & Hinton 2017) as used by MMST's map encoders.
+
+#include <torch/torch.h>
+
+namespace mmst {
+
+/// Squash non-linearity, paper eq. 3: v = ||s||^2 / (1 + ||s||^2) * s / ||s||, along `dim`.
+/// Keeps direction, maps the norm into [0, 1).
+torch::Tensor Squash(const torch::Tensor& s, int64_t dim = -1, double eps = 1e-9);
+
+/// Result of routing by agreement.
+struct RoutingResult {
+  torch::Tensor output;    ///< v: [G, B, N_out, D_out], squashed
+  torch::Tensor coupling;  ///< c: [G, N_in, B, N_out], softmax over N_out of the final logits
+};
+
+/// Dynamic routing (routing by agreement) over predictions u_hat: [G, N_in, B, N_out, D_out]
+/// (G independent groups, B items). `iterations` >= 1 rounds of: c = softmax_j(b);
+/// s_j = sum_i c_ij u_hat_ij; v_j = squash(s_j); b_ij += <u_hat_ij, v_j>.
+RoutingResult DynamicRouting(const torch::Tensor& u_hat, int iterations);
+
+struct PrimaryCapsulesOptions {
+  PrimaryCapsulesOptions(int64_t in_channels, int64_t types, int64_t dim, int64_t kernel,
+                         int64_t stride)
+      : in_channels_(in_channels), types_(types), dim_(dim), kernel_(kernel), stride_(stride) {}
+  TORCH_ARG(int64_t, in_channels);
+  TORCH_ARG(int64_t, types);   ///< capsule types per position
+  TORCH_ARG(int64_t, dim);     ///< dimension of a capsule
+  TORCH_ARG(int64_t, kernel);
+  TORCH_ARG(int64_t, stride);
+};
+
+/// Primary (lower) capsules: a convolution with types * dim channels, regrouped into capsules and
+/// squashed. [N, C, H, W] -> [N, H' * W' * types, dim].
+class PrimaryCapsulesImpl : public torch::nn::Cloneable<PrimaryCapsulesImpl> {
+ public:
+  explicit PrimaryCapsulesImpl(PrimaryCapsulesOptions options);
+  void reset() override;
+  torch::Tensor forward(const torch::Tensor& x);
+
+  PrimaryCapsulesOptions options;
+  torch::nn::Conv2d conv{nullptr};
+};
+TORCH_MODULE(PrimaryCapsules);
+
+struct CapsuleLayerOptions {
+  CapsuleLayerOptions(int64_t in_caps, int64_t in_dim, int64_t out_caps, int64_t out_dim)
+      : in_caps_(in_caps), in_dim_(in_dim), out_caps_(out_caps), out_dim_(out_dim) {}
+  TORCH_ARG(int64_t, in_caps);
+  TORCH_ARG(int64_t, in_dim);
+  TORCH_ARG(int64_t, out_caps);
+  TORCH_ARG(int64_t, out_dim);
+  /// Independent layers applied side by side to G groups of input capsules (MMST's per-semantic-
+  /// layer higher capsules run as one product this way).
+  TORCH_ARG(int64_t, groups) = 1;
+  TORCH_ARG(int, iterations) = 3;
+};
+
+/// Higher capsules with routing by agreement: [B, G, N_in, D_in] -> [B, G, N_out, D_out].
+/// Each (input capsule, output capsule) pair has its own transform W_ij [D_out, D_in].
+///
+/// Layout: predictions are one bmm over the G * N_in input capsules, each a
+/// [B, D_in] x [D_in, N_out * D_out] product, so the batch and all output capsules sit inside the
+/// matrix product (LibTorch's CPU bmm loops over its batch dimension; DESIGN.md section 5).
+class CapsuleLayerImpl : public torch::nn::Cloneable<CapsuleLayerImpl> {
+ public:
+  explicit CapsuleLayerImpl(CapsuleLayerOptions options);
+  void reset() override;
+  torch::Tensor forward(const torch::Tensor& u);
+  /// Predictions u_hat: [G, N_in, B, N_out, D_out].
+  torch::Tensor Predictions(const torch::Tensor& u);
+  /// Output and coupling coefficients (for inspection and tests).
+  RoutingResult Route(const torch::Tensor& u);
+
+  CapsuleLayerOptions options;
+  torch::Tensor weight;  ///< [G * N_in, D_in, N_out * D_out]
+};
+TORCH_MODULE(CapsuleLayer);
+
+}  // namespace mmst

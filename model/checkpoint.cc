@@ -1,0 +1,193 @@
+#include "model/checkpoint.h"
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <map>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_join.h"
+#include "absl/strings/str_replace.h"
+
+namespace mmst {
+namespace {
+
+// Archive keys become TorchScript attribute names: no dots allowed.
+std::string Key(const std::string& name) { return absl::StrReplaceAll(name, {{".", "__"}}); }
+
+std::string ShapeString(c10::IntArrayRef shape) {
+  return absl::StrCat("[", absl::StrJoin(shape, ", "), "]");
+}
+
+absl::Status FsyncPath(const std::string& path, bool directory) {
+  const int fd = ::open(path.c_str(), directory ? O_RDONLY | O_DIRECTORY : O_RDONLY);
+  if (fd < 0) return absl::InternalError(absl::StrCat("cannot open '", path, "' to sync it"));
+  const int rc = ::fsync(fd);
+  ::close(fd);
+  if (rc != 0) return absl::InternalError(absl::StrCat("fsync of '", path, "' failed"));
+  return absl::OkStatus();
+}
+
+// Every named parameter and buffer of the model, by dotted name.
+std::map<std::string, torch::Tensor> NamedState(Mmst& model) {
+  std::map<std::string, torch::Tensor> state;
+  for (const auto& item : model->named_parameters(/*recurse=*/true)) state[item.key()] = item.value();
+  for (const auto& item : model->named_buffers(/*recurse=*/true)) state[item.key()] = item.value();
+  return state;
+}
+
+absl::Status ReadArchive(const std::string& path, torch::serialize::InputArchive& archive) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) {
+    return absl::NotFoundError(absl::StrCat("checkpoint '", path, "' does not exist or is not a file"));
+  }
+  try {
+    archive.load_from(path);
+  } catch (const c10::Error& e) {
+    return absl::DataLossError(absl::StrCat("checkpoint '", path,
+                                            "' is not a readable MMST checkpoint (truncated or "
+                                            "corrupt?): ",
+                                            e.what_without_backtrace()));
+  }
+  c10::IValue format;
+  if (!archive.try_read("format", format) || !format.isString() ||
+      format.toStringRef() != kCheckpointFormat) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("'", path, "' is not an ", kCheckpointFormat, " file"));
+  }
+  return absl::OkStatus();
+}
+
+absl::StatusOr<nlohmann::json> ReadJson(torch::serialize::InputArchive& archive,
+                                        const std::string& path, const char* key) {
+  c10::IValue value;
+  if (!archive.try_read(key, value) || !value.isString()) {
+    return absl::DataLossError(absl::StrCat("checkpoint '", path, "' has no '", key, "' record"));
+  }
+  auto j = nlohmann::json::parse(value.toStringRef(), nullptr, /*allow_exceptions=*/false);
+  if (j.is_discarded()) {
+    return absl::DataLossError(absl::StrCat("checkpoint '", path, "': record '", key, "' is not JSON"));
+  }
+  return j;
+}
+
+absl::StatusOr<MmstConfig> ConfigFromArchive(torch::serialize::InputArchive& archive,
+                                             const std::string& path) {
+  auto j = ReadJson(archive, path, "config");
+  if (!j.ok()) return j.status();
+  auto config = MmstConfigFromJson(*j);
+  if (!config.ok()) {
+    return absl::Status(config.status().code(),
+                        absl::StrCat("checkpoint '", path, "': ", config.status().message()));
+  }
+  return config;
+}
+
+absl::Status CopyWeights(torch::serialize::InputArchive& archive, const std::string& path,
+                         Mmst& model) {
+  // Read and check everything first, copy only when all of it fits.
+  auto state = NamedState(model);
+  std::vector<std::pair<torch::Tensor, torch::Tensor>> copies;
+  for (auto& [name, target] : state) {
+    torch::Tensor stored;
+    if (!archive.try_read(Key(name), stored)) {
+      return absl::FailedPreconditionError(
+          absl::StrCat("checkpoint '", path, "' has no tensor '", name, "' that the model needs"));
+    }
+    if (stored.sizes() != target.sizes()) {
+      return absl::FailedPreconditionError(absl::StrCat(
+          "checkpoint '", path, "': '", name, "' has shape ", ShapeString(stored.sizes()),
+          " but the model expects ", ShapeString(target.sizes())));
+    }
+    if (stored.scalar_type() != target.scalar_type()) {
+      return absl::FailedPreconditionError(absl::StrCat("checkpoint '", path, "': '", name,
+                                                        "' has dtype ", c10::toString(stored.scalar_type()),
+                                                        " but the model expects ",
+                                                        c10::toString(target.scalar_type())));
+    }
+    copies.emplace_back(target, stored);
+  }
+  torch::NoGradGuard no_grad;
+  for (auto& [target, stored] : copies) target.copy_(stored);
+  return absl::OkStatus();
+}
+
+}  // namespace
+
+absl::Status WriteArchiveAtomically(
+    const std::string& path, const std::function<void(torch::serialize::OutputArchive&)>& write) {
+  namespace fs = std::filesystem;
+  const fs::path final_path(path);
+  const fs::path folder = final_path.has_parent_path() ? final_path.parent_path() : fs::path(".");
+  const std::string temp = (folder / (final_path.filename().string() + ".tmp." +
+                                      std::to_string(::getpid())))
+                               .string();
+  try {
+    torch::serialize::OutputArchive archive;
+    write(archive);
+    archive.save_to(temp);
+  } catch (const c10::Error& e) {
+    std::remove(temp.c_str());
+    return absl::InternalError(
+        absl::StrCat("writing '", path, "' failed: ", e.what_without_backtrace()));
+  }
+  if (auto s = FsyncPath(temp, false); !s.ok()) {
+    std::remove(temp.c_str());
+    return s;
+  }
+  std::error_code ec;
+  fs::rename(temp, final_path, ec);
+  if (ec) {
+    std::remove(temp.c_str());
+    return absl::InternalError(absl::StrCat("renaming '", temp, "' to '", path, "': ", ec.message()));
+  }
+  return FsyncPath(folder.string(), true);
+}
+
+absl::Status SaveCheckpoint(const std::string& path, Mmst& model, const nlohmann::json& metadata) {
+  const FeatureStats stats = model->GetFeatureStats();
+  return WriteArchiveAtomically(path, [&](torch::serialize::OutputArchive& archive) {
+    archive.write("format", c10::IValue(std::string(kCheckpointFormat)));
+    archive.write("config", c10::IValue(ToJsonString(model->config)));
+    archive.write("feature_stats", c10::IValue(nlohmann::json(stats).dump()));
+    archive.write("metadata", c10::IValue(metadata.dump()));
+    for (const auto& [name, tensor] : NamedState(model)) {
+      archive.write(Key(name), tensor.detach(), /*is_buffer=*/true);
+    }
+  });
+}
+
+absl::StatusOr<MmstConfig> ReadCheckpointConfig(const std::string& path) {
+  torch::serialize::InputArchive archive;
+  if (auto s = ReadArchive(path, archive); !s.ok()) return s;
+  return ConfigFromArchive(archive, path);
+}
+
+absl::StatusOr<LoadedModel> LoadCheckpoint(const std::string& path) {
+  torch::serialize::InputArchive archive;
+  if (auto s = ReadArchive(path, archive); !s.ok()) return s;
+  auto config = ConfigFromArchive(archive, path);
+  if (!config.ok()) return config.status();
+  auto metadata = ReadJson(archive, path, "metadata");
+  if (!metadata.ok()) return metadata.status();
+  LoadedModel loaded;
+  loaded.config = *config;
+  loaded.metadata = *metadata;
+  loaded.model = Mmst(loaded.config);
+  if (auto s = CopyWeights(archive, path, loaded.model); !s.ok()) return s;
+  loaded.feature_stats = loaded.model->GetFeatureStats();
+  if (auto s = Validate(loaded.feature_stats, loaded.config.state_features); !s.ok()) {
+    return absl::DataLossError(absl::StrCat("checkpoint '", path, "': ", s.message()));
+  }
+  return loaded;
+}
+
+absl::Status LoadWeightsInto(const std::string& path, Mmst& model) {
+  torch::serialize::InputArchive archive;
+  if (auto s = ReadArchive(path, archive); !s.ok()) return s;
+  return CopyWeights(archive, path, model);
+}
+
+}  // namespace mmst

@@ -1,0 +1,106 @@
+#pragma once
+// MMST architecture configuration (DESIGN.md section 2). Plain C++: no torch here, so anything that
+// only needs sizes (the feature library, the server's request checks, tools) can include it cheaply.
+//
+// Frames and raster conventions, used everywhere in this project:
+//   * agent frame at time t: origin at the agent's position at t, +x along its heading at t, +y to
+//     its left (counter-clockwise), metres.
+//   * a raster image [rows, cols]: row 0 is the far end ahead of the agent (+x), rows run backwards
+//     (-x); col 0 is the left edge (+y), cols run to the right (-y). So an image looks like a map
+//     with the agent driving "up".
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include <nlohmann/json_fwd.hpp>
+
+namespace mmst {
+
+/// One CapsNet: a convolutional base, primary (lower) capsules from a second convolution, and one
+/// layer of higher capsules with routing by agreement.
+struct CapsNetConfig {
+  int base_channels = 32;   ///< output channels of the base conv (LeakyReLU after it)
+  int base_kernel = 5;      ///< square kernel, no padding
+  int base_stride = 1;
+  int primary_types = 8;    ///< primary capsule types (channels of the primary conv = types * dim)
+  int primary_dim = 8;      ///< dimension of a primary capsule
+  int primary_kernel = 9;   ///< square kernel, no padding
+  int primary_stride = 3;
+  int higher_caps = 8;      ///< number of higher capsules
+  int higher_dim = 16;      ///< dimension of a higher capsule
+  int routing_iterations = 3;
+
+  /// Spatial size after base and primary convolutions for an input of `in` pixels (one axis).
+  int PrimaryGrid(int in) const;
+};
+
+/// Geometry of the map inputs. The feature library cuts M and D with these numbers.
+struct RasterConfig {
+  /// Semantic layers, in channel order. Names from features' layer registry.
+  std::vector<std::string> layers = {"drivable_area", "road_segment", "lane", "walkway"};
+  /// Local chunk D: a square of local_extent_m centred on the agent at each observed step, rotated
+  /// to its heading at that step, local_size_px pixels a side.
+  double local_extent_m = 20.0;
+  int local_size_px = 40;
+  /// Global chunk M in the agent frame at t: x in [-behind, ahead], y in [-half_width, half_width].
+  double global_ahead_m = 100.0;
+  double global_behind_m = 5.0;
+  double global_half_width_m = 25.0;
+  int global_rows_px = 128;  ///< along x
+  int global_cols_px = 128;  ///< along y
+
+  int num_layers() const { return static_cast<int>(layers.size()); }
+  double local_resolution_m() const { return local_extent_m / local_size_px; }
+};
+
+/// The whole MMST model. One struct, saved inside every checkpoint.
+struct MmstConfig {
+  std::string preset = "custom";
+  // Time axis: rho = history_steps observed steps (t-4 .. t), tau = future_steps predicted steps.
+  int history_steps = 5;
+  int future_steps = 12;
+  double step_seconds = 0.5;  ///< 2 Hz sampling
+
+  RasterConfig raster;
+  CapsNetConfig local_caps;   ///< local map encoder, shared over time steps and semantic layers
+  int local_final_caps = 8;   ///< final capsule layer over the concatenated per-layer capsules
+  int local_final_dim = 16;
+  CapsNetConfig global_caps;  ///< global map encoder on M
+
+  int state_features = 3;     ///< [v, a, dtheta]
+  int state_fc = 32;          ///< Phi_state width
+  int lstm_hidden = 128;      ///< s_hat width
+  int past_fc = 64;           ///< p_hat width
+  int future_fc = 64;         ///< g_hat width
+  int latent_dim = 32;        ///< z
+  int recognition_hidden = 256;
+  int generator_hidden = 512;
+  double leaky_slope = 0.01;
+
+  /// l_t width: flattened final local capsules.
+  int local_embedding() const { return local_final_caps * local_final_dim; }
+  /// m_hat width: flattened global higher capsules.
+  int global_embedding() const { return global_caps.higher_caps * global_caps.higher_dim; }
+  /// c = concat(p_hat, m_hat).
+  int condition_dim() const { return past_fc + global_embedding(); }
+};
+
+/// Checks every size; the message names the first offending field.
+absl::Status Validate(const MmstConfig& config);
+
+/// Named presets: "paper" (the paper's ~7.4 M parameters) and "cpu" (trains here in well under an
+/// hour). NotFound for any other name.
+absl::StatusOr<MmstConfig> Preset(const std::string& name);
+std::vector<std::string> PresetNames();
+
+// JSON round trip. Unknown keys are refused (a typo must not silently fall back to a default);
+// missing keys keep their defaults. The result is validated.
+void to_json(nlohmann::json& j, const MmstConfig& c);
+absl::StatusOr<MmstConfig> MmstConfigFromJson(const nlohmann::json& j);
+absl::StatusOr<MmstConfig> MmstConfigFromJsonString(const std::string& text);
+absl::StatusOr<MmstConfig> LoadMmstConfig(const std::string& path);
+std::string ToJsonString(const MmstConfig& c, int indent = 2);
+
+}  // namespace mmst

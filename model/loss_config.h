@@ -1,0 +1,35 @@
+#pragma once
+// Training objective of MMST (DESIGN.md section 2): J = alpha * KL(Q || N(0, I)) + beta * MoN.
+// Plain C++; saved in training checkpoints next to the model config.
+
+#include <string>
+
+#include "absl/status/statusor.h"
+#include <nlohmann/json_fwd.hpp>
+
+namespace mmst {
+
+/// Per-trajectory distance d(Y, Y_hat) used inside the minimum-over-N loss. Each is a mean over the
+/// future steps of a pointwise distance, so L2 is the average displacement error the minADE metric
+/// reports:
+///   kL2:  mean_t ||y_t - y_hat_t||_2
+///   kL1:  mean_t ||y_t - y_hat_t||_1
+///   kMix: lambda * (L1 + L2)
+enum class Distance { kL2, kL1, kMix };
+
+absl::StatusOr<Distance> ParseDistance(const std::string& name);  // "l2", "l1", "mix"
+std::string DistanceName(Distance d);
+
+struct LossConfig {
+  double alpha = 1.0;    ///< weight of the KL term
+  double beta = 0.01;    ///< weight of the MoN term
+  int n_samples = 32;    ///< n: latent samples per agent in the MoN loss
+  Distance distance = Distance::kL2;
+  double lambda = 0.5;   ///< weight of the mixed distance
+};
+
+absl::Status Validate(const LossConfig& c);
+void to_json(nlohmann::json& j, const LossConfig& c);
+absl::StatusOr<LossConfig> LossConfigFromJson(const nlohmann::json& j);
+
+}  // namespace mmst

@@ -1,0 +1,44 @@
+#include "model/losses.h"
+
+namespace mmst {
+
+torch::Tensor KlToStandardNormal(const torch::Tensor& mu, const torch::Tensor& logvar) {
+  return -0.5 * (1 + logvar - mu.pow(2) - logvar.exp()).sum(-1);
+}
+
+torch::Tensor TrajectoryDistance(const torch::Tensor& predictions, const torch::Tensor& future,
+                                 Distance distance, double lambda) {
+  TORCH_CHECK(predictions.dim() == 4 && predictions.size(3) == 2,
+              "predictions must be [B, n, F, 2], got ", predictions.sizes());
+  TORCH_CHECK(future.dim() == 3 && future.size(0) == predictions.size(0) &&
+                  future.size(1) == predictions.size(2) && future.size(2) == 2,
+              "future must be [B, F, 2] matching predictions ", predictions.sizes(), ", got ",
+              future.sizes());
+  auto diff = predictions - future.unsqueeze(1);  // [B, n, F, 2]
+  // The small constant keeps the gradient of the Euclidean norm finite at a perfect prediction.
+  auto l2 = [&] { return (diff.pow(2).sum(-1) + 1e-12).sqrt().mean(-1); };
+  auto l1 = [&] { return diff.abs().sum(-1).mean(-1); };
+  switch (distance) {
+    case Distance::kL2: return l2();
+    case Distance::kL1: return l1();
+    case Distance::kMix: return lambda * (l1() + l2());
+  }
+  TORCH_CHECK(false, "unknown distance");
+}
+
+MinOverN MinOverNLoss(const torch::Tensor& predictions, const torch::Tensor& future,
+                      Distance distance, double lambda) {
+  auto d = TrajectoryDistance(predictions, future, distance, lambda);
+  auto [loss, best] = d.min(/*dim=*/1);
+  return {loss, best};
+}
+
+MmstLoss ComputeMmstLoss(const torch::Tensor& predictions, const torch::Tensor& future,
+                         const torch::Tensor& mu, const torch::Tensor& logvar,
+                         const LossConfig& config) {
+  auto kl = KlToStandardNormal(mu, logvar).mean();
+  auto mon = MinOverNLoss(predictions, future, config.distance, config.lambda).loss.mean();
+  return {config.alpha * kl + config.beta * mon, kl, mon};
+}
+
+}  // namespace mmst

@@ -1,0 +1,73 @@
+#include "model/sampling.h"
+
+#include <ATen/CPUGeneratorImpl.h>
+
+#include <random>
+
+namespace mmst {
+
+uint64_t DeriveSeed(uint64_t seed, uint64_t index) {
+  uint64_t z = seed + 0x9E3779B97F4A7C15ULL * (index + 1);
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
+  return z ^ (z >> 31);
+}
+
+torch::Tensor PriorLatents(int64_t k, int64_t latent_dim, uint64_t seed) {
+  auto generator = at::detail::createCPUGenerator(seed);
+  return at::randn({k, latent_dim}, generator, torch::TensorOptions().dtype(torch::kFloat32));
+}
+
+std::vector<torch::Tensor> SampleTrajectories(Mmst& model, const AgentBatch& batch,
+                                              const std::vector<SampleSpec>& specs,
+                                              const SamplingOptions& options) {
+  TORCH_CHECK(static_cast<int64_t>(specs.size()) == batch.size(), "got ", specs.size(),
+              " sample specs for ", batch.size(), " agents");
+  TORCH_CHECK(options.max_decode_rows >= 1, "max_decode_rows must be >= 1");
+  for (const auto& spec : specs) {
+    TORCH_CHECK(spec.k >= 1 && spec.k <= kMaxSamplesPerAgent, "k must be in [1, ",
+                kMaxSamplesPerAgent, "], got ", spec.k);
+  }
+  c10::InferenceMode inference;
+  auto encoding = model->Encode(batch);
+
+  thread_local std::mt19937_64 entropy{std::random_device{}()};
+  std::vector<torch::Tensor> latents;
+  std::vector<int64_t> counts;
+  latents.reserve(specs.size());
+  for (const auto& spec : specs) {
+    latents.push_back(PriorLatents(spec.k, model->config.latent_dim, spec.seed ? *spec.seed : entropy()));
+    counts.push_back(spec.k);
+  }
+  auto z = torch::cat(latents, 0);  // [sum k, latent], agent-major
+  auto repeated = encoding.Repeat(torch::tensor(counts, torch::kInt64));
+
+  const int64_t rows = z.size(0);
+  torch::Tensor trajectories;
+  if (rows <= options.max_decode_rows) {
+    trajectories = model->Decode(z, repeated);
+  } else {
+    std::vector<torch::Tensor> parts;
+    for (int64_t start = 0; start < rows; start += options.max_decode_rows) {
+      const int64_t end = std::min(rows, start + options.max_decode_rows);
+      parts.push_back(model->Decode(z.slice(0, start, end),
+                                    {repeated.condition.slice(0, start, end),
+                                     repeated.state_summary.slice(0, start, end)}));
+    }
+    trajectories = torch::cat(parts, 0);
+  }
+  return trajectories.split_with_sizes(counts, 0);
+}
+
+torch::Tensor SampleTrajectories(Mmst& model, const AgentBatch& batch, int64_t k,
+                                 std::optional<uint64_t> seed, const SamplingOptions& options) {
+  std::vector<SampleSpec> specs(static_cast<size_t>(batch.size()));
+  for (size_t i = 0; i < specs.size(); ++i) {
+    specs[i].k = k;
+    if (seed) specs[i].seed = DeriveSeed(*seed, i);
+  }
+  auto per_agent = SampleTrajectories(model, batch, specs, options);
+  return torch::stack(per_agent, 0);
+}
+
+}  // namespace mmst

@@ -1,0 +1,46 @@
+#pragma once
+// Inference API: encode a batch of agents once, draw k latents per agent from the prior N(0, I)
+// (optionally seeded), decode every sample of the batch in one generator pass.
+
+#include <cstdint>
+#include <optional>
+#include <vector>
+
+#include <torch/torch.h>
+
+#include "model/mmst.h"
+
+namespace mmst {
+
+inline constexpr int64_t kMaxSamplesPerAgent = 1 << 16;
+
+/// What one agent asks for.
+struct SampleSpec {
+  int64_t k = 1;                  ///< number of trajectories, 1 .. kMaxSamplesPerAgent
+  std::optional<uint64_t> seed;   ///< fixed seed: the same samples for the same input, whatever else is in the batch
+};
+
+struct SamplingOptions {
+  /// Generator rows per forward call; bounds peak memory for large k (rows * generator_hidden
+  /// floats per layer).
+  int64_t max_decode_rows = 32768;
+};
+
+/// Per agent i, trajectories [k_i, F, 2] in the agent frame at t. Runs under InferenceMode.
+/// Agents without a seed draw from a random seed.
+std::vector<torch::Tensor> SampleTrajectories(Mmst& model, const AgentBatch& batch,
+                                              const std::vector<SampleSpec>& specs,
+                                              const SamplingOptions& options = {});
+
+/// Same k for every agent: [B, k, F, 2]. With a seed, agent i uses a seed derived from (seed, i).
+torch::Tensor SampleTrajectories(Mmst& model, const AgentBatch& batch, int64_t k,
+                                 std::optional<uint64_t> seed = std::nullopt,
+                                 const SamplingOptions& options = {});
+
+/// The latents for one agent: [k, latent] from N(0, I) with the given seed.
+torch::Tensor PriorLatents(int64_t k, int64_t latent_dim, uint64_t seed);
+
+/// Decorrelates (seed, index) pairs (splitmix64).
+uint64_t DeriveSeed(uint64_t seed, uint64_t index);
+
+}  // namespace mmst

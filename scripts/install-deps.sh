@@ -1,0 +1,40 @@
+#!/usr/bin/env bash
+# Installs every Debian 12 package this project needs to build, test and run.
+# Idempotent: safe to run again; CI runs it on every submission.
+set -euo pipefail
+
+PACKAGES=(
+  # toolchain
+  build-essential cmake ninja-build ccache pkg-config git
+  # model: LibTorch (CPU), a fast BLAS for it, tcmalloc (DESIGN.md section 5)
+  libtorch-dev libopenblas0-openmp libgoogle-perftools-dev
+  # config, CLI and tests
+  libabsl-dev nlohmann-json3-dev libcli11-dev libgtest-dev libgmock-dev googletest libbenchmark-dev
+  zlib1g-dev
+)
+
+SUDO=""
+if [[ $(id -u) -ne 0 ]]; then SUDO="sudo"; fi
+
+missing=()
+for p in "${PACKAGES[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if ((${#missing[@]})); then
+  echo "install-deps: installing ${missing[*]}"
+  $SUDO apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
+else
+  echo "install-deps: all ${#PACKAGES[@]} packages present"
+fi
+
+# LibTorch links libblas.so.3 / liblapack.so.3 through Debian's alternatives. Pin them to the OpenMP
+# build of OpenBLAS: the reference BLAS is ~40x slower, and the OpenMP build honours the per-thread
+# thread count that LibTorch sets (the pthread build would spawn its own pool in every worker).
+arch=$(dpkg-architecture -qDEB_HOST_MULTIARCH 2>/dev/null || echo x86_64-linux-gnu)
+for lib in libblas.so.3 liblapack.so.3 libopenblas.so.0; do
+  target="/usr/lib/${arch}/openblas-openmp/${lib}"
+  if [[ -e "$target" ]] && update-alternatives --list "${lib}-${arch}" >/dev/null 2>&1; then
+    $SUDO update-alternatives --quiet --set "${lib}-${arch}" "$target"
+  fi
+done

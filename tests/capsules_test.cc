@@ -1,0 +1,93 @@
+// Capsule maths: squash (paper eq. 3) and routing by agreement.
+#include <gtest/gtest.h>
+
+#include "model/capsules.h"
+
+namespace mmst {
+namespace {
+
+TEST(Squash, MatchesHandComputedVectors) {
+  // s = (3, 4): ||s||^2 = 25, v = 25/26 * s/5.
+  auto v = Squash(torch::tensor({{3.0f, 4.0f}, {1.0f, 0.0f}}));
+  EXPECT_NEAR(v[0][0].item<float>(), 25.0 / 26.0 * 0.6, 1e-6);
+  EXPECT_NEAR(v[0][1].item<float>(), 25.0 / 26.0 * 0.8, 1e-6);
+  // s = (1, 0): ||s||^2 = 1, v = 1/2 * (1, 0).
+  EXPECT_NEAR(v[1][0].item<float>(), 0.5, 1e-6);
+  EXPECT_NEAR(v[1][1].item<float>(), 0.0, 1e-7);
+}
+
+TEST(Squash, ZeroStaysZeroWithFiniteGradient) {
+  auto s = torch::zeros({1, 4}, torch::requires_grad());
+  auto v = Squash(s);
+  EXPECT_EQ(v.abs().sum().item<float>(), 0.0f);
+  v.sum().backward();
+  EXPECT_TRUE(torch::isfinite(s.grad()).all().item<bool>());
+}
+
+TEST(Squash, AlongChosenDimension) {
+  // Columns are the vectors when dim = 0: (3, 4) -> 25/26 * (0.6, 0.8).
+  auto v = Squash(torch::tensor({{3.0f}, {4.0f}}), /*dim=*/0);
+  EXPECT_NEAR(v[1][0].item<float>(), 25.0 / 26.0 * 0.8, 1e-6);
+}
+
+TEST(Routing, CouplingSumsToOneAndOutputNormsBelowOne) {
+  torch::manual_seed(3);
+  auto u_hat = torch::randn({2, 30, 5, 6, 4}) * 3;  // [G, N_in, B, N_out, D_out]
+  auto result = DynamicRouting(u_hat, 3);
+  ASSERT_EQ(result.coupling.sizes(), (std::vector<int64_t>{2, 30, 5, 6}));
+  ASSERT_EQ(result.output.sizes(), (std::vector<int64_t>{2, 5, 6, 4}));
+  EXPECT_TRUE(torch::allclose(result.coupling.sum(-1), torch::ones({2, 30, 5}), 1e-5, 1e-6));
+  EXPECT_LT(result.output.norm(2, -1).max().item<float>(), 1.0f);
+}
+
+TEST(Routing, AgreementRaisesCouplingOfMatchingPrediction) {
+  // Three input capsules, two outputs. For output 0, inputs 0 and 1 predict (3, 0) and input 2
+  // predicts the opposite (-3, 0); all predict a small (0, 0.5) for output 1.
+  auto u_hat = torch::zeros({1, 3, 1, 2, 2});
+  u_hat[0][0][0][0][0] = 3;
+  u_hat[0][1][0][0][0] = 3;
+  u_hat[0][2][0][0][0] = -3;
+  for (int i = 0; i < 3; ++i) u_hat[0][i][0][1][1] = 0.5;
+
+  auto one = DynamicRouting(u_hat, 1);  // no agreement step yet: uniform coupling
+  EXPECT_TRUE(torch::allclose(one.coupling, torch::full({1, 3, 1, 2}, 0.5)));
+
+  // After round 1: s_0 = (1.5, 0), v_0 = 2.25/3.25 (1, 0); s_1 = (0, 0.75), v_1 = 0.5625/1.5625 (0, 1).
+  // b_00 = 3 * 0.6923 = 2.077, b_01 = 0.5 * 0.36 = 0.18, so c_00 = sigmoid(1.897) = 0.8696.
+  auto routed = DynamicRouting(u_hat, 2);
+  const double v0 = 2.25 / 3.25, v1 = 0.5625 / 1.5625;
+  const double c00 = 1.0 / (1.0 + std::exp(-(3 * v0 - 0.5 * v1)));
+  EXPECT_NEAR(routed.coupling[0][0][0][0].item<float>(), c00, 1e-5);
+  EXPECT_NEAR(routed.coupling[0][2][0][0].item<float>(), 1.0 / (1.0 + std::exp(3 * v0 + 0.5 * v1)), 1e-5);
+
+  auto three = DynamicRouting(u_hat, 3);
+  EXPECT_GT(three.coupling[0][0][0][0].item<float>(), 0.5f);
+  EXPECT_LT(three.coupling[0][2][0][0].item<float>(), 0.5f);
+}
+
+TEST(CapsuleLayer, GroupsAreIndependentLayers) {
+  torch::manual_seed(4);
+  CapsuleLayer grouped(CapsuleLayerOptions(6, 3, 2, 4).groups(2));
+  auto u = Squash(torch::randn({5, 2, 6, 3}));
+  auto out = grouped->forward(u);
+  ASSERT_EQ(out.sizes(), (std::vector<int64_t>{5, 2, 2, 4}));
+  // Group 1 alone, with group 1's weights, gives the same answer.
+  CapsuleLayer single(CapsuleLayerOptions(6, 3, 2, 4));
+  {
+    torch::NoGradGuard no_grad;
+    single->weight.copy_(grouped->weight.slice(0, 6, 12));
+  }
+  auto alone = single->forward(u.slice(1, 1, 2));
+  EXPECT_TRUE(torch::allclose(alone.squeeze(1), out.select(1, 1), 1e-5, 1e-6));
+}
+
+TEST(PrimaryCapsules, ShapeAndSquashedNorms) {
+  PrimaryCapsules primary(PrimaryCapsulesOptions(3, 4, 8, 5, 2));
+  auto out = primary->forward(torch::randn({2, 3, 17, 17}) * 10);
+  // (17 - 5) / 2 + 1 = 7 -> 7 * 7 * 4 capsules of 8 dims.
+  ASSERT_EQ(out.sizes(), (std::vector<int64_t>{2, 196, 8}));
+  EXPECT_LT(out.norm(2, -1).max().item<float>(), 1.0f);
+}
+
+}  // namespace
+}  // namespace mmst

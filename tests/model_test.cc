@@ -1,0 +1,268 @@
+// MMST network: shapes of every stage, parameter counts, checkpoints, seeding, cloning, overfitting.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "model/checkpoint.h"
+#include "model/losses.h"
+#include "model/mmst.h"
+#include "model/sampling.h"
+#include "model/testing/synthetic.h"
+
+namespace mmst {
+namespace {
+
+using ::testing::HasSubstr;
+using Shape = std::vector<int64_t>;
+
+MmstConfig PresetConfig(const std::string& name) {
+  auto c = Preset(name);
+  EXPECT_TRUE(c.ok()) << c.status();
+  return *c;
+}
+
+std::string TempPath(const std::string& name) {
+  const auto dir = std::filesystem::temp_directory_path() / ("mmst_model_test_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  return (dir / name).string();
+}
+
+class PresetShapes : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(PresetShapes, EveryStage) {
+  const auto c = PresetConfig(GetParam());
+  torch::manual_seed(0);
+  Mmst model(c);
+  const int64_t b = 2, t = c.history_steps, l = c.raster.num_layers();
+  auto s = testing::MakeSyntheticBatch(c, b, 1);
+  ASSERT_EQ(s.batch.local_maps.sizes(), (Shape{b, t, l, c.raster.local_size_px, c.raster.local_size_px}));
+
+  // Local encoder stages.
+  auto images = s.batch.local_maps.reshape({b * t * l, 1, c.raster.local_size_px, c.raster.local_size_px});
+  const int64_t grid = c.local_caps.PrimaryGrid(c.raster.local_size_px);
+  auto primary = model->local_encoder->base->forward(images);
+  EXPECT_EQ(primary.sizes(), (Shape{b * t * l, grid * grid * c.local_caps.primary_types, c.local_caps.primary_dim}));
+  auto per_layer = model->local_encoder->per_layer->forward(primary.view({b * t, l, primary.size(1), primary.size(2)}));
+  EXPECT_EQ(per_layer.sizes(), (Shape{b * t, l, c.local_caps.higher_caps, c.local_caps.higher_dim}));
+  EXPECT_EQ(model->local_encoder->forward(s.batch.local_maps).sizes(), (Shape{b, t, c.local_embedding()}));
+
+  // Global encoder.
+  EXPECT_EQ(model->global_encoder->base->forward(s.batch.global_map).sizes(),
+            (Shape{b,
+                   c.global_caps.PrimaryGrid(c.raster.global_rows_px) *
+                       c.global_caps.PrimaryGrid(c.raster.global_cols_px) * c.global_caps.primary_types,
+                   c.global_caps.primary_dim}));
+  EXPECT_EQ(model->global_encoder->forward(s.batch.global_map).sizes(), (Shape{b, c.global_embedding()}));
+
+  // Condition, state summary, posterior, generator.
+  auto enc = model->Encode(s.batch);
+  EXPECT_EQ(enc.condition.sizes(), (Shape{b, c.condition_dim()}));
+  EXPECT_EQ(enc.state_summary.sizes(), (Shape{b, c.lstm_hidden}));
+  auto g_hat = model->EncodeFuture(s.future);
+  EXPECT_EQ(g_hat.sizes(), (Shape{b, c.future_fc}));
+  auto post = model->Recognise(g_hat, enc.condition);
+  EXPECT_EQ(post.mu.sizes(), (Shape{b, c.latent_dim}));
+  EXPECT_EQ(post.logvar.sizes(), (Shape{b, c.latent_dim}));
+  auto train = model->ForwardTrain(s.batch, s.future, 4);
+  EXPECT_EQ(train.predictions.sizes(), (Shape{b, 4, c.future_steps, 2}));
+
+  model->eval();
+  auto samples = SampleTrajectories(model, s.batch, 3, 11);
+  EXPECT_EQ(samples.sizes(), (Shape{b, 3, c.future_steps, 2}));
+  EXPECT_TRUE(torch::isfinite(samples).all().item<bool>());
+}
+
+INSTANTIATE_TEST_SUITE_P(Presets, PresetShapes, ::testing::Values("paper", "cpu"));
+
+TEST(ParameterCount, PaperPresetIsThePapersSize) {
+  const auto c = PresetConfig("paper");
+  Mmst model(c);
+  // Hand tally of the local encoder: base conv 1 -> 32 (5 x 5), primary conv 32 -> 64 (9 x 9),
+  // 4 per-layer higher layers with W [800 primary caps, 8 out, 16 x 8], final W [32 in, 8 out, 16 x 16].
+  const int64_t local = (1 * 32 * 25 + 32) + (32 * 64 * 81 + 64) + 4 * (800 * 8 * 16 * 8) + 32 * 8 * 16 * 16;
+  int64_t local_counted = 0;
+  for (const auto& p : model->local_encoder->parameters()) local_counted += p.numel();
+  EXPECT_EQ(local_counted, local);
+  // Global: base 4 -> 32, primary 32 -> 64 (stride 6, 20 x 20 grid), W [3200, 8, 16 x 8].
+  const int64_t global = (4 * 32 * 25 + 32) + (32 * 64 * 81 + 64) + 3200 * 8 * 16 * 8;
+  int64_t global_counted = 0;
+  for (const auto& p : model->global_encoder->parameters()) global_counted += p.numel();
+  EXPECT_EQ(global_counted, global);
+  // The paper reports 7.4 M parameters.
+  EXPECT_NEAR(static_cast<double>(model->ParameterCount()), 7.4e6, 0.02 * 7.4e6);
+}
+
+TEST(ParameterCount, CpuPresetIsSmaller) {
+  Mmst paper(PresetConfig("paper")), cpu(PresetConfig("cpu"));
+  EXPECT_LT(cpu->ParameterCount(), paper->ParameterCount() / 3);
+}
+
+TEST(Batch, WrongShapeIsNamed) {
+  const auto c = PresetConfig("cpu");
+  Mmst model(c);
+  auto s = testing::MakeSyntheticBatch(c, 2, 1);
+  s.batch.global_map = torch::zeros({2, 4, 10, 10});
+  try {
+    model->Encode(s.batch);
+    FAIL() << "expected a shape error";
+  } catch (const c10::Error& e) {
+    EXPECT_THAT(e.what_without_backtrace(), HasSubstr("global_map"));
+  }
+}
+
+TEST(Checkpoint, RoundTripGivesIdenticalOutputs) {
+  const auto c = PresetConfig("cpu");
+  torch::manual_seed(1);
+  Mmst model(c);
+  FeatureStats stats;
+  stats.state_mean = {8.0, 0.1, 0.01};
+  stats.state_std = {3.0, 0.5, 0.2};
+  stats.num_samples = 1234;
+  model->SetFeatureStats(stats);
+  model->eval();
+  const auto path = TempPath("roundtrip.mmst");
+  ASSERT_TRUE(SaveCheckpoint(path, model, {{"epoch", 7}}).ok());
+  // Written atomically: nothing but the final file is left in the folder.
+  for (const auto& entry : std::filesystem::directory_iterator(std::filesystem::path(path).parent_path())) {
+    EXPECT_THAT(entry.path().string(), ::testing::Not(HasSubstr(".tmp.")));
+  }
+
+  auto loaded = LoadCheckpoint(path);
+  ASSERT_TRUE(loaded.ok()) << loaded.status();
+  EXPECT_EQ(ToJsonString(loaded->config), ToJsonString(c));
+  EXPECT_EQ(loaded->feature_stats.num_samples, 1234);
+  EXPECT_NEAR(loaded->feature_stats.state_std[0], 3.0, 1e-6);
+  EXPECT_EQ(loaded->metadata.at("epoch"), 7);
+  loaded->model->eval();
+  auto s = testing::MakeSyntheticBatch(c, 3, 2);
+  auto a = SampleTrajectories(model, s.batch, 5, 42);
+  auto b = SampleTrajectories(loaded->model, s.batch, 5, 42);
+  EXPECT_TRUE(torch::equal(a, b));
+  auto config = ReadCheckpointConfig(path);
+  ASSERT_TRUE(config.ok());
+  EXPECT_EQ(config->preset, "cpu");
+}
+
+TEST(Checkpoint, MismatchedShapeIsRefusedNamingTheParameter) {
+  const auto path = TempPath("cpu.mmst");
+  Mmst cpu(PresetConfig("cpu"));
+  ASSERT_TRUE(SaveCheckpoint(path, cpu).ok());
+  Mmst paper(PresetConfig("paper"));
+  auto before = paper->generator->fc4->weight.clone();
+  auto status = LoadWeightsInto(path, paper);
+  EXPECT_EQ(status.code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_THAT(std::string(status.message()), HasSubstr("has shape"));
+  EXPECT_THAT(std::string(status.message()), HasSubstr("but the model expects"));
+  EXPECT_TRUE(torch::equal(before, paper->generator->fc4->weight));  // untouched
+}
+
+TEST(Checkpoint, MissingTruncatedAndForeignFilesAreRefused) {
+  EXPECT_EQ(LoadCheckpoint(TempPath("absent.mmst")).status().code(), absl::StatusCode::kNotFound);
+
+  const auto path = TempPath("full.mmst");
+  Mmst cpu(PresetConfig("cpu"));
+  ASSERT_TRUE(SaveCheckpoint(path, cpu).ok());
+  const auto size = std::filesystem::file_size(path);
+  const auto truncated = TempPath("truncated.mmst");
+  std::filesystem::copy_file(path, truncated, std::filesystem::copy_options::overwrite_existing);
+  std::filesystem::resize_file(truncated, size / 2);
+  auto status = LoadCheckpoint(truncated).status();
+  EXPECT_EQ(status.code(), absl::StatusCode::kDataLoss);
+  EXPECT_THAT(std::string(status.message()), HasSubstr(truncated));
+
+  const auto foreign = TempPath("foreign.mmst");
+  std::ofstream(foreign) << "not a checkpoint";
+  EXPECT_FALSE(LoadCheckpoint(foreign).ok());
+}
+
+TEST(Sampling, SameSeedSameSamplesDifferentSeedDifferent) {
+  const auto c = PresetConfig("cpu");
+  torch::manual_seed(2);
+  Mmst model(c);
+  model->eval();
+  auto s = testing::MakeSyntheticBatch(c, 2, 3);
+  auto a = SampleTrajectories(model, s.batch, 16, 1);
+  auto b = SampleTrajectories(model, s.batch, 16, 1);
+  auto d = SampleTrajectories(model, s.batch, 16, 2);
+  EXPECT_TRUE(torch::equal(a, b));
+  EXPECT_FALSE(torch::allclose(a, d));
+  // Samples differ within one agent too (the latent matters).
+  EXPECT_GT((a[0][0] - a[0][1]).abs().max().item<float>(), 0.0f);
+}
+
+TEST(Sampling, SeededAgentIsIndependentOfItsBatch) {
+  const auto c = PresetConfig("cpu");
+  torch::manual_seed(2);
+  Mmst model(c);
+  model->eval();
+  auto s = testing::MakeSyntheticBatch(c, 3, 3);
+  AgentBatch first{s.batch.state.slice(0, 0, 1), s.batch.past.slice(0, 0, 1),
+                   s.batch.global_map.slice(0, 0, 1), s.batch.local_maps.slice(0, 0, 1)};
+  auto alone = SampleTrajectories(model, first, {SampleSpec{7, 99}});
+  auto batched = SampleTrajectories(model, s.batch, {SampleSpec{7, 99}, SampleSpec{3, 5}, SampleSpec{1, {}}});
+  ASSERT_EQ(batched.size(), 3u);
+  EXPECT_EQ(batched[1].sizes(), (Shape{3, c.future_steps, 2}));
+  EXPECT_TRUE(torch::allclose(alone[0], batched[0], 1e-5, 1e-5));
+}
+
+TEST(Sampling, LargeKInChunks) {
+  const auto c = PresetConfig("cpu");
+  Mmst model(c);
+  model->eval();
+  auto s = testing::MakeSyntheticBatch(c, 1, 4);
+  SamplingOptions chunked;
+  chunked.max_decode_rows = 1000;  // forces 9 generator passes
+  auto whole = SampleTrajectories(model, s.batch, 8192, 3);
+  auto parts = SampleTrajectories(model, s.batch, 8192, 3, chunked);
+  EXPECT_EQ(whole.sizes(), (Shape{1, 8192, c.future_steps, 2}));
+  EXPECT_TRUE(torch::allclose(whole, parts, 1e-5, 1e-5));
+  EXPECT_THROW(SampleTrajectories(model, s.batch, 0, 3), c10::Error);
+  EXPECT_THROW(SampleTrajectories(model, s.batch, kMaxSamplesPerAgent + 1, 3), c10::Error);
+}
+
+TEST(Clone, ReplicaIsIndependentWithSameOutputs) {
+  const auto c = PresetConfig("cpu");
+  Mmst model(c);
+  model->eval();
+  auto replica = std::dynamic_pointer_cast<MmstImpl>(model->clone());
+  ASSERT_TRUE(replica);
+  Mmst copy(replica);
+  auto s = testing::MakeSyntheticBatch(c, 2, 5);
+  EXPECT_TRUE(torch::equal(SampleTrajectories(model, s.batch, 4, 8), SampleTrajectories(copy, s.batch, 4, 8)));
+  {
+    torch::NoGradGuard no_grad;
+    copy->generator->fc4->bias.add_(1.0);
+  }
+  EXPECT_FALSE(torch::equal(SampleTrajectories(model, s.batch, 4, 8), SampleTrajectories(copy, s.batch, 4, 8)));
+}
+
+TEST(Training, OverfitsAHandfulOfSamples) {
+  const auto c = PresetConfig("cpu");
+  torch::manual_seed(6);
+  Mmst model(c);
+  model->train();
+  auto s = testing::MakeSyntheticBatch(c, 8, 6);
+  LossConfig loss_config;
+  loss_config.beta = 1.0;  // weight the trajectory term so the test watches the predictions
+  loss_config.n_samples = 8;
+  torch::optim::Adam optimizer(model->parameters(), torch::optim::AdamOptions(2e-3));
+  auto step = [&] {
+    optimizer.zero_grad();
+    auto out = model->ForwardTrain(s.batch, s.future, loss_config.n_samples);
+    auto loss = ComputeMmstLoss(out.predictions, s.future, out.posterior.mu, out.posterior.logvar, loss_config);
+    loss.total.backward();
+    optimizer.step();
+    return loss;
+  };
+  const auto first = step();
+  MmstLoss last = first;
+  for (int i = 0; i < 200; ++i) last = step();
+  const double before = first.mon.item<double>(), after = last.mon.item<double>();
+  EXPECT_LT(after, before / 10) << "MoN " << before << " -> " << after;
+  EXPECT_LT(last.total.item<double>(), first.total.item<double>() / 10);
+}
+
+}  // namespace
+}  // namespace mmst

@@ -1,0 +1,101 @@
+#include <iostream>
+#include <memory>
+
+#include <nlohmann/json.hpp>
+
+#include "model/checkpoint.h"
+#include "model/config.h"
+#include "model/mmst.h"
+#include "model/threads.h"
+#include "tools/commands.h"
+
+namespace mmst::tools {
+namespace {
+
+struct InfoOptions {
+  std::string preset;
+  std::string model_path;
+  std::string config_path;
+  bool json = false;
+};
+
+// Parameters of every top-level part, so a preset's size can be read at a glance.
+nlohmann::json PartCounts(Mmst& model) {
+  nlohmann::json parts = nlohmann::json::object();
+  for (const auto& child : model->named_children()) {
+    int64_t n = 0;
+    for (const auto& p : child.value()->parameters()) n += p.numel();
+    parts[child.key()] = n;
+  }
+  return parts;
+}
+
+int RunInfo(const InfoOptions& options) {
+  ConfigureTorchThreads(1);
+  MmstConfig config;
+  Mmst model{nullptr};
+  nlohmann::json metadata = nlohmann::json::object();
+  if (!options.model_path.empty()) {
+    auto loaded = LoadCheckpoint(options.model_path);
+    if (!loaded.ok()) {
+      std::cerr << "mmst info: " << loaded.status().message() << "\n";
+      return 1;
+    }
+    config = loaded->config;
+    model = loaded->model;
+    metadata = loaded->metadata;
+  } else {
+    auto c = !options.config_path.empty() ? LoadMmstConfig(options.config_path) : Preset(options.preset);
+    if (!c.ok()) {
+      std::cerr << "mmst info: " << c.status().message() << "\n";
+      return 1;
+    }
+    config = *c;
+    model = Mmst(config);
+  }
+  const int64_t parameters = model->ParameterCount();
+  if (options.json) {
+    nlohmann::json out{{"config", nlohmann::json(config)},
+                       {"parameters", parameters},
+                       {"parameters_by_part", PartCounts(model)},
+                       {"feature_stats", nlohmann::json(model->GetFeatureStats())}};
+    if (!options.model_path.empty()) out["metadata"] = metadata;
+    std::cout << out.dump(2) << "\n";
+    return 0;
+  }
+  std::cout << ToJsonString(config) << "\n";
+  const nlohmann::json parts = PartCounts(model);
+  for (const auto& item : parts.items()) {
+    std::cout << "  " << item.key() << ": " << item.value().get<int64_t>() << "\n";
+  }
+  if (!options.model_path.empty()) {
+    std::cout << "feature_stats: " << nlohmann::json(model->GetFeatureStats()).dump() << "\n";
+    std::cout << "metadata: " << metadata.dump() << "\n";
+  }
+  std::cout << "parameters: " << parameters << "\n";
+  return 0;
+}
+
+}  // namespace
+
+void RegisterInfo(CLI::App& app) {
+  auto options = std::make_shared<InfoOptions>();
+  auto* info = app.add_subcommand("info", "Print a model's config and parameter count");
+  auto* preset = info->add_option("--preset", options->preset, "Model preset (paper, cpu)");
+  auto* model = info->add_option("--model", options->model_path, "Checkpoint file")->check(CLI::ExistingFile);
+  auto* config = info->add_option("--config", options->config_path, "Model config JSON file")
+                     ->check(CLI::ExistingFile);
+  preset->excludes(model)->excludes(config);
+  model->excludes(config);
+  info->add_flag("--json", options->json, "Print one JSON object instead");
+  info->callback([options, info] {
+    if (options->preset.empty() && options->model_path.empty() && options->config_path.empty()) {
+      throw CLI::RequiredError("one of --preset, --model or --config");
+    }
+    const int rc = RunInfo(*options);
+    if (rc != 0) throw CLI::RuntimeError(rc);
+    (void)info;
+  });
+}
+
+}  // namespace mmst::tools

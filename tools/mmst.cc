@@ -1,0 +1,20 @@
+// `mmst`: the project's command-line tool. Thin main over the libraries.
+#include <cstdlib>
+#include <iostream>
+
+#include <CLI/CLI.hpp>
+
+#include "tools/commands.h"
+
+int main(int argc, char** argv) {
+  CLI::App app{"MMST trajectory prediction: model inspection (more subcommands come with data, "
+               "training and evaluation)"};
+  app.require_subcommand(1);
+  mmst::tools::RegisterInfo(app);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  }
+  return EXIT_SUCCESS;
+}
