@@ -23,6 +23,8 @@ include(cmake/Dependencies.cmake)
 include(cmake/Warnings.cmake)
 
 add_subdirectory(model)
+add_subdirectory(features)
+add_subdirectory(sources)
 add_subdirectory(tools)
 
 if(MMST_BUILD_TESTS)

@@ -17,3 +17,16 @@ add_library(mmst_tcmalloc INTERFACE)
 target_link_libraries(mmst_tcmalloc INTERFACE
   "-Wl,--push-state,--no-as-needed" ${TCMALLOC_LIBRARY} "-Wl,--pop-state")
 add_library(mmst::tcmalloc ALIAS mmst_tcmalloc)
+
+# OpenCV core + imgproc + imgcodecs (Debian's split -dev packages ship no CMake config).
+find_path(OPENCV_INCLUDE_DIR opencv2/core.hpp PATH_SUFFIXES opencv4 REQUIRED)
+add_library(mmst_opencv INTERFACE)
+foreach(module core imgproc imgcodecs)
+  find_library(OPENCV_${module}_LIBRARY NAMES opencv_${module} REQUIRED)
+  target_link_libraries(mmst_opencv INTERFACE ${OPENCV_${module}_LIBRARY})
+endforeach()
+target_include_directories(mmst_opencv SYSTEM INTERFACE ${OPENCV_INCLUDE_DIR})
+add_library(mmst::opencv ALIAS mmst_opencv)
+
+find_package(pugixml REQUIRED CONFIG)
+find_package(ZLIB REQUIRED)

@@ -11,6 +11,8 @@ PACKAGES=(
   # config, CLI and tests
   libabsl-dev nlohmann-json3-dev libcli11-dev libgtest-dev libgmock-dev googletest libbenchmark-dev
   zlib1g-dev
+  # features and map sources: rasteriser, XML
+  libopencv-imgproc-dev libopencv-imgcodecs-dev libpugixml-dev
 )
 
 SUDO=""

@@ -1,0 +1,11 @@
+# mmst_features: agent frame, motion state, track windows, map geometry, rasteriser, the feature
+# builder (plain C++ + OpenCV). mmst_features_torch: the edge to the model's tensors.
+add_library(mmst_features STATIC
+  geometry.cc track.cc motion_state.cc map_geometry.cc raster.cc feature_builder.cc)
+target_include_directories(mmst_features PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(mmst_features PUBLIC mmst::model_config mmst::opencv PRIVATE mmst::warnings)
+add_library(mmst::features ALIAS mmst_features)
+
+add_library(mmst_features_torch STATIC tensors.cc)
+target_link_libraries(mmst_features_torch PUBLIC mmst::features mmst::model PRIVATE mmst::warnings)
+add_library(mmst::features_torch ALIAS mmst_features_torch)

@@ -1,0 +1,69 @@
+#include "features/feature_builder.h"
+
+#include <cmath>
+
+#include "absl/strings/str_cat.h"
+
+namespace mmst::features {
+
+FeatureBuilder::FeatureBuilder(MmstConfig config, double tolerance_s)
+    : config_(std::move(config)), tolerance_s_(tolerance_s) {}
+
+absl::Status FeatureBuilder::CheckTimes(const std::vector<TrackPoint>& points, const char* what,
+                                        double start) const {
+  double previous = start;
+  for (size_t i = 0; i < points.size(); ++i) {
+    const auto& p = points[i];
+    if (!std::isfinite(p.time_s) || !std::isfinite(p.pose.x) || !std::isfinite(p.pose.y) ||
+        !std::isfinite(p.pose.heading)) {
+      return absl::InvalidArgumentError(absl::StrCat(what, "[", i, "] has a non-finite value"));
+    }
+    if (std::isfinite(previous) &&
+        std::abs(p.time_s - previous - config_.step_seconds) > tolerance_s_) {
+      return absl::InvalidArgumentError(absl::StrCat(what, "[", i, "] is ", p.time_s - previous,
+                                                     " s after the previous point; the model needs ",
+                                                     config_.step_seconds, " s steps"));
+    }
+    previous = p.time_s;
+  }
+  return absl::OkStatus();
+}
+
+absl::StatusOr<FeatureSample> FeatureBuilder::Build(const std::vector<TrackPoint>& history,
+                                                    const std::vector<TrackPoint>& future,
+                                                    const MapRaster& map) const {
+  const auto& c = config_;
+  if (static_cast<int>(history.size()) != c.history_steps) {
+    return absl::InvalidArgumentError(absl::StrCat("history has ", history.size(), " points; the model needs ",
+                                                   c.history_steps, " at ", c.step_seconds, " s steps"));
+  }
+  if (!future.empty() && static_cast<int>(future.size()) != c.future_steps) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("future has ", future.size(), " points; the model needs ", c.future_steps));
+  }
+  if (auto s = CheckTimes(history, "history", NAN); !s.ok()) return s;
+  if (auto s = CheckTimes(future, "future", history.back().time_s); !s.ok()) return s;
+
+  FeatureSample out;
+  out.origin = history.back().pose;
+  const AgentFrame frame(out.origin);
+  for (const auto& s : ComputeMotionState(history)) {
+    out.state.insert(out.state.end(), {static_cast<float>(s[0]), static_cast<float>(s[1]), static_cast<float>(s[2])});
+  }
+  auto append = [&](const std::vector<TrackPoint>& points, std::vector<float>& dst) {
+    for (const auto& p : points) {
+      const Vec2 a = frame.ToAgent({p.pose.x, p.pose.y});
+      dst.push_back(static_cast<float>(a.x));
+      dst.push_back(static_cast<float>(a.y));
+    }
+  };
+  append(history, out.past);
+  append(future, out.future);
+  if (auto s = map.CutGlobal(frame, c.raster, out.global_map); !s.ok()) return s;
+  for (const auto& p : history) {
+    if (auto s = map.CutLocal(AgentFrame(p.pose), c.raster, out.local_maps); !s.ok()) return s;
+  }
+  return out;
+}
+
+}  // namespace mmst::features

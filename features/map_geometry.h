@@ -1,0 +1,46 @@
+#pragma once
+// Vector map geometry by semantic layer, as every map source (SUMO, nuScenes, a request's vector
+// patch) produces it. World frame, metres.
+
+#include <map>
+#include <string>
+#include <vector>
+
+#include "features/geometry.h"
+
+namespace mmst::features {
+
+/// The semantic layers map sources know. A model's config picks and orders the ones it uses.
+inline const std::vector<std::string>& KnownLayers() {
+  static const std::vector<std::string> kLayers = {"drivable_area", "road_segment", "lane", "walkway",
+                                                   "ped_crossing"};
+  return kLayers;
+}
+bool IsKnownLayer(const std::string& name);
+
+/// A polyline drawn with a width (a lane centre line and its width, a crossing).
+struct Strip {
+  Polyline line;
+  double width_m = 3.2;
+};
+
+struct LayerGeometry {
+  std::vector<Polygon> polygons;
+  std::vector<Strip> strips;
+};
+
+struct Bounds {
+  double min_x = 0, min_y = 0, max_x = 0, max_y = 0;
+  bool empty = true;
+  void Extend(const Vec2& p);
+};
+
+struct MapGeometry {
+  std::string name;
+  std::map<std::string, LayerGeometry> layers;
+
+  LayerGeometry& layer(const std::string& name) { return layers[name]; }
+  Bounds bounds() const;  ///< of every vertex, strips widened by half their width
+};
+
+}  // namespace mmst::features

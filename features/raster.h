@@ -1,0 +1,62 @@
+#pragma once
+// Rasterisation (DESIGN.md section 3): a map's layers are rendered once into bitmaps at a fixed
+// resolution; every global chunk M and local chunk D is cut out of them with one affine warp per
+// layer (nearest neighbour, outside the map = 0). Crops past the edge are safe by construction.
+// OpenCV's polygon fill includes boundary pixels, so a rendered edge is accurate to about one map
+// pixel: render maps at a resolution finer than the chunks cut from them (half the finest chunk
+// resolution or better).
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "absl/status/statusor.h"
+#include "features/geometry.h"
+#include "features/map_geometry.h"
+#include "model/config.h"
+
+namespace mmst::features {
+
+class MapRaster {
+ public:
+  /// Renders `layers` of `geometry` at `resolution_m` metres per pixel, over the map's bounds plus
+  /// `margin_m`. A layer the geometry lacks renders empty; an unknown layer name is refused.
+  static absl::StatusOr<MapRaster> Render(const MapGeometry& geometry,
+                                          const std::vector<std::string>& layers,
+                                          double resolution_m, double margin_m = 30.0);
+
+  /// Wraps existing bitmaps (CV_8U, non-zero = present), all the same size, whose pixel (col 0,
+  /// row 0) centre is at world `corner` pose: +col runs along the pose's heading, +row to its right
+  /// (image convention), `resolution_m` per pixel. For raster map patches sent by callers.
+  static absl::StatusOr<MapRaster> FromBitmaps(std::vector<cv::Mat> bitmaps,
+                                               std::vector<std::string> layers,
+                                               double resolution_m, const Pose2& corner);
+
+  const std::vector<std::string>& layers() const { return layers_; }
+  const cv::Mat& bitmap(size_t i) const { return bitmaps_[i]; }
+  double resolution_m() const { return resolution_m_; }
+  /// World -> continuous pixel (col, row) of the bitmaps; integer coordinates are pixel centres.
+  const cv::Matx23d& world_to_pixel() const { return world_to_pixel_; }
+
+  /// Cuts the layers named in `wanted`, in that order (each must exist here), as a window of
+  /// rows x cols pixels whose pixel centres (c, r) sit at agent-frame points
+  /// (x0 - (r + 0.5) * dx, y0 - (c + 0.5) * dy) of `frame`. Appends rows * cols bytes (0/1) per
+  /// layer to `out`.
+  absl::Status Cut(const AgentFrame& frame, double x0, double y0, double dx, double dy, int rows,
+                   int cols, const std::vector<std::string>& wanted, std::vector<uint8_t>& out) const;
+
+  /// The global chunk M of the raster config: [L, global_rows, global_cols].
+  absl::Status CutGlobal(const AgentFrame& frame, const RasterConfig& c, std::vector<uint8_t>& out) const;
+  /// One local chunk D_t centred on `frame`'s origin: [L, size, size].
+  absl::Status CutLocal(const AgentFrame& frame, const RasterConfig& c, std::vector<uint8_t>& out) const;
+
+ private:
+  std::vector<std::string> layers_;
+  std::vector<cv::Mat> bitmaps_;
+  double resolution_m_ = 1.0;
+  cv::Matx23d world_to_pixel_;
+};
+
+}  // namespace mmst::features

@@ -1,0 +1,59 @@
+#pragma once
+// Agent tracks and their cutting into (history, future) windows at the model's sampling rate.
+
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "features/geometry.h"
+
+namespace mmst::features {
+
+/// One observed state of an agent, world frame.
+struct TrackPoint {
+  double time_s = 0;  ///< seconds
+  Pose2 pose;
+};
+
+struct Track {
+  std::string agent_id;
+  std::vector<TrackPoint> points;  ///< strictly increasing time
+};
+
+/// Why a window or track was not used; counted per reason.
+enum class Refusal { kTooShort, kGap, kNonFinite, kUnsorted };
+const char* RefusalName(Refusal r);
+
+struct RefusalCounts {
+  std::map<std::string, long long> by_reason;
+  void Add(Refusal r, long long n = 1) { by_reason[RefusalName(r)] += n; }
+  long long total() const;
+};
+
+struct WindowOptions {
+  int history_steps = 5;     ///< t-4 .. t
+  int future_steps = 12;     ///< t+1 .. t+12 (0 for serving: history only)
+  double step_s = 0.5;       ///< 2 Hz
+  double tolerance_s = 0.05; ///< a step may deviate this much from step_s
+  int stride_steps = 4;      ///< a new window every stride_steps steps (avoid near-duplicates)
+};
+
+/// A window of consecutive track points at exactly the model's rate: history_steps + future_steps.
+struct TrackWindow {
+  std::string agent_id;
+  std::vector<TrackPoint> history;  ///< oldest first; history.back() is time t
+  std::vector<TrackPoint> future;
+};
+
+/// Splits a track at gaps (a step that is not step_s within tolerance) into runs, counting each
+/// split as kGap, and drops runs too short for one window (kTooShort). Non-finite points are
+/// refused (kNonFinite), as are tracks whose times go backwards (kUnsorted).
+std::vector<std::vector<TrackPoint>> SplitIntoRuns(const Track& track, const WindowOptions& options,
+                                                   RefusalCounts* refusals);
+
+/// Every stride_steps-th window of every run of the track.
+std::vector<TrackWindow> CutWindows(const Track& track, const WindowOptions& options,
+                                    RefusalCounts* refusals);
+
+}  // namespace mmst::features

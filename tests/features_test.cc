@@ -1,0 +1,221 @@
+// Feature library: frames, motion state, track windows, the rasteriser and the feature builder.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "features/feature_builder.h"
+#include "features/geometry.h"
+#include "features/motion_state.h"
+#include "features/raster.h"
+#include "features/track.h"
+
+namespace mmst::features {
+namespace {
+
+using ::testing::HasSubstr;
+
+TEST(AgentFrame, KnownPointAndRoundTrip) {
+  const AgentFrame frame({10, 5, M_PI / 2});  // at (10, 5) facing north
+  const Vec2 a = frame.ToAgent({10, 7});       // 2 m north = 2 m ahead
+  EXPECT_NEAR(a.x, 2, 1e-12);
+  EXPECT_NEAR(a.y, 0, 1e-12);
+  const Vec2 left = frame.ToAgent({9, 5});  // 1 m west = 1 m to the left
+  EXPECT_NEAR(left.x, 0, 1e-12);
+  EXPECT_NEAR(left.y, 1, 1e-12);
+  const AgentFrame odd({-3.5, 8.25, 2.7});
+  for (const Vec2 p : {Vec2{0, 0}, Vec2{12.5, -7}, Vec2{-100, 3}}) {
+    const Vec2 back = odd.ToWorld(odd.ToAgent(p));
+    EXPECT_NEAR(back.x, p.x, 1e-9);
+    EXPECT_NEAR(back.y, p.y, 1e-9);
+  }
+  EXPECT_NEAR(odd.HeadingToWorld(odd.HeadingToAgent(-2.9)), -2.9, 1e-12);
+}
+
+TEST(WrapAngle, IntoHalfOpenInterval) {
+  EXPECT_NEAR(WrapAngle(3 * M_PI / 2), -M_PI / 2, 1e-12);
+  EXPECT_NEAR(WrapAngle(-M_PI), M_PI, 1e-12);
+  EXPECT_NEAR(WrapAngle(0.25), 0.25, 1e-12);
+}
+
+std::vector<TrackPoint> Points(const std::vector<double>& xs, const std::vector<double>& headings, double t0 = 0) {
+  std::vector<TrackPoint> out;
+  for (size_t i = 0; i < xs.size(); ++i) out.push_back({t0 + 0.5 * i, {xs[i], 0, headings[i]}});
+  return out;
+}
+
+TEST(MotionState, HandComputedFiniteDifferences) {
+  // x = 0, 1, 3, 6, 10 every 0.5 s: v = 2, 2, 4, 6, 8; a = 4, 4, 4, 4, 4 (first two copy a_2);
+  // heading 0, 0.1, 0.2, 0.2, 0.3: dtheta = 0.2, 0.2, 0.2, 0, 0.2.
+  const auto s = ComputeMotionState(Points({0, 1, 3, 6, 10}, {0, 0.1, 0.2, 0.2, 0.3}));
+  const double v[] = {2, 2, 4, 6, 8}, a[] = {4, 4, 4, 4, 4}, w[] = {0.2, 0.2, 0.2, 0, 0.2};
+  for (int i = 0; i < 5; ++i) {
+    EXPECT_NEAR(s[i][0], v[i], 1e-12) << i;
+    EXPECT_NEAR(s[i][1], a[i], 1e-12) << i;
+    EXPECT_NEAR(s[i][2], w[i], 1e-12) << i;
+  }
+  // Heading change across +-pi is the short way round.
+  const auto wrap = ComputeMotionState(Points({0, 1}, {M_PI - 0.05, -M_PI + 0.05}));
+  EXPECT_NEAR(wrap[1][2], 0.2, 1e-9);
+}
+
+TEST(MotionStats, MeanAndStd) {
+  MotionStatsAccumulator acc;
+  acc.Add({{1, 0, 0}, {3, 0, 0}});
+  acc.Add({{5, 0, 0}});
+  const auto stats = acc.Finish();
+  EXPECT_EQ(stats.num_samples, 2);
+  EXPECT_NEAR(stats.state_mean[0], 3, 1e-12);
+  EXPECT_NEAR(stats.state_std[0], 2, 1e-12);  // sample std of 1, 3, 5
+  EXPECT_EQ(stats.state_std[1], 1.0);         // no spread: identity
+}
+
+TEST(Windows, SplitAtGapsAndCountRefusals) {
+  Track track{"veh", {}};
+  for (int i = 0; i < 20; ++i) track.points.push_back({0.5 * i, {1.0 * i, 0, 0}});
+  for (int i = 0; i < 10; ++i) track.points.push_back({30 + 0.5 * i, {100.0 + i, 0, 0}});  // after a teleport
+  RefusalCounts refusals;
+  WindowOptions options;  // 5 + 12 steps, stride 4
+  const auto windows = CutWindows(track, options, &refusals);
+  ASSERT_EQ(windows.size(), 1u);  // 20 points: a window at 0 only (4 + 17 > 20)
+  EXPECT_EQ(windows[0].history.size(), 5u);
+  EXPECT_EQ(windows[0].future.size(), 12u);
+  EXPECT_DOUBLE_EQ(windows[0].future.front().time_s, 2.5);
+  EXPECT_EQ(refusals.by_reason["gap"], 1);
+  EXPECT_EQ(refusals.by_reason["too_short"], 1);
+
+  options.stride_steps = 1;
+  EXPECT_EQ(CutWindows(track, options, nullptr).size(), 4u);
+  Track bad{"nan", {{0, {NAN, 0, 0}}}};
+  RefusalCounts r2;
+  EXPECT_TRUE(CutWindows(bad, options, &r2).empty());
+  EXPECT_EQ(r2.by_reason["non_finite"], 1);
+}
+
+// 1 m/px global chunk (105 x 50 px) and 1 m/px local chunk (20 x 20 px), one layer.
+RasterConfig TestRaster() {
+  RasterConfig c;
+  c.layers = {"drivable_area"};
+  c.global_rows_px = 105;
+  c.global_cols_px = 50;
+  c.local_size_px = 20;
+  return c;
+}
+
+MapGeometry Square(double x0, double x1, double y0, double y1) {
+  MapGeometry map;
+  map.name = "square";
+  map.layer("drivable_area").polygons.push_back({{x0, y0}, {x1, y0}, {x1, y1}, {x0, y1}});
+  return map;
+}
+
+std::vector<std::pair<int, int>> SetPixels(const std::vector<uint8_t>& image, int cols) {
+  std::vector<std::pair<int, int>> set;
+  for (size_t i = 0; i < image.size(); ++i)
+    if (image[i]) set.emplace_back(static_cast<int>(i) / cols, static_cast<int>(i) % cols);
+  return set;
+}
+
+TEST(Raster, KnownPolygonLandsOnExpectedGlobalPixels) {
+  const auto config = TestRaster();
+  // 10..12 m ahead, 1 m either side: pixel centres x = 100 - (r + 0.5), y = 25 - (c + 0.5).
+  auto raster = MapRaster::Render(Square(9.8, 12.2, -1.2, 1.2), config.layers, 0.1);
+  ASSERT_TRUE(raster.ok()) << raster.status();
+  std::vector<uint8_t> m;
+  ASSERT_TRUE(raster->CutGlobal(AgentFrame({0, 0, 0}), config, m).ok());
+  ASSERT_EQ(m.size(), 105u * 50u);
+  using P = std::vector<std::pair<int, int>>;
+  EXPECT_EQ(SetPixels(m, 50), (P{{88, 24}, {88, 25}, {89, 24}, {89, 25}}));
+
+  // The same road north of an agent facing north is ahead of it too: same pixels.
+  auto north = MapRaster::Render(Square(-1.2, 1.2, 9.8, 12.2), config.layers, 0.1);
+  std::vector<uint8_t> m2;
+  ASSERT_TRUE(north->CutGlobal(AgentFrame({0, 0, M_PI / 2}), config, m2).ok());
+  EXPECT_EQ(SetPixels(m2, 50), (P{{88, 24}, {88, 25}, {89, 24}, {89, 25}}));
+  // Facing south, it is behind the agent, outside the 5 m behind the chunk covers.
+  std::vector<uint8_t> m3;
+  ASSERT_TRUE(north->CutGlobal(AgentFrame({0, 0, -M_PI / 2}), config, m3).ok());
+  EXPECT_TRUE(SetPixels(m3, 50).empty());
+}
+
+TEST(Raster, KnownPolygonLandsOnExpectedLocalPixelsAndLeftIsLeft) {
+  const auto config = TestRaster();
+  // 3..5 m ahead: pixel centres x = 10 - (r + 0.5) -> rows 5, 6; y = 10 - (c + 0.5) -> cols 9, 10.
+  auto raster = MapRaster::Render(Square(2.8, 5.2, -1.2, 1.2), config.layers, 0.1);
+  std::vector<uint8_t> d;
+  ASSERT_TRUE(raster->CutLocal(AgentFrame({0, 0, 0}), config, d).ok());
+  using P = std::vector<std::pair<int, int>>;
+  EXPECT_EQ(SetPixels(d, 20), (P{{5, 9}, {5, 10}, {6, 9}, {6, 10}}));
+  // Rotated a quarter turn clockwise (facing -y), the square is to the agent's left: low columns.
+  std::vector<uint8_t> d2;
+  ASSERT_TRUE(raster->CutLocal(AgentFrame({0, 0, -M_PI / 2}), config, d2).ok());
+  const auto set = SetPixels(d2, 20);
+  ASSERT_EQ(set.size(), 4u);
+  for (const auto& [r, c] : set) {
+    EXPECT_TRUE(r == 9 || r == 10) << r;
+    EXPECT_TRUE(c == 5 || c == 6) << c;
+  }
+}
+
+TEST(Raster, CropPastTheMapEdgeIsEmptyNotACrash) {
+  const auto config = TestRaster();
+  auto raster = MapRaster::Render(Square(0, 2, 0, 2), config.layers, 0.5, /*margin_m=*/0);
+  std::vector<uint8_t> m;
+  ASSERT_TRUE(raster->CutGlobal(AgentFrame({5000, -5000, 1}), config, m).ok());
+  EXPECT_TRUE(SetPixels(m, 50).empty());
+}
+
+TEST(Raster, BitmapPatchWithCornerPose) {
+  // 100 x 100 px at 0.5 m/px, pixel (0, 0) centred at world (-25, 25), +col east, +row south.
+  cv::Mat patch = cv::Mat::zeros(100, 100, CV_8U);
+  patch(cv::Rect(60, 58, 4, 4)).setTo(255);  // x = 5 .. 6.5 m, y = -4 .. -5.5 m
+  auto raster = MapRaster::FromBitmaps({patch}, {"drivable_area"}, 0.5, {-25, 25, 0});
+  ASSERT_TRUE(raster.ok()) << raster.status();
+  std::vector<uint8_t> d;
+  ASSERT_TRUE(raster->CutLocal(AgentFrame({0, 0, 0}), TestRaster(), d).ok());
+  using P = std::vector<std::pair<int, int>>;
+  EXPECT_EQ(SetPixels(d, 20), (P{{3, 14}, {3, 15}, {4, 14}, {4, 15}}));
+}
+
+TEST(Raster, RefusesUnknownLayers) {
+  auto bad = MapRaster::Render(Square(0, 1, 0, 1), {"lava"}, 0.5);
+  EXPECT_THAT(std::string(bad.status().message()), HasSubstr("lava"));
+  auto raster = MapRaster::Render(Square(0, 1, 0, 1), {"lane"}, 0.5);
+  std::vector<uint8_t> out;
+  EXPECT_THAT(std::string(raster->CutLocal(AgentFrame({0, 0, 0}), TestRaster(), out).message()),
+              HasSubstr("drivable_area"));
+}
+
+TEST(FeatureBuilder, BuildsAgentFrameSample) {
+  auto config = *Preset("cpu");
+  config.raster = TestRaster();
+  FeatureBuilder builder(config);
+  auto raster = MapRaster::Render(Square(-50, 150, -10, 10), config.raster.layers, 0.5);
+  // Driving east at 2 m/s along y = 3.
+  std::vector<TrackPoint> history, future;
+  for (int i = 0; i < 5; ++i) history.push_back({0.5 * i, {1.0 * i, 3, 0}});
+  for (int i = 1; i <= 12; ++i) future.push_back({2.0 + 0.5 * i, {4.0 + i, 3, 0}});
+  auto sample = builder.Build(history, future, *raster);
+  ASSERT_TRUE(sample.ok()) << sample.status();
+  EXPECT_EQ(sample->state.size(), 15u);
+  EXPECT_FLOAT_EQ(sample->state[0], 2.0f);
+  EXPECT_FLOAT_EQ(sample->past[0], -4.0f);  // 4 m behind the agent at t
+  EXPECT_FLOAT_EQ(sample->past[8], 0.0f);
+  EXPECT_FLOAT_EQ(sample->future[22], 12.0f);
+  EXPECT_EQ(sample->global_map.size(), 105u * 50u);
+  EXPECT_EQ(sample->local_maps.size(), 5u * 20u * 20u);
+
+  auto serving = builder.Build(history, {}, *raster);
+  ASSERT_TRUE(serving.ok());
+  EXPECT_TRUE(serving->future.empty());
+  EXPECT_EQ(serving->local_maps, sample->local_maps);
+
+  auto short_history = builder.Build({history.begin(), history.begin() + 3}, {}, *raster);
+  EXPECT_THAT(std::string(short_history.status().message()), HasSubstr("history has 3 points"));
+  auto gap = history;
+  gap[3].time_s += 0.4;
+  EXPECT_THAT(std::string(builder.Build(gap, {}, *raster).status().message()), HasSubstr("history[3]"));
+}
+
+}  // namespace
+}  // namespace mmst::features
