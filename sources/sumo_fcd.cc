@@ -17,13 +17,9 @@ double SumoAngleToHeading(double degrees) { return features::WrapAngle(M_PI / 2 
 absl::StatusOr<std::vector<features::Track>> ParseFcd(const std::string& xml, const std::string& name,
                                                       const FcdOptions& options) {
   pugi::xml_document doc;
-  const auto parsed = doc.load_buffer(xml.data(), xml.size());
-  if (!parsed) {
-    return absl::InvalidArgumentError(
-        absl::StrCat(name, ": XML error at byte ", parsed.offset, ": ", parsed.description()));
-  }
-  const auto root = doc.child("fcd-export");
-  if (!root) return absl::InvalidArgumentError(absl::StrCat(name, ": no <fcd-export> root element; not SUMO FCD output"));
+  auto root_or = ParseXmlRoot(doc, xml, name, "fcd-export", "SUMO FCD output");
+  if (!root_or.ok()) return root_or.status();
+  const pugi::xml_node root = *root_or;
 
   std::vector<features::Track> tracks;
   std::unordered_map<std::string, size_t> index;

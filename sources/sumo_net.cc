@@ -52,13 +52,9 @@ std::string Where(const std::string& name, const pugi::xml_node& node) {
 absl::StatusOr<features::MapGeometry> ParseSumoNet(const std::string& xml, const std::string& name,
                                                    SumoNetStats* stats_out) {
   pugi::xml_document doc;
-  const auto parsed = doc.load_buffer(xml.data(), xml.size());
-  if (!parsed) {
-    return absl::InvalidArgumentError(
-        absl::StrCat(name, ": XML error at byte ", parsed.offset, ": ", parsed.description()));
-  }
-  const auto net = doc.child("net");
-  if (!net) return absl::InvalidArgumentError(absl::StrCat(name, ": no <net> root element; not a SUMO network"));
+  auto net_or = ParseXmlRoot(doc, xml, name, "net", "a SUMO network");
+  if (!net_or.ok()) return net_or.status();
+  const pugi::xml_node net = *net_or;
 
   features::MapGeometry map;
   map.name = name;
