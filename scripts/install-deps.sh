@@ -13,6 +13,8 @@ PACKAGES=(
   zlib1g-dev
   # features and map sources: rasteriser, XML
   libopencv-imgproc-dev libopencv-imgcodecs-dev libpugixml-dev
+  # SUMO: the traffic simulator and its tools (benchmark data, real-output tests)
+  sumo sumo-tools python3
 )
 
 SUDO=""
