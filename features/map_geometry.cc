@@ -25,8 +25,8 @@ void Bounds::Extend(const Vec2& p) {
 Bounds MapGeometry::bounds() const {
   Bounds b;
   for (const auto& [name, layer] : layers) {
-    for (const auto& polygon : layer.polygons)
-      for (const auto& p : polygon) b.Extend(p);
+    for (const auto& area : layer.polygons)
+      for (const auto& p : area.exterior) b.Extend(p);
     for (const auto& strip : layer.strips) {
       const double r = strip.width_m / 2;
       for (const auto& p : strip.line) {

@@ -24,8 +24,17 @@ struct Strip {
   double width_m = 3.2;
 };
 
+/// A filled polygon, optionally with holes (nuScenes drivable areas have them).
+struct Area {
+  Area() = default;
+  Area(Polygon exterior_) : exterior(std::move(exterior_)) {}  // NOLINT: a plain polygon is an area
+  Area(std::initializer_list<Vec2> points) : exterior(points) {}
+  Polygon exterior;
+  std::vector<Polygon> holes;
+};
+
 struct LayerGeometry {
-  std::vector<Polygon> polygons;
+  std::vector<Area> polygons;
   std::vector<Strip> strips;
 };
 

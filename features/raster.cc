@@ -54,14 +54,33 @@ absl::StatusOr<MapRaster> MapRaster::Render(const MapGeometry& geometry,
     cv::Mat bitmap = cv::Mat::zeros(rows, cols, CV_8U);
     auto it = geometry.layers.find(name);
     if (it != geometry.layers.end()) {
-      std::vector<std::vector<cv::Point>> polygons;
-      for (const auto& polygon : it->second.polygons) {
-        if (polygon.size() < 3) continue;
-        std::vector<cv::Point> ring;
-        for (const auto& p : polygon) ring.push_back(ToFixed(r.world_to_pixel_, p));
-        polygons.push_back(std::move(ring));
+      auto ring = [&](const Polygon& polygon) {
+        std::vector<cv::Point> points;
+        for (const auto& p : polygon) points.push_back(ToFixed(r.world_to_pixel_, p));
+        return points;
+      };
+      for (const auto& area : it->second.polygons) {
+        if (area.exterior.size() < 3) continue;
+        if (area.holes.empty()) {
+          cv::fillPoly(bitmap, std::vector<std::vector<cv::Point>>{ring(area.exterior)}, cv::Scalar(1), cv::LINE_8, kShift);
+          continue;
+        }
+        // Exterior and holes as one even-odd fill inside the exterior's bounding box, merged into
+        // the layer (a plain fill of the layer would erase what other areas drew in the holes).
+        std::vector<std::vector<cv::Point>> contours{ring(area.exterior)};
+        for (const auto& hole : area.holes)
+          if (hole.size() >= 3) contours.push_back(ring(hole));
+        std::vector<cv::Point> corners;
+        for (const auto& p : contours[0]) corners.emplace_back(p.x >> kShift, p.y >> kShift);
+        cv::Rect box = cv::boundingRect(corners);
+        box = cv::Rect(box.x - 1, box.y - 1, box.width + 3, box.height + 3) & cv::Rect(0, 0, cols, rows);
+        if (box.empty()) continue;
+        cv::Mat mask = cv::Mat::zeros(box.size(), CV_8U);
+        cv::fillPoly(mask, contours, cv::Scalar(1), cv::LINE_8, kShift,
+                     cv::Point(-box.x * (1 << kShift), -box.y * (1 << kShift)));
+        cv::Mat target = bitmap(box);
+        target |= mask;
       }
-      if (!polygons.empty()) cv::fillPoly(bitmap, polygons, cv::Scalar(1), cv::LINE_8, kShift);
       for (const auto& strip : it->second.strips) {
         const int thickness = std::max(1, static_cast<int>(std::lround(strip.width_m / resolution_m)));
         for (size_t i = 1; i < strip.line.size(); ++i) {

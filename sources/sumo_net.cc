@@ -75,7 +75,7 @@ absl::StatusOr<features::MapGeometry> ParseSumoNet(const std::string& xml, const
       }
       features::Strip strip{*shape, width};
       if (function == "walkingarea") {
-        map.layer("walkway").polygons.push_back(*shape);
+        map.layer("walkway").polygons.push_back(features::Area(*shape));
         ++stats.walking_areas;
       } else if (function == "crossing") {
         map.layer("ped_crossing").strips.push_back(strip);
@@ -106,8 +106,8 @@ absl::StatusOr<features::MapGeometry> ParseSumoNet(const std::string& xml, const
       return absl::InvalidArgumentError(absl::StrCat(Where(name, junction), " has a malformed shape: ", shape.status().message()));
     }
     if (shape->size() < 3) continue;  // dead ends have degenerate outlines
-    map.layer("drivable_area").polygons.push_back(*shape);
-    map.layer("road_segment").polygons.push_back(*shape);
+    map.layer("drivable_area").polygons.push_back(features::Area(*shape));
+    map.layer("road_segment").polygons.push_back(features::Area(*shape));
     ++stats.junctions;
   }
   if (stats.vehicle_lanes == 0) {

@@ -219,3 +219,30 @@ TEST(FeatureBuilder, BuildsAgentFrameSample) {
 
 }  // namespace
 }  // namespace mmst::features
+
+namespace mmst::features {
+namespace {
+
+TEST(Raster, PolygonHoleStaysEmptyButOtherAreasShowThrough) {
+  RasterConfig c = TestRaster();
+  MapGeometry map;
+  map.name = "ring";
+  Area ring({{-10, -10}, {10, -10}, {10, 10}, {-10, 10}});
+  ring.holes.push_back({{-5, -5}, {5, -5}, {5, 5}, {-5, 5}});
+  map.layer("drivable_area").polygons.push_back(ring);
+  map.layer("drivable_area").polygons.push_back(Area({{-1, -1}, {1, -1}, {1, 1}, {-1, 1}}));  // inside the hole
+  auto raster = MapRaster::Render(map, c.layers, 0.1);
+  ASSERT_TRUE(raster.ok());
+  std::vector<uint8_t> d;
+  ASSERT_TRUE(raster->CutLocal(AgentFrame({0, 0, 0}), c, d).ok());
+  auto at = [&](double x, double y) {  // local pixel centres: x = 10 - (r + 0.5), y = 10 - (c + 0.5)
+    const int r = static_cast<int>(std::floor(10 - x)), col = static_cast<int>(std::floor(10 - y));
+    return d[static_cast<size_t>(r * 20 + col)];
+  };
+  EXPECT_EQ(at(7.5, 7.5), 1);   // in the ring
+  EXPECT_EQ(at(3.5, 0.5), 0);   // in the hole
+  EXPECT_EQ(at(0.5, 0.5), 1);   // the small square drawn in the hole
+}
+
+}  // namespace
+}  // namespace mmst::features

@@ -61,7 +61,7 @@ TEST(SumoNet, LayersFromATinyNetwork) {
   EXPECT_EQ(layers["road_segment"].strips.size(), 1u);  // normal edges only
   EXPECT_EQ(layers["road_segment"].polygons.size(), 1u);
   EXPECT_EQ(layers["drivable_area"].strips.size(), 2u);
-  EXPECT_EQ(layers["drivable_area"].polygons[0].size(), 4u);
+  EXPECT_EQ(layers["drivable_area"].polygons[0].exterior.size(), 4u);
   EXPECT_EQ(layers["walkway"].strips.size(), 1u);
   EXPECT_DOUBLE_EQ(layers["walkway"].strips[0].width_m, 2);
   EXPECT_EQ(layers["walkway"].polygons.size(), 1u);

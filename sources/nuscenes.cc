@@ -1,0 +1,248 @@
+#include "sources/nuscenes.h"
+
+#include <cmath>
+#include <fstream>
+#include <unordered_set>
+
+#include <nlohmann/json.hpp>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_split.h"
+#include "sources/file_io.h"
+
+namespace mmst::sources {
+namespace {
+
+using nlohmann::json;
+
+constexpr int kTrainValScenes = 200;  // devkit's NUM_IN_TRAIN_VAL
+
+absl::StatusOr<json> ReadJsonFile(const std::string& path) {
+  auto text = ReadMaybeGzipped(path);
+  if (!text.ok()) return text.status();
+  json j = json::parse(*text, nullptr, /*allow_exceptions=*/false);
+  if (j.is_discarded()) return absl::InvalidArgumentError(absl::StrCat(path, ": not valid JSON"));
+  return j;
+}
+
+// Reads a table (a JSON array of records) and hands each record to `visit`, which may throw
+// json::exception for a missing or mistyped field: the error names the file and the record index.
+template <class Visit>
+absl::Status ForEachRecord(const std::string& path, Visit&& visit) {
+  auto table = ReadJsonFile(path);
+  if (!table.ok()) return table.status();
+  if (!table->is_array()) return absl::InvalidArgumentError(absl::StrCat(path, ": expected a JSON array of records"));
+  for (size_t i = 0; i < table->size(); ++i) {
+    const auto& record = (*table)[i];
+    try {
+      if (auto s = visit(record); !s.ok()) {
+        return absl::Status(s.code(), absl::StrCat(path, ": record ", i, ": ", s.message()));
+      }
+    } catch (const json::exception& e) {
+      return absl::InvalidArgumentError(absl::StrCat(path, ": record ", i, " (token '",
+                                                     record.is_object() ? record.value("token", "?") : "?",
+                                                     "'): ", e.what()));
+    }
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace
+
+double QuaternionYaw(double w, double x, double y, double z) {
+  return std::atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z));
+}
+
+absl::StatusOr<std::unique_ptr<NuScenes>> NuScenes::Load(const std::string& dataroot, const std::string& version) {
+  auto db = std::unique_ptr<NuScenes>(new NuScenes());
+  db->dataroot_ = dataroot;
+  const std::string dir = dataroot + "/" + version + "/";
+  std::unordered_map<std::string, std::string> log_location, category_name;
+  auto ok = absl::OkStatus;
+  absl::Status s = ForEachRecord(dir + "log.json", [&](const json& r) {
+    log_location[r.at("token").get<std::string>()] = r.at("location").get<std::string>();
+    return ok();
+  });
+  if (!s.ok()) return s;
+  s = ForEachRecord(dir + "scene.json", [&](const json& r) {
+    const auto log = r.at("log_token").get<std::string>();
+    auto it = log_location.find(log);
+    if (it == log_location.end()) return absl::NotFoundError(absl::StrCat("unknown log_token '", log, "'"));
+    db->scene_location_[r.at("token").get<std::string>()] = it->second;
+    return ok();
+  });
+  if (!s.ok()) return s;
+  s = ForEachRecord(dir + "sample.json", [&](const json& r) {
+    const auto token = r.at("token").get<std::string>();
+    const auto scene = r.at("scene_token").get<std::string>();
+    if (!db->scene_location_.count(scene)) return absl::NotFoundError(absl::StrCat("unknown scene_token '", scene, "'"));
+    db->sample_time_s_[token] = r.at("timestamp").get<double>() * 1e-6;  // microseconds
+    db->sample_scene_[token] = scene;
+    return ok();
+  });
+  if (!s.ok()) return s;
+  s = ForEachRecord(dir + "category.json", [&](const json& r) {
+    category_name[r.at("token").get<std::string>()] = r.at("name").get<std::string>();
+    return ok();
+  });
+  if (!s.ok()) return s;
+  s = ForEachRecord(dir + "instance.json", [&](const json& r) {
+    const auto category = r.at("category_token").get<std::string>();
+    auto it = category_name.find(category);
+    if (it == category_name.end()) return absl::NotFoundError(absl::StrCat("unknown category_token '", category, "'"));
+    db->instance_category_[r.at("token").get<std::string>()] = it->second;
+    return ok();
+  });
+  if (!s.ok()) return s;
+  s = ForEachRecord(dir + "sample_annotation.json", [&](const json& r) {
+    Annotation a;
+    a.token = r.at("token").get<std::string>();
+    a.sample_token = r.at("sample_token").get<std::string>();
+    a.instance_token = r.at("instance_token").get<std::string>();
+    a.prev = r.at("prev").get<std::string>();
+    a.next = r.at("next").get<std::string>();
+    const auto t = r.at("translation").get<std::vector<double>>();
+    const auto q = r.at("rotation").get<std::vector<double>>();
+    if (t.size() != 3 || q.size() != 4) return absl::InvalidArgumentError("translation needs 3 and rotation 4 values");
+    if (!db->sample_time_s_.count(a.sample_token))
+      return absl::NotFoundError(absl::StrCat("unknown sample_token '", a.sample_token, "'"));
+    if (!db->instance_category_.count(a.instance_token))
+      return absl::NotFoundError(absl::StrCat("unknown instance_token '", a.instance_token, "'"));
+    a.pose = {t[0], t[1], QuaternionYaw(q[0], q[1], q[2], q[3])};
+    db->by_instance_sample_[a.instance_token + "_" + a.sample_token] = a.token;
+    db->annotations_[a.token] = std::move(a);
+    return ok();
+  });
+  if (!s.ok()) return s;
+  return db;
+}
+
+absl::StatusOr<std::vector<std::string>> NuScenes::PredictionSplit(const std::string& split,
+                                                                   const std::string& splits_file) const {
+  const std::string path = dataroot_ + "/maps/prediction/prediction_scenes.json";
+  auto scenes = ReadJsonFile(path);
+  if (!scenes.ok()) return scenes.status();
+  if (!scenes->is_object()) return absl::InvalidArgumentError(absl::StrCat(path, ": expected {scene name: [keys]}"));
+  std::vector<std::string> names;
+  if (split == "all") {
+    for (const auto& item : scenes->items()) names.push_back(item.key());
+  } else {
+    if (splits_file.empty())
+      return absl::InvalidArgumentError(absl::StrCat("split '", split, "' needs a splits file ({split: [scene names]})"));
+    auto splits = ReadJsonFile(splits_file);
+    if (!splits.ok()) return splits.status();
+    try {
+      if (splits->contains(split)) {
+        names = splits->at(split).get<std::vector<std::string>>();
+      } else if ((split == "train" || split == "train_val") && splits->contains("train")) {
+        auto train = splits->at("train").get<std::vector<std::string>>();
+        const auto cut = train.begin() + std::min<size_t>(kTrainValScenes, train.size());
+        names = split == "train_val" ? std::vector<std::string>(train.begin(), cut)
+                                     : std::vector<std::string>(cut, train.end());
+      } else {
+        return absl::NotFoundError(absl::StrCat(splits_file, ": no split '", split, "'"));
+      }
+    } catch (const json::exception& e) {
+      return absl::InvalidArgumentError(absl::StrCat(splits_file, ": split '", split, "' is not a list of names: ", e.what()));
+    }
+  }
+  std::vector<std::string> keys;
+  for (const auto& name : names) {
+    if (!scenes->contains(name)) continue;  // scenes without prediction agents
+    try {
+      for (const auto& key : scenes->at(name).get<std::vector<std::string>>()) keys.push_back(key);
+    } catch (const json::exception& e) {
+      return absl::InvalidArgumentError(absl::StrCat(path, ": scene '", name, "' is not a list of keys"));
+    }
+  }
+  return keys;
+}
+
+absl::StatusOr<NuScenesWindow> NuScenes::Window(const std::string& key, int history_steps, int future_steps,
+                                                features::RefusalCounts* refusals) const {
+  auto it = by_instance_sample_.find(key);
+  if (it == by_instance_sample_.end()) {
+    return absl::NotFoundError(absl::StrCat("prediction key '", key, "' matches no sample_annotation"));
+  }
+  const Annotation& now = annotations_.at(it->second);
+  const std::string& category = instance_category_.at(now.instance_token);
+  if (category.rfind("vehicle.", 0) != 0) {
+    return absl::FailedPreconditionError(absl::StrCat("'", key, "' is a ", category, ", not a vehicle"));
+  }
+  auto point = [&](const Annotation& a) { return features::TrackPoint{sample_time_s_.at(a.sample_token), a.pose}; };
+  NuScenesWindow out;
+  out.key = key;
+  out.location = scene_location_.at(sample_scene_.at(now.sample_token));
+  out.window.agent_id = now.instance_token;
+  const Annotation* a = &now;
+  out.window.history.push_back(point(now));
+  while (static_cast<int>(out.window.history.size()) < history_steps && !a->prev.empty()) {
+    a = &annotations_.at(a->prev);
+    out.window.history.insert(out.window.history.begin(), point(*a));
+  }
+  a = &now;
+  while (static_cast<int>(out.window.future.size()) < future_steps && !a->next.empty()) {
+    a = &annotations_.at(a->next);
+    out.window.future.push_back(point(*a));
+  }
+  if (static_cast<int>(out.window.history.size()) < history_steps ||
+      static_cast<int>(out.window.future.size()) < future_steps) {
+    if (refusals) refusals->Add(features::Refusal::kTooShort);
+    return absl::OutOfRangeError(absl::StrCat("'", key, "' has ", out.window.history.size(), " past and ",
+                                              out.window.future.size(), " future annotations"));
+  }
+  return out;
+}
+
+absl::StatusOr<features::MapGeometry> LoadNuScenesMap(const std::string& path) {
+  auto j = ReadJsonFile(path);
+  if (!j.ok()) return j.status();
+  features::MapGeometry map;
+  map.name = path;
+  try {
+    std::unordered_map<std::string, features::Vec2> nodes;
+    for (const auto& n : j->at("node")) nodes[n.at("token").get<std::string>()] = {n.at("x").get<double>(), n.at("y").get<double>()};
+    auto ring = [&](const json& tokens, const std::string& owner) {
+      features::Polygon polygon;
+      for (const auto& t : tokens) {
+        auto it = nodes.find(t.get<std::string>());
+        if (it == nodes.end()) throw std::out_of_range(absl::StrCat(owner, " refers to unknown node '", t.get<std::string>(), "'"));
+        polygon.push_back(it->second);
+      }
+      return polygon;
+    };
+    std::unordered_map<std::string, features::Area> polygons;
+    for (const auto& p : j->at("polygon")) {
+      const auto token = p.at("token").get<std::string>();
+      features::Area area(ring(p.at("exterior_node_tokens"), "polygon '" + token + "'"));
+      for (const auto& hole : p.value("holes", json::array())) area.holes.push_back(ring(hole.at("node_tokens"), "polygon '" + token + "'"));
+      polygons[token] = std::move(area);
+    }
+    auto polygon = [&](const std::string& token, const std::string& owner) -> const features::Area& {
+      auto it = polygons.find(token);
+      if (it == polygons.end()) throw std::out_of_range(absl::StrCat(owner, " refers to unknown polygon '", token, "'"));
+      return it->second;
+    };
+    for (const auto& r : j->at("drivable_area")) {
+      for (const auto& t : r.at("polygon_tokens"))
+        map.layer("drivable_area").polygons.push_back(polygon(t.get<std::string>(), "drivable_area '" + r.at("token").get<std::string>() + "'"));
+    }
+    const std::pair<const char*, const char*> single[] = {
+        {"road_segment", "road_segment"}, {"lane", "lane"}, {"lane_connector", "lane"},
+        {"walkway", "walkway"}, {"ped_crossing", "ped_crossing"}};
+    for (const auto& [table, layer] : single) {
+      if (!j->contains(table)) continue;
+      for (const auto& r : j->at(table)) {
+        map.layer(layer).polygons.push_back(polygon(r.at("polygon_token").get<std::string>(),
+                                                    absl::StrCat(table, " '", r.at("token").get<std::string>(), "'")));
+      }
+    }
+  } catch (const json::exception& e) {
+    return absl::InvalidArgumentError(absl::StrCat(path, ": malformed map expansion: ", e.what()));
+  } catch (const std::out_of_range& e) {
+    return absl::InvalidArgumentError(absl::StrCat(path, ": ", e.what()));
+  }
+  return map;
+}
+
+}  // namespace mmst::sources
