@@ -25,6 +25,7 @@ include(cmake/Warnings.cmake)
 add_subdirectory(model)
 add_subdirectory(features)
 add_subdirectory(sources)
+add_subdirectory(datasets)
 add_subdirectory(tools)
 
 if(MMST_BUILD_TESTS)

@@ -125,6 +125,22 @@ absl::StatusOr<MapRaster> MapRaster::FromBitmaps(std::vector<cv::Mat> bitmaps,
   return r;
 }
 
+absl::StatusOr<MapRaster> MapRaster::FromParts(std::vector<cv::Mat> bitmaps, std::vector<std::string> layers,
+                                               double resolution_m, const cv::Matx23d& world_to_pixel) {
+  if (bitmaps.size() != layers.size() || bitmaps.empty())
+    return absl::InvalidArgumentError("need one bitmap per layer, at least one");
+  for (size_t i = 0; i < bitmaps.size(); ++i) {
+    if (bitmaps[i].type() != CV_8U || bitmaps[i].size() != bitmaps[0].size())
+      return absl::InvalidArgumentError(absl::StrCat("bitmap of layer '", layers[i], "' must be 8-bit and the size of the first"));
+  }
+  MapRaster r;
+  r.layers_ = std::move(layers);
+  r.bitmaps_ = std::move(bitmaps);
+  r.resolution_m_ = resolution_m;
+  r.world_to_pixel_ = world_to_pixel;
+  return r;
+}
+
 absl::Status MapRaster::Cut(const AgentFrame& frame, double x0, double y0, double dx, double dy,
                             int rows, int cols, const std::vector<std::string>& wanted,
                             std::vector<uint8_t>& out) const {

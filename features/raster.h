@@ -34,6 +34,10 @@ class MapRaster {
                                                std::vector<std::string> layers,
                                                double resolution_m, const Pose2& corner);
 
+  /// Reassembles a raster from its parts (a dataset's stored maps). Bitmaps CV_8U with 0/1 values.
+  static absl::StatusOr<MapRaster> FromParts(std::vector<cv::Mat> bitmaps, std::vector<std::string> layers,
+                                             double resolution_m, const cv::Matx23d& world_to_pixel);
+
   const std::vector<std::string>& layers() const { return layers_; }
   const cv::Mat& bitmap(size_t i) const { return bitmaps_[i]; }
   double resolution_m() const { return resolution_m_; }

@@ -9,8 +9,11 @@ target_link_libraries(model_tests PRIVATE
 gtest_discover_tests(model_tests DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=1")
 
 # Feature library and scene sources: no torch, fast to build.
-add_executable(features_tests features_test.cc sources_test.cc sumo_real_test.cc nuscenes_test.cc)
+add_executable(features_tests features_test.cc sources_test.cc sumo_real_test.cc nuscenes_test.cc datasets_test.cc)
 target_compile_definitions(features_tests PRIVATE MMST_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
 target_link_libraries(features_tests PRIVATE
-  mmst::sources mmst::features ZLIB::ZLIB GTest::gtest GTest::gmock GTest::gtest_main mmst::warnings)
+  mmst::datasets mmst::sources mmst::features ZLIB::ZLIB GTest::gtest GTest::gmock GTest::gtest_main mmst::warnings)
 gtest_discover_tests(features_tests DISCOVERY_TIMEOUT 60)
+
+# The `mmst` tool end to end.
+add_test(NAME cli.mmst COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh $<TARGET_FILE:mmst> ${CMAKE_CURRENT_SOURCE_DIR}/data)

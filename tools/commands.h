@@ -8,5 +8,9 @@ namespace mmst::tools {
 
 /// `mmst info --preset NAME | --model FILE [--json]`: the config and a line `parameters: N`.
 void RegisterInfo(CLI::App& app);
+/// `mmst data sumo ... | nuscenes ...`: build a dataset directory.
+void RegisterData(CLI::App& app);
+/// `mmst viz --data DIR --index I --out FILE.png`: draw one sample.
+void RegisterViz(CLI::App& app);
 
 }  // namespace mmst::tools

@@ -7,10 +7,11 @@
 #include "tools/commands.h"
 
 int main(int argc, char** argv) {
-  CLI::App app{"MMST trajectory prediction: model inspection (more subcommands come with data, "
-               "training and evaluation)"};
+  CLI::App app{"MMST trajectory prediction: models, datasets, pictures"};
   app.require_subcommand(1);
   mmst::tools::RegisterInfo(app);
+  mmst::tools::RegisterData(app);
+  mmst::tools::RegisterViz(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

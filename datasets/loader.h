@@ -1,0 +1,59 @@
+#pragma once
+// Batches of model inputs from a Dataset, built by worker threads ahead of the consumer (so both
+// cores stay busy while the trainer runs the model), in a seeded order that does not depend on
+// the thread count.
+
+#include <condition_variable>
+#include <cstdint>
+#include <map>
+#include <mutex>
+#include <thread>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "datasets/dataset.h"
+
+namespace mmst::datasets {
+
+struct LoaderOptions {
+  int batch_size = 64;
+  bool shuffle = true;
+  uint64_t seed = 0;      ///< epoch e shuffles with (seed, e)
+  int threads = 2;        ///< feature-building threads
+  int prefetch = 4;       ///< batches built ahead of the consumer
+  bool drop_last = false; ///< drop a final partial batch
+};
+
+class BatchLoader {
+ public:
+  BatchLoader(const Dataset& dataset, const features::FeatureBuilder& builder, LoaderOptions options);
+  ~BatchLoader();
+  BatchLoader(const BatchLoader&) = delete;
+  BatchLoader& operator=(const BatchLoader&) = delete;
+
+  /// Starts epoch `epoch` (stops any epoch in progress).
+  void StartEpoch(int epoch);
+  /// The next batch of the epoch, an empty vector at its end, or the first build error.
+  absl::StatusOr<std::vector<features::FeatureSample>> Next();
+  int64_t batches_per_epoch() const;
+  /// Dataset indices of batch b in the current epoch's order.
+  std::vector<size_t> BatchIndices(int64_t b) const;
+
+ private:
+  void Stop();
+  void Work();
+
+  const Dataset& dataset_;
+  const features::FeatureBuilder& builder_;
+  LoaderOptions options_;
+  std::vector<size_t> order_;
+  std::vector<std::thread> workers_;
+  std::mutex mutex_;
+  std::condition_variable changed_;
+  int64_t next_to_build_ = 0;     // guarded by mutex_
+  int64_t next_to_return_ = 0;    // guarded by mutex_
+  bool stopping_ = false;         // guarded by mutex_
+  std::map<int64_t, absl::StatusOr<std::vector<features::FeatureSample>>> ready_;  // guarded by mutex_
+};
+
+}  // namespace mmst::datasets

@@ -1,0 +1,52 @@
+#!/usr/bin/env bash
+# The `mmst` tool end to end: info, data (nuScenes fixture; SUMO when installed), viz, and clear
+# non-zero exits on bad input. Usage: cli_test.sh MMST_BINARY TEST_DATA_DIR
+set -euo pipefail
+mmst=$1
+data=$2
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+fail() { echo "FAIL: $*" >&2; exit 1; }
+
+"$mmst" info --preset paper | grep -q '^parameters: 7483192$' || fail "paper preset count"
+"$mmst" info --preset cpu --json | grep -q '"parameters"' || fail "info --json"
+if "$mmst" info --preset nope 2>"$work/err"; then fail "unknown preset accepted"; fi
+grep -q "unknown model preset 'nope'" "$work/err" || fail "unknown preset message"
+
+root="$data/nuscenes_tiny"
+"$mmst" data nuscenes --dataroot "$root" --version v1.0-tiny --split val --splits "$root/splits.json" \
+  --out "$work/nu" >"$work/out" 2>/dev/null
+grep -q '^samples: 1$' "$work/out" || fail "nuscenes sample count: $(cat "$work/out")"
+grep -q '"too_short":1' "$work/out" || fail "nuscenes refusal reasons"
+"$mmst" viz --data "$work/nu" --index 0 --out "$work/nu.png" >/dev/null
+[[ -s "$work/nu.png" ]] || fail "viz wrote nothing"
+if "$mmst" viz --data "$work/nu" --index 5 --out "$work/x.png" 2>"$work/err"; then fail "index past the end accepted"; fi
+grep -q "past the dataset's 1 samples" "$work/err" || fail "viz index message"
+# A second build into the same directory is refused rather than mixed in.
+if "$mmst" data nuscenes --dataroot "$root" --version v1.0-tiny --split all --out "$work/nu" 2>"$work/err" >/dev/null; then
+  fail "overwrote a dataset"
+fi
+grep -q "already holds a dataset" "$work/err" || fail "overwrite message"
+if "$mmst" data nuscenes --dataroot "$root" --version v1.0-nope --split all --out "$work/nu2" 2>"$work/err" >/dev/null; then
+  fail "missing tables accepted"
+fi
+grep -q "log.json" "$work/err" || fail "missing table message"
+
+if command -v netgenerate >/dev/null && command -v sumo >/dev/null && [[ -f /usr/share/sumo/tools/randomTrips.py ]]; then
+  export SUMO_HOME=${SUMO_HOME:-/usr/share/sumo}
+  netgenerate --grid --grid.number 3 --grid.length 100 --sidewalks.guess --crossings.guess --seed 2 \
+    -o "$work/g.net.xml" >/dev/null 2>&1
+  /usr/bin/python3 /usr/share/sumo/tools/randomTrips.py -n "$work/g.net.xml" -o "$work/t.xml" -e 60 -p 2 --seed 2 >/dev/null 2>&1
+  sumo -n "$work/g.net.xml" -r "$work/t.xml" --step-length 0.5 --end 90 --seed 2 --fcd-output "$work/f.xml" \
+    --ignore-route-errors --no-step-log --no-warnings >/dev/null 2>&1
+  "$mmst" data sumo --net "$work/g.net.xml" --fcd "$work/f.xml" --out "$work/sumo" >"$work/out" 2>/dev/null
+  n=$(sed -n 's/^samples: //p' "$work/out")
+  [[ "$n" -gt 0 ]] || fail "no SUMO samples"
+  "$mmst" viz --data "$work/sumo" --index $((n - 1)) --out "$work/sumo.png" >/dev/null
+  echo '<net><edge id="e"><lane id="e_0" shape="0,0 x,1"/></edge></net>' >"$work/bad.net.xml"
+  if "$mmst" data sumo --net "$work/bad.net.xml" --fcd "$work/f.xml" --out "$work/bad" 2>"$work/err" >/dev/null; then
+    fail "malformed net accepted"
+  fi
+  grep -q 'bad.net.xml: <lane id="e_0">' "$work/err" || fail "malformed net message: $(cat "$work/err")"
+fi
+echo "cli_test: all checks passed"

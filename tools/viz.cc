@@ -1,0 +1,126 @@
+// `mmst viz --data DIR --index I --out FILE.png`: one sample as the model sees it: the global
+// chunk's layers in colour (agent frame, driving up), the past and the ground-truth future, and the
+// five local chunks below it.
+#include <iostream>
+#include <memory>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "datasets/dataset.h"
+#include "model/config.h"
+#include "tools/commands.h"
+
+namespace mmst::tools {
+namespace {
+
+struct VizOptions {
+  std::string data, out, preset = "cpu", config;
+  size_t index = 0;
+  int scale = 8;  // output pixels per global-chunk pixel
+};
+
+// Layer colours (BGR), drawn in order so later layers sit on top.
+cv::Scalar LayerColour(const std::string& layer) {
+  if (layer == "drivable_area") return {200, 200, 200};
+  if (layer == "road_segment") return {170, 170, 150};
+  if (layer == "lane") return {120, 120, 120};
+  if (layer == "walkway") return {120, 200, 120};
+  if (layer == "ped_crossing") return {60, 200, 240};
+  return {200, 120, 200};
+}
+
+cv::Mat Paint(const uint8_t* layers, int count, int rows, int cols, const std::vector<std::string>& names, int scale) {
+  cv::Mat image(rows, cols, CV_8UC3, cv::Scalar(255, 255, 255));
+  for (int l = 0; l < count; ++l) {
+    cv::Mat mask(rows, cols, CV_8U, const_cast<uint8_t*>(layers + static_cast<size_t>(l) * rows * cols));
+    image.setTo(LayerColour(names[static_cast<size_t>(l)]), mask);
+  }
+  cv::Mat big;
+  cv::resize(image, big, {cols * scale, rows * scale}, 0, 0, cv::INTER_NEAREST);
+  return big;
+}
+
+int RunViz(const VizOptions& o) {
+  auto config = o.config.empty() ? Preset(o.preset) : LoadMmstConfig(o.config);
+  if (!config.ok()) {
+    std::cerr << "mmst viz: " << config.status().message() << "\n";
+    return 1;
+  }
+  auto dataset = datasets::Dataset::Open(o.data);
+  if (!dataset.ok()) {
+    std::cerr << "mmst viz: " << dataset.status().message() << "\n";
+    return 1;
+  }
+  if (o.index >= (*dataset)->size()) {
+    std::cerr << "mmst viz: --index " << o.index << " is past the dataset's " << (*dataset)->size() << " samples\n";
+    return 1;
+  }
+  features::FeatureBuilder builder(*config);
+  auto sample = (*dataset)->Build(o.index, builder);
+  if (!sample.ok()) {
+    std::cerr << "mmst viz: " << sample.status().message() << "\n";
+    return 1;
+  }
+  const auto& r = config->raster;
+  const int layers = r.num_layers(), s = o.scale;
+  cv::Mat global = Paint(sample->global_map.data(), layers, r.global_rows_px, r.global_cols_px, r.layers, s);
+  const double dx = (r.global_ahead_m + r.global_behind_m) / r.global_rows_px;
+  const double dy = 2 * r.global_half_width_m / r.global_cols_px;
+  auto to_px = [&](float x, float y) {
+    return cv::Point(static_cast<int>(((r.global_half_width_m - y) / dy) * s),
+                     static_cast<int>(((r.global_ahead_m - x) / dx) * s));
+  };
+  auto draw = [&](const std::vector<float>& xy, const cv::Scalar& colour) {
+    for (size_t i = 0; i + 1 < xy.size(); i += 2) {
+      if (i >= 2) cv::line(global, to_px(xy[i - 2], xy[i - 1]), to_px(xy[i], xy[i + 1]), colour, 2, cv::LINE_AA);
+      cv::circle(global, to_px(xy[i], xy[i + 1]), 3, colour, cv::FILLED, cv::LINE_AA);
+    }
+  };
+  draw(sample->past, {200, 80, 0});     // past: blue
+  draw(sample->future, {0, 150, 0});    // ground truth: green
+  cv::drawMarker(global, to_px(0, 0), {0, 0, 220}, cv::MARKER_TRIANGLE_UP, 14, 2);
+
+  // Local chunks D_{t-4} .. D_t, each in its own step's frame.
+  const int size = r.local_size_px, per = size * size * layers;
+  const int local_scale = std::max(2, 400 / (config->history_steps * size));
+  std::vector<cv::Mat> tiles;
+  for (int t = 0; t < config->history_steps; ++t) {
+    cv::Mat tile = Paint(sample->local_maps.data() + static_cast<size_t>(t) * per, layers, size, size, r.layers, local_scale);
+    cv::drawMarker(tile, {tile.cols / 2, tile.rows / 2}, {0, 0, 220}, cv::MARKER_TRIANGLE_UP, 10, 2);
+    cv::copyMakeBorder(tile, tile, 2, 2, 2, 2, cv::BORDER_CONSTANT, {0, 0, 0});
+    tiles.push_back(tile);
+  }
+  cv::Mat strip;
+  cv::hconcat(tiles, strip);
+  cv::Mat canvas(global.rows + strip.rows + 30, std::max(global.cols, strip.cols), CV_8UC3, cv::Scalar(255, 255, 255));
+  global.copyTo(canvas(cv::Rect(0, 0, global.cols, global.rows)));
+  strip.copyTo(canvas(cv::Rect(0, global.rows + 30, strip.cols, strip.rows)));
+  const auto& key = (*dataset)->samples()[o.index].key;
+  cv::putText(canvas, key + "  past (blue), truth (green); local chunks t-4..t", {4, global.rows + 20},
+              cv::FONT_HERSHEY_SIMPLEX, 0.4, {0, 0, 0}, 1, cv::LINE_AA);
+  if (!cv::imwrite(o.out, canvas)) {
+    std::cerr << "mmst viz: cannot write '" << o.out << "'\n";
+    return 1;
+  }
+  std::cout << "wrote " << o.out << " (" << canvas.cols << " x " << canvas.rows << ")\n";
+  return 0;
+}
+
+}  // namespace
+
+void RegisterViz(CLI::App& app) {
+  auto o = std::make_shared<VizOptions>();
+  auto* viz = app.add_subcommand("viz", "Draw one dataset sample (map layers, past, future) to a PNG");
+  viz->add_option("--data", o->data, "Dataset directory")->required()->check(CLI::ExistingDirectory);
+  viz->add_option("--index", o->index, "Sample index")->required();
+  viz->add_option("--out", o->out, "Output PNG")->required();
+  auto* preset = viz->add_option("--preset", o->preset, "Model preset whose raster geometry to use (default cpu)");
+  viz->add_option("--config", o->config, "Model config JSON instead of a preset")->excludes(preset)->check(CLI::ExistingFile);
+  viz->add_option("--scale", o->scale, "Output pixels per global-chunk pixel")->check(CLI::Range(1, 32));
+  viz->callback([o] {
+    if (const int rc = RunViz(*o); rc != 0) throw CLI::RuntimeError(rc);
+  });
+}
+
+}  // namespace mmst::tools
