@@ -39,7 +39,8 @@ absl::Status WriteFileAtomically(const std::string& path, const std::string& tex
 
 json WindowJson(const features::WindowOptions& w) {
   return {{"history_steps", w.history_steps}, {"future_steps", w.future_steps}, {"step_s", w.step_s},
-          {"tolerance_s", w.tolerance_s}, {"stride_steps", w.stride_steps}};
+          {"tolerance_s", w.tolerance_s}, {"max_speed_mps", w.max_speed_mps},
+          {"stride_steps", w.stride_steps}, {"min_travel_m", w.min_travel_m}};
 }
 
 }  // namespace

@@ -8,8 +8,10 @@ const char* RefusalName(Refusal r) {
   switch (r) {
     case Refusal::kTooShort: return "too_short";
     case Refusal::kGap: return "gap";
+    case Refusal::kJump: return "jump";
     case Refusal::kNonFinite: return "non_finite";
     case Refusal::kUnsorted: return "unsorted";
+    case Refusal::kStationary: return "stationary";
   }
   return "unknown";
 }
@@ -51,9 +53,15 @@ std::vector<std::vector<TrackPoint>> SplitIntoRuns(const Track& track, const Win
     run.clear();
   };
   for (const auto& p : track.points) {
-    if (!run.empty() && std::abs(p.time_s - run.back().time_s - o.step_s) > o.tolerance_s) {
-      refuse(Refusal::kGap);
-      close_run();
+    if (!run.empty()) {
+      const auto& q = run.back();
+      if (std::abs(p.time_s - q.time_s - o.step_s) > o.tolerance_s) {
+        refuse(Refusal::kGap);
+        close_run();
+      } else if (std::hypot(p.pose.x - q.pose.x, p.pose.y - q.pose.y) > o.max_speed_mps * (p.time_s - q.time_s)) {
+        refuse(Refusal::kJump);
+        close_run();
+      }
     }
     run.push_back(p);
   }
@@ -67,6 +75,12 @@ std::vector<TrackWindow> CutWindows(const Track& track, const WindowOptions& o, 
   const size_t stride = static_cast<size_t>(std::max(1, o.stride_steps));
   for (const auto& run : SplitIntoRuns(track, o, refusals)) {
     for (size_t start = 0; start + h + f <= run.size(); start += stride) {
+      const auto& first = run[start].pose;
+      const auto& last = run[start + h + f - 1].pose;
+      if (o.min_travel_m > 0 && std::hypot(last.x - first.x, last.y - first.y) < o.min_travel_m) {
+        if (refusals) refusals->Add(Refusal::kStationary);
+        continue;
+      }
       TrackWindow w;
       w.agent_id = track.agent_id;
       w.history.assign(run.begin() + start, run.begin() + start + h);

@@ -22,7 +22,7 @@ struct Track {
 };
 
 /// Why a window or track was not used; counted per reason.
-enum class Refusal { kTooShort, kGap, kNonFinite, kUnsorted };
+enum class Refusal { kTooShort, kGap, kJump, kNonFinite, kUnsorted, kStationary };
 const char* RefusalName(Refusal r);
 
 struct RefusalCounts {
@@ -36,7 +36,13 @@ struct WindowOptions {
   int future_steps = 12;     ///< t+1 .. t+12 (0 for serving: history only)
   double step_s = 0.5;       ///< 2 Hz
   double tolerance_s = 0.05; ///< a step may deviate this much from step_s
+  /// A step faster than this is a jump (SUMO teleports a stuck vehicle between two outputs
+  /// without leaving a time gap): the track is split there, counted as kJump.
+  double max_speed_mps = 70.0;
   int stride_steps = 4;      ///< a new window every stride_steps steps (avoid near-duplicates)
+  /// Windows whose agent moves less than this from the first history point to the last future
+  /// point are refused as kStationary (queues at a red light give many identical windows). 0 keeps all.
+  double min_travel_m = 0.0;
 };
 
 /// A window of consecutive track points at exactly the model's rate: history_steps + future_steps.
@@ -46,13 +52,13 @@ struct TrackWindow {
   std::vector<TrackPoint> future;
 };
 
-/// Splits a track at gaps (a step that is not step_s within tolerance) into runs, counting each
-/// split as kGap, and drops runs too short for one window (kTooShort). Non-finite points are
+/// Splits a track at gaps (a step that is not step_s within tolerance, kGap) and jumps (a step
+/// faster than max_speed_mps, kJump) into runs, and drops runs too short for one window (kTooShort). Non-finite points are
 /// refused (kNonFinite), as are tracks whose times go backwards (kUnsorted).
 std::vector<std::vector<TrackPoint>> SplitIntoRuns(const Track& track, const WindowOptions& options,
                                                    RefusalCounts* refusals);
 
-/// Every stride_steps-th window of every run of the track.
+/// Every stride_steps-th window of every run of the track, less stationary ones (min_travel_m).
 std::vector<TrackWindow> CutWindows(const Track& track, const WindowOptions& options,
                                     RefusalCounts* refusals);
 

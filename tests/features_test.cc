@@ -86,6 +86,24 @@ TEST(Windows, SplitAtGapsAndCountRefusals) {
 
   options.stride_steps = 1;
   EXPECT_EQ(CutWindows(track, options, nullptr).size(), 4u);
+
+  Track teleported{"tp", {}};
+  for (int i = 0; i < 40; ++i) teleported.points.push_back({0.5 * i, {i < 20 ? 5.0 * i : 2000.0 + 5 * i, 0, 0}});
+  RefusalCounts jumps;
+  options.stride_steps = 100;
+  EXPECT_EQ(CutWindows(teleported, options, &jumps).size(), 2u);  // one window either side of the jump
+  EXPECT_EQ(jumps.by_reason["jump"], 1);
+  options.stride_steps = 1;
+
+  Track parked{"parked", {}};
+  for (int i = 0; i < 17; ++i) parked.points.push_back({0.5 * i, {3.0 + 0.01 * i, 0, 0}});  // 0.16 m in all
+  options.min_travel_m = 0.5;
+  RefusalCounts still;
+  EXPECT_TRUE(CutWindows(parked, options, &still).empty());
+  EXPECT_EQ(still.by_reason["stationary"], 1);
+  options.min_travel_m = 0.1;
+  EXPECT_EQ(CutWindows(parked, options, nullptr).size(), 1u);
+  options.min_travel_m = 0;
   Track bad{"nan", {{0, {NAN, 0, 0}}}};
   RefusalCounts r2;
   EXPECT_TRUE(CutWindows(bad, options, &r2).empty());

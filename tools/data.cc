@@ -36,6 +36,9 @@ void AddCommon(CLI::App* cmd, DataOptions& o) {
   cmd->add_option("--out", o.out, "Output dataset directory (must not hold a dataset yet)")->required();
   cmd->add_option("--stride-steps", o.window.stride_steps, "A window every N steps of a track (default 4 = 2 s)")
       ->check(CLI::PositiveNumber);
+  cmd->add_option("--min-travel", o.window.min_travel_m,
+                  "Refuse windows whose agent moves less than this many metres in total (0 keeps all)")
+      ->check(CLI::NonNegativeNumber);
   cmd->add_option("--history-steps", o.window.history_steps, "Observed steps per window")->check(CLI::Range(2, 100));
   cmd->add_option("--future-steps", o.window.future_steps, "Future steps per window")->check(CLI::Range(1, 200));
   cmd->add_option("--resolution", o.render.resolution_m, "Map bitmap resolution, metres per pixel")
