@@ -17,6 +17,16 @@ using nlohmann::json;
 
 constexpr int kTrainValScenes = 200;  // devkit's NUM_IN_TRAIN_VAL
 
+// The v1.0-mini splits (public scene names of the devkit's mini_train / mini_val), so the mini set
+// needs no splits file.
+const std::map<std::string, std::vector<std::string>>& MiniSplits() {
+  static const std::map<std::string, std::vector<std::string>> kSplits = {
+      {"mini_train", {"scene-0061", "scene-0553", "scene-0655", "scene-0757", "scene-0796", "scene-1077",
+                      "scene-1094", "scene-1100"}},
+      {"mini_val", {"scene-0103", "scene-0916"}}};
+  return kSplits;
+}
+
 absl::StatusOr<json> ReadJsonFile(const std::string& path) {
   auto text = ReadMaybeGzipped(path);
   if (!text.ok()) return text.status();
@@ -124,27 +134,40 @@ absl::StatusOr<std::vector<std::string>> NuScenes::PredictionSplit(const std::st
   if (!scenes.ok()) return scenes.status();
   if (!scenes->is_object()) return absl::InvalidArgumentError(absl::StrCat(path, ": expected {scene name: [keys]}"));
   std::vector<std::string> names;
-  if (split == "all") {
-    for (const auto& item : scenes->items()) names.push_back(item.key());
-  } else {
-    if (splits_file.empty())
-      return absl::InvalidArgumentError(absl::StrCat("split '", split, "' needs a splits file ({split: [scene names]})"));
-    auto splits = ReadJsonFile(splits_file);
-    if (!splits.ok()) return splits.status();
-    try {
-      if (splits->contains(split)) {
-        names = splits->at(split).get<std::vector<std::string>>();
-      } else if ((split == "train" || split == "train_val") && splits->contains("train")) {
-        auto train = splits->at("train").get<std::vector<std::string>>();
-        const auto cut = train.begin() + std::min<size_t>(kTrainValScenes, train.size());
-        names = split == "train_val" ? std::vector<std::string>(train.begin(), cut)
-                                     : std::vector<std::string>(cut, train.end());
-      } else {
-        return absl::NotFoundError(absl::StrCat(splits_file, ": no split '", split, "'"));
-      }
-    } catch (const json::exception& e) {
-      return absl::InvalidArgumentError(absl::StrCat(splits_file, ": split '", split, "' is not a list of names: ", e.what()));
+  std::string file = splits_file;
+  if (file.empty()) {
+    std::ifstream probe(dataroot_ + "/splits.json");
+    if (probe) file = dataroot_ + "/splits.json";
+  }
+  nlohmann::json splits = nlohmann::json::object();
+  if (!file.empty()) {
+    auto read = ReadJsonFile(file);
+    if (!read.ok()) return read.status();
+    if (!read->is_object()) return absl::InvalidArgumentError(absl::StrCat(file, ": expected {split: [scene names]}"));
+    splits = *read;
+  }
+  try {
+    if (split == "all") {
+      for (const auto& item : scenes->items()) names.push_back(item.key());
+    } else if (splits.contains(split)) {
+      names = splits.at(split).get<std::vector<std::string>>();
+    } else if ((split == "train" || split == "train_val") && splits.contains("train")) {
+      auto train = splits.at("train").get<std::vector<std::string>>();
+      const auto cut = train.begin() + std::min<size_t>(kTrainValScenes, train.size());
+      names = split == "train_val" ? std::vector<std::string>(train.begin(), cut)
+                                   : std::vector<std::string>(cut, train.end());
+    } else if (MiniSplits().count(split)) {
+      names = MiniSplits().at(split);
+    } else if (file.empty()) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "split '", split, "' needs the devkit's scene lists: pass --splits FILE or put DATAROOT/splits.json "
+          "({split: [scene names]}, the devkit's create_splits_scenes() as JSON); 'all', 'mini_train' and "
+          "'mini_val' need none"));
+    } else {
+      return absl::NotFoundError(absl::StrCat(file, ": no split '", split, "'"));
     }
+  } catch (const json::exception& e) {
+    return absl::InvalidArgumentError(absl::StrCat(file, ": split '", split, "' is not a list of names: ", e.what()));
   }
   std::vector<std::string> keys;
   for (const auto& name : names) {

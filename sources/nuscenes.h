@@ -33,7 +33,9 @@ class NuScenes {
   /// The prediction keys of a split. `splits_file` is a JSON object {split name: [scene names]}
   /// (the devkit's create_splits_scenes(), dumped once with json.dump); "train_val" and "train"
   /// follow the devkit (train_val = the first 200 train scenes, train = the rest) when the file
-  /// has only "train". Split "all" takes every scene of prediction_scenes.json.
+  /// has only "train". Without `splits_file`, DATAROOT/splits.json is used when present;
+  /// "mini_train" and "mini_val" (v1.0-mini) are built in; "all" takes every scene of
+  /// prediction_scenes.json.
   absl::StatusOr<std::vector<std::string>> PredictionSplit(const std::string& split,
                                                            const std::string& splits_file) const;
 

@@ -14,8 +14,7 @@ if "$mmst" info --preset nope 2>"$work/err"; then fail "unknown preset accepted"
 grep -q "unknown model preset 'nope'" "$work/err" || fail "unknown preset message"
 
 root="$data/nuscenes_tiny"
-"$mmst" data nuscenes --dataroot "$root" --version v1.0-tiny --split val --splits "$root/splits.json" \
-  --out "$work/nu" >"$work/out" 2>/dev/null
+"$mmst" data nuscenes --dataroot "$root" --version v1.0-tiny --split val --out "$work/nu" >"$work/out" 2>/dev/null
 grep -q '^samples: 1$' "$work/out" || fail "nuscenes sample count: $(cat "$work/out")"
 grep -q '"too_short":1' "$work/out" || fail "nuscenes refusal reasons"
 "$mmst" viz --data "$work/nu" --index 0 --out "$work/nu.png" >/dev/null

@@ -31,6 +31,12 @@ TEST(NuScenes, FixtureLoadsIntoExpectedWindows) {
   EXPECT_EQ(*keys, (std::vector<std::string>{"inst0car_samp05", "inst0car_samp12", "inst1ped_samp03"}));
   EXPECT_TRUE((*db)->PredictionSplit("train", kRoot + "/splits.json")->empty());
   EXPECT_EQ((*db)->PredictionSplit("all", "")->size(), 3u);
+  EXPECT_EQ((*db)->PredictionSplit("val", "")->size(), 3u);       // DATAROOT/splits.json found
+  auto mini = (*db)->PredictionSplit("mini_train", "");  // built-in v1.0-mini scene list
+  ASSERT_TRUE(mini.ok()) << mini.status();
+  EXPECT_TRUE(mini->empty());  // the fixture's scene-0001 is not a mini scene
+  EXPECT_EQ((*db)->PredictionSplit("val", "/nonexistent.json").status().code(), absl::StatusCode::kNotFound);
+  EXPECT_THAT(std::string((*db)->PredictionSplit("test", "").status().message()), HasSubstr("no split 'test'"));
 
   features::RefusalCounts refusals;
   auto w = (*db)->Window("inst0car_samp05", 5, 12, &refusals);

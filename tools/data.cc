@@ -75,7 +75,8 @@ void RegisterData(CLI::App& app) {
   nuscenes->add_option("--dataroot", o->dataroot, "nuScenes root (holds VERSION/ and maps/)")->required()->check(CLI::ExistingDirectory);
   nuscenes->add_option("--version", o->version, "Table folder, e.g. v1.0-trainval, v1.0-mini");
   nuscenes->add_option("--split", o->split, "Split name in --splits, or 'all' (every scene of prediction_scenes.json)");
-  nuscenes->add_option("--splits", o->splits_file, "JSON {split: [scene names]} (the devkit's create_splits_scenes())")
+  nuscenes->add_option("--splits", o->splits_file,
+                       "JSON {split: [scene names]} (the devkit's create_splits_scenes()); default DATAROOT/splits.json")
       ->check(CLI::ExistingFile);
   AddCommon(nuscenes, *o);
   nuscenes->callback([o] {
