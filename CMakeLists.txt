@@ -26,6 +26,8 @@ add_subdirectory(model)
 add_subdirectory(features)
 add_subdirectory(sources)
 add_subdirectory(datasets)
+add_subdirectory(evaluation)
+add_subdirectory(training)
 add_subdirectory(tools)
 
 if(MMST_BUILD_TESTS)

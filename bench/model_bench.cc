@@ -26,7 +26,7 @@ void BM_TrainStep(benchmark::State& state, const std::string& preset) {
   mmst::Mmst model(config);
   model->train();
   mmst::SPS optimizer(model->parameters(), mmst::SPSOptions(1.0));
-  mmst::LossConfig loss_config;  // paper: alpha 1, beta 0.01, n 32, L2
+  mmst::LossConfig loss_config;  // defaults: alpha 1, beta 1, n 32, L2
   auto sample = mmst::testing::MakeSyntheticBatch(config, 64, 1);
   auto step = [&] {
     optimizer.zero_grad();

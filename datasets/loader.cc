@@ -15,9 +15,9 @@ BatchLoader::BatchLoader(const Dataset& dataset, const features::FeatureBuilder&
 
 BatchLoader::~BatchLoader() { Stop(); }
 
-int64_t BatchLoader::batches_per_epoch() const {
-  const int64_t n = static_cast<int64_t>(dataset_.size()), b = options_.batch_size;
-  return options_.drop_last ? n / b : (n + b - 1) / b;
+int64_t BatchLoader::BatchesPerEpoch(size_t samples, const LoaderOptions& options) {
+  const int64_t n = static_cast<int64_t>(samples), b = std::max(1, options.batch_size);
+  return options.drop_last ? n / b : (n + b - 1) / b;
 }
 
 std::vector<size_t> BatchLoader::BatchIndices(int64_t b) const {

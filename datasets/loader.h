@@ -35,7 +35,8 @@ class BatchLoader {
   void StartEpoch(int epoch);
   /// The next batch of the epoch, an empty vector at its end, or the first build error.
   absl::StatusOr<std::vector<features::FeatureSample>> Next();
-  int64_t batches_per_epoch() const;
+  int64_t batches_per_epoch() const { return BatchesPerEpoch(dataset_.size(), options_); }
+  static int64_t BatchesPerEpoch(size_t samples, const LoaderOptions& options);
   /// Dataset indices of batch b in the current epoch's order.
   std::vector<size_t> BatchIndices(int64_t b) const;
 

@@ -146,7 +146,8 @@ absl::Status WriteArchiveAtomically(
   return FsyncPath(folder.string(), true);
 }
 
-absl::Status SaveCheckpoint(const std::string& path, Mmst& model, const nlohmann::json& metadata) {
+absl::Status SaveCheckpoint(const std::string& path, Mmst& model, const nlohmann::json& metadata,
+                            const std::function<void(torch::serialize::OutputArchive&)>& extra) {
   const FeatureStats stats = model->GetFeatureStats();
   return WriteArchiveAtomically(path, [&](torch::serialize::OutputArchive& archive) {
     archive.write("format", c10::IValue(std::string(kCheckpointFormat)));
@@ -156,7 +157,19 @@ absl::Status SaveCheckpoint(const std::string& path, Mmst& model, const nlohmann
     for (const auto& [name, tensor] : NamedState(model)) {
       archive.write(Key(name), tensor.detach(), /*is_buffer=*/true);
     }
+    if (extra) extra(archive);
   });
+}
+
+absl::Status ReadCheckpointArchive(const std::string& path,
+                                   const std::function<absl::Status(torch::serialize::InputArchive&)>& read) {
+  torch::serialize::InputArchive archive;
+  if (auto s = ReadArchive(path, archive); !s.ok()) return s;
+  try {
+    return read(archive);
+  } catch (const c10::Error& e) {
+    return absl::DataLossError(absl::StrCat("checkpoint '", path, "': ", e.what_without_backtrace()));
+  }
 }
 
 absl::StatusOr<MmstConfig> ReadCheckpointConfig(const std::string& path) {

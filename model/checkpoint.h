@@ -22,9 +22,15 @@ struct LoadedModel {
 };
 
 /// Writes `model` (its config, weights, buffers and feature stats) to `path` via a temporary file
-/// in the same folder, fsync and rename.
+/// in the same folder, fsync and rename. `extra` may add records of its own (a trainer's optimizer
+/// state) under keys other than the model's.
 absl::Status SaveCheckpoint(const std::string& path, Mmst& model,
-                            const nlohmann::json& metadata = nlohmann::json::object());
+                            const nlohmann::json& metadata = nlohmann::json::object(),
+                            const std::function<void(torch::serialize::OutputArchive&)>& extra = {});
+
+/// Opens a checkpoint's archive for records written by `extra` above.
+absl::Status ReadCheckpointArchive(const std::string& path,
+                                   const std::function<absl::Status(torch::serialize::InputArchive&)>& read);
 
 /// Builds the model the checkpoint's config describes and loads it. Errors name the file and, for
 /// a shape mismatch, the parameter.

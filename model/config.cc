@@ -61,6 +61,7 @@ void VisitFields(MmstConfig& c, Visitor&& v) {
   v("recognition_hidden", c.recognition_hidden);
   v("generator_hidden", c.generator_hidden);
   v("leaky_slope", c.leaky_slope);
+  v("position_scale_m", c.position_scale_m);
 }
 
 template <class T>
@@ -214,7 +215,7 @@ absl::Status Validate(const MmstConfig& c) {
       {"state_fc", c.state_fc + 0.0},           {"lstm_hidden", c.lstm_hidden + 0.0},
       {"past_fc", c.past_fc + 0.0},             {"future_fc", c.future_fc + 0.0},
       {"latent_dim", c.latent_dim + 0.0},       {"recognition_hidden", c.recognition_hidden + 0.0},
-      {"generator_hidden", c.generator_hidden + 0.0},
+      {"generator_hidden", c.generator_hidden + 0.0}, {"position_scale_m", c.position_scale_m},
       {"raster.local_extent_m", c.raster.local_extent_m},
       {"raster.local_size_px", c.raster.local_size_px + 0.0},
       {"raster.global_ahead_m", c.raster.global_ahead_m},

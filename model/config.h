@@ -18,6 +18,9 @@
 
 namespace mmst {
 
+/// Most trajectories one agent can ask for (the paper's figures go to 2^13).
+inline constexpr int64_t kMaxSamplesPerAgent = 1 << 16;
+
 /// One CapsNet: a convolutional base, primary (lower) capsules from a second convolution, and one
 /// layer of higher capsules with routing by agreement.
 struct CapsNetConfig {
@@ -78,6 +81,9 @@ struct MmstConfig {
   int recognition_hidden = 256;
   int generator_hidden = 512;
   double leaky_slope = 0.01;
+  /// Positions enter the past and future encoders divided by this, and the generator's output is
+  /// multiplied by it, so the network works with numbers near 1 while trajectories span ~100 m.
+  double position_scale_m = 10.0;
 
   /// l_t width: flattened final local capsules.
   int local_embedding() const { return local_final_caps * local_final_dim; }

@@ -22,7 +22,10 @@ std::string DistanceName(Distance d);
 
 struct LossConfig {
   double alpha = 1.0;    ///< weight of the KL term
-  double beta = 0.01;    ///< weight of the MoN term
+  /// Weight of the MoN term. The paper's 0.01 weighs a MoN summed over the 64 agents of a batch
+  /// against a KL averaged over them; here both are averaged, so the equivalent is 0.64, and 1.0
+  /// trained best on the SUMO benchmark (docs/MODEL.md). Set 0.01 to use the paper's number as is.
+  double beta = 1.0;
   int n_samples = 32;    ///< n: latent samples per agent in the MoN loss
   Distance distance = Distance::kL2;
   double lambda = 0.5;   ///< weight of the mixed distance

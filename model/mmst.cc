@@ -70,7 +70,7 @@ torch::Tensor GeneratorImpl::forward(const torch::Tensor& z, const torch::Tensor
   auto h = Leaky(fc1->forward(torch::cat({z, condition}, 1)), slope);
   h = Leaky(fc2->forward(torch::cat({h, state_summary}, 1)), slope);
   h = Leaky(fc3->forward(h), slope);
-  return fc4->forward(h).view({z.size(0), config.future_steps, 2});
+  return (fc4->forward(h) * config.position_scale_m).view({z.size(0), config.future_steps, 2});
 }
 
 MmstImpl::MmstImpl(const MmstConfig& config_) : config(config_) {
@@ -112,13 +112,13 @@ AgentEncoding MmstImpl::Encode(const AgentBatch& batch) {
   auto lstm_out = state_lstm->forward(torch::cat({l, s}, 2));
   auto s_hat = std::get<0>(std::get<1>(lstm_out))[0];  // h_n: [layers=1, B, H] -> [B, H]
   auto m_hat = global_encoder->forward(batch.global_map);                    // [B, E_g]
-  auto p_hat = Leaky(past_fc->forward(batch.past.reshape({b, -1})), slope);  // [B, past_fc]
+  auto p_hat = Leaky(past_fc->forward(batch.past.reshape({b, -1}) / config.position_scale_m), slope);  // [B, past_fc]
   return {torch::cat({p_hat, m_hat}, 1), s_hat};
 }
 
 torch::Tensor MmstImpl::EncodeFuture(const torch::Tensor& future) {
   CheckShape(future, "future", {-1, config.future_steps, 2});
-  return Leaky(future_fc->forward(future.reshape({future.size(0), -1})), config.leaky_slope);
+  return Leaky(future_fc->forward(future.reshape({future.size(0), -1}) / config.position_scale_m), config.leaky_slope);
 }
 
 Posterior MmstImpl::Recognise(const torch::Tensor& future_encoding, const torch::Tensor& condition) {

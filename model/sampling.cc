@@ -6,13 +6,6 @@
 
 namespace mmst {
 
-uint64_t DeriveSeed(uint64_t seed, uint64_t index) {
-  uint64_t z = seed + 0x9E3779B97F4A7C15ULL * (index + 1);
-  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
-  z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
-  return z ^ (z >> 31);
-}
-
 torch::Tensor PriorLatents(int64_t k, int64_t latent_dim, uint64_t seed) {
   auto generator = at::detail::createCPUGenerator(seed);
   return at::randn({k, latent_dim}, generator, torch::TensorOptions().dtype(torch::kFloat32));

@@ -9,10 +9,10 @@
 #include <torch/torch.h>
 
 #include "model/mmst.h"
+#include "model/seeds.h"
 
 namespace mmst {
 
-inline constexpr int64_t kMaxSamplesPerAgent = 1 << 16;
 
 /// What one agent asks for.
 struct SampleSpec {
@@ -40,7 +40,5 @@ torch::Tensor SampleTrajectories(Mmst& model, const AgentBatch& batch, int64_t k
 /// The latents for one agent: [k, latent] from N(0, I) with the given seed.
 torch::Tensor PriorLatents(int64_t k, int64_t latent_dim, uint64_t seed);
 
-/// Decorrelates (seed, index) pairs (splitmix64).
-uint64_t DeriveSeed(uint64_t seed, uint64_t index);
 
 }  // namespace mmst

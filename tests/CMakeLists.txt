@@ -3,16 +3,17 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 
 add_executable(model_tests
-  capsules_test.cc losses_test.cc sps_test.cc model_test.cc config_test.cc tensors_test.cc)
+  capsules_test.cc losses_test.cc sps_test.cc model_test.cc config_test.cc tensors_test.cc training_test.cc)
 target_link_libraries(model_tests PRIVATE
-  mmst::model_testing mmst::features_torch GTest::gtest GTest::gmock GTest::gtest_main mmst::tcmalloc mmst::warnings)
+  mmst::model_testing mmst::features_torch mmst::training mmst::datasets_testing GTest::gtest GTest::gmock GTest::gtest_main mmst::tcmalloc mmst::warnings)
 gtest_discover_tests(model_tests DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=1")
 
 # Feature library and scene sources: no torch, fast to build.
-add_executable(features_tests features_test.cc sources_test.cc sumo_real_test.cc nuscenes_test.cc datasets_test.cc)
+add_executable(features_tests features_test.cc sources_test.cc sumo_real_test.cc nuscenes_test.cc datasets_test.cc
+  evaluation_test.cc)
 target_compile_definitions(features_tests PRIVATE MMST_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
 target_link_libraries(features_tests PRIVATE
-  mmst::datasets mmst::sources mmst::features ZLIB::ZLIB GTest::gtest GTest::gmock GTest::gtest_main mmst::warnings)
+  mmst::evaluation mmst::datasets_testing mmst::datasets mmst::sources mmst::features ZLIB::ZLIB GTest::gtest GTest::gmock GTest::gtest_main mmst::warnings)
 gtest_discover_tests(features_tests DISCOVERY_TIMEOUT 60)
 
 # The `mmst` tool end to end.

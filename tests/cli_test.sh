@@ -42,6 +42,24 @@ if command -v netgenerate >/dev/null && command -v sumo >/dev/null && [[ -f /usr
   n=$(sed -n 's/^samples: //p' "$work/out")
   [[ "$n" -gt 0 ]] || fail "no SUMO samples"
   "$mmst" viz --data "$work/sumo" --index $((n - 1)) --out "$work/sumo.png" >/dev/null
+  # train -> eval -> viz through the real tools, then resume to a second epoch.
+  "$mmst" train --data "$work/sumo" --val "$work/sumo" --preset cpu --out "$work/m.mmst" --epochs 1 --max-steps 2 \
+    --batch 8 --n 4 --threads 1 >/dev/null 2>&1 || fail "train"
+  [[ -s "$work/m.mmst" && -s "$work/m.mmst.state" ]] || fail "train wrote no checkpoint"
+  "$mmst" train --data "$work/sumo" --preset cpu --out "$work/m.mmst" --epochs 2 --max-steps 2 --batch 8 --n 4 \
+    --threads 1 --resume >/dev/null 2>&1 || fail "resume"
+  [[ $(wc -l <"$work/m.mmst.log.jsonl") -eq 2 ]] || fail "resumed log should have 2 epochs"
+  "$mmst" info --model "$work/m.mmst" | grep -q '^parameters: ' || fail "info --model"
+  "$mmst" eval --model "$work/m.mmst" --data "$work/sumo" --k 1,5 --max-samples 20 --json "$work/e.json" >/dev/null 2>&1 \
+    || fail "eval"
+  grep -q '"minADE"' "$work/e.json" && grep -q '"samples": 20' "$work/e.json" || fail "eval json: $(cat "$work/e.json")"
+  "$mmst" eval --baseline cv --data "$work/sumo" --k 1,5 --max-samples 20 --json "$work/cv.json" >/dev/null 2>&1 || fail "eval cv"
+  grep -q '"5": null' "$work/cv.json" || fail "cv has one mode: k=5 must be null"
+  "$mmst" viz --data "$work/sumo" --index 0 --model "$work/m.mmst" --k 5 --baseline cv --out "$work/m.png" >/dev/null \
+    || fail "viz --model"
+  printf 'garbage' >"$work/bad.mmst"
+  if "$mmst" eval --model "$work/bad.mmst" --data "$work/sumo" 2>"$work/err" >/dev/null; then fail "corrupt model accepted"; fi
+  grep -q "bad.mmst" "$work/err" || fail "corrupt model message"
   echo '<net><edge id="e"><lane id="e_0" shape="0,0 x,1"/></edge></net>' >"$work/bad.net.xml"
   if "$mmst" data sumo --net "$work/bad.net.xml" --fcd "$work/f.xml" --out "$work/bad" 2>"$work/err" >/dev/null; then
     fail "malformed net accepted"

@@ -8,6 +8,7 @@
 #include "datasets/builders.h"
 #include "datasets/dataset.h"
 #include "datasets/loader.h"
+#include "datasets/testing/synthetic_dataset.h"
 
 namespace mmst::datasets {
 namespace {
@@ -23,34 +24,8 @@ std::string FreshDir(const std::string& name) {
   return dir.string();
 }
 
-// A straight-road map and `n` vehicles driving along it at different speeds.
 std::string WriteSynthetic(const std::string& name, int n) {
-  const std::string dir = FreshDir(name);
-  features::WindowOptions window;
-  auto writer = DatasetWriter::Create(dir, "synthetic", window);
-  EXPECT_TRUE(writer.ok()) << writer.status();
-  features::MapGeometry map;
-  map.name = "road";
-  map.layer("drivable_area").strips.push_back({{{-50, 0}, {400, 0}}, 8});
-  map.layer("lane").strips.push_back({{{-50, 0}, {400, 0}}, 3.5});
-  auto raster = features::MapRaster::Render(map, features::KnownLayers(), 0.25);
-  auto index = (*writer)->AddMap("road", *raster);
-  EXPECT_TRUE(index.ok());
-  for (int i = 0; i < n; ++i) {
-    DatasetSample s;
-    s.map = *index;
-    s.key = "car" + std::to_string(i);
-    const double v = 3 + i;
-    for (int k = 0; k < 17; ++k) {
-      (k < 5 ? s.window.history : s.window.future).push_back({0.5 * k, {v * 0.5 * k, 0.2, 0.0}});
-    }
-    EXPECT_TRUE((*writer)->AddSample(s).ok());
-  }
-  features::RefusalCounts refusals;
-  refusals.Add(features::Refusal::kGap, 3);
-  (*writer)->AddRefusals(refusals);
-  EXPECT_TRUE((*writer)->Finish(0.5).ok());
-  return dir;
+  return testing::WriteStraightRoadDataset(FreshDir(name), n);
 }
 
 TEST(Dataset, RoundTripAndStats) {

@@ -12,5 +12,9 @@ void RegisterInfo(CLI::App& app);
 void RegisterData(CLI::App& app);
 /// `mmst viz --data DIR --index I --out FILE.png`: draw one sample.
 void RegisterViz(CLI::App& app);
+/// `mmst train --data DIR --preset NAME --out FILE [--epochs N] [--resume] ...`.
+void RegisterTrain(CLI::App& app);
+/// `mmst eval (--model FILE | --baseline cv|oracle) --data DIR --k 1,5,10 --json OUT`.
+void RegisterEval(CLI::App& app);
 
 }  // namespace mmst::tools

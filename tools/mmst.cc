@@ -12,6 +12,8 @@ int main(int argc, char** argv) {
   mmst::tools::RegisterInfo(app);
   mmst::tools::RegisterData(app);
   mmst::tools::RegisterViz(app);
+  mmst::tools::RegisterTrain(app);
+  mmst::tools::RegisterEval(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

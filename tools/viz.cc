@@ -1,6 +1,6 @@
-// `mmst viz --data DIR --index I --out FILE.png`: one sample as the model sees it: the global
-// chunk's layers in colour (agent frame, driving up), the past and the ground-truth future, and the
-// five local chunks below it.
+// `mmst viz --data DIR --index I --out FILE.png [--model FILE --k N] [--baseline cv]`: one sample as
+// the model sees it: the global chunk's layers in colour (agent frame, driving up), the past, the
+// ground-truth future, a model's k samples and baseline modes, and the local chunks below it.
 #include <iostream>
 #include <memory>
 
@@ -8,6 +8,10 @@
 #include <opencv2/imgproc.hpp>
 
 #include "datasets/dataset.h"
+#include "evaluation/mmst_predictor.h"
+#include "evaluation/physics.h"
+#include "model/checkpoint.h"
+#include "model/seeds.h"
 #include "model/config.h"
 #include "tools/commands.h"
 
@@ -15,8 +19,10 @@ namespace mmst::tools {
 namespace {
 
 struct VizOptions {
-  std::string data, out, preset = "cpu", config;
-  size_t index = 0;
+  std::string data, out, preset = "cpu", config, model;
+  std::vector<std::string> baselines;
+  size_t index = 0, k = 20;
+  uint64_t seed = 0;
   int scale = 8;  // output pixels per global-chunk pixel
 };
 
@@ -42,7 +48,19 @@ cv::Mat Paint(const uint8_t* layers, int count, int rows, int cols, const std::v
 }
 
 int RunViz(const VizOptions& o) {
-  auto config = o.config.empty() ? Preset(o.preset) : LoadMmstConfig(o.config);
+  std::unique_ptr<evaluation::Predictor> model;
+  absl::StatusOr<MmstConfig> config = absl::UnknownError("no config");
+  if (!o.model.empty()) {
+    auto loaded = LoadCheckpoint(o.model);
+    if (!loaded.ok()) {
+      std::cerr << "mmst viz: " << loaded.status().message() << "\n";
+      return 1;
+    }
+    config = loaded->config;  // the model's own raster geometry
+    model = std::make_unique<evaluation::MmstPredictor>(loaded->model);
+  } else {
+    config = o.config.empty() ? Preset(o.preset) : LoadMmstConfig(o.config);
+  }
   if (!config.ok()) {
     std::cerr << "mmst viz: " << config.status().message() << "\n";
     return 1;
@@ -77,6 +95,25 @@ int RunViz(const VizOptions& o) {
       cv::circle(global, to_px(xy[i], xy[i + 1]), 3, colour, cv::FILLED, cv::LINE_AA);
     }
   };
+  auto draw_thin = [&](const evaluation::Trajectory& t, const cv::Scalar& colour) {
+    cv::Point previous = to_px(0, 0);
+    for (const auto& p : t) {
+      const cv::Point q = to_px(static_cast<float>(p[0]), static_cast<float>(p[1]));
+      cv::line(global, previous, q, colour, 1, cv::LINE_AA);
+      previous = q;
+    }
+  };
+  if (model) {
+    const auto predicted = model->Predict({&*sample}, o.k, {DeriveSeed(o.seed, o.index)});
+    for (const auto& t : predicted[0]) draw_thin(t, {40, 40, 230});
+  }
+  for (const auto& b : o.baselines) {
+    std::unique_ptr<evaluation::Predictor> baseline;
+    if (b == "cv") baseline = std::make_unique<evaluation::ConstantVelocity>(config->future_steps, config->step_seconds);
+    else baseline = std::make_unique<evaluation::PhysicsOracle>(config->future_steps, config->step_seconds);
+    const auto modes = baseline->Predict({&*sample}, 1, {0});
+    for (const auto& t : modes[0]) draw_thin(t, {0, 140, 255});
+  }
   draw(sample->past, {200, 80, 0});     // past: blue
   draw(sample->future, {0, 150, 0});    // ground truth: green
   cv::drawMarker(global, to_px(0, 0), {0, 0, 220}, cv::MARKER_TRIANGLE_UP, 14, 2);
@@ -97,7 +134,7 @@ int RunViz(const VizOptions& o) {
   global.copyTo(canvas(cv::Rect(0, 0, global.cols, global.rows)));
   strip.copyTo(canvas(cv::Rect(0, global.rows + 30, strip.cols, strip.rows)));
   const auto& key = (*dataset)->samples()[o.index].key;
-  cv::putText(canvas, key + "  past (blue), truth (green); local chunks t-4..t", {4, global.rows + 20},
+  cv::putText(canvas, key + "  past blue, truth green, MMST red, baseline orange", {4, global.rows + 20},
               cv::FONT_HERSHEY_SIMPLEX, 0.4, {0, 0, 0}, 1, cv::LINE_AA);
   if (!cv::imwrite(o.out, canvas)) {
     std::cerr << "mmst viz: cannot write '" << o.out << "'\n";
@@ -118,6 +155,11 @@ void RegisterViz(CLI::App& app) {
   auto* preset = viz->add_option("--preset", o->preset, "Model preset whose raster geometry to use (default cpu)");
   viz->add_option("--config", o->config, "Model config JSON instead of a preset")->excludes(preset)->check(CLI::ExistingFile);
   viz->add_option("--scale", o->scale, "Output pixels per global-chunk pixel")->check(CLI::Range(1, 32));
+  viz->add_option("--model", o->model, "Draw k samples of this MMST checkpoint")->check(CLI::ExistingFile)->excludes(preset);
+  viz->add_option("--k", o->k, "Samples to draw")->check(CLI::Range(1, 1000));
+  viz->add_option("--seed", o->seed, "Sampling seed");
+  viz->add_option("--baseline", o->baselines, "Also draw a baseline: cv, oracle (repeatable)")
+      ->check(CLI::IsMember({"cv", "oracle"}));
   viz->callback([o] {
     if (const int rc = RunViz(*o); rc != 0) throw CLI::RuntimeError(rc);
   });

@@ -1,0 +1,86 @@
+#include "evaluation/evaluator.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+#include "absl/strings/str_cat.h"
+#include "datasets/loader.h"
+#include "evaluation/physics.h"
+#include "model/seeds.h"
+
+namespace mmst::evaluation {
+
+bool LeavesLayer(const Trajectory& t, const features::Pose2& origin, const features::MapRaster& map, size_t layer) {
+  const features::AgentFrame frame(origin);
+  const auto& a = map.world_to_pixel();
+  const cv::Mat& bitmap = map.bitmap(layer);
+  for (const auto& p : t) {
+    const auto w = frame.ToWorld({p[0], p[1]});
+    const long u = std::lround(a(0, 0) * w.x + a(0, 1) * w.y + a(0, 2));
+    const long v = std::lround(a(1, 0) * w.x + a(1, 1) * w.y + a(1, 2));
+    if (u < 0 || v < 0 || u >= bitmap.cols || v >= bitmap.rows) return true;
+    if (!bitmap.at<uint8_t>(static_cast<int>(v), static_cast<int>(u))) return true;
+  }
+  return false;
+}
+
+absl::StatusOr<nlohmann::json> Evaluate(Predictor& predictor, const datasets::Dataset& dataset,
+                                        const features::FeatureBuilder& builder, const EvalOptions& options,
+                                        const std::function<void(long long, long long)>& progress) {
+  const auto start = std::chrono::steady_clock::now();
+  if (options.ks.empty()) return absl::InvalidArgumentError("no k to evaluate");
+  const size_t max_k = *std::max_element(options.ks.begin(), options.ks.end());
+  if (max_k > static_cast<size_t>(kMaxSamplesPerAgent)) {
+    return absl::InvalidArgumentError(absl::StrCat("k = ", max_k, " is above the limit ", kMaxSamplesPerAgent));
+  }
+  const size_t draw = predictor.modes() ? std::min(max_k, predictor.modes()) : max_k;
+  MetricsAccumulator metrics(options.ks);
+  datasets::LoaderOptions loader_options;
+  loader_options.batch_size = options.batch_size;
+  loader_options.shuffle = false;
+  loader_options.threads = options.threads;
+  datasets::BatchLoader loader(dataset, builder, loader_options);
+  loader.StartEpoch(0);
+  const long long total = options.max_samples > 0 ? std::min<long long>(options.max_samples, static_cast<long long>(dataset.size()))
+                                                  : static_cast<long long>(dataset.size());
+  long long done = 0;
+  for (int64_t b = 0; done < total; ++b) {
+    auto batch = loader.Next();
+    if (!batch.ok()) return batch.status();
+    if (batch->empty()) break;
+    const auto indices = loader.BatchIndices(b);
+    std::vector<const features::FeatureSample*> samples;
+    std::vector<uint64_t> seeds;
+    for (size_t i = 0; i < batch->size() && done + static_cast<long long>(samples.size()) < total; ++i) {
+      samples.push_back(&(*batch)[i]);
+      seeds.push_back(DeriveSeed(options.seed, indices[i]));
+    }
+    auto predictions = predictor.Predict(samples, draw, seeds);
+    for (size_t i = 0; i < samples.size(); ++i) {
+      const auto& s = dataset.samples()[indices[i]];
+      const auto& map = dataset.maps()[static_cast<size_t>(s.map)];
+      const auto& layers = map.layers();
+      const auto drivable = std::find(layers.begin(), layers.end(), "drivable_area");
+      std::vector<bool> off_road;
+      if (drivable != layers.end()) {
+        for (const auto& t : predictions[i]) {
+          off_road.push_back(LeavesLayer(t, samples[i]->origin, map, static_cast<size_t>(drivable - layers.begin())));
+        }
+      }
+      metrics.Add(predictions[i], FutureOf(*samples[i]), off_road);
+    }
+    done += static_cast<long long>(samples.size());
+    if (progress) progress(done, total);
+  }
+  nlohmann::json out = metrics.ToJson();
+  out["model"] = predictor.name();
+  out["parameters"] = predictor.parameters();
+  out["seed"] = options.seed;
+  out["ks"] = metrics.ks();
+  out["dataset"] = dataset.dir();
+  out["seconds"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return out;
+}
+
+}  // namespace mmst::evaluation

@@ -1,0 +1,35 @@
+#pragma once
+// Runs a predictor over a dataset and accumulates the metrics, seeded per sample so a rerun (and a
+// run with another batch size) gives the same numbers.
+
+#include <functional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "absl/status/statusor.h"
+#include "datasets/dataset.h"
+#include "evaluation/predictor.h"
+
+namespace mmst::evaluation {
+
+struct EvalOptions {
+  std::vector<size_t> ks = {1, 5, 10, 20, 50, 100, 200};
+  uint64_t seed = 0;
+  int batch_size = 64;
+  int threads = 2;          ///< feature-building threads
+  long long max_samples = 0;  ///< evaluate only the first N samples (0: all)
+};
+
+/// Whether each point of `t` (agent frame of `origin`) lies on the map layer `layer` of `map`.
+/// Points outside the map count as off.
+bool LeavesLayer(const Trajectory& t, const features::Pose2& origin, const features::MapRaster& map,
+                 size_t layer);
+
+/// {"model", "parameters", "samples", "minADE", "minFDE", "missRate", "offRoadRate", "seed", "ks", "seconds"}
+absl::StatusOr<nlohmann::json> Evaluate(Predictor& predictor, const datasets::Dataset& dataset,
+                                        const features::FeatureBuilder& builder, const EvalOptions& options,
+                                        const std::function<void(long long, long long)>& progress = {});
+
+}  // namespace mmst::evaluation

@@ -1,0 +1,132 @@
+#include "evaluation/metrics.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+namespace mmst::evaluation {
+namespace {
+
+double Distance(const Point& a, const Point& b) { return std::hypot(a[0] - b[0], a[1] - b[1]); }
+
+void Check(const Trajectory& p, const Trajectory& t) {
+  if (p.size() != t.size() || t.empty()) {
+    throw std::invalid_argument("prediction has " + std::to_string(p.size()) + " points, ground truth " +
+                                std::to_string(t.size()));
+  }
+}
+
+template <class F>
+double MinOver(const std::vector<Trajectory>& samples, size_t k, F&& f) {
+  if (k == 0 || k > samples.size()) throw std::invalid_argument("k must be in [1, number of samples]");
+  double best = std::numeric_limits<double>::infinity();
+  for (size_t i = 0; i < k; ++i) best = std::min(best, f(samples[i]));
+  return best;
+}
+
+}  // namespace
+
+double AverageDisplacement(const Trajectory& p, const Trajectory& t) {
+  Check(p, t);
+  double sum = 0;
+  for (size_t i = 0; i < t.size(); ++i) sum += Distance(p[i], t[i]);
+  return sum / static_cast<double>(t.size());
+}
+
+double FinalDisplacement(const Trajectory& p, const Trajectory& t) {
+  Check(p, t);
+  return Distance(p.back(), t.back());
+}
+
+double MaxDisplacement(const Trajectory& p, const Trajectory& t) {
+  Check(p, t);
+  double worst = 0;
+  for (size_t i = 0; i < t.size(); ++i) worst = std::max(worst, Distance(p[i], t[i]));
+  return worst;
+}
+
+double MinAde(const std::vector<Trajectory>& s, const Trajectory& t, size_t k) {
+  return MinOver(s, k, [&](const Trajectory& p) { return AverageDisplacement(p, t); });
+}
+
+double MinFde(const std::vector<Trajectory>& s, const Trajectory& t, size_t k) {
+  return MinOver(s, k, [&](const Trajectory& p) { return FinalDisplacement(p, t); });
+}
+
+bool Missed(const std::vector<Trajectory>& s, const Trajectory& t, size_t k, double threshold_m) {
+  return MinOver(s, k, [&](const Trajectory& p) { return MaxDisplacement(p, t); }) >= threshold_m;
+}
+
+MetricsAccumulator::MetricsAccumulator(std::vector<size_t> ks) : ks_(std::move(ks)) {
+  std::sort(ks_.begin(), ks_.end());
+  ks_.erase(std::unique(ks_.begin(), ks_.end()), ks_.end());
+  for (size_t k : ks_) {
+    if (k == 0) throw std::invalid_argument("k must be >= 1");
+    sums_[k];
+  }
+}
+
+void MetricsAccumulator::Add(const std::vector<Trajectory>& samples, const Trajectory& truth,
+                             const std::vector<bool>& off_road) {
+  ++agents_;
+  for (size_t k : ks_) {
+    if (k > samples.size()) continue;
+    auto& s = sums_[k];
+    s.ade += evaluation::MinAde(samples, truth, k);
+    s.fde += evaluation::MinFde(samples, truth, k);
+    s.miss += Missed(samples, truth, k) ? 1.0 : 0.0;
+    ++s.agents;
+  }
+  if (!off_road.empty()) {
+    off_road_sum_ += static_cast<double>(std::count(off_road.begin(), off_road.end(), true)) /
+                     static_cast<double>(off_road.size());
+    ++off_road_agents_;
+  }
+}
+
+std::optional<double> MetricsAccumulator::MinAde(size_t k) const {
+  auto it = sums_.find(k);
+  if (it == sums_.end() || it->second.agents == 0 || it->second.agents != agents_) return std::nullopt;
+  return it->second.ade / static_cast<double>(it->second.agents);
+}
+
+std::optional<double> MetricsAccumulator::MinFde(size_t k) const {
+  auto it = sums_.find(k);
+  if (it == sums_.end() || it->second.agents == 0 || it->second.agents != agents_) return std::nullopt;
+  return it->second.fde / static_cast<double>(it->second.agents);
+}
+
+std::optional<double> MetricsAccumulator::MissRate(size_t k) const {
+  auto it = sums_.find(k);
+  if (it == sums_.end() || it->second.agents == 0 || it->second.agents != agents_) return std::nullopt;
+  return it->second.miss / static_cast<double>(it->second.agents);
+}
+
+std::optional<double> MetricsAccumulator::OffRoadRate() const {
+  if (off_road_agents_ == 0) return std::nullopt;
+  return off_road_sum_ / static_cast<double>(off_road_agents_);
+}
+
+nlohmann::json MetricsAccumulator::ToJson() const {
+  nlohmann::json out{{"samples", agents_}};
+  auto table = [&](auto&& metric) {
+    nlohmann::json t = nlohmann::json::object();
+    for (size_t k : ks_) {
+      auto v = metric(k);
+      t[std::to_string(k)] = v ? nlohmann::json(*v) : nlohmann::json(nullptr);
+    }
+    return t;
+  };
+  out["minADE"] = table([&](size_t k) { return MinAde(k); });
+  out["minFDE"] = table([&](size_t k) { return MinFde(k); });
+  out["missRate"] = table([&](size_t k) { return MissRate(k); });
+  auto off = OffRoadRate();
+  out["offRoadRate"] = off ? nlohmann::json(*off) : nlohmann::json(nullptr);
+  return out;
+}
+
+}  // namespace mmst::evaluation

@@ -1,0 +1,109 @@
+// Metrics against hand-computed values, the physics baselines, off-road on a known mask.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include <nlohmann/json.hpp>
+
+#include "evaluation/evaluator.h"
+#include "evaluation/metrics.h"
+#include "evaluation/physics.h"
+
+namespace mmst::evaluation {
+namespace {
+
+// The case below makes the ADE-best and FDE-best samples differ:
+//   S0: (1, 0), (2, 2.5)  ADE (0 + 2.5) / 2 = 1.25, FDE 2.5, max 2.5
+//   S1: (1, 2), (2, 1)    ADE (2 + 1) / 2 = 1.5,   FDE 1,   max 2
+const Trajectory kTruth = {{1, 0}, {2, 0}};
+const std::vector<Trajectory> kSamples = {{{1, 0}, {2, 2.5}}, {{1, 2}, {2, 1}}};
+
+TEST(Metrics, AdeAndFdeBestSamplesDiffer) {
+  EXPECT_DOUBLE_EQ(AverageDisplacement(kSamples[0], kTruth), 1.25);
+  EXPECT_DOUBLE_EQ(FinalDisplacement(kSamples[1], kTruth), 1.0);
+  EXPECT_DOUBLE_EQ(MinAde(kSamples, kTruth, 2), 1.25);  // from S0
+  EXPECT_DOUBLE_EQ(MinFde(kSamples, kTruth, 2), 1.0);   // from S1
+  EXPECT_DOUBLE_EQ(MinAde(kSamples, kTruth, 1), 1.25);
+  EXPECT_DOUBLE_EQ(MinFde(kSamples, kTruth, 1), 2.5);
+}
+
+TEST(Metrics, MissRateThresholdIsInclusiveAtTwoMetres) {
+  // S1's worst point is exactly 2 m off: still a miss (>= 2 m); S0's is 2.5 m.
+  EXPECT_TRUE(Missed(kSamples, kTruth, 2));
+  const std::vector<Trajectory> close = {{{1, 1.999}, {2, 0}}};
+  EXPECT_FALSE(Missed(close, kTruth, 1));
+}
+
+TEST(Metrics, AccumulatorAveragesAndLeavesMissingKUnreported) {
+  MetricsAccumulator acc({1, 2, 5});
+  acc.Add(kSamples, kTruth, {true, false});
+  acc.Add({{{1, 0}, {2, 0}}, {{5, 5}, {5, 5}}}, kTruth, {false, false});
+  EXPECT_EQ(acc.agents(), 2u);
+  EXPECT_DOUBLE_EQ(*acc.MinAde(1), (1.25 + 0) / 2);
+  EXPECT_DOUBLE_EQ(*acc.MinFde(2), (1.0 + 0) / 2);
+  EXPECT_DOUBLE_EQ(*acc.MissRate(2), 0.5);
+  EXPECT_FALSE(acc.MinAde(5).has_value());  // only 2 samples each
+  EXPECT_DOUBLE_EQ(*acc.OffRoadRate(), (0.5 + 0) / 2);
+  const auto j = acc.ToJson();
+  EXPECT_TRUE(j["minADE"]["5"].is_null());
+  EXPECT_DOUBLE_EQ(j["minADE"]["1"].get<double>(), 0.625);
+}
+
+TEST(Physics, ConstantVelocityIsExactOnConstantSpeed) {
+  const auto t = PhysicsTrajectory(PhysicsModel::kConstantVelocity, 8.0, 3.0, 0.4, 12, 0.5);
+  ASSERT_EQ(t.size(), 12u);
+  for (int i = 0; i < 12; ++i) {
+    EXPECT_NEAR(t[static_cast<size_t>(i)][0], 8.0 * 0.5 * (i + 1), 1e-9);
+    EXPECT_NEAR(t[static_cast<size_t>(i)][1], 0.0, 1e-12);
+  }
+}
+
+TEST(Physics, AccelerationAndTurningModels) {
+  // Constant acceleration: s = v t + a t^2 / 2 = 2 * 1 + 0.5 * 2 * 1 = 3 m after 1 s.
+  const auto ca = PhysicsTrajectory(PhysicsModel::kConstantAcceleration, 2.0, 2.0, 0.0, 2, 0.5);
+  EXPECT_NEAR(ca[1][0], 3.0, 1e-9);
+  // Braking to a stop does not reverse: v 2, a -4 stops after 0.5 s at 0.5 m.
+  const auto stop = PhysicsTrajectory(PhysicsModel::kConstantAcceleration, 2.0, -4.0, 0.0, 4, 0.5);
+  EXPECT_NEAR(stop[3][0], 0.5, 1e-9);
+  // Constant speed and yaw rate: a quarter circle of radius v / w = 10 m in (pi / 2) / w seconds.
+  const double w = M_PI / 4;  // 2 s for a quarter turn = 4 steps of 0.5 s
+  const auto arc = PhysicsTrajectory(PhysicsModel::kConstantYawRate, 10 * w, 0.0, w, 4, 0.5);
+  EXPECT_NEAR(arc[3][0], 10.0, 1e-3);
+  EXPECT_NEAR(arc[3][1], 10.0, 1e-3);
+}
+
+TEST(Physics, OracleNeverWorseThanConstantVelocity) {
+  features::FeatureSample s;
+  s.state = {5, 1, 0, 5, 1, 0, 5, 1, 0, 5, 1, 0, 5, 1, 0};  // v 5, a 1, no turning
+  for (int i = 1; i <= 12; ++i) {
+    const double t = 0.5 * i;
+    s.future.push_back(static_cast<float>(5 * t + 0.5 * t * t));
+    s.future.push_back(0);
+  }
+  ConstantVelocity cv(12, 0.5);
+  PhysicsOracle oracle(12, 0.5);
+  const auto truth = FutureOf(s);
+  const double cv_ade = AverageDisplacement(cv.Predict({&s}, 1, {0})[0][0], truth);
+  const double oracle_ade = AverageDisplacement(oracle.Predict({&s}, 1, {0})[0][0], truth);
+  EXPECT_GT(cv_ade, 1.0);
+  EXPECT_LT(oracle_ade, 1e-3);  // constant acceleration is exact here
+}
+
+TEST(OffRoad, KnownMask) {
+  features::MapGeometry map;
+  map.name = "road";
+  map.layer("drivable_area").polygons.push_back(features::Area({{-10, -2}, {50, -2}, {50, 2}, {-10, 2}}));
+  auto raster = features::MapRaster::Render(map, {"drivable_area"}, 0.1);
+  ASSERT_TRUE(raster.ok());
+  const features::Pose2 origin{0, 0, 0};
+  EXPECT_FALSE(LeavesLayer({{5, 0}, {20, 1.5}}, origin, *raster, 0));
+  EXPECT_TRUE(LeavesLayer({{5, 0}, {20, 3}}, origin, *raster, 0));     // 1 m beside the road
+  EXPECT_TRUE(LeavesLayer({{5, 0}, {5000, 0}}, origin, *raster, 0));   // off the map
+  // The agent frame is applied: facing north at (0, -5), 5 m ahead is (0, 0) on the road.
+  EXPECT_FALSE(LeavesLayer({{5, 0}}, {0, -5, M_PI / 2}, *raster, 0));
+  EXPECT_TRUE(LeavesLayer({{8, 0}}, {0, -5, M_PI / 2}, *raster, 0));
+}
+
+}  // namespace
+}  // namespace mmst::evaluation

@@ -1,0 +1,115 @@
+// `mmst eval (--model FILE | --baseline cv|oracle) --data DIR [--k 1,5,10] [--json OUT]`.
+#include <fstream>
+#include <iomanip>
+#include <iostream>
+#include <memory>
+
+#include <nlohmann/json.hpp>
+
+#include "evaluation/evaluator.h"
+#include "evaluation/mmst_predictor.h"
+#include "evaluation/physics.h"
+#include "model/checkpoint.h"
+#include "model/threads.h"
+#include "tools/commands.h"
+#include "tools/progress.h"
+
+namespace mmst::tools {
+namespace {
+
+struct EvalFlags {
+  std::string model, baseline, data, json_out, preset = "cpu";
+  std::vector<size_t> ks = {1, 5, 10, 20, 50, 100, 200};
+  evaluation::EvalOptions options;
+  int threads = 0;
+};
+
+// The paper's table layout: one row per model, minADE_k / minFDE_k per k; "-" where a model has
+// fewer modes than k.
+void PrintTable(const nlohmann::json& r) {
+  auto cell = [](const nlohmann::json& v) {
+    if (v.is_null()) return std::string("-");
+    std::ostringstream s;
+    s << std::fixed << std::setprecision(2) << v.get<double>();
+    return s.str();
+  };
+  std::cout << std::left << std::setw(20) << "model" << std::setw(12) << "parameters";
+  for (const auto& k : r["ks"]) std::cout << std::setw(13) << ("k=" + std::to_string(k.get<size_t>()));
+  std::cout << "\n" << std::setw(20) << r["model"].get<std::string>() << std::setw(12) << r["parameters"].get<long long>();
+  for (const auto& k : r["ks"]) {
+    const auto key = std::to_string(k.get<size_t>());
+    std::cout << std::setw(13) << (cell(r["minADE"][key]) + "/" + cell(r["minFDE"][key]));
+  }
+  std::cout << "\n  (minADE_k / minFDE_k in metres on " << r["samples"] << " samples; missRate_k:";
+  for (const auto& k : r["ks"]) std::cout << " " << cell(r["missRate"][std::to_string(k.get<size_t>())]);
+  std::cout << "; offRoadRate " << cell(r["offRoadRate"]) << ")\n";
+}
+
+}  // namespace
+
+void RegisterEval(CLI::App& app) {
+  auto f = std::make_shared<EvalFlags>();
+  auto* cmd = app.add_subcommand("eval", "minADE_k / minFDE_k / MissRate_k / OffRoadRate of a model or baseline");
+  auto* model = cmd->add_option("--model", f->model, "MMST checkpoint")->check(CLI::ExistingFile);
+  auto* baseline = cmd->add_option("--baseline", f->baseline, "cv (constant velocity) or oracle (physics oracle)")
+                       ->check(CLI::IsMember({"cv", "oracle"}));
+  model->excludes(baseline);
+  cmd->add_option("--data", f->data, "Dataset directory")->required()->check(CLI::ExistingDirectory);
+  cmd->add_option("--k", f->ks, "k values, comma separated (up to 65536)")->delimiter(',');
+  cmd->add_option("--json", f->json_out, "Write the results as JSON");
+  cmd->add_option("--seed", f->options.seed, "Sampling seed (same seed, same numbers)");
+  cmd->add_option("--max-samples", f->options.max_samples, "Evaluate the first N samples only");
+  cmd->add_option("--batch", f->options.batch_size, "Agents per forward pass");
+  cmd->add_option("--preset", f->preset, "Raster geometry for baselines (default cpu)");
+  cmd->add_option("--threads", f->threads, "LibTorch threads (default: CPUs allowed)");
+  cmd->callback([f] {
+    if (f->model.empty() == f->baseline.empty()) throw CLI::ValidationError("give --model FILE or --baseline NAME");
+    for (size_t k : f->ks) {
+      if (k < 1 || k > static_cast<size_t>(kMaxSamplesPerAgent))
+        throw CLI::ValidationError("--k", "each k must be in [1, " + std::to_string(kMaxSamplesPerAgent) + "]");
+    }
+    ConfigureTorchThreads(f->threads);
+    auto dataset = datasets::Dataset::Open(f->data);
+    if (!dataset.ok()) {
+      std::cerr << "mmst eval: " << dataset.status().message() << "\n";
+      throw CLI::RuntimeError(1);
+    }
+    std::unique_ptr<evaluation::Predictor> predictor;
+    MmstConfig config;
+    if (!f->model.empty()) {
+      auto loaded = LoadCheckpoint(f->model);
+      if (!loaded.ok()) {
+        std::cerr << "mmst eval: " << loaded.status().message() << "\n";
+        throw CLI::RuntimeError(1);
+      }
+      config = loaded->config;
+      predictor = std::make_unique<evaluation::MmstPredictor>(loaded->model, "MMST (" + config.preset + ")");
+    } else {
+      auto c = Preset(f->preset);
+      if (!c.ok()) throw CLI::ValidationError("--preset", std::string(c.status().message()));
+      config = *c;
+      if (f->baseline == "cv") predictor = std::make_unique<evaluation::ConstantVelocity>(config.future_steps, config.step_seconds);
+      else predictor = std::make_unique<evaluation::PhysicsOracle>(config.future_steps, config.step_seconds);
+    }
+    f->options.ks = f->ks;
+    ProgressBar bar("eval");
+    auto result = evaluation::Evaluate(*predictor, **dataset, features::FeatureBuilder(config), f->options,
+                                       [&](long long done, long long total) { bar.Update(done, total); });
+    if (!result.ok()) {
+      std::cerr << "mmst eval: " << result.status().message() << "\n";
+      throw CLI::RuntimeError(1);
+    }
+    if (!f->model.empty()) (*result)["checkpoint"] = f->model;
+    PrintTable(*result);
+    if (!f->json_out.empty()) {
+      std::ofstream out(f->json_out);
+      out << result->dump(2) << "\n";
+      if (!out) {
+        std::cerr << "mmst eval: cannot write '" << f->json_out << "'\n";
+        throw CLI::RuntimeError(1);
+      }
+    }
+  });
+}
+
+}  // namespace mmst::tools

@@ -1,0 +1,114 @@
+// `mmst train`: trains a preset (or config) on a dataset; see training/trainer.h for the files.
+#include <cstdio>
+#include <iostream>
+#include <memory>
+
+#include <nlohmann/json.hpp>
+
+#include "model/threads.h"
+#include "tools/commands.h"
+#include "tools/progress.h"
+#include "training/trainer.h"
+
+namespace mmst::tools {
+namespace {
+
+struct TrainFlags {
+  training::TrainOptions options;
+  std::string preset = "cpu", model_config, train_config, distance;
+  int threads = 0;
+};
+
+}  // namespace
+
+void RegisterTrain(CLI::App& app) {
+  auto f = std::make_shared<TrainFlags>();
+  auto& t = f->options.train;
+  auto* cmd = app.add_subcommand("train", "Train MMST on a dataset (checkpoint each epoch, --resume to continue)");
+  cmd->add_option("--data", f->options.data_dir, "Training dataset directory")->required()->check(CLI::ExistingDirectory);
+  cmd->add_option("--val", f->options.val_dir, "Validation dataset directory (minADE/minFDE each epoch)")
+      ->check(CLI::ExistingDirectory);
+  cmd->add_option("--out", f->options.out, "Checkpoint to write (FILE, FILE.state, FILE.log.jsonl)")->required();
+  auto* preset = cmd->add_option("--preset", f->preset, "Model preset (paper, cpu)");
+  cmd->add_option("--model-config", f->model_config, "Model config JSON instead of a preset")
+      ->excludes(preset)->check(CLI::ExistingFile);
+  cmd->add_option("--config", f->train_config, "Training config JSON (flags given too override it)")->check(CLI::ExistingFile);
+  cmd->add_flag("--resume", f->options.resume, "Continue from FILE.state if it exists");
+  cmd->add_option("--epochs", t.epochs, "Epochs in all (a resumed run goes on to this many)");
+  cmd->add_option("--batch", t.batch_size, "Agents per step");
+  cmd->add_option("--optimizer", t.optimizer, "sps or adam")->check(CLI::IsMember({"sps", "adam"}));
+  cmd->add_option("--gamma-b", t.sps_gamma_b, "SPS step bound gamma_b");
+  cmd->add_option("--sps-c", t.sps_c, "SPS constant c");
+  cmd->add_flag("--smooth", t.sps_smooth, "SPS smooth variant");
+  cmd->add_option("--lr", t.adam_lr, "Adam learning rate");
+  cmd->add_option("--n", t.loss.n_samples, "MoN samples per agent");
+  cmd->add_option("--distance", f->distance, "MoN distance: l2, l1, mix")->check(CLI::IsMember({"l2", "l1", "mix"}));
+  cmd->add_option("--alpha", t.loss.alpha, "KL weight");
+  cmd->add_option("--beta", t.loss.beta, "MoN weight");
+  cmd->add_option("--lambda", t.loss.lambda, "Weight of the mixed distance");
+  cmd->add_option("--seed", t.seed, "Seed (epoch e uses (seed, e))");
+  cmd->add_option("--loader-threads", t.loader_threads, "Feature-building threads");
+  cmd->add_option("--max-steps", t.max_steps_per_epoch, "Steps per epoch at most (0: whole epochs)");
+  cmd->add_option("--threads", f->threads, "LibTorch threads (default: CPUs allowed)");
+  cmd->callback([f, cmd] {
+    auto& o = f->options;
+    if (!f->train_config.empty()) {
+      std::ifstream in(f->train_config);
+      auto j = nlohmann::json::parse(in, nullptr, false);
+      if (j.is_discarded()) throw CLI::ValidationError("--config", f->train_config + " is not valid JSON");
+      training::TrainConfig from_file;
+      auto parsed = training::TrainConfigFromJson(j, from_file);
+      if (!parsed.ok()) throw CLI::ValidationError("--config", std::string(parsed.status().message()));
+      // Flags given on the command line win over the file.
+      training::TrainConfig merged = *parsed;
+      for (const auto* opt : cmd->get_options()) {
+        if (opt->count() == 0) continue;
+        const auto& n = opt->get_name();
+        if (n == "--epochs") merged.epochs = o.train.epochs;
+        if (n == "--batch") merged.batch_size = o.train.batch_size;
+        if (n == "--optimizer") merged.optimizer = o.train.optimizer;
+        if (n == "--gamma-b") merged.sps_gamma_b = o.train.sps_gamma_b;
+        if (n == "--sps-c") merged.sps_c = o.train.sps_c;
+        if (n == "--smooth") merged.sps_smooth = o.train.sps_smooth;
+        if (n == "--lr") merged.adam_lr = o.train.adam_lr;
+        if (n == "--n") merged.loss.n_samples = o.train.loss.n_samples;
+        if (n == "--alpha") merged.loss.alpha = o.train.loss.alpha;
+        if (n == "--beta") merged.loss.beta = o.train.loss.beta;
+        if (n == "--lambda") merged.loss.lambda = o.train.loss.lambda;
+        if (n == "--seed") merged.seed = o.train.seed;
+        if (n == "--loader-threads") merged.loader_threads = o.train.loader_threads;
+        if (n == "--max-steps") merged.max_steps_per_epoch = o.train.max_steps_per_epoch;
+      }
+      o.train = merged;
+    }
+    if (!f->distance.empty()) o.train.loss.distance = *ParseDistance(f->distance);
+    auto config = f->model_config.empty() ? Preset(f->preset) : LoadMmstConfig(f->model_config);
+    if (!config.ok()) {
+      std::cerr << "mmst train: " << config.status().message() << "\n";
+      throw CLI::RuntimeError(1);
+    }
+    o.model = *config;
+    ConfigureTorchThreads(f->threads);
+    std::unique_ptr<ProgressBar> bar;
+    int bar_epoch = -1;
+    auto result = training::Train(
+        o,
+        [&](const training::StepReport& r) {
+          if (r.epoch != bar_epoch) {
+            bar = std::make_unique<ProgressBar>("epoch " + std::to_string(r.epoch + 1) + "/" + std::to_string(o.train.epochs));
+            bar_epoch = r.epoch;
+          }
+          char extra[128];
+          std::snprintf(extra, sizeof(extra), "loss %.4f kl %.3f mon %.3f", r.loss, r.kl, r.mon);
+          bar->Update(r.step, r.steps, extra);
+        },
+        [&](const nlohmann::json& epoch) { std::cout << epoch.dump() << std::endl; });
+    if (!result.ok()) {
+      std::cerr << "mmst train: " << result.status().message() << "\n";
+      throw CLI::RuntimeError(1);
+    }
+    std::cout << "wrote " << o.out << " (" << result->size() << " epochs)\n";
+  });
+}
+
+}  // namespace mmst::tools
