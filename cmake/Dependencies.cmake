@@ -30,3 +30,8 @@ add_library(mmst::opencv ALIAS mmst_opencv)
 
 find_package(pugixml REQUIRED CONFIG)
 find_package(ZLIB REQUIRED)
+
+# The service: gRPC, Protobuf, prometheus-cpp.
+find_package(Protobuf REQUIRED)
+find_package(gRPC REQUIRED CONFIG)
+find_package(prometheus-cpp REQUIRED CONFIG)

@@ -15,6 +15,8 @@ PACKAGES=(
   libopencv-imgproc-dev libopencv-imgcodecs-dev libpugixml-dev
   # SUMO: the traffic simulator and its tools (benchmark data, real-output tests)
   sumo sumo-tools python3
+  # the service: gRPC, Protobuf, Prometheus client
+  libgrpc++-dev protobuf-compiler-grpc libprotobuf-dev protobuf-compiler prometheus-cpp-dev
 )
 
 SUDO=""

@@ -1,0 +1,148 @@
+#include "client/client.h"
+
+#include <thread>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_split.h"
+
+namespace mmst::client {
+
+absl::StatusOr<std::unique_ptr<PredictorClient>> PredictorClient::Create(const ClientOptions& options) {
+  if (options.target.empty()) return absl::InvalidArgumentError("no target: give host:port");
+  std::vector<std::string> targets = absl::StrSplit(options.target, ',', absl::SkipEmpty());
+  std::string uri = options.target;
+  if (targets.size() > 1) {
+    // Several addresses: a static list balanced round robin (ipv4 literals), else the first name.
+    uri = "ipv4:" + options.target;
+  } else if (options.target.find("://") == std::string::npos && options.target.find(':') != std::string::npos &&
+             !(options.target[0] >= '0' && options.target[0] <= '9')) {
+    uri = "dns:///" + options.target;  // every resolved address, round robin
+  }
+  std::shared_ptr<grpc::ChannelCredentials> credentials = grpc::InsecureChannelCredentials();
+  grpc::ChannelArguments args;
+  args.SetLoadBalancingPolicyName("round_robin");
+  args.SetMaxReceiveMessageSize(256 * 1024 * 1024);
+  if (!options.tls_ca_pem.empty()) {
+    grpc::SslCredentialsOptions tls;
+    tls.pem_root_certs = options.tls_ca_pem;
+    tls.pem_cert_chain = options.tls_cert_pem;
+    tls.pem_private_key = options.tls_key_pem;
+    credentials = grpc::SslCredentials(tls);
+    if (!options.tls_server_name.empty()) args.SetSslTargetNameOverride(options.tls_server_name);
+  }
+  auto client = std::unique_ptr<PredictorClient>(new PredictorClient());
+  client->options_ = options;
+  client->channel_ = grpc::CreateCustomChannel(uri, credentials, args);
+  client->stub_ = v1::TrajectoryPredictor::NewStub(client->channel_);
+  return client;
+}
+
+template <class Call>
+grpc::Status PredictorClient::WithRetry(Call&& call) {
+  auto backoff = options_.initial_backoff;
+  grpc::Status status;
+  for (int attempt = 1; attempt <= std::max(1, options_.max_attempts); ++attempt) {
+    grpc::ClientContext context;
+    context.set_deadline(std::chrono::system_clock::now() + options_.deadline);
+    status = call(&context);
+    if (status.error_code() != grpc::StatusCode::UNAVAILABLE || attempt == options_.max_attempts) return status;
+    std::this_thread::sleep_for(backoff);
+    backoff = std::chrono::milliseconds(static_cast<long long>(static_cast<double>(backoff.count()) * options_.backoff_multiplier));
+  }
+  return status;
+}
+
+grpc::Status PredictorClient::Predict(const v1::PredictRequest& request, v1::PredictResponse* response) {
+  return WithRetry([&](grpc::ClientContext* c) { return stub_->PredictTrajectories(c, request, response); });
+}
+
+grpc::Status PredictorClient::PredictScene(const v1::PredictSceneRequest& request, v1::PredictSceneResponse* response) {
+  return WithRetry([&](grpc::ClientContext* c) { return stub_->PredictScene(c, request, response); });
+}
+
+grpc::Status PredictorClient::GetModelInfo(v1::ModelInfo* info) {
+  v1::ModelInfoRequest request;
+  return WithRetry([&](grpc::ClientContext* c) { return stub_->GetModelInfo(c, request, info); });
+}
+
+void PredictorClient::PredictAsync(const v1::PredictRequest* request, v1::PredictResponse* response,
+                                   std::function<void(grpc::Status)> done) {
+  auto context = std::make_shared<grpc::ClientContext>();
+  context->set_deadline(std::chrono::system_clock::now() + options_.deadline);
+  stub_->async()->PredictTrajectories(context.get(), request, response,
+                                      [context, done = std::move(done)](grpc::Status s) { done(s); });
+}
+
+bool PredictorClient::WaitForReady(std::chrono::milliseconds timeout) {
+  return channel_->WaitForConnected(std::chrono::system_clock::now() + timeout);
+}
+
+v1::AgentHistory MakeHistory(const std::string& agent_id, const std::vector<features::TrackPoint>& points, size_t steps) {
+  v1::AgentHistory h;
+  h.set_agent_id(agent_id);
+  const size_t start = points.size() > steps ? points.size() - steps : 0;
+  for (size_t i = start; i < points.size(); ++i) {
+    auto* p = h.add_poses();
+    p->set_time_s(points[i].time_s);
+    p->set_x(points[i].pose.x);
+    p->set_y(points[i].pose.y);
+    p->set_heading(points[i].pose.heading);
+  }
+  return h;
+}
+
+v1::MapPatch MakeVectorPatch(const features::MapGeometry& map) {
+  v1::MapPatch patch;
+  auto* vector = patch.mutable_vector();
+  for (const auto& [name, layer] : map.layers) {
+    auto* l = vector->add_layers();
+    l->set_name(name);
+    for (const auto& area : layer.polygons) {
+      auto* p = l->add_polygons();
+      for (const auto& v : area.exterior) {
+        auto* q = p->mutable_exterior()->add_points();
+        q->set_x(v.x);
+        q->set_y(v.y);
+      }
+      for (const auto& hole : area.holes) {
+        auto* ring = p->add_holes();
+        for (const auto& v : hole) {
+          auto* q = ring->add_points();
+          q->set_x(v.x);
+          q->set_y(v.y);
+        }
+      }
+    }
+    for (const auto& strip : layer.strips) {
+      auto* s = l->add_polylines();
+      s->set_width_m(strip.width_m);
+      for (const auto& v : strip.line) {
+        auto* q = s->add_points();
+        q->set_x(v.x);
+        q->set_y(v.y);
+      }
+    }
+  }
+  return patch;
+}
+
+features::MapGeometry CropGeometry(const features::MapGeometry& map, const features::Vec2& c, double r) {
+  // Keeps every shape whose bounding box meets the square of half-size r around c.
+  auto near = [&](const std::vector<features::Vec2>& points) {
+    features::Bounds b;
+    for (const auto& p : points) b.Extend(p);
+    return !b.empty && b.min_x <= c.x + r && b.max_x >= c.x - r && b.min_y <= c.y + r && b.max_y >= c.y - r;
+  };
+  features::MapGeometry out;
+  out.name = map.name;
+  for (const auto& [name, layer] : map.layers) {
+    auto& dst = out.layer(name);
+    for (const auto& a : layer.polygons)
+      if (near(a.exterior)) dst.polygons.push_back(a);
+    for (const auto& s : layer.strips)
+      if (near(s.line)) dst.strips.push_back(s);
+  }
+  return out;
+}
+
+}  // namespace mmst::client

@@ -1,0 +1,64 @@
+#pragma once
+// C++ client of mmst.v1.TrajectoryPredictor: sync and async calls, a deadline per call, retry on
+// UNAVAILABLE with exponential backoff, round-robin balancing over several servers, TLS, and
+// helpers that build requests from a track and a map with the service's conventions.
+
+#include <chrono>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <grpcpp/grpcpp.h>
+
+#include "absl/status/statusor.h"
+#include "features/map_geometry.h"
+#include "features/track.h"
+#include "mmst/v1/predictor.grpc.pb.h"
+
+namespace mmst::client {
+
+struct ClientOptions {
+  /// "host:port", or several comma-separated ("a:1,b:2"): calls are balanced round robin over them
+  /// (and over every address a DNS name resolves to).
+  std::string target;
+  std::chrono::milliseconds deadline{2000};  ///< per attempt
+  int max_attempts = 3;                      ///< retries on UNAVAILABLE
+  std::chrono::milliseconds initial_backoff{50};
+  double backoff_multiplier = 2.0;
+  /// TLS: PEM CA to trust (empty: plaintext); for mutual TLS also a client certificate and key.
+  std::string tls_ca_pem, tls_cert_pem, tls_key_pem;
+  std::string tls_server_name;  ///< overrides the name checked in the server certificate
+};
+
+class PredictorClient {
+ public:
+  static absl::StatusOr<std::unique_ptr<PredictorClient>> Create(const ClientOptions& options);
+
+  grpc::Status Predict(const v1::PredictRequest& request, v1::PredictResponse* response);
+  grpc::Status PredictScene(const v1::PredictSceneRequest& request, v1::PredictSceneResponse* response);
+  grpc::Status GetModelInfo(v1::ModelInfo* info);
+  /// Asynchronous single attempt; `done` runs on a gRPC thread. `request` and `response` must live
+  /// until it does.
+  void PredictAsync(const v1::PredictRequest* request, v1::PredictResponse* response,
+                    std::function<void(grpc::Status)> done);
+  /// Waits until the channel is connected (or the timeout passes).
+  bool WaitForReady(std::chrono::milliseconds timeout);
+
+ private:
+  template <class Call>
+  grpc::Status WithRetry(Call&& call);
+  ClientOptions options_;
+  std::shared_ptr<grpc::Channel> channel_;
+  std::unique_ptr<v1::TrajectoryPredictor::Stub> stub_;
+};
+
+/// The history message of a track's last `steps` points.
+v1::AgentHistory MakeHistory(const std::string& agent_id, const std::vector<features::TrackPoint>& points, size_t steps = 5);
+/// A vector map patch from map geometry (the layers a map source produced).
+v1::MapPatch MakeVectorPatch(const features::MapGeometry& map);
+/// Only the geometry within `radius_m` of `centre` (a patch around one agent from a whole city map).
+features::MapGeometry CropGeometry(const features::MapGeometry& map, const features::Vec2& centre, double radius_m);
+
+}  // namespace mmst::client

@@ -1,0 +1,148 @@
+// mmst-load: closed-loop load on the service: C callers, each sending its next request as soon as
+// the last one is answered, for S seconds (or at a target total rate with --rate). Requests come
+// from a request file, or a built-in straight-road request. Reports throughput, latency percentiles
+// and status counts as text and JSON.
+#include <algorithm>
+#include <atomic>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <mutex>
+#include <sstream>
+#include <thread>
+
+#include <CLI/CLI.hpp>
+#include <google/protobuf/util/json_util.h>
+#include <nlohmann/json.hpp>
+
+#include "client/client.h"
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+mmst::v1::PredictRequest BuiltInRequest(uint32_t k) {
+  mmst::features::MapGeometry map;
+  map.name = "straight road";
+  for (const char* layer : {"drivable_area", "road_segment", "lane"}) map.layer(layer).strips.push_back({{{-20, 0}, {130, 0}}, 7});
+  map.layer("walkway").strips.push_back({{{-20, 5.5}, {130, 5.5}}, 3});
+  std::vector<mmst::features::TrackPoint> track;
+  for (int i = 0; i < 5; ++i) track.push_back({0.5 * i, {10.0 * 0.5 * i, 0, 0}});
+  mmst::v1::PredictRequest r;
+  *r.mutable_history() = mmst::client::MakeHistory("load", track);
+  *r.mutable_map() = mmst::client::MakeVectorPatch(map);
+  r.set_k(k);
+  return r;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"Load tester of the MMST prediction service"};
+  mmst::client::ClientOptions options;
+  int concurrency = 4;
+  double duration_s = 10, rate = 0;
+  uint32_t k = 10;
+  long long deadline_ms = 2000;
+  std::string request_path, json_path;
+  app.add_option("--target", options.target, "host:port (several: comma separated)")->required();
+  app.add_option("--concurrency", concurrency, "Concurrent callers")->check(CLI::Range(1, 1024));
+  app.add_option("--duration", duration_s, "Seconds")->check(CLI::Range(0.1, 86400.0));
+  app.add_option("--k", k, "Trajectories per request (overrides the file's k)")->check(CLI::Range(1, 65536));
+  app.add_option("--rate", rate, "Target requests/s in all (0: closed loop, as fast as answered)");
+  app.add_option("--deadline-ms", deadline_ms, "Deadline per request");
+  app.add_option("--request", request_path, "Protobuf JSON PredictRequest to send (default: a built-in one)")
+      ->check(CLI::ExistingFile);
+  app.add_option("--json", json_path, "Write the report as JSON");
+  CLI11_PARSE(app, argc, argv);
+
+  mmst::v1::PredictRequest request = BuiltInRequest(k);
+  if (!request_path.empty()) {
+    std::ifstream in(request_path);
+    std::stringstream s;
+    s << in.rdbuf();
+    if (auto st = google::protobuf::util::JsonStringToMessage(s.str(), &request); !st.ok()) {
+      std::cerr << "mmst-load: " << request_path << " is not a PredictRequest: " << st.ToString() << "\n";
+      return 2;
+    }
+    request.set_k(k);
+  }
+  options.deadline = std::chrono::milliseconds(deadline_ms);
+  options.max_attempts = 1;  // a load test counts failures instead of hiding them
+  auto client = mmst::client::PredictorClient::Create(options);
+  if (!client.ok()) {
+    std::cerr << "mmst-load: " << client.status().message() << "\n";
+    return 2;
+  }
+  std::mutex mu;
+  std::vector<double> latencies_ms;
+  std::map<std::string, long long> codes;
+  std::atomic<long long> trajectories{0};
+  const auto start = Clock::now();
+  const auto end = start + std::chrono::microseconds(static_cast<long long>(duration_s * 1e6));
+  const double per_caller_interval = rate > 0 ? concurrency / rate : 0;
+  std::vector<std::thread> callers;
+  for (int c = 0; c < concurrency; ++c) {
+    callers.emplace_back([&, c] {
+      std::vector<double> mine;
+      std::map<std::string, long long> my_codes;
+      auto next = start + std::chrono::microseconds(static_cast<long long>(per_caller_interval * 1e6 * c / concurrency));
+      while (Clock::now() < end) {
+        if (rate > 0) {
+          std::this_thread::sleep_until(next);
+          next += std::chrono::microseconds(static_cast<long long>(per_caller_interval * 1e6));
+          if (Clock::now() >= end) break;
+        }
+        mmst::v1::PredictResponse response;
+        const auto t0 = Clock::now();
+        const auto status = (*client)->Predict(request, &response);
+        const double ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+        if (status.ok()) {
+          mine.push_back(ms);
+          trajectories += response.prediction().trajectories_size();
+          ++my_codes["OK"];
+        } else {
+          static const char* kNames[] = {"OK", "CANCELLED", "UNKNOWN", "INVALID_ARGUMENT", "DEADLINE_EXCEEDED", "NOT_FOUND",
+                                         "ALREADY_EXISTS", "PERMISSION_DENIED", "RESOURCE_EXHAUSTED", "FAILED_PRECONDITION",
+                                         "ABORTED", "OUT_OF_RANGE", "UNIMPLEMENTED", "INTERNAL", "UNAVAILABLE", "DATA_LOSS",
+                                         "UNAUTHENTICATED"};
+          const int code = static_cast<int>(status.error_code());
+          ++my_codes[code >= 0 && code <= 16 ? kNames[code] : "UNKNOWN"];
+        }
+      }
+      std::lock_guard<std::mutex> lock(mu);
+      latencies_ms.insert(latencies_ms.end(), mine.begin(), mine.end());
+      for (const auto& [name, n] : my_codes) codes[name] += n;
+    });
+  }
+  for (auto& t : callers) t.join();
+  const double elapsed = std::chrono::duration<double>(Clock::now() - start).count();
+  std::sort(latencies_ms.begin(), latencies_ms.end());
+  auto pct = [&](double q) {
+    if (latencies_ms.empty()) return 0.0;
+    return latencies_ms[std::min(latencies_ms.size() - 1, static_cast<size_t>(q * static_cast<double>(latencies_ms.size())))];
+  };
+  long long total = 0;
+  for (const auto& [name, n] : codes) total += n;
+  const long long ok = codes.count("OK") ? codes["OK"] : 0;
+  nlohmann::json errors = nlohmann::json::object();
+  for (const auto& [name, n] : codes)
+    if (name != "OK") errors[name] = n;
+  nlohmann::json report{{"requests", total},
+                        {"ok", ok},
+                        {"errors", errors},
+                        {"seconds", elapsed},
+                        {"concurrency", concurrency},
+                        {"k", k},
+                        {"rps", ok / elapsed},
+                        {"trajectories_per_s", static_cast<double>(trajectories.load()) / elapsed},
+                        {"latency_ms", {{"p50", pct(0.5)}, {"p90", pct(0.9)}, {"p99", pct(0.99)},
+                                        {"max", latencies_ms.empty() ? 0.0 : latencies_ms.back()}}}};
+  std::cout << "requests " << total << " ok " << ok << " errors " << errors.dump() << "\n"
+            << "throughput " << report["rps"].get<double>() << " req/s, " << report["trajectories_per_s"].get<double>()
+            << " trajectories/s\n"
+            << "latency ms p50 " << pct(0.5) << " p90 " << pct(0.9) << " p99 " << pct(0.99) << " max "
+            << report["latency_ms"]["max"].get<double>() << "\n";
+  if (!json_path.empty()) std::ofstream(json_path) << report.dump(2) << "\n";
+  return ok > 0 ? 0 : 1;
+}

@@ -1,0 +1,16 @@
+# mmst_server_core: request decoding, the batch scheduler, metrics, the service (no torch in the
+# service or scheduler); mmst_model_pool: the pinned workers (LibTorch); mmst-server: the binary.
+add_library(mmst_server_core STATIC request_decoder.cc metrics.cc metrics_http.cc service.cc)
+target_include_directories(mmst_server_core PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(mmst_server_core PUBLIC mmst::proto mmst::features prometheus-cpp::core
+  absl::status absl::statusor PRIVATE mmst::warnings)
+add_library(mmst::server_core ALIAS mmst_server_core)
+
+add_library(mmst_model_pool STATIC model_pool.cc)
+target_link_libraries(mmst_model_pool PUBLIC mmst::server_core mmst::features_torch mmst::model PRIVATE mmst::warnings)
+add_library(mmst::model_pool ALIAS mmst_model_pool)
+
+add_executable(mmst-server server_main.cc)
+target_compile_definitions(mmst-server PRIVATE MMST_DEFAULT_MODEL="${PROJECT_SOURCE_DIR}/model/weights/mmst-cpu.mmst")
+target_link_libraries(mmst-server PRIVATE mmst::model_pool gRPC::grpc++_reflection absl::flags absl::flags_parse
+  absl::flags_usage mmst::tcmalloc mmst::warnings)

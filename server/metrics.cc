@@ -1,0 +1,58 @@
+#include "server/metrics.h"
+
+#include <prometheus/text_serializer.h>
+
+#include "absl/strings/str_cat.h"
+
+namespace mmst::server {
+namespace {
+
+const prometheus::Histogram::BucketBoundaries& LatencyBuckets() {
+  static const prometheus::Histogram::BucketBoundaries kBuckets = {0.0005, 0.001, 0.002, 0.005, 0.01, 0.02, 0.05,
+                                                                   0.1,    0.2,   0.5,   1,     2,    5,    10};
+  return kBuckets;
+}
+
+}  // namespace
+
+ServiceMetrics::ServiceMetrics(int workers, const std::string& model_name, const std::string& model_version,
+                               const std::string& preset)
+    : registry_(std::make_shared<prometheus::Registry>()) {
+  requests_ = &prometheus::BuildCounter().Name("mmst_requests_total").Help("RPCs answered, by method and status code").Register(*registry_);
+  request_seconds_ = &prometheus::BuildHistogram()
+                          .Name("mmst_request_duration_seconds")
+                          .Help("Time from receiving an RPC to answering it, by method")
+                          .Register(*registry_);
+  auto& trajectories = prometheus::BuildCounter().Name("mmst_trajectories_sampled_total").Help("Trajectories sampled").Register(*registry_);
+  auto& agents = prometheus::BuildCounter().Name("mmst_agents_predicted_total").Help("Agents predicted").Register(*registry_);
+  auto& busy = prometheus::BuildCounter().Name("mmst_worker_busy_seconds_total").Help("Seconds each worker spent computing").Register(*registry_);
+  for (int w = 0; w < workers; ++w) {
+    const std::string id = std::to_string(w);
+    trajectories_.push_back(&trajectories.Add({{"worker", id}}));
+    agents_.push_back(&agents.Add({{"worker", id}}));
+    busy_.push_back(&busy.Add({{"worker", id}}));
+  }
+  queue_wait_ = &prometheus::BuildHistogram().Name("mmst_queue_wait_seconds").Help("Time a request waited for a worker")
+                     .Register(*registry_).Add({}, LatencyBuckets());
+  inference_ = &prometheus::BuildHistogram().Name("mmst_inference_duration_seconds")
+                    .Help("Time of one batch: features, encoder, sampling, decoder, answers").Register(*registry_)
+                    .Add({}, LatencyBuckets());
+  batch_size_ = &prometheus::BuildHistogram().Name("mmst_batch_size_agents").Help("Agents per batch").Register(*registry_)
+                     .Add({}, prometheus::Histogram::BucketBoundaries{1, 2, 4, 8, 16, 32, 64, 128, 256});
+  queue_depth_ = &prometheus::BuildGauge().Name("mmst_queue_depth").Help("Requests waiting").Register(*registry_).Add({});
+  prometheus::BuildGauge().Name("mmst_model_info").Help("The served model").Register(*registry_)
+      .Add({{"name", model_name}, {"version", model_version}, {"preset", preset}}).Set(1);
+}
+
+
+
+void ServiceMetrics::RecordRequest(const std::string& method, const std::string& code, double seconds) {
+  requests_->Add({{"method", method}, {"code", code}}).Increment();
+  request_seconds_->Add({{"method", method}}, LatencyBuckets()).Observe(seconds);
+}
+
+std::string ServiceMetrics::Serialize() const {
+  return prometheus::TextSerializer().Serialize(registry_->Collect());
+}
+
+}  // namespace mmst::server

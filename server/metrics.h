@@ -1,0 +1,47 @@
+#pragma once
+// Prometheus metrics of the service (prometheus-cpp), named by Prometheus conventions. Workers get
+// their own children (no shared lock on the hot path beyond the library's atomics).
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <prometheus/counter.h>
+#include <prometheus/family.h>
+#include <prometheus/gauge.h>
+#include <prometheus/histogram.h>
+#include <prometheus/registry.h>
+
+#include "absl/status/statusor.h"
+
+namespace mmst::server {
+
+class ServiceMetrics {
+ public:
+  /// Registry only (tests); Expose() serves it over HTTP.
+  ServiceMetrics(int workers, const std::string& model_name, const std::string& model_version, const std::string& preset);
+
+  void RecordRequest(const std::string& method, const std::string& code, double seconds);
+  prometheus::Counter& Trajectories(int worker) { return *trajectories_[static_cast<size_t>(worker)]; }
+  prometheus::Counter& Agents(int worker) { return *agents_[static_cast<size_t>(worker)]; }
+  prometheus::Counter& BusySeconds(int worker) { return *busy_[static_cast<size_t>(worker)]; }
+  prometheus::Histogram& QueueWait() { return *queue_wait_; }
+  prometheus::Histogram& Inference() { return *inference_; }
+  prometheus::Histogram& BatchSize() { return *batch_size_; }
+  prometheus::Gauge& QueueDepth() { return *queue_depth_; }
+  std::shared_ptr<prometheus::Registry> registry() const { return registry_; }
+  /// The text exposition of everything registered (what /metrics serves).
+  std::string Serialize() const;
+
+ private:
+  std::shared_ptr<prometheus::Registry> registry_;
+  prometheus::Family<prometheus::Counter>* requests_;
+  prometheus::Family<prometheus::Histogram>* request_seconds_;
+  std::vector<prometheus::Counter*> trajectories_, agents_, busy_;
+  prometheus::Histogram* queue_wait_;
+  prometheus::Histogram* inference_;
+  prometheus::Histogram* batch_size_;
+  prometheus::Gauge* queue_depth_;
+};
+
+}  // namespace mmst::server

@@ -1,0 +1,188 @@
+#include "server/model_pool.h"
+
+#include <pthread.h>
+#include <sched.h>
+
+#include <chrono>
+#include <condition_variable>
+#include <mutex>
+
+#include "absl/strings/str_cat.h"
+#include "features/feature_builder.h"
+#include "features/tensors.h"
+#include "model/sampling.h"
+
+namespace mmst::server {
+namespace {
+
+using Seconds = std::chrono::duration<double>;
+
+int PinTo(int cpu) {
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  CPU_SET(cpu, &set);
+  if (pthread_setaffinity_np(pthread_self(), sizeof(set), &set) != 0) return -1;
+  cpu_set_t back;
+  CPU_ZERO(&back);
+  pthread_getaffinity_np(pthread_self(), sizeof(back), &back);
+  return CPU_COUNT(&back) == 1 && CPU_ISSET(cpu, &back) ? cpu : -1;
+}
+
+// A straight road and a car on it: warm-up input of the real shapes.
+void WarmUp(Mmst& model, const features::FeatureBuilder& builder, int passes) {
+  features::MapGeometry map;
+  map.name = "warm-up";
+  for (const auto& layer : model->config.raster.layers) map.layer(layer).strips.push_back({{{-50, 0}, {150, 0}}, 7});
+  auto raster = features::MapRaster::Render(map, model->config.raster.layers, 0.5);
+  std::vector<features::TrackPoint> history;
+  for (int i = 0; i < model->config.history_steps; ++i) history.push_back({0.5 * i, {5.0 * i, 0, 0}});
+  auto sample = builder.Build(history, {}, *raster);
+  for (int pass = 0; pass < passes; ++pass) {
+    for (int agents : {1, 8}) {
+      std::vector<const features::FeatureSample*> ptrs(static_cast<size_t>(agents), &*sample);
+      SampleTrajectories(model, features::ToAgentBatch(ptrs, model->config), 10, 1);
+    }
+  }
+}
+
+void RunBatch(int worker, Mmst& model, const features::FeatureBuilder& builder,
+              std::vector<std::unique_ptr<PredictionTask>>& batch, ServiceMetrics* metrics) {
+  const auto start = Clock::now();
+  std::vector<features::FeatureSample> samples;
+  std::vector<SampleSpec> specs;
+  std::vector<size_t> owner;  // task index of each agent
+  std::vector<bool> failed(batch.size(), false);
+  for (size_t t = 0; t < batch.size(); ++t) {
+    if (metrics) metrics->QueueWait().Observe(Seconds(start - batch[t]->enqueued).count());
+    std::vector<features::FeatureSample> mine;
+    absl::Status status;
+    for (const auto& agent : batch[t]->agents) {
+      auto s = builder.Build(agent.history, {}, *batch[t]->map);
+      if (!s.ok()) {
+        status = absl::InvalidArgumentError(absl::StrCat("agent '", agent.agent_id, "': ", s.status().message()));
+        break;
+      }
+      mine.push_back(std::move(*s));
+    }
+    if (!status.ok()) {
+      failed[t] = true;
+      batch[t]->Fail(status);
+      continue;
+    }
+    for (size_t a = 0; a < mine.size(); ++a) {
+      const auto& agent = batch[t]->agents[a];
+      specs.push_back({static_cast<int64_t>(agent.k), agent.seed});
+      samples.push_back(std::move(mine[a]));
+      owner.push_back(t);
+    }
+  }
+  if (samples.empty()) return;
+  std::vector<torch::Tensor> trajectories;
+  try {
+    std::vector<const features::FeatureSample*> ptrs;
+    for (const auto& s : samples) ptrs.push_back(&s);
+    trajectories = SampleTrajectories(model, features::ToAgentBatch(ptrs, model->config), specs);
+  } catch (const std::exception& e) {
+    // A failure inside the model answers this batch with INTERNAL; the worker keeps serving.
+    const auto status = absl::InternalError(absl::StrCat("model failure: ", e.what()));
+    for (size_t t = 0; t < batch.size(); ++t)
+      if (!failed[t]) batch[t]->Fail(status);
+    return;
+  }
+  std::vector<std::vector<AgentResult>> results(batch.size());
+  long long sampled = 0;
+  for (size_t i = 0; i < samples.size(); ++i) {
+    AgentResult r;
+    r.origin = samples[i].origin;
+    r.time_s = batch[owner[i]]->agents[results[owner[i]].size()].history.back().time_s;
+    auto c = trajectories[i].contiguous();
+    r.agent_frame.assign(c.data_ptr<float>(), c.data_ptr<float>() + c.numel());
+    sampled += c.size(0);
+    results[owner[i]].push_back(std::move(r));
+  }
+  if (metrics) {
+    const double seconds = Seconds(Clock::now() - start).count();
+    metrics->Inference().Observe(seconds);
+    metrics->BatchSize().Observe(static_cast<double>(samples.size()));
+    metrics->Trajectories(worker).Increment(static_cast<double>(sampled));
+    metrics->Agents(worker).Increment(static_cast<double>(samples.size()));
+    metrics->BusySeconds(worker).Increment(seconds);
+  }
+  // Answer last, so a caller that reads /metrics after its answer sees its work counted.
+  for (size_t t = 0; t < batch.size(); ++t)
+    if (!failed[t]) batch[t]->done(absl::OkStatus(), std::move(results[t]));
+}
+
+}  // namespace
+
+std::vector<int> AllowedCpus() {
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  std::vector<int> cpus;
+  if (sched_getaffinity(0, sizeof(set), &set) == 0) {
+    for (int c = 0; c < CPU_SETSIZE; ++c)
+      if (CPU_ISSET(c, &set)) cpus.push_back(c);
+  }
+  if (cpus.empty()) cpus.push_back(0);
+  return cpus;
+}
+
+absl::StatusOr<std::unique_ptr<ModelPool>> ModelPool::Start(const LoadedModel& loaded, PredictionScheduler& scheduler,
+                                                            ServiceMetrics* metrics, ModelPoolOptions options) {
+  const auto cpus = AllowedCpus();
+  const int n = options.workers > 0 ? options.workers : static_cast<int>(cpus.size());
+  auto pool = std::unique_ptr<ModelPool>(new ModelPool());
+  pool->pinned_.assign(static_cast<size_t>(n), -1);
+  std::mutex mu;
+  std::condition_variable cv;
+  int ready = 0;
+  std::string failure;
+  for (int w = 0; w < n; ++w) {
+    Mmst replica = std::dynamic_pointer_cast<MmstImpl>(loaded.model->clone());
+    replica->eval();
+    pool->threads_.emplace_back([&mu, &cv, &ready, &failure, &pool, &options, &scheduler, metrics, w, replica,
+                                  cpu = cpus[static_cast<size_t>(w) % cpus.size()]]() mutable {
+      const int pinned = PinTo(cpu);
+      features::FeatureBuilder builder(replica->config);
+      std::string error;
+      try {
+        WarmUp(replica, builder, options.warmup_passes);
+      } catch (const std::exception& e) {
+        error = e.what();
+      }
+      ModelPool* self = pool.get();
+      {
+        std::lock_guard<std::mutex> lock(mu);
+        self->pinned_[static_cast<size_t>(w)] = pinned;
+        if (!error.empty()) failure = error;
+        ++ready;
+      }
+      cv.notify_all();
+      if (!error.empty()) return;
+      for (;;) {
+        auto batch = scheduler.NextBatch();
+        if (batch.empty()) return;
+        if (metrics) metrics->QueueDepth().Set(static_cast<double>(scheduler.queued_tasks()));
+        RunBatch(w, replica, builder, batch, metrics);
+      }
+    });
+  }
+  std::unique_lock<std::mutex> lock(mu);
+  cv.wait(lock, [&] { return ready == n; });
+  if (!failure.empty()) {
+    lock.unlock();
+    scheduler.Stop();
+    pool->Join();
+    return absl::InternalError(absl::StrCat("model warm-up failed: ", failure));
+  }
+  return pool;
+}
+
+void ModelPool::Join() {
+  for (auto& t : threads_)
+    if (t.joinable()) t.join();
+}
+
+ModelPool::~ModelPool() { Join(); }
+
+}  // namespace mmst::server

@@ -1,0 +1,44 @@
+#pragma once
+// N worker threads, each pinned to one CPU of the process's allowed set and running its own
+// replica of the model with one intra-op thread. Workers take batches from the scheduler: the
+// encoder runs once per agent, the decoder once on every sample of the batch (k may differ).
+
+#include <memory>
+#include <thread>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "model/checkpoint.h"
+#include "server/metrics.h"
+#include "server/prediction_task.h"
+
+namespace mmst::server {
+
+struct ModelPoolOptions {
+  int workers = 0;  ///< 0: one per allowed CPU
+  int warmup_passes = 3;
+};
+
+class ModelPool {
+ public:
+  /// Clones the model per worker and warms every replica up at the real input shapes (oneDNN builds
+  /// its kernels on the first pass); returns once all workers are ready.
+  static absl::StatusOr<std::unique_ptr<ModelPool>> Start(const LoadedModel& model, PredictionScheduler& scheduler,
+                                                          ServiceMetrics* metrics, ModelPoolOptions options);
+  ~ModelPool();
+  /// Waits for the workers (they exit once the scheduler is stopped and drained).
+  void Join();
+  /// The CPU each worker is pinned to, as read back from its affinity mask.
+  const std::vector<int>& pinned_cpus() const { return pinned_; }
+  int workers() const { return static_cast<int>(threads_.size()); }
+
+ private:
+  ModelPool() = default;
+  std::vector<std::thread> threads_;
+  std::vector<int> pinned_;
+};
+
+/// The CPUs this process may run on (its affinity mask: the container's cpuset).
+std::vector<int> AllowedCpus();
+
+}  // namespace mmst::server

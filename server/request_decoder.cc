@@ -1,0 +1,185 @@
+#include "server/request_decoder.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_join.h"
+
+namespace mmst::server {
+namespace {
+
+absl::Status Invalid(const std::string& field, const std::string& what) {
+  return absl::InvalidArgumentError(absl::StrCat(field, ": ", what));
+}
+
+bool Finite(double v) { return std::isfinite(v); }
+
+}  // namespace
+
+RequestDecoder::RequestDecoder(MmstConfig config, ServerLimits limits)
+    : config_(std::move(config)), limits_(limits) {
+  const auto& r = config_.raster;
+  const double finest = std::min({r.local_resolution_m(), (r.global_ahead_m + r.global_behind_m) / r.global_rows_px,
+                                  2 * r.global_half_width_m / r.global_cols_px});
+  vector_resolution_m_ = finest / 2;
+}
+
+absl::StatusOr<DecodedAgent> RequestDecoder::DecodeAgent(const v1::AgentHistory& h, uint32_t k,
+                                                         std::optional<uint64_t> seed, const std::string& field) const {
+  if (k < 1 || k > limits_.max_k) {
+    return Invalid("k", absl::StrCat("must be in [1, ", limits_.max_k, "] (the server's max_k), got ", k));
+  }
+  const int need = config_.history_steps;
+  const int n = h.poses_size();
+  const std::string poses = field + ".poses";
+  if (n == 0) return Invalid(poses, "is empty; the model needs the last " + std::to_string(need) + " poses at 2 Hz");
+  if (static_cast<uint32_t>(n) > limits_.max_history_poses) {
+    return Invalid(poses, absl::StrCat("has ", n, " poses, above the limit max_history_poses = ", limits_.max_history_poses));
+  }
+  if (n < need) {
+    return Invalid(poses, absl::StrCat("has ", n, " poses; the model needs ", need, " (", (need - 1) * config_.step_seconds,
+                                       " s at ", config_.step_seconds, " s steps)"));
+  }
+  DecodedAgent out;
+  out.agent_id = h.agent_id();
+  out.k = k;
+  out.seed = seed;
+  for (int i = 0; i < n; ++i) {
+    const auto& p = h.poses(i);
+    const std::string at = absl::StrCat(poses, "[", i, "]");
+    if (!Finite(p.time_s())) return Invalid(at + ".time_s", "is not finite");
+    if (!Finite(p.x())) return Invalid(at + ".x", "is not finite");
+    if (!Finite(p.y())) return Invalid(at + ".y", "is not finite");
+    if (!Finite(p.heading())) return Invalid(at + ".heading", "is not finite");
+    if (p.has_speed() && !Finite(p.speed())) return Invalid(at + ".speed", "is not finite");
+    if (i > 0 && !(p.time_s() > h.poses(i - 1).time_s())) return Invalid(at + ".time_s", "does not increase");
+  }
+  const double tolerance = 0.05;
+  for (int i = n - need; i < n; ++i) {
+    const auto& p = h.poses(i);
+    if (i > n - need) {
+      const double dt = p.time_s() - h.poses(i - 1).time_s();
+      if (std::abs(dt - config_.step_seconds) > tolerance) {
+        return Invalid(absl::StrCat(poses, "[", i, "].time_s"),
+                       absl::StrCat("is ", dt, " s after the previous pose; the model needs ", config_.step_seconds, " s steps"));
+      }
+    }
+    out.history.push_back({p.time_s(), {p.x(), p.y(), p.heading()}});
+  }
+  return out;
+}
+
+absl::StatusOr<features::MapRaster> RequestDecoder::DecodeMap(const v1::MapPatch& map, const std::string& field) const {
+  const auto& wanted = config_.raster.layers;
+  auto known = [&](const std::string& name) { return std::find(wanted.begin(), wanted.end(), name) != wanted.end(); };
+  if (map.has_raster()) {
+    const auto& r = map.raster();
+    const std::string base = field + ".raster";
+    if (!(Finite(r.resolution_m()) && r.resolution_m() > 0)) return Invalid(base + ".resolution_m", "must be a finite number > 0");
+    if (!Finite(r.corner().x()) || !Finite(r.corner().y()) || !Finite(r.corner().heading()))
+      return Invalid(base + ".corner", "is not finite");
+    std::vector<cv::Mat> bitmaps;
+    std::vector<std::string> names;
+    for (int i = 0; i < r.layers_size(); ++i) {
+      const auto& l = r.layers(i);
+      const std::string at = absl::StrCat(base, ".layers[", i, "]");
+      if (!known(l.name())) {
+        return Invalid(at + ".name", absl::StrCat("unknown layer '", l.name(), "' (the model uses: ", absl::StrJoin(wanted, ", "), ")"));
+      }
+      if (std::find(names.begin(), names.end(), l.name()) != names.end()) return Invalid(at + ".name", "repeats layer '" + l.name() + "'");
+      if (l.rows() == 0 || l.cols() == 0) return Invalid(at, "rows and cols must be > 0");
+      const uint64_t pixels = static_cast<uint64_t>(l.rows()) * l.cols();
+      if (pixels > limits_.max_raster_pixels) {
+        return Invalid(at, absl::StrCat(l.rows(), " x ", l.cols(), " px is above the limit max_raster_pixels = ", limits_.max_raster_pixels));
+      }
+      if (l.data().size() != pixels) {
+        return Invalid(at + ".data", absl::StrCat("has ", l.data().size(), " bytes, expected rows * cols = ", pixels));
+      }
+      if (!bitmaps.empty() && (static_cast<int>(l.rows()) != bitmaps[0].rows || static_cast<int>(l.cols()) != bitmaps[0].cols)) {
+        return Invalid(at, "differs in size from layers[0]");
+      }
+      bitmaps.push_back(cv::Mat(static_cast<int>(l.rows()), static_cast<int>(l.cols()), CV_8U,
+                                const_cast<char*>(l.data().data())).clone());
+      names.push_back(l.name());
+    }
+    for (const auto& name : wanted) {
+      if (std::find(names.begin(), names.end(), name) == names.end()) {
+        return Invalid(base + ".layers", absl::StrCat("has no layer '", name, "' (the model uses: ", absl::StrJoin(wanted, ", "), ")"));
+      }
+    }
+    auto raster = features::MapRaster::FromBitmaps(std::move(bitmaps), std::move(names), r.resolution_m(),
+                                                   {r.corner().x(), r.corner().y(), r.corner().heading()});
+    if (!raster.ok()) return Invalid(base, std::string(raster.status().message()));
+    return raster;
+  }
+  if (map.has_vector()) {
+    const std::string base = field + ".vector";
+    features::MapGeometry geometry;
+    geometry.name = "request";
+    uint64_t points = 0;
+    auto point = [&](const v1::Point2& p, const std::string& at) -> absl::StatusOr<features::Vec2> {
+      if (!Finite(p.x()) || !Finite(p.y())) return Invalid(at, "is not finite");
+      if (++points > limits_.max_vector_points) {
+        return Invalid(base, absl::StrCat("has more than max_vector_points = ", limits_.max_vector_points, " points"));
+      }
+      return features::Vec2{p.x(), p.y()};
+    };
+    for (int i = 0; i < map.vector().layers_size(); ++i) {
+      const auto& l = map.vector().layers(i);
+      const std::string at = absl::StrCat(base, ".layers[", i, "]");
+      if (!features::IsKnownLayer(l.name())) {
+        return Invalid(at + ".name", absl::StrCat("unknown layer '", l.name(), "' (known: ", absl::StrJoin(features::KnownLayers(), ", "), ")"));
+      }
+      auto& layer = geometry.layer(l.name());
+      for (int j = 0; j < l.polygons_size(); ++j) {
+        const auto& poly = l.polygons(j);
+        const std::string pat = absl::StrCat(at, ".polygons[", j, "]");
+        features::Area area;
+        if (poly.exterior().points_size() < 3) return Invalid(pat + ".exterior", "needs at least 3 points");
+        for (int q = 0; q < poly.exterior().points_size(); ++q) {
+          auto p = point(poly.exterior().points(q), absl::StrCat(pat, ".exterior.points[", q, "]"));
+          if (!p.ok()) return p.status();
+          area.exterior.push_back(*p);
+        }
+        for (int hidx = 0; hidx < poly.holes_size(); ++hidx) {
+          features::Polygon hole;
+          for (int q = 0; q < poly.holes(hidx).points_size(); ++q) {
+            auto p = point(poly.holes(hidx).points(q), absl::StrCat(pat, ".holes[", hidx, "].points[", q, "]"));
+            if (!p.ok()) return p.status();
+            hole.push_back(*p);
+          }
+          area.holes.push_back(std::move(hole));
+        }
+        layer.polygons.push_back(std::move(area));
+      }
+      for (int j = 0; j < l.polylines_size(); ++j) {
+        const auto& line = l.polylines(j);
+        const std::string lat = absl::StrCat(at, ".polylines[", j, "]");
+        if (line.points_size() < 2) return Invalid(lat + ".points", "needs at least 2 points");
+        if (!(Finite(line.width_m()) && line.width_m() > 0)) return Invalid(lat + ".width_m", "must be a finite number > 0");
+        features::Strip strip;
+        strip.width_m = line.width_m();
+        for (int q = 0; q < line.points_size(); ++q) {
+          auto p = point(line.points(q), absl::StrCat(lat, ".points[", q, "]"));
+          if (!p.ok()) return p.status();
+          strip.line.push_back(*p);
+        }
+        layer.strips.push_back(std::move(strip));
+      }
+    }
+    const auto b = geometry.bounds();
+    if (b.empty) return Invalid(base, "has no geometry");
+    const double cols = (b.max_x - b.min_x) / vector_resolution_m_ + 1, rows = (b.max_y - b.min_y) / vector_resolution_m_ + 1;
+    if (rows * cols > static_cast<double>(limits_.max_raster_pixels)) {
+      return Invalid(base, absl::StrCat("spans ", b.max_x - b.min_x, " x ", b.max_y - b.min_y, " m: at ", vector_resolution_m_,
+                                        " m/px that is above the limit max_raster_pixels = ", limits_.max_raster_pixels));
+    }
+    auto raster = features::MapRaster::Render(geometry, wanted, vector_resolution_m_, /*margin_m=*/1.0);
+    if (!raster.ok()) return Invalid(base, std::string(raster.status().message()));
+    return raster;
+  }
+  return Invalid(field, "needs a raster or a vector patch");
+}
+
+}  // namespace mmst::server

@@ -1,0 +1,44 @@
+#pragma once
+// Wire messages -> the feature library's inputs. Every error is INVALID_ARGUMENT naming the field
+// (e.g. "history.poses[3].time_s"). No torch; the model sees only what FeatureBuilder makes of this.
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "features/raster.h"
+#include "features/track.h"
+#include "mmst/v1/predictor.pb.h"
+#include "model/config.h"
+#include "server/limits.h"
+
+namespace mmst::server {
+
+struct DecodedAgent {
+  std::string agent_id;
+  std::vector<features::TrackPoint> history;  ///< the last history_steps poses
+  uint32_t k = 1;
+  std::optional<uint64_t> seed;
+};
+
+class RequestDecoder {
+ public:
+  RequestDecoder(MmstConfig config, ServerLimits limits);
+
+  absl::StatusOr<DecodedAgent> DecodeAgent(const v1::AgentHistory& history, uint32_t k, std::optional<uint64_t> seed,
+                                           const std::string& field) const;
+  absl::StatusOr<features::MapRaster> DecodeMap(const v1::MapPatch& map, const std::string& field) const;
+
+  const MmstConfig& config() const { return config_; }
+  const ServerLimits& limits() const { return limits_; }
+  /// Resolution vector patches are rendered at: half the finest chunk resolution.
+  double vector_resolution_m() const { return vector_resolution_m_; }
+
+ private:
+  MmstConfig config_;
+  ServerLimits limits_;
+  double vector_resolution_m_;
+};
+
+}  // namespace mmst::server

@@ -1,0 +1,199 @@
+// mmst-server: the stateless prediction service. Flags (Abseil) with environment overrides
+// (MMST_<FLAG>, e.g. MMST_WORKERS=2); `--flag-name` and `--flag_name` both work.
+#include <csignal>
+#include <cstdlib>
+#include <fstream>
+#include <functional>
+#include <iostream>
+#include <sstream>
+#include <thread>
+
+#include <grpcpp/ext/proto_server_reflection_plugin.h>
+#include <grpcpp/grpcpp.h>
+#include <grpcpp/health_check_service_interface.h>
+#include <grpcpp/security/server_credentials.h>
+
+#include "absl/flags/flag.h"
+#include "absl/flags/parse.h"
+#include "absl/flags/usage.h"
+#include "absl/flags/usage_config.h"
+#include "absl/strings/match.h"
+#include "absl/strings/str_cat.h"
+#include "model/checkpoint.h"
+#include "model/threads.h"
+#include "server/metrics.h"
+#include "server/metrics_http.h"
+#include "server/model_pool.h"
+#include "server/service.h"
+
+ABSL_FLAG(std::string, host, "0.0.0.0", "Address to listen on");
+ABSL_FLAG(int, port, 50051, "gRPC port");
+ABSL_FLAG(int, metrics_port, 9090, "Prometheus /metrics HTTP port (0: no metrics server)");
+ABSL_FLAG(std::string, model, "", "Checkpoint to serve (default: the shipped model)");
+ABSL_FLAG(int, workers, 0, "Model workers, one pinned CPU each (0: every CPU allowed to the process)");
+ABSL_FLAG(int, max_batch, 32, "Most agents per batch");
+ABSL_FLAG(int, max_queue_delay_us, 2000, "Longest a request waits for others to join its batch (0: no batching)");
+ABSL_FLAG(int, max_queue, 256, "Most requests waiting; beyond it RESOURCE_EXHAUSTED");
+ABSL_FLAG(int, max_k, 8192, "Most trajectories per agent");
+ABSL_FLAG(int, max_agents, 256, "Most agents per PredictScene call");
+ABSL_FLAG(int, max_message_mb, 64, "Largest request message, MiB (beyond: RESOURCE_EXHAUSTED)");
+ABSL_FLAG(double, grace_period_s, 10.0, "On SIGTERM: how long in-flight requests may take to finish");
+ABSL_FLAG(std::string, tls_cert, "", "PEM server certificate (with --tls_key: TLS)");
+ABSL_FLAG(std::string, tls_key, "", "PEM server private key");
+ABSL_FLAG(std::string, tls_client_ca, "", "PEM CA of client certificates (mutual TLS: clients must present one)");
+
+namespace {
+
+std::string ReadFile(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) {
+    std::cerr << "mmst-server: cannot read '" << path << "'\n";
+    std::exit(2);
+  }
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+std::string DefaultModel() {
+  for (const char* candidate : {MMST_DEFAULT_MODEL, "/usr/local/share/mmst/mmst-cpu.mmst"}) {
+    if (std::ifstream(candidate)) return candidate;
+  }
+  return MMST_DEFAULT_MODEL;
+}
+
+// Environment overrides: MMST_PORT=... sets --port unless it is given on the command line.
+std::vector<std::string> EnvArgs() {
+  std::vector<std::string> out;
+  for (const char* name : {"host", "port", "metrics_port", "model", "workers", "max_batch", "max_queue_delay_us",
+                           "max_queue", "max_k", "max_agents", "max_message_mb", "grace_period_s", "tls_cert", "tls_key",
+                           "tls_client_ca"}) {
+    std::string env = "MMST_";
+    for (const char* c = name; *c; ++c) env += static_cast<char>(std::toupper(static_cast<unsigned char>(*c)));
+    if (const char* v = std::getenv(env.c_str())) out.push_back(absl::StrCat("--", name, "=", v));
+  }
+  return out;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  absl::SetProgramUsageMessage("MMST trajectory prediction server (gRPC mmst.v1.TrajectoryPredictor)");
+  absl::FlagsUsageConfig usage;
+  usage.contains_help_flags = [](absl::string_view file) { return absl::StrContains(file, "server_main"); };
+  usage.contains_helpshort_flags = usage.contains_help_flags;
+  absl::SetFlagsUsageConfig(usage);
+  // Environment first, then the command line (which wins); dashes in flag names become underscores.
+  std::vector<std::string> args{argv[0]};
+  for (auto& e : EnvArgs()) args.push_back(e);
+  for (int i = 1; i < argc; ++i) {
+    std::string a = argv[i];
+    if (a.rfind("--", 0) == 0) {
+      const auto eq = a.find('=');
+      for (size_t j = 2; j < (eq == std::string::npos ? a.size() : eq); ++j)
+        if (a[j] == '-') a[j] = '_';
+    }
+    args.push_back(a);
+  }
+  std::vector<char*> cargs;
+  for (auto& a : args) cargs.push_back(a.data());
+  absl::ParseCommandLine(static_cast<int>(cargs.size()), cargs.data());
+
+  // One intra-op thread per worker: parallelism comes from the workers.
+  mmst::ConfigureTorchThreads(1);
+  const std::string model_path = absl::GetFlag(FLAGS_model).empty() ? DefaultModel() : absl::GetFlag(FLAGS_model);
+  auto loaded = mmst::LoadCheckpoint(model_path);
+  if (!loaded.ok()) {
+    std::cerr << "mmst-server: cannot load the model: " << loaded.status().message() << "\n";
+    return 1;
+  }
+  const std::string bytes = ReadFile(model_path);
+  std::ostringstream version;
+  version << loaded->config.preset << "-" << std::hex << std::hash<std::string>{}(bytes);
+
+  mmst::server::ServerLimits limits;
+  limits.max_k = static_cast<uint32_t>(std::max(1, absl::GetFlag(FLAGS_max_k)));
+  limits.max_agents_per_call = static_cast<uint32_t>(std::max(1, absl::GetFlag(FLAGS_max_agents)));
+  mmst::server::RequestDecoder decoder(loaded->config, limits);
+  mmst::server::BatchSchedulerOptions so;
+  so.max_batch_size = static_cast<size_t>(std::max(1, absl::GetFlag(FLAGS_max_batch)));
+  so.max_queue_delay = std::chrono::microseconds(std::max(0, absl::GetFlag(FLAGS_max_queue_delay_us)));
+  so.max_queue_tasks = static_cast<size_t>(std::max(1, absl::GetFlag(FLAGS_max_queue)));
+  mmst::server::PredictionScheduler scheduler(so);
+
+  const int workers = absl::GetFlag(FLAGS_workers) > 0 ? absl::GetFlag(FLAGS_workers)
+                                                       : static_cast<int>(mmst::server::AllowedCpus().size());
+  mmst::server::ServiceMetrics metrics(workers, "MMST", version.str(), loaded->config.preset);
+  std::unique_ptr<mmst::server::MetricsHttpServer> metrics_http;
+  if (absl::GetFlag(FLAGS_metrics_port) > 0) {
+    auto m = mmst::server::MetricsHttpServer::Start(absl::GetFlag(FLAGS_host), absl::GetFlag(FLAGS_metrics_port),
+                                                    [&metrics] { return metrics.Serialize(); });
+    if (!m.ok()) {
+      std::cerr << "mmst-server: " << m.status().message() << "\n";
+      return 1;
+    }
+    metrics_http = std::move(*m);
+  }
+
+  mmst::server::ModelIdentity identity{"MMST", version.str(), loaded->model->ParameterCount(),
+                                       mmst::ToJsonString(loaded->config, -1)};
+  mmst::server::PredictorService service(decoder, scheduler, &metrics, identity);
+  grpc::EnableDefaultHealthCheckService(true);
+  grpc::reflection::InitProtoReflectionServerBuilderPlugin();
+  grpc::ServerBuilder builder;
+  std::shared_ptr<grpc::ServerCredentials> credentials = grpc::InsecureServerCredentials();
+  if (!absl::GetFlag(FLAGS_tls_cert).empty()) {
+    grpc::SslServerCredentialsOptions tls(absl::GetFlag(FLAGS_tls_client_ca).empty()
+                                              ? GRPC_SSL_DONT_REQUEST_CLIENT_CERTIFICATE
+                                              : GRPC_SSL_REQUEST_AND_REQUIRE_CLIENT_CERTIFICATE_AND_VERIFY);
+    tls.pem_key_cert_pairs.push_back({ReadFile(absl::GetFlag(FLAGS_tls_key)), ReadFile(absl::GetFlag(FLAGS_tls_cert))});
+    if (!absl::GetFlag(FLAGS_tls_client_ca).empty()) tls.pem_root_certs = ReadFile(absl::GetFlag(FLAGS_tls_client_ca));
+    credentials = grpc::SslServerCredentials(tls);
+  }
+  const std::string address = absl::StrCat(absl::GetFlag(FLAGS_host), ":", absl::GetFlag(FLAGS_port));
+  int bound_port = 0;
+  builder.AddListeningPort(address, credentials, &bound_port);
+  builder.SetMaxReceiveMessageSize(absl::GetFlag(FLAGS_max_message_mb) * 1024 * 1024);
+  builder.RegisterService(&service);
+  std::unique_ptr<grpc::Server> server = builder.BuildAndStart();
+  if (!server || bound_port == 0) {
+    std::cerr << "mmst-server: cannot listen on " << address << " (port taken?)\n";
+    return 1;
+  }
+  auto* health = server->GetHealthCheckService();
+  health->SetServingStatus(false);  // not ready until the model is warm
+
+  // SIGTERM / SIGINT are handled on a thread of their own.
+  sigset_t signals;
+  sigemptyset(&signals);
+  sigaddset(&signals, SIGTERM);
+  sigaddset(&signals, SIGINT);
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+
+  mmst::server::ModelPoolOptions po;
+  po.workers = workers;
+  auto pool = mmst::server::ModelPool::Start(*loaded, scheduler, &metrics, po);
+  if (!pool.ok()) {
+    std::cerr << "mmst-server: " << pool.status().message() << "\n";
+    server->Shutdown();
+    return 1;
+  }
+  health->SetServingStatus(true);
+  std::cout << "mmst-server: serving " << model_path << " (" << version.str() << ") on " << address << ", "
+            << workers << " workers on CPUs";
+  for (int c : (*pool)->pinned_cpus()) std::cout << " " << c;
+  std::cout << "; metrics on port " << absl::GetFlag(FLAGS_metrics_port) << std::endl;
+
+  int signal = 0;
+  sigwait(&signals, &signal);
+  std::cout << "mmst-server: signal " << signal << ", draining" << std::endl;
+  health->SetServingStatus(false);
+  const auto grace = std::chrono::milliseconds(static_cast<long long>(absl::GetFlag(FLAGS_grace_period_s) * 1000));
+  // Stop accepting; in-flight RPCs (queued or running) finish within the grace period.
+  std::thread shutdown([&] { server->Shutdown(std::chrono::system_clock::now() + grace); });
+  shutdown.join();
+  scheduler.Stop();
+  (*pool)->Join();
+  std::cout << "mmst-server: stopped" << std::endl;
+  return 0;
+}

@@ -1,0 +1,186 @@
+#include "server/service.h"
+
+#include "absl/strings/str_cat.h"
+#include "features/geometry.h"
+
+namespace mmst::server {
+
+grpc::Status ToGrpc(const absl::Status& s) {
+  return grpc::Status(static_cast<grpc::StatusCode>(s.code()), std::string(s.message()));
+}
+
+namespace {
+
+const char* CodeName(grpc::StatusCode code) {
+  switch (code) {
+    case grpc::OK: return "OK";
+    case grpc::CANCELLED: return "CANCELLED";
+    case grpc::INVALID_ARGUMENT: return "INVALID_ARGUMENT";
+    case grpc::DEADLINE_EXCEEDED: return "DEADLINE_EXCEEDED";
+    case grpc::RESOURCE_EXHAUSTED: return "RESOURCE_EXHAUSTED";
+    case grpc::UNAVAILABLE: return "UNAVAILABLE";
+    case grpc::INTERNAL: return "INTERNAL";
+    default: return "UNKNOWN";
+  }
+}
+
+Clock::time_point Deadline(grpc::CallbackServerContext* context) {
+  const auto d = context->deadline();
+  const auto left = d - std::chrono::system_clock::now();
+  if (d == std::chrono::system_clock::time_point::max() || left > std::chrono::hours(24 * 365)) {
+    return Clock::time_point::max();
+  }
+  return Clock::now() + std::chrono::duration_cast<Clock::duration>(left);
+}
+
+}  // namespace
+
+PredictorService::PredictorService(const RequestDecoder& decoder, PredictionScheduler& scheduler, ServiceMetrics* metrics,
+                                   ModelIdentity identity)
+    : decoder_(decoder), scheduler_(scheduler), metrics_(metrics), identity_(std::move(identity)) {}
+
+void PredictorService::FillPrediction(const DecodedAgent& agent, const AgentResult& r, v1::AgentPrediction* out) const {
+  const auto& c = decoder_.config();
+  out->set_agent_id(agent.agent_id);
+  out->mutable_agent_pose()->set_x(r.origin.x);
+  out->mutable_agent_pose()->set_y(r.origin.y);
+  out->mutable_agent_pose()->set_heading(r.origin.heading);
+  const features::AgentFrame frame(r.origin);
+  const size_t per = static_cast<size_t>(c.future_steps) * 2;
+  const size_t k = per ? r.agent_frame.size() / per : 0;
+  for (size_t j = 0; j < k; ++j) {
+    auto* t = out->add_trajectories();
+    t->set_probability(1.0 / static_cast<double>(k));
+    for (int s = 0; s < c.future_steps; ++s) {
+      const double x = r.agent_frame[j * per + static_cast<size_t>(s) * 2];
+      const double y = r.agent_frame[j * per + static_cast<size_t>(s) * 2 + 1];
+      const double time = r.time_s + (s + 1) * c.step_seconds;
+      auto* a = t->add_agent();
+      a->set_time_s(time);
+      a->set_x(x);
+      a->set_y(y);
+      const auto w = frame.ToWorld({x, y});
+      auto* p = t->add_world();
+      p->set_time_s(time);
+      p->set_x(w.x);
+      p->set_y(w.y);
+    }
+  }
+}
+
+grpc::ServerUnaryReactor* PredictorService::Run(grpc::CallbackServerContext* context, const char* method,
+                                                absl::StatusOr<std::vector<DecodedAgent>> agents,
+                                                absl::StatusOr<features::MapRaster> map,
+                                                std::function<void(std::vector<AgentResult>)> fill) {
+  auto* reactor = context->DefaultReactor();
+  const auto start = Clock::now();
+  auto finish = [this, reactor, method, start](const absl::Status& status) {
+    if (metrics_) {
+      metrics_->RecordRequest(method, CodeName(static_cast<grpc::StatusCode>(status.code())),
+                              std::chrono::duration<double>(Clock::now() - start).count());
+    }
+    reactor->Finish(ToGrpc(status));
+  };
+  if (!agents.ok()) {
+    finish(agents.status());
+    return reactor;
+  }
+  if (!map.ok()) {
+    finish(map.status());
+    return reactor;
+  }
+  auto task = std::make_unique<PredictionTask>();
+  task->agents = std::move(*agents);
+  task->map = std::make_shared<features::MapRaster>(std::move(*map));
+  task->deadline_at = Deadline(context);
+  task->is_cancelled = [context] { return context->IsCancelled(); };
+  task->done = [finish, fill = std::move(fill)](const absl::Status& status, std::vector<AgentResult> results) {
+    if (status.ok()) fill(std::move(results));
+    finish(status);
+  };
+  if (task->deadline_at <= Clock::now()) {
+    finish(absl::DeadlineExceededError("the deadline had passed when the request arrived"));
+    return reactor;
+  }
+  if (auto s = scheduler_.Schedule(task); !s.ok()) finish(s);  // task still ours: not run
+  if (metrics_) metrics_->QueueDepth().Set(static_cast<double>(scheduler_.queued_tasks()));
+  return reactor;
+}
+
+grpc::ServerUnaryReactor* PredictorService::PredictTrajectories(grpc::CallbackServerContext* context,
+                                                                const v1::PredictRequest* request,
+                                                                v1::PredictResponse* response) {
+  std::optional<uint64_t> seed;
+  if (request->has_seed()) seed = request->seed();
+  auto agent = decoder_.DecodeAgent(request->history(), request->k(), seed, "history");
+  absl::StatusOr<std::vector<DecodedAgent>> agents =
+      agent.ok() ? absl::StatusOr<std::vector<DecodedAgent>>(std::vector<DecodedAgent>{*agent}) : agent.status();
+  absl::StatusOr<features::MapRaster> map = absl::InvalidArgumentError("map: not decoded");
+  if (agents.ok()) map = decoder_.DecodeMap(request->map(), "map");
+  std::vector<DecodedAgent> copy = agents.ok() ? *agents : std::vector<DecodedAgent>{};
+  return Run(context, "PredictTrajectories", std::move(agents), std::move(map),
+             [this, response, copy](std::vector<AgentResult> results) {
+               response->set_model_name(identity_.name);
+               response->set_model_version(identity_.version);
+               FillPrediction(copy[0], results[0], response->mutable_prediction());
+             });
+}
+
+grpc::ServerUnaryReactor* PredictorService::PredictScene(grpc::CallbackServerContext* context,
+                                                         const v1::PredictSceneRequest* request,
+                                                         v1::PredictSceneResponse* response) {
+  std::optional<uint64_t> seed;
+  if (request->has_seed()) seed = request->seed();
+  absl::StatusOr<std::vector<DecodedAgent>> agents = std::vector<DecodedAgent>{};
+  if (request->agents_size() == 0) {
+    agents = absl::InvalidArgumentError("agents: is empty; send at least one agent");
+  } else if (static_cast<uint32_t>(request->agents_size()) > decoder_.limits().max_agents_per_call) {
+    agents = absl::InvalidArgumentError(absl::StrCat("agents: has ", request->agents_size(),
+                                                     " agents, above the limit max_agents_per_call = ",
+                                                     decoder_.limits().max_agents_per_call));
+  } else {
+    for (int i = 0; i < request->agents_size() && agents.ok(); ++i) {
+      auto a = decoder_.DecodeAgent(request->agents(i), request->k(), seed, absl::StrCat("agents[", i, "]"));
+      if (!a.ok()) agents = a.status();
+      else agents->push_back(std::move(*a));
+    }
+  }
+  absl::StatusOr<features::MapRaster> map = absl::InvalidArgumentError("map: not decoded");
+  if (agents.ok()) map = decoder_.DecodeMap(request->map(), "map");
+  std::vector<DecodedAgent> copy = agents.ok() ? *agents : std::vector<DecodedAgent>{};
+  return Run(context, "PredictScene", std::move(agents), std::move(map),
+             [this, response, copy](std::vector<AgentResult> results) {
+               response->set_model_name(identity_.name);
+               response->set_model_version(identity_.version);
+               for (size_t i = 0; i < results.size(); ++i) FillPrediction(copy[i], results[i], response->add_predictions());
+             });
+}
+
+grpc::ServerUnaryReactor* PredictorService::GetModelInfo(grpc::CallbackServerContext* context, const v1::ModelInfoRequest*,
+                                                         v1::ModelInfo* info) {
+  const auto& c = decoder_.config();
+  info->set_name(identity_.name);
+  info->set_version(identity_.version);
+  info->set_preset(c.preset);
+  info->set_history_steps(static_cast<uint32_t>(c.history_steps));
+  info->set_future_steps(static_cast<uint32_t>(c.future_steps));
+  info->set_step_seconds(c.step_seconds);
+  for (const auto& l : c.raster.layers) info->add_layers(l);
+  info->set_local_size_px(static_cast<uint32_t>(c.raster.local_size_px));
+  info->set_local_extent_m(c.raster.local_extent_m);
+  info->set_global_rows_px(static_cast<uint32_t>(c.raster.global_rows_px));
+  info->set_global_cols_px(static_cast<uint32_t>(c.raster.global_cols_px));
+  info->set_global_ahead_m(c.raster.global_ahead_m);
+  info->set_global_behind_m(c.raster.global_behind_m);
+  info->set_global_half_width_m(c.raster.global_half_width_m);
+  info->set_parameters(identity_.parameters);
+  info->set_max_k(decoder_.limits().max_k);
+  info->set_max_agents_per_call(decoder_.limits().max_agents_per_call);
+  info->set_config_json(identity_.config_json);
+  auto* reactor = context->DefaultReactor();
+  if (metrics_) metrics_->RecordRequest("GetModelInfo", "OK", 0);
+  reactor->Finish(grpc::Status::OK);
+  return reactor;
+}
+
+}  // namespace mmst::server

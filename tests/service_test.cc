@@ -1,0 +1,303 @@
+// The real server binary on loopback, called through the real client library.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <netinet/in.h>
+#include <signal.h>
+#include <sys/socket.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <fstream>
+#include <sstream>
+#include <thread>
+
+#include "client/client.h"
+#include "grpc/health/v1/health.grpc.pb.h"
+
+namespace mmst {
+namespace {
+
+using ::testing::HasSubstr;
+
+int FreePort() {
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  ::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof(a));
+  socklen_t len = sizeof(a);
+  ::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len);
+  ::close(fd);
+  return ntohs(a.sin_port);
+}
+
+std::string HttpGet(int port, const std::string& path) {
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_port = htons(static_cast<uint16_t>(port));
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  if (::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof(a)) != 0) return "";
+  const std::string req = "GET " + path + " HTTP/1.0\r\n\r\n";
+  ::send(fd, req.data(), req.size(), 0);
+  std::string out;
+  char buf[4096];
+  for (ssize_t n; (n = ::recv(fd, buf, sizeof(buf), 0)) > 0;) out.append(buf, static_cast<size_t>(n));
+  ::close(fd);
+  return out;
+}
+
+double MetricValue(const std::string& text, const std::string& series) {
+  std::istringstream in(text);
+  for (std::string line; std::getline(in, line);) {
+    if (line.rfind(series + " ", 0) == 0) return std::stod(line.substr(series.size() + 1));
+  }
+  return 0;
+}
+
+class Server : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    port_ = FreePort();
+    metrics_port_ = FreePort();
+    pid_ = ::fork();
+    if (pid_ == 0) {
+      const std::string p = std::to_string(port_), m = std::to_string(metrics_port_);
+      ::execl(MMST_SERVER_BINARY, MMST_SERVER_BINARY, "--model", MMST_TEST_MODEL, "--host", "127.0.0.1", "--port",
+              p.c_str(), "--metrics-port", m.c_str(), "--workers", "2", "--max-k", "1000", "--max-agents", "8",
+              static_cast<char*>(nullptr));
+      std::_Exit(127);
+    }
+    client::ClientOptions options;
+    options.target = "127.0.0.1:" + std::to_string(port_);
+    options.deadline = std::chrono::milliseconds(10000);
+    client_ = std::move(*client::PredictorClient::Create(options));
+    auto channel = grpc::CreateChannel(options.target, grpc::InsecureChannelCredentials());
+    health_ = grpc::health::v1::Health::NewStub(channel);
+    // Health turns SERVING once the model is loaded and warm.
+    for (int i = 0; i < 600 && !Serving(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  static void TearDownTestSuite() {
+    if (pid_ > 0) {
+      ::kill(pid_, SIGTERM);
+      int status = 0;
+      ::waitpid(pid_, &status, 0);
+      exit_status_ = status;
+    }
+  }
+  static bool Serving() {
+    grpc::ClientContext c;
+    c.set_deadline(std::chrono::system_clock::now() + std::chrono::milliseconds(200));
+    grpc::health::v1::HealthCheckRequest req;
+    grpc::health::v1::HealthCheckResponse resp;
+    return health_->Check(&c, req, &resp).ok() && resp.status() == grpc::health::v1::HealthCheckResponse::SERVING;
+  }
+
+  static v1::PredictRequest Request(uint32_t k, std::optional<uint64_t> seed, double y = 0) {
+    features::MapGeometry map;
+    map.name = "road";
+    for (const char* layer : {"drivable_area", "road_segment", "lane"}) map.layer(layer).strips.push_back({{{-30, y}, {150, y}}, 7});
+    std::vector<features::TrackPoint> track;
+    for (int i = 0; i < 6; ++i) track.push_back({10 + 0.5 * i, {4.0 * i, y, 0.05}});
+    v1::PredictRequest r;
+    *r.mutable_history() = client::MakeHistory("a" + std::to_string(static_cast<int>(y)), track, 6);  // 6 poses: uses the last 5
+    *r.mutable_map() = client::MakeVectorPatch(map);
+    r.set_k(k);
+    if (seed) r.set_seed(*seed);
+    return r;
+  }
+
+  static int port_, metrics_port_;
+  static pid_t pid_;
+  static int exit_status_;
+  static std::unique_ptr<client::PredictorClient> client_;
+  static std::unique_ptr<grpc::health::v1::Health::Stub> health_;
+};
+
+int Server::port_ = 0;
+int Server::metrics_port_ = 0;
+pid_t Server::pid_ = -1;
+int Server::exit_status_ = -1;
+std::unique_ptr<client::PredictorClient> Server::client_;
+std::unique_ptr<grpc::health::v1::Health::Stub> Server::health_;
+
+TEST_F(Server, PredictionHasKTimestampedTrajectoriesInBothFrames) {
+  ASSERT_TRUE(Serving());
+  v1::PredictResponse r;
+  ASSERT_TRUE(client_->Predict(Request(7, 1), &r).ok());
+  ASSERT_EQ(r.prediction().trajectories_size(), 7);
+  EXPECT_EQ(r.model_name(), "MMST");
+  EXPECT_FALSE(r.model_version().empty());
+  const auto& pose = r.prediction().agent_pose();
+  EXPECT_DOUBLE_EQ(pose.x(), 20.0);  // the last of the history poses
+  double probability = 0;
+  for (const auto& t : r.prediction().trajectories()) {
+    probability += t.probability();
+    ASSERT_EQ(t.world_size(), 12);
+    ASSERT_EQ(t.agent_size(), 12);
+    for (int i = 0; i < 12; ++i) {
+      EXPECT_NEAR(t.world(i).time_s(), 12.5 + 0.5 * (i + 1), 1e-9);
+      // world = pose + R(heading) * agent
+      const double c = std::cos(pose.heading()), s = std::sin(pose.heading());
+      EXPECT_NEAR(t.world(i).x(), pose.x() + c * t.agent(i).x() - s * t.agent(i).y(), 1e-6);
+      EXPECT_NEAR(t.world(i).y(), pose.y() + s * t.agent(i).x() + c * t.agent(i).y(), 1e-6);
+    }
+  }
+  EXPECT_NEAR(probability, 1.0, 1e-9);
+}
+
+TEST_F(Server, SameSeedSameAnswerAndSceneEqualsSingleCalls) {
+  v1::PredictResponse a, b, c;
+  ASSERT_TRUE(client_->Predict(Request(5, 42), &a).ok());
+  ASSERT_TRUE(client_->Predict(Request(5, 42), &b).ok());
+  ASSERT_TRUE(client_->Predict(Request(5, 43), &c).ok());
+  EXPECT_EQ(a.prediction().SerializeAsString(), b.prediction().SerializeAsString());
+  EXPECT_NE(a.prediction().SerializeAsString(), c.prediction().SerializeAsString());
+
+  v1::PredictSceneRequest scene;
+  *scene.mutable_map() = Request(5, 42).map();
+  *scene.add_agents() = Request(5, 42).history();
+  *scene.add_agents() = Request(5, 42, 0).history();
+  scene.set_k(5);
+  scene.set_seed(42);
+  v1::PredictSceneResponse s;
+  ASSERT_TRUE(client_->PredictScene(scene, &s).ok());
+  ASSERT_EQ(s.predictions_size(), 2);
+  for (const auto& p : s.predictions()) {
+    ASSERT_EQ(p.trajectories_size(), 5);
+    for (int j = 0; j < 5; ++j)
+      for (int i = 0; i < 12; ++i) EXPECT_NEAR(p.trajectories(j).world(i).x(), a.prediction().trajectories(j).world(i).x(), 1e-4);
+  }
+}
+
+TEST_F(Server, InvalidRequestsNameTheFieldAndTheServerGoesOn) {
+  struct Case {
+    const char* field;
+    std::function<void(v1::PredictRequest&)> spoil;
+  };
+  const std::vector<Case> cases = {
+      {"k", [](v1::PredictRequest& r) { r.set_k(0); }},
+      {"k", [](v1::PredictRequest& r) { r.set_k(5000); }},
+      {"history.poses", [](v1::PredictRequest& r) { r.mutable_history()->clear_poses(); }},
+      {"history.poses", [](v1::PredictRequest& r) { r.mutable_history()->mutable_poses()->DeleteSubrange(0, 3); }},
+      {"history.poses[2].x", [](v1::PredictRequest& r) { r.mutable_history()->mutable_poses(2)->set_x(NAN); }},
+      {"history.poses[4].time_s", [](v1::PredictRequest& r) { r.mutable_history()->mutable_poses(4)->set_time_s(11.9); }},
+      {"map.vector.layers[0].name", [](v1::PredictRequest& r) { r.mutable_map()->mutable_vector()->mutable_layers(0)->set_name("lava"); }},
+      {"map", [](v1::PredictRequest& r) { r.mutable_map()->Clear(); }},
+      {"map.raster.layers[0].data", [](v1::PredictRequest& r) {
+         auto* raster = r.mutable_map()->mutable_raster();
+         raster->set_resolution_m(0.5);
+         auto* l = raster->add_layers();
+         l->set_name("drivable_area");
+         l->set_rows(10);
+         l->set_cols(10);
+         l->set_data(std::string(99, '\1'));
+       }},
+      {"map.raster.layers", [](v1::PredictRequest& r) {
+         auto* raster = r.mutable_map()->mutable_raster();
+         raster->set_resolution_m(0.5);
+         auto* l = raster->add_layers();
+         l->set_name("drivable_area");
+         l->set_rows(10);
+         l->set_cols(10);
+         l->set_data(std::string(100, '\1'));
+       }},
+  };
+  for (const auto& c : cases) {
+    auto r = Request(3, 1);
+    c.spoil(r);
+    v1::PredictResponse out;
+    const auto status = client_->Predict(r, &out);
+    EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << c.field << ": " << status.error_message();
+    EXPECT_THAT(status.error_message(), HasSubstr(c.field));
+  }
+  v1::PredictSceneRequest too_many;
+  *too_many.mutable_map() = Request(1, 1).map();
+  for (int i = 0; i < 9; ++i) *too_many.add_agents() = Request(1, 1).history();
+  too_many.set_k(1);
+  v1::PredictSceneResponse scene_out;
+  const auto status = client_->PredictScene(too_many, &scene_out);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(status.error_message(), HasSubstr("max_agents_per_call"));
+  v1::PredictResponse fine;
+  EXPECT_TRUE(client_->Predict(Request(2, 1), &fine).ok());  // still serving
+}
+
+TEST_F(Server, RasterPatchWorks) {
+  v1::ModelInfo info;
+  ASSERT_TRUE(client_->GetModelInfo(&info).ok());
+  auto r = Request(2, 3);
+  auto* raster = r.mutable_map()->mutable_raster();
+  raster->set_resolution_m(0.5);
+  raster->mutable_corner()->set_x(-30);
+  raster->mutable_corner()->set_y(40);
+  for (const auto& name : info.layers()) {
+    auto* l = raster->add_layers();
+    l->set_name(name);
+    l->set_rows(160);
+    l->set_cols(400);
+    std::string data(160 * 400, '\0');
+    for (int row = 72; row < 88; ++row)  // y from 4 to -4 m: the road
+      for (int col = 0; col < 400; ++col) data[static_cast<size_t>(row * 400 + col)] = 1;
+    l->set_data(data);
+  }
+  v1::PredictResponse out;
+  const auto status = client_->Predict(r, &out);
+  ASSERT_TRUE(status.ok()) << status.error_message();
+  EXPECT_EQ(out.prediction().trajectories_size(), 2);
+}
+
+TEST_F(Server, MetricsCountTheCalls) {
+  const std::string before = HttpGet(metrics_port_, "/metrics");
+  ASSERT_THAT(before, HasSubstr("HTTP/1.0 200"));
+  const std::string series = "mmst_requests_total{code=\"OK\",method=\"PredictTrajectories\"}";
+  const double ok_before = MetricValue(before, series);
+  double trajectories_before = MetricValue(before, "mmst_trajectories_sampled_total{worker=\"0\"}") +
+                               MetricValue(before, "mmst_trajectories_sampled_total{worker=\"1\"}");
+  for (int i = 0; i < 3; ++i) {
+    v1::PredictResponse r;
+    ASSERT_TRUE(client_->Predict(Request(4, i), &r).ok());
+  }
+  const std::string after = HttpGet(metrics_port_, "/metrics");
+  EXPECT_DOUBLE_EQ(MetricValue(after, series), ok_before + 3);
+  const double trajectories_after = MetricValue(after, "mmst_trajectories_sampled_total{worker=\"0\"}") +
+                                    MetricValue(after, "mmst_trajectories_sampled_total{worker=\"1\"}");
+  EXPECT_DOUBLE_EQ(trajectories_after, trajectories_before + 12);
+  EXPECT_THAT(after, HasSubstr("# TYPE mmst_request_duration_seconds histogram"));
+  EXPECT_THAT(after, HasSubstr("mmst_model_info{"));
+  // Every sample line is "name{labels} value" or "name value".
+  std::istringstream in(after.substr(after.find("\r\n\r\n") + 4));
+  for (std::string line; std::getline(in, line);) {
+    if (line.empty() || line[0] == '#') continue;
+    EXPECT_NO_THROW(std::stod(line.substr(line.rfind(' ') + 1))) << line;
+  }
+}
+
+TEST_F(Server, ZzSigtermDrainsAndExitsZero) {
+  // Requests in flight when SIGTERM arrives are still answered.
+  std::vector<std::thread> callers;
+  std::atomic<int> ok{0}, other{0};
+  for (int i = 0; i < 4; ++i) {
+    callers.emplace_back([&, i] {
+      v1::PredictResponse r;
+      const auto s = client_->Predict(Request(200, i), &r);
+      (s.ok() ? ok : other)++;
+    });
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(30));
+  ::kill(pid_, SIGTERM);
+  for (auto& t : callers) t.join();
+  int status = 0;
+  ::waitpid(pid_, &status, 0);
+  pid_ = -1;
+  EXPECT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 0);
+  // Accepted before the signal: answered OK; none lost with another code.
+  EXPECT_EQ(ok.load() + other.load(), 4);
+  EXPECT_EQ(other.load(), 0);
+}
+
+}  // namespace
+}  // namespace mmst
