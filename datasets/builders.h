@@ -15,7 +15,7 @@ namespace mmst::datasets {
 using Progress = std::function<void(const std::string& what, long long done, long long total)>;
 
 struct MapRenderOptions {
-  double resolution_m = 0.25;  ///< fine enough for the paper preset's 0.5 m/px local chunks
+  double resolution_m = features::kMapResolutionM;  ///< what the server renders vector patches at
   double margin_m = 60.0;      ///< empty border, so chunks near the map edge are cut from real pixels
 };
 

@@ -44,21 +44,15 @@ Trajectory PhysicsTrajectory(PhysicsModel model, double v, double a, double w, i
   return out;
 }
 
-std::vector<std::vector<Trajectory>> ConstantVelocity::Predict(const std::vector<const features::FeatureSample*>& samples,
-                                                               size_t, const std::vector<uint64_t>&) {
+std::vector<std::vector<Trajectory>> PhysicsBaseline::Predict(const std::vector<const features::FeatureSample*>& samples,
+                                                              size_t, const std::vector<uint64_t>&) {
   std::vector<std::vector<Trajectory>> out;
   for (const auto* s : samples) {
     const auto st = StateAtT(*s);
-    out.push_back({PhysicsTrajectory(PhysicsModel::kConstantVelocity, st[0], st[1], st[2], steps_, dt_)});
-  }
-  return out;
-}
-
-std::vector<std::vector<Trajectory>> PhysicsOracle::Predict(const std::vector<const features::FeatureSample*>& samples,
-                                                            size_t, const std::vector<uint64_t>&) {
-  std::vector<std::vector<Trajectory>> out;
-  for (const auto* s : samples) {
-    const auto st = StateAtT(*s);
+    if (kind_ == Kind::kConstantVelocity) {
+      out.push_back({PhysicsTrajectory(PhysicsModel::kConstantVelocity, st[0], st[1], st[2], steps_, dt_)});
+      continue;
+    }
     const auto truth = FutureOf(*s);
     Trajectory best;
     double best_ade = std::numeric_limits<double>::infinity();

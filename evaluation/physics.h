@@ -17,29 +17,20 @@ enum class PhysicsModel { kConstantVelocity, kConstantAcceleration, kConstantYaw
 Trajectory PhysicsTrajectory(PhysicsModel model, double speed, double acceleration, double yaw_rate, int steps,
                              double dt);
 
-class ConstantVelocity final : public Predictor {
+/// A one-mode physics baseline: constant velocity and heading, or the oracle (per agent the one of
+/// the four models closest to the ground truth: an upper bound on physics models, not a predictor
+/// one could deploy).
+class PhysicsBaseline final : public Predictor {
  public:
-  ConstantVelocity(int future_steps, double step_s) : steps_(future_steps), dt_(step_s) {}
-  std::string name() const override { return "constant velocity"; }
+  enum class Kind { kConstantVelocity, kOracle };
+  PhysicsBaseline(Kind kind, int future_steps, double step_s) : kind_(kind), steps_(future_steps), dt_(step_s) {}
+  std::string name() const override { return kind_ == Kind::kOracle ? "physics oracle" : "constant velocity"; }
   size_t modes() const override { return 1; }
   std::vector<std::vector<Trajectory>> Predict(const std::vector<const features::FeatureSample*>& samples, size_t k,
                                                const std::vector<uint64_t>& seeds) override;
 
  private:
-  int steps_;
-  double dt_;
-};
-
-/// Needs the ground truth: an upper bound on physics models, not a predictor one could deploy.
-class PhysicsOracle final : public Predictor {
- public:
-  PhysicsOracle(int future_steps, double step_s) : steps_(future_steps), dt_(step_s) {}
-  std::string name() const override { return "physics oracle"; }
-  size_t modes() const override { return 1; }
-  std::vector<std::vector<Trajectory>> Predict(const std::vector<const features::FeatureSample*>& samples, size_t k,
-                                               const std::vector<uint64_t>& seeds) override;
-
- private:
+  Kind kind_;
   int steps_;
   double dt_;
 };

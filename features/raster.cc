@@ -37,9 +37,11 @@ absl::StatusOr<MapRaster> MapRaster::Render(const MapGeometry& geometry,
   }
   Bounds b = geometry.bounds();
   if (b.empty) return absl::InvalidArgumentError(absl::StrCat("map '", geometry.name, "' has no geometry"));
-  const double min_x = b.min_x - margin_m, max_y = b.max_y + margin_m;
-  const int cols = static_cast<int>(std::ceil((b.max_x - b.min_x + 2 * margin_m) / resolution_m)) + 1;
-  const int rows = static_cast<int>(std::ceil((b.max_y - b.min_y + 2 * margin_m) / resolution_m)) + 1;
+  // Snap the corner to the world grid of pixel centres (multiples of the resolution).
+  const double min_x = std::floor((b.min_x - margin_m) / resolution_m) * resolution_m;
+  const double max_y = std::ceil((b.max_y + margin_m) / resolution_m) * resolution_m;
+  const int cols = static_cast<int>(std::ceil((b.max_x + margin_m - min_x) / resolution_m)) + 1;
+  const int rows = static_cast<int>(std::ceil((max_y - (b.min_y - margin_m)) / resolution_m)) + 1;
   if (static_cast<double>(rows) * cols * std::max<size_t>(1, layers.size()) > kMaxPixels) {
     return absl::ResourceExhaustedError(absl::StrCat("map '", geometry.name, "' at ", resolution_m,
                                                      " m/px would need ", rows, " x ", cols, " px per layer"));

@@ -19,10 +19,16 @@
 
 namespace mmst::features {
 
+/// The resolution maps are rendered at, by the dataset builder and by the server for vector
+/// patches alike: finer than every preset's chunks (paper: 0.5 m/px local).
+inline constexpr double kMapResolutionM = 0.25;
+
 class MapRaster {
  public:
   /// Renders `layers` of `geometry` at `resolution_m` metres per pixel, over the map's bounds plus
-  /// `margin_m`. A layer the geometry lacks renders empty; an unknown layer name is refused.
+  /// `margin_m`. A layer the geometry lacks renders empty; an unknown layer name is refused. Pixel
+  /// centres lie on the world grid of multiples of resolution_m, so two renderings of the same
+  /// geometry (a whole map for training, a patch of it in a request) cut identical chunks.
   static absl::StatusOr<MapRaster> Render(const MapGeometry& geometry,
                                           const std::vector<std::string>& layers,
                                           double resolution_m, double margin_m = 30.0);

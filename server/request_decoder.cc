@@ -19,10 +19,12 @@ bool Finite(double v) { return std::isfinite(v); }
 
 RequestDecoder::RequestDecoder(MmstConfig config, ServerLimits limits)
     : config_(std::move(config)), limits_(limits) {
+  // The dataset builder's resolution, so a vector patch cuts exactly the chunks training saw; finer
+  // still for a model whose chunks are finer than twice that.
   const auto& r = config_.raster;
   const double finest = std::min({r.local_resolution_m(), (r.global_ahead_m + r.global_behind_m) / r.global_rows_px,
                                   2 * r.global_half_width_m / r.global_cols_px});
-  vector_resolution_m_ = finest / 2;
+  vector_resolution_m_ = std::min(features::kMapResolutionM, finest / 2);
 }
 
 absl::StatusOr<DecodedAgent> RequestDecoder::DecodeAgent(const v1::AgentHistory& h, uint32_t k,

@@ -32,7 +32,8 @@ class RequestDecoder {
 
   const MmstConfig& config() const { return config_; }
   const ServerLimits& limits() const { return limits_; }
-  /// Resolution vector patches are rendered at: half the finest chunk resolution.
+  /// Resolution vector patches are rendered at: features::kMapResolutionM (the datasets'), or half
+  /// the finest chunk resolution if that is finer.
   double vector_resolution_m() const { return vector_resolution_m_; }
 
  private:

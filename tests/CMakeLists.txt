@@ -21,8 +21,8 @@ add_test(NAME cli.mmst COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh $<TARGET_
 
 # The service: the scheduler with a test clock, and the real mmst-server binary on loopback through
 # the real client (serving the shipped default model).
-add_executable(service_tests scheduler_test.cc service_test.cc)
-target_link_libraries(service_tests PRIVATE mmst::client mmst::health_proto mmst::server_core GTest::gtest GTest::gmock
+add_executable(service_tests scheduler_test.cc service_test.cc train_serve_test.cc)
+target_link_libraries(service_tests PRIVATE mmst::client mmst::health_proto mmst::server_core mmst::datasets GTest::gtest GTest::gmock
   GTest::gtest_main mmst::warnings)
 target_compile_definitions(service_tests PRIVATE MMST_SERVER_BINARY="$<TARGET_FILE:mmst-server>"
   MMST_TEST_MODEL="${PROJECT_SOURCE_DIR}/model/weights/mmst-cpu.mmst")

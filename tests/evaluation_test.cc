@@ -81,8 +81,8 @@ TEST(Physics, OracleNeverWorseThanConstantVelocity) {
     s.future.push_back(static_cast<float>(5 * t + 0.5 * t * t));
     s.future.push_back(0);
   }
-  ConstantVelocity cv(12, 0.5);
-  PhysicsOracle oracle(12, 0.5);
+  PhysicsBaseline cv(PhysicsBaseline::Kind::kConstantVelocity, 12, 0.5);
+  PhysicsBaseline oracle(PhysicsBaseline::Kind::kOracle, 12, 0.5);
   const auto truth = FutureOf(s);
   const double cv_ade = AverageDisplacement(cv.Predict({&s}, 1, {0})[0][0], truth);
   const double oracle_ade = AverageDisplacement(oracle.Predict({&s}, 1, {0})[0][0], truth);

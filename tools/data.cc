@@ -41,7 +41,7 @@ void AddCommon(CLI::App* cmd, DataOptions& o) {
       ->check(CLI::NonNegativeNumber);
   cmd->add_option("--history-steps", o.window.history_steps, "Observed steps per window")->check(CLI::Range(2, 100));
   cmd->add_option("--future-steps", o.window.future_steps, "Future steps per window")->check(CLI::Range(1, 200));
-  cmd->add_option("--resolution", o.render.resolution_m, "Map bitmap resolution, metres per pixel")
+  cmd->add_option("--resolution", o.render.resolution_m, "Map bitmap resolution, metres per pixel (keep the default: the server renders vector patches at it)")
       ->check(CLI::Range(0.01, 10.0));
 }
 

@@ -88,8 +88,9 @@ void RegisterEval(CLI::App& app) {
       auto c = Preset(f->preset);
       if (!c.ok()) throw CLI::ValidationError("--preset", std::string(c.status().message()));
       config = *c;
-      if (f->baseline == "cv") predictor = std::make_unique<evaluation::ConstantVelocity>(config.future_steps, config.step_seconds);
-      else predictor = std::make_unique<evaluation::PhysicsOracle>(config.future_steps, config.step_seconds);
+      predictor = std::make_unique<evaluation::PhysicsBaseline>(
+          f->baseline == "cv" ? evaluation::PhysicsBaseline::Kind::kConstantVelocity : evaluation::PhysicsBaseline::Kind::kOracle,
+          config.future_steps, config.step_seconds);
     }
     f->options.ks = f->ks;
     ProgressBar bar("eval");

@@ -33,7 +33,7 @@ class ProgressBar {
     const int filled = static_cast<int>(fraction * kWidth);
     std::string bar(static_cast<size_t>(filled), '#');
     bar.resize(kWidth, '.');
-    std::fprintf(stderr, "%s%s [%s] %lld/%lld %.0f/s %.0fs left %s%s", tty_ ? "\r" : "", label_.c_str(), bar.c_str(),
+    std::fprintf(stderr, "%s%s [%s] %lld/%lld %.1f/s %.0fs left %s%s", tty_ ? "\r" : "", label_.c_str(), bar.c_str(),
                  done, total, rate, left, extra.c_str(), tty_ && !finished ? "" : "\n");
     std::fflush(stderr);
   }

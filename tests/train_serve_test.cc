@@ -1,0 +1,70 @@
+// No train/serve skew: the same track and map through the dataset path (training) and through the
+// server's request decoder (serving) give identical model inputs.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+
+#include "client/client.h"
+#include "datasets/dataset.h"
+#include "features/feature_builder.h"
+#include "server/request_decoder.h"
+
+namespace mmst {
+namespace {
+
+TEST(TrainServe, DatasetPathAndRequestPathGiveIdenticalInputs) {
+  const auto config = *Preset("cpu");
+  // A junction: a road along x, one along y, a sidewalk, a crossing, a polygon with a hole.
+  features::MapGeometry map;
+  map.name = "junction";
+  for (const char* layer : {"drivable_area", "road_segment", "lane"}) {
+    map.layer(layer).strips.push_back({{{-80.3, 1.1}, {120.7, 1.1}}, 7.3});
+    map.layer(layer).strips.push_back({{{30.2, -60.9}, {30.2, 90.4}}, 6.1});
+  }
+  map.layer("walkway").strips.push_back({{{-80.3, 6.7}, {120.7, 6.7}}, 2.9});
+  features::Area plaza({{40.1, 10.3}, {70.9, 10.3}, {70.9, 40.6}, {40.1, 40.6}});
+  plaza.holes.push_back({{50.2, 20.5}, {60.4, 20.5}, {60.4, 30.1}, {50.2, 30.1}});
+  map.layer("walkway").polygons.push_back(plaza);
+  std::vector<features::TrackPoint> track;
+  for (int i = 0; i < 5; ++i) track.push_back({3.0 + 0.5 * i, {-10.0 + 4.1 * i, 0.4 + 0.2 * i, 0.03 * i}});
+
+  // Training: the map rendered whole by the dataset writer, read back, cut by FeatureBuilder.
+  const auto dir = (std::filesystem::temp_directory_path() / ("mmst_train_serve_" + std::to_string(::getpid()))).string();
+  std::filesystem::remove_all(dir);
+  {
+    auto writer = *datasets::DatasetWriter::Create(dir, "test", {});
+    auto raster = *features::MapRaster::Render(map, features::KnownLayers(), features::kMapResolutionM, 60.0);
+    datasets::DatasetSample s;
+    s.map = *writer->AddMap("junction", raster);
+    s.key = "car";
+    s.window.history = track;
+    for (int i = 1; i <= 12; ++i) s.window.future.push_back({5.0 + 0.5 * i, {10.0 + 4 * i, 1.0, 0.1}});
+    ASSERT_TRUE(writer->AddSample(s).ok());
+    ASSERT_TRUE(writer->Finish(0).ok());
+  }
+  auto dataset = datasets::Dataset::Open(dir);
+  ASSERT_TRUE(dataset.ok()) << dataset.status();
+  const features::FeatureBuilder builder(config);
+  auto trained = (*dataset)->Build(0, builder);
+  ASSERT_TRUE(trained.ok()) << trained.status();
+
+  // Serving: the same geometry and track as a request, decoded by the server's decoder.
+  server::RequestDecoder decoder(config, {});
+  auto agent = decoder.DecodeAgent(client::MakeHistory("car", track), 4, 1, "history");
+  ASSERT_TRUE(agent.ok()) << agent.status();
+  auto raster = decoder.DecodeMap(client::MakeVectorPatch(map), "map");
+  ASSERT_TRUE(raster.ok()) << raster.status();
+  auto served = builder.Build(agent->history, {}, *raster);
+  ASSERT_TRUE(served.ok()) << served.status();
+
+  EXPECT_EQ(trained->state, served->state);
+  EXPECT_EQ(trained->past, served->past);
+  EXPECT_EQ(trained->global_map, served->global_map);
+  EXPECT_EQ(trained->local_maps, served->local_maps);
+  long long set = 0;
+  for (auto v : served->global_map) set += v;
+  EXPECT_GT(set, 100);  // the chunks are not empty
+}
+
+}  // namespace
+}  // namespace mmst
