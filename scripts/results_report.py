@@ -18,11 +18,17 @@ def cell(v):
 
 
 ks = [str(k) for k in rows[0]["ks"]]
+training = f"training {timing['training_s']} s"
+log = Path(timing["model"] + ".log.jsonl")
+if timing["training_s"] == 0 and log.exists():
+    epochs = [json.loads(line) for line in log.read_text().splitlines() if line.strip()]
+    training = (f"training not rerun (MODEL given): its log ({log.name}) records {len(epochs)} epochs in "
+                f"{sum(e['seconds'] for e in epochs):.0f} s")
 out = []
 out.append("# Results\n")
 out.append("Produced by `scripts/results.sh` (this file is its output; rerun it to reproduce). "
            f"Machine: {timing['machine']}; date {timing['date']}; time: benchmark {timing['benchmark_s']} s, "
-           f"training {timing['training_s']} s, evaluation {timing['evaluation_s']} s.\n")
+           f"{training}, evaluation {timing['evaluation_s']} s.\n")
 out.append("Data: the SUMO benchmark (`scripts/make-sumo-benchmark.sh`, docs/DATA.md): "
            f"train {counts['train']}, val {counts['val']}, test {counts['test']} (the Berlin network, never "
            "seen in training). MMST: the `cpu` preset, "

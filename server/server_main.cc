@@ -32,7 +32,9 @@ ABSL_FLAG(int, metrics_port, 9090, "Prometheus /metrics HTTP port (0: no metrics
 ABSL_FLAG(std::string, model, "", "Checkpoint to serve (default: the shipped model)");
 ABSL_FLAG(int, workers, 0, "Model workers, one pinned CPU each (0: every CPU allowed to the process)");
 ABSL_FLAG(int, max_batch, 32, "Most agents per batch");
-ABSL_FLAG(int, max_queue_delay_us, 2000, "Longest a request waits for others to join its batch (0: no batching)");
+ABSL_FLAG(int, max_queue_delay_us, 0,
+          "Longest a request waits for others to join its batch; 0: no waiting, whatever is queued still "
+          "joins (measured best on 2 CPUs, bench/README.md)");
 ABSL_FLAG(int, max_queue, 256, "Most requests waiting; beyond it RESOURCE_EXHAUSTED");
 ABSL_FLAG(int, max_k, 8192, "Most trajectories per agent");
 ABSL_FLAG(int, max_agents, 256, "Most agents per PredictScene call");

@@ -13,6 +13,10 @@ fail() { echo "FAIL: $*" >&2; exit 1; }
 if "$mmst" info --preset nope 2>"$work/err"; then fail "unknown preset accepted"; fi
 grep -q "unknown model preset 'nope'" "$work/err" || fail "unknown preset message"
 
+# The shipped default model loads and is the cpu preset.
+"$mmst" info --model "$data/../../model/weights/mmst-cpu.mmst" >"$work/info" || fail "shipped model"
+grep -q '^parameters: 1013512$' "$work/info" && grep -q '"preset": "cpu"' "$work/info" || fail "shipped model info"
+
 root="$data/nuscenes_tiny"
 "$mmst" data nuscenes --dataroot "$root" --version v1.0-tiny --split val --out "$work/nu" >"$work/out" 2>/dev/null
 grep -q '^samples: 1$' "$work/out" || fail "nuscenes sample count: $(cat "$work/out")"

@@ -70,7 +70,9 @@ int RunInfo(const InfoOptions& options) {
   }
   if (!options.model_path.empty()) {
     std::cout << "feature_stats: " << nlohmann::json(model->GetFeatureStats()).dump() << "\n";
-    std::cout << "metadata: " << metadata.dump() << "\n";
+    nlohmann::json brief = metadata;
+    if (brief.contains("history")) brief["history"] = std::to_string(brief["history"].size()) + " epochs (see --json)";
+    std::cout << "metadata: " << brief.dump() << "\n";
   }
   std::cout << "parameters: " << parameters << "\n";
   return 0;
