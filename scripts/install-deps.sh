@@ -5,7 +5,7 @@ set -euo pipefail
 
 PACKAGES=(
   # toolchain
-  build-essential cmake ninja-build ccache pkg-config git
+  build-essential cmake ninja-build ccache pkg-config git openssl curl
   # model: LibTorch (CPU), a fast BLAS for it, tcmalloc (DESIGN.md section 5)
   libtorch-dev libopenblas0-openmp libgoogle-perftools-dev
   # config, CLI and tests

@@ -142,6 +142,7 @@ absl::StatusOr<std::unique_ptr<ModelPool>> ModelPool::Start(const LoadedModel& l
     replica->eval();
     pool->threads_.emplace_back([&mu, &cv, &ready, &failure, &pool, &options, &scheduler, metrics, w, replica,
                                   cpu = cpus[static_cast<size_t>(w) % cpus.size()]]() mutable {
+      pthread_setname_np(pthread_self(), ("mmst-worker-" + std::to_string(w)).c_str());
       const int pinned = PinTo(cpu);
       features::FeatureBuilder builder(replica->config);
       std::string error;

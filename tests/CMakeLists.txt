@@ -28,3 +28,6 @@ target_compile_definitions(service_tests PRIVATE MMST_SERVER_BINARY="$<TARGET_FI
   MMST_TEST_MODEL="${PROJECT_SOURCE_DIR}/model/weights/mmst-cpu.mmst")
 add_dependencies(service_tests mmst-server)
 gtest_discover_tests(service_tests DISCOVERY_TIMEOUT 60 PROPERTIES RUN_SERIAL TRUE)
+add_test(NAME service.tls_pinning COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tls_pinning_test.sh
+  ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} ${PROJECT_SOURCE_DIR}/model/weights/mmst-cpu.mmst)
+set_tests_properties(service.tls_pinning PROPERTIES RUN_SERIAL TRUE)
