@@ -37,6 +37,13 @@ ServiceMetrics::ServiceMetrics(int workers, const std::string& model_name, const
   inference_ = &prometheus::BuildHistogram().Name("mmst_inference_duration_seconds")
                     .Help("Time of one batch: features, encoder, sampling, decoder, answers").Register(*registry_)
                     .Add({}, LatencyBuckets());
+  auto& stages = prometheus::BuildHistogram()
+                     .Name("mmst_stage_duration_seconds")
+                     .Help("Time per stage of a batch: features, model, response")
+                     .Register(*registry_);
+  stage_features_ = &stages.Add({{"stage", "features"}}, LatencyBuckets());
+  stage_model_ = &stages.Add({{"stage", "model"}}, LatencyBuckets());
+  stage_response_ = &stages.Add({{"stage", "response"}}, LatencyBuckets());
   batch_size_ = &prometheus::BuildHistogram().Name("mmst_batch_size_agents").Help("Agents per batch").Register(*registry_)
                      .Add({}, prometheus::Histogram::BucketBoundaries{1, 2, 4, 8, 16, 32, 64, 128, 256});
   queue_depth_ = &prometheus::BuildGauge().Name("mmst_queue_depth").Help("Requests waiting").Register(*registry_).Add({});
@@ -49,6 +56,12 @@ ServiceMetrics::ServiceMetrics(int workers, const std::string& model_name, const
 void ServiceMetrics::RecordRequest(const std::string& method, const std::string& code, double seconds) {
   requests_->Add({{"method", method}, {"code", code}}).Increment();
   request_seconds_->Add({{"method", method}}, LatencyBuckets()).Observe(seconds);
+}
+
+prometheus::Histogram& ServiceMetrics::Stage(const std::string& stage) {
+  if (stage == "features") return *stage_features_;
+  if (stage == "model") return *stage_model_;
+  return *stage_response_;
 }
 
 std::string ServiceMetrics::Serialize() const {

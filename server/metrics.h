@@ -27,6 +27,9 @@ class ServiceMetrics {
   prometheus::Counter& BusySeconds(int worker) { return *busy_[static_cast<size_t>(worker)]; }
   prometheus::Histogram& QueueWait() { return *queue_wait_; }
   prometheus::Histogram& Inference() { return *inference_; }
+  /// Per stage of a batch: "features" (cutting rasters), "model" (encoder + sampling + decoder),
+  /// "response" (building the answer messages).
+  prometheus::Histogram& Stage(const std::string& stage);
   prometheus::Histogram& BatchSize() { return *batch_size_; }
   prometheus::Gauge& QueueDepth() { return *queue_depth_; }
   std::shared_ptr<prometheus::Registry> registry() const { return registry_; }
@@ -40,6 +43,9 @@ class ServiceMetrics {
   std::vector<prometheus::Counter*> trajectories_, agents_, busy_;
   prometheus::Histogram* queue_wait_;
   prometheus::Histogram* inference_;
+  prometheus::Histogram* stage_features_;
+  prometheus::Histogram* stage_model_;
+  prometheus::Histogram* stage_response_;
   prometheus::Histogram* batch_size_;
   prometheus::Gauge* queue_depth_;
 };

@@ -77,6 +77,8 @@ void RunBatch(int worker, Mmst& model, const features::FeatureBuilder& builder,
     }
   }
   if (samples.empty()) return;
+  const auto features_done = Clock::now();
+  if (metrics) metrics->Stage("features").Observe(Seconds(features_done - start).count());
   std::vector<torch::Tensor> trajectories;
   try {
     std::vector<const features::FeatureSample*> ptrs;
@@ -89,6 +91,7 @@ void RunBatch(int worker, Mmst& model, const features::FeatureBuilder& builder,
       if (!failed[t]) batch[t]->Fail(status);
     return;
   }
+  if (metrics) metrics->Stage("model").Observe(Seconds(Clock::now() - features_done).count());
   std::vector<std::vector<AgentResult>> results(batch.size());
   long long sampled = 0;
   for (size_t i = 0; i < samples.size(); ++i) {

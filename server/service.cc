@@ -94,8 +94,12 @@ grpc::ServerUnaryReactor* PredictorService::Run(grpc::CallbackServerContext* con
   task->map = std::make_shared<features::MapRaster>(std::move(*map));
   task->deadline_at = Deadline(context);
   task->is_cancelled = [context] { return context->IsCancelled(); };
-  task->done = [finish, fill = std::move(fill)](const absl::Status& status, std::vector<AgentResult> results) {
-    if (status.ok()) fill(std::move(results));
+  task->done = [this, finish, fill = std::move(fill)](const absl::Status& status, std::vector<AgentResult> results) {
+    if (status.ok()) {
+      const auto t0 = Clock::now();
+      fill(std::move(results));
+      if (metrics_) metrics_->Stage("response").Observe(std::chrono::duration<double>(Clock::now() - t0).count());
+    }
     finish(status);
   };
   if (task->deadline_at <= Clock::now()) {

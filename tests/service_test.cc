@@ -267,6 +267,9 @@ TEST_F(Server, MetricsCountTheCalls) {
   EXPECT_DOUBLE_EQ(trajectories_after, trajectories_before + 12);
   EXPECT_THAT(after, HasSubstr("# TYPE mmst_request_duration_seconds histogram"));
   EXPECT_THAT(after, HasSubstr("mmst_model_info{"));
+  for (const char* stage : {"features", "model", "response"}) {
+    EXPECT_GT(MetricValue(after, std::string("mmst_stage_duration_seconds_count{stage=\"") + stage + "\"}"), 0) << stage;
+  }
   // Every sample line is "name{labels} value" or "name value".
   std::istringstream in(after.substr(after.find("\r\n\r\n") + 4));
   for (std::string line; std::getline(in, line);) {
