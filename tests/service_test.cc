@@ -172,6 +172,17 @@ TEST_F(Server, SameSeedSameAnswerAndSceneEqualsSingleCalls) {
   }
 }
 
+// Replaces the request's map with a raster patch of one 10 x 10 drivable_area layer of `bytes` bytes.
+void OneRasterLayer(v1::PredictRequest& r, size_t bytes) {
+  auto* raster = r.mutable_map()->mutable_raster();
+  raster->set_resolution_m(0.5);
+  auto* l = raster->add_layers();
+  l->set_name("drivable_area");
+  l->set_rows(10);
+  l->set_cols(10);
+  l->set_data(std::string(bytes, '\1'));
+}
+
 TEST_F(Server, InvalidRequestsNameTheFieldAndTheServerGoesOn) {
   struct Case {
     const char* field;
@@ -186,24 +197,10 @@ TEST_F(Server, InvalidRequestsNameTheFieldAndTheServerGoesOn) {
       {"history.poses[4].time_s", [](v1::PredictRequest& r) { r.mutable_history()->mutable_poses(4)->set_time_s(11.9); }},
       {"map.vector.layers[0].name", [](v1::PredictRequest& r) { r.mutable_map()->mutable_vector()->mutable_layers(0)->set_name("lava"); }},
       {"map", [](v1::PredictRequest& r) { r.mutable_map()->Clear(); }},
-      {"map.raster.layers[0].data", [](v1::PredictRequest& r) {
-         auto* raster = r.mutable_map()->mutable_raster();
-         raster->set_resolution_m(0.5);
-         auto* l = raster->add_layers();
-         l->set_name("drivable_area");
-         l->set_rows(10);
-         l->set_cols(10);
-         l->set_data(std::string(99, '\1'));
-       }},
-      {"map.raster.layers", [](v1::PredictRequest& r) {
-         auto* raster = r.mutable_map()->mutable_raster();
-         raster->set_resolution_m(0.5);
-         auto* l = raster->add_layers();
-         l->set_name("drivable_area");
-         l->set_rows(10);
-         l->set_cols(10);
-         l->set_data(std::string(100, '\1'));
-       }},
+      // 99 bytes for a 10 x 10 layer.
+      {"map.raster.layers[0].data", [](v1::PredictRequest& r) { OneRasterLayer(r, 99); }},
+      // A correct drivable layer, but the model's other layers are missing.
+      {"map.raster.layers", [](v1::PredictRequest& r) { OneRasterLayer(r, 100); }},
   };
   for (const auto& c : cases) {
     auto r = Request(3, 1);
