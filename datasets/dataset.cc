@@ -10,6 +10,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "absl/strings/str_cat.h"
+#include "model/atomic_file.h"
 
 namespace mmst::datasets {
 namespace {
@@ -21,20 +22,6 @@ std::string SafeName(const std::string& name) {
   std::string out;
   for (char c : name) out += (std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_') ? c : '_';
   return out.empty() ? "map" : out;
-}
-
-absl::Status WriteFileAtomically(const std::string& path, const std::string& text) {
-  const std::string temp = path + ".tmp." + std::to_string(::getpid());
-  {
-    std::ofstream out(temp, std::ios::binary | std::ios::trunc);
-    out << text;
-    out.flush();
-    if (!out) return absl::InternalError(absl::StrCat("cannot write '", temp, "'"));
-  }
-  std::error_code ec;
-  fs::rename(temp, path, ec);
-  if (ec) return absl::InternalError(absl::StrCat("cannot rename '", temp, "' to '", path, "': ", ec.message()));
-  return absl::OkStatus();
 }
 
 json WindowJson(const features::WindowOptions& w) {

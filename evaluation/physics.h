@@ -7,6 +7,8 @@
 // and the physics oracle: per agent the one of the four closest to the ground truth (lowest ADE).
 // Speeds are clamped at 0 (a braking car stops rather than reversing).
 
+#include <memory>
+
 #include "evaluation/predictor.h"
 
 namespace mmst::evaluation {
@@ -24,6 +26,11 @@ class PhysicsBaseline final : public Predictor {
  public:
   enum class Kind { kConstantVelocity, kOracle };
   PhysicsBaseline(Kind kind, int future_steps, double step_s) : kind_(kind), steps_(future_steps), dt_(step_s) {}
+  /// "cv" or "oracle", the names the tools take.
+  static std::unique_ptr<PhysicsBaseline> FromName(const std::string& name, int future_steps, double step_s) {
+    return std::make_unique<PhysicsBaseline>(name == "oracle" ? Kind::kOracle : Kind::kConstantVelocity,
+                                             future_steps, step_s);
+  }
   std::string name() const override { return kind_ == Kind::kOracle ? "physics oracle" : "constant velocity"; }
   size_t modes() const override { return 1; }
   std::vector<std::vector<Trajectory>> Predict(const std::vector<const features::FeatureSample*>& samples, size_t k,

@@ -1,7 +1,6 @@
 #include "model/checkpoint.h"
 
-#include <fcntl.h>
-#include <unistd.h>
+#include "model/atomic_file.h"
 
 #include <cstdio>
 #include <filesystem>
@@ -19,15 +18,6 @@ std::string Key(const std::string& name) { return absl::StrReplaceAll(name, {{".
 
 std::string ShapeString(c10::IntArrayRef shape) {
   return absl::StrCat("[", absl::StrJoin(shape, ", "), "]");
-}
-
-absl::Status FsyncPath(const std::string& path, bool directory) {
-  const int fd = ::open(path.c_str(), directory ? O_RDONLY | O_DIRECTORY : O_RDONLY);
-  if (fd < 0) return absl::InternalError(absl::StrCat("cannot open '", path, "' to sync it"));
-  const int rc = ::fsync(fd);
-  ::close(fd);
-  if (rc != 0) return absl::InternalError(absl::StrCat("fsync of '", path, "' failed"));
-  return absl::OkStatus();
 }
 
 // Every named parameter and buffer of the model, by dotted name.
@@ -118,32 +108,16 @@ absl::Status CopyWeights(torch::serialize::InputArchive& archive, const std::str
 
 absl::Status WriteArchiveAtomically(
     const std::string& path, const std::function<void(torch::serialize::OutputArchive&)>& write) {
-  namespace fs = std::filesystem;
-  const fs::path final_path(path);
-  const fs::path folder = final_path.has_parent_path() ? final_path.parent_path() : fs::path(".");
-  const std::string temp = (folder / (final_path.filename().string() + ".tmp." +
-                                      std::to_string(::getpid())))
-                               .string();
-  try {
-    torch::serialize::OutputArchive archive;
-    write(archive);
-    archive.save_to(temp);
-  } catch (const c10::Error& e) {
-    std::remove(temp.c_str());
-    return absl::InternalError(
-        absl::StrCat("writing '", path, "' failed: ", e.what_without_backtrace()));
-  }
-  if (auto s = FsyncPath(temp, false); !s.ok()) {
-    std::remove(temp.c_str());
-    return s;
-  }
-  std::error_code ec;
-  fs::rename(temp, final_path, ec);
-  if (ec) {
-    std::remove(temp.c_str());
-    return absl::InternalError(absl::StrCat("renaming '", temp, "' to '", path, "': ", ec.message()));
-  }
-  return FsyncPath(folder.string(), true);
+  return ReplaceFileAtomically(path, [&](const std::string& temp) {
+    try {
+      torch::serialize::OutputArchive archive;
+      write(archive);
+      archive.save_to(temp);
+    } catch (const c10::Error& e) {
+      return absl::InternalError(absl::StrCat("writing '", path, "' failed: ", e.what_without_backtrace()));
+    }
+    return absl::OkStatus();
+  });
 }
 
 absl::Status SaveCheckpoint(const std::string& path, Mmst& model, const nlohmann::json& metadata,

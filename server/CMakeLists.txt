@@ -12,5 +12,5 @@ add_library(mmst::model_pool ALIAS mmst_model_pool)
 
 add_executable(mmst-server server_main.cc)
 target_compile_definitions(mmst-server PRIVATE MMST_DEFAULT_MODEL="${PROJECT_SOURCE_DIR}/model/weights/mmst-cpu.mmst")
-target_link_libraries(mmst-server PRIVATE mmst::model_pool gRPC::grpc++_reflection absl::flags absl::flags_parse
+target_link_libraries(mmst-server PRIVATE mmst::model_pool gRPC::grpc++_reflection absl::flags absl::flags_parse absl::flags_reflection
   absl::flags_usage mmst::tcmalloc mmst::warnings)

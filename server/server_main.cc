@@ -15,6 +15,7 @@
 
 #include "absl/flags/flag.h"
 #include "absl/flags/parse.h"
+#include "absl/flags/reflection.h"
 #include "absl/flags/usage.h"
 #include "absl/flags/usage_config.h"
 #include "absl/strings/match.h"
@@ -64,14 +65,14 @@ std::string DefaultModel() {
   return MMST_DEFAULT_MODEL;
 }
 
-// Environment overrides: MMST_PORT=... sets --port unless it is given on the command line.
+// Environment overrides: MMST_PORT=... sets --port unless it is given on the command line. Every
+// flag defined in this file has one, derived from the flag registry.
 std::vector<std::string> EnvArgs() {
   std::vector<std::string> out;
-  for (const char* name : {"host", "port", "metrics_port", "model", "workers", "max_batch", "max_queue_delay_us",
-                           "max_queue", "max_k", "max_agents", "max_message_mb", "grace_period_s", "tls_cert", "tls_key",
-                           "tls_client_ca"}) {
+  for (const auto& [name, flag] : absl::GetAllFlags()) {
+    if (!absl::StrContains(flag->Filename(), "server_main")) continue;
     std::string env = "MMST_";
-    for (const char* c = name; *c; ++c) env += static_cast<char>(std::toupper(static_cast<unsigned char>(*c)));
+    for (char c : name) env += static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
     if (const char* v = std::getenv(env.c_str())) out.push_back(absl::StrCat("--", name, "=", v));
   }
   return out;

@@ -88,9 +88,7 @@ void RegisterEval(CLI::App& app) {
       auto c = Preset(f->preset);
       if (!c.ok()) throw CLI::ValidationError("--preset", std::string(c.status().message()));
       config = *c;
-      predictor = std::make_unique<evaluation::PhysicsBaseline>(
-          f->baseline == "cv" ? evaluation::PhysicsBaseline::Kind::kConstantVelocity : evaluation::PhysicsBaseline::Kind::kOracle,
-          config.future_steps, config.step_seconds);
+      predictor = evaluation::PhysicsBaseline::FromName(f->baseline, config.future_steps, config.step_seconds);
     }
     f->options.ks = f->ks;
     ProgressBar bar("eval");

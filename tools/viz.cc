@@ -108,9 +108,7 @@ int RunViz(const VizOptions& o) {
     for (const auto& t : predicted[0]) draw_thin(t, {40, 40, 230});
   }
   for (const auto& b : o.baselines) {
-    auto baseline = std::make_unique<evaluation::PhysicsBaseline>(
-        b == "cv" ? evaluation::PhysicsBaseline::Kind::kConstantVelocity : evaluation::PhysicsBaseline::Kind::kOracle,
-        config->future_steps, config->step_seconds);
+    auto baseline = evaluation::PhysicsBaseline::FromName(b, config->future_steps, config->step_seconds);
     const auto modes = baseline->Predict({&*sample}, 1, {0});
     for (const auto& t : modes[0]) draw_thin(t, {0, 140, 255});
   }

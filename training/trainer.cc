@@ -9,6 +9,7 @@
 #include "evaluation/evaluator.h"
 #include "evaluation/mmst_predictor.h"
 #include "features/tensors.h"
+#include "model/atomic_file.h"
 #include "model/checkpoint.h"
 #include "model/losses.h"
 #include "model/seeds.h"
@@ -36,16 +37,9 @@ long long StepsPerEpoch(const TrainConfig& c, size_t samples, const datasets::Lo
 }
 
 absl::Status WriteLog(const std::string& path, const json& history) {
-  const std::string temp = path + ".tmp";
-  {
-    std::ofstream out(temp, std::ios::trunc);
-    for (const auto& epoch : history) out << epoch.dump() << "\n";
-    if (!out) return absl::InternalError(absl::StrCat("cannot write '", temp, "'"));
-  }
-  std::error_code ec;
-  std::filesystem::rename(temp, path, ec);
-  if (ec) return absl::InternalError(absl::StrCat("cannot write '", path, "': ", ec.message()));
-  return absl::OkStatus();
+  std::string text;
+  for (const auto& epoch : history) text += epoch.dump() + "\n";
+  return WriteFileAtomically(path, text);
 }
 
 }  // namespace
