@@ -127,20 +127,28 @@ v1::MapPatch MakeVectorPatch(const features::MapGeometry& map) {
 }
 
 features::MapGeometry CropGeometry(const features::MapGeometry& map, const features::Vec2& c, double r) {
-  // Keeps every shape whose bounding box meets the square of half-size r around c.
-  auto near = [&](const std::vector<features::Vec2>& points) {
+  features::Bounds square;
+  square.Extend({c.x - r, c.y - r});
+  square.Extend({c.x + r, c.y + r});
+  return CropGeometry(map, square);
+}
+
+features::MapGeometry CropGeometry(const features::MapGeometry& map, const features::Bounds& box) {
+  // Keeps every shape whose bounding box meets the box.
+  auto near = [&](const std::vector<features::Vec2>& points, double pad) {
     features::Bounds b;
     for (const auto& p : points) b.Extend(p);
-    return !b.empty && b.min_x <= c.x + r && b.max_x >= c.x - r && b.min_y <= c.y + r && b.max_y >= c.y - r;
+    return !b.empty && b.min_x - pad <= box.max_x && b.max_x + pad >= box.min_x && b.min_y - pad <= box.max_y &&
+           b.max_y + pad >= box.min_y;
   };
   features::MapGeometry out;
   out.name = map.name;
   for (const auto& [name, layer] : map.layers) {
     auto& dst = out.layer(name);
     for (const auto& a : layer.polygons)
-      if (near(a.exterior)) dst.polygons.push_back(a);
+      if (near(a.exterior, 0)) dst.polygons.push_back(a);
     for (const auto& s : layer.strips)
-      if (near(s.line)) dst.strips.push_back(s);
+      if (near(s.line, s.width_m / 2)) dst.strips.push_back(s);
   }
   return out;
 }

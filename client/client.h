@@ -45,6 +45,8 @@ class PredictorClient {
                     std::function<void(grpc::Status)> done);
   /// Waits until the channel is connected (or the timeout passes).
   bool WaitForReady(std::chrono::milliseconds timeout);
+  /// The balanced, credentialed channel (for other services on the same servers, e.g. health).
+  std::shared_ptr<grpc::Channel> channel() const { return channel_; }
 
  private:
   template <class Call>
@@ -60,5 +62,7 @@ v1::AgentHistory MakeHistory(const std::string& agent_id, const std::vector<feat
 v1::MapPatch MakeVectorPatch(const features::MapGeometry& map);
 /// Only the geometry within `radius_m` of `centre` (a patch around one agent from a whole city map).
 features::MapGeometry CropGeometry(const features::MapGeometry& map, const features::Vec2& centre, double radius_m);
+/// Only the shapes whose bounding box meets `bounds`.
+features::MapGeometry CropGeometry(const features::MapGeometry& map, const features::Bounds& bounds);
 
 }  // namespace mmst::client

@@ -1,7 +1,8 @@
 // mmst-load: closed-loop load on the service: C callers, each sending its next request as soon as
 // the last one is answered, for S seconds (or at a target total rate with --rate). Requests come
-// from a request file, or a built-in straight-road request. Reports throughput, latency percentiles
-// and status counts as text and JSON.
+// from a dataset (--dataset DIR: a mix of up to --mix samples, raster patches, taken in turn), a
+// request file, or a built-in straight-road request. Reports throughput, latency percentiles and
+// status counts as text and JSON.
 #include <algorithm>
 #include <atomic>
 #include <fstream>
@@ -16,6 +17,7 @@
 #include <nlohmann/json.hpp>
 
 #include "client/client.h"
+#include "client/inputs.h"
 
 namespace {
 
@@ -44,35 +46,55 @@ int main(int argc, char** argv) {
   double duration_s = 10, rate = 0;
   uint32_t k = 10;
   long long deadline_ms = 2000;
-  std::string request_path, json_path;
+  std::string request_path, json_path, dataset;
+  size_t mix = 256, first = 0;
   app.add_option("--target", options.target, "host:port (several: comma separated)")->required();
   app.add_option("--concurrency", concurrency, "Concurrent callers")->check(CLI::Range(1, 1024));
   app.add_option("--duration", duration_s, "Seconds")->check(CLI::Range(0.1, 86400.0));
   app.add_option("--k", k, "Trajectories per request (overrides the file's k)")->check(CLI::Range(1, 65536));
   app.add_option("--rate", rate, "Target requests/s in all (0: closed loop, as fast as answered)");
   app.add_option("--deadline-ms", deadline_ms, "Deadline per request");
-  app.add_option("--request", request_path, "Protobuf JSON PredictRequest to send (default: a built-in one)")
-      ->check(CLI::ExistingFile);
+  auto* file = app.add_option("--request", request_path, "Protobuf JSON PredictRequest to send (default: a built-in one)")
+                   ->check(CLI::ExistingFile);
+  app.add_option("--dataset", dataset, "Request mix: samples of this dataset directory (mmst data)")
+      ->check(CLI::ExistingDirectory)->excludes(file);
+  app.add_option("--mix", mix, "How many dataset samples in the mix")->check(CLI::Range(1, 1 << 20));
+  app.add_option("--first", first, "First dataset sample of the mix");
   app.add_option("--json", json_path, "Write the report as JSON");
   CLI11_PARSE(app, argc, argv);
 
-  mmst::v1::PredictRequest request = BuiltInRequest(k);
-  if (!request_path.empty()) {
-    std::ifstream in(request_path);
-    std::stringstream s;
-    s << in.rdbuf();
-    if (auto st = google::protobuf::util::JsonStringToMessage(s.str(), &request); !st.ok()) {
-      std::cerr << "mmst-load: " << request_path << " is not a PredictRequest: " << st.ToString() << "\n";
-      return 2;
-    }
-    request.set_k(k);
-  }
   options.deadline = std::chrono::milliseconds(deadline_ms);
   options.max_attempts = 1;  // a load test counts failures instead of hiding them
   auto client = mmst::client::PredictorClient::Create(options);
   if (!client.ok()) {
     std::cerr << "mmst-load: " << client.status().message() << "\n";
     return 2;
+  }
+  std::vector<mmst::v1::PredictRequest> requests;
+  if (!dataset.empty()) {
+    mmst::v1::ModelInfo info;  // the patch must cover what this model reads
+    if (auto st = (*client)->GetModelInfo(&info); !st.ok()) {
+      std::cerr << "mmst-load: GetModelInfo: " << st.error_message() << "\n";
+      return 2;
+    }
+    auto built = mmst::client::RequestsFromDataset(dataset, first, mix, mmst::client::PatchExtent::FromModelInfo(info), k);
+    if (!built.ok()) {
+      std::cerr << "mmst-load: " << built.status().message() << "\n";
+      return 2;
+    }
+    for (auto& r : *built) requests.push_back(std::move(r.request));
+  } else if (!request_path.empty()) {
+    std::ifstream in(request_path);
+    std::stringstream s;
+    s << in.rdbuf();
+    auto& request = requests.emplace_back();
+    if (auto st = google::protobuf::util::JsonStringToMessage(s.str(), &request); !st.ok()) {
+      std::cerr << "mmst-load: " << request_path << " is not a PredictRequest: " << st.ToString() << "\n";
+      return 2;
+    }
+    request.set_k(k);
+  } else {
+    requests.push_back(BuiltInRequest(k));
   }
   std::mutex mu;
   std::vector<double> latencies_ms;
@@ -86,6 +108,7 @@ int main(int argc, char** argv) {
     callers.emplace_back([&, c] {
       std::vector<double> mine;
       std::map<std::string, long long> my_codes;
+      size_t turn = static_cast<size_t>(c);  // callers start at different requests of the mix
       auto next = start + std::chrono::microseconds(static_cast<long long>(per_caller_interval * 1e6 * c / concurrency));
       while (Clock::now() < end) {
         if (rate > 0) {
@@ -95,7 +118,7 @@ int main(int argc, char** argv) {
         }
         mmst::v1::PredictResponse response;
         const auto t0 = Clock::now();
-        const auto status = (*client)->Predict(request, &response);
+        const auto status = (*client)->Predict(requests[turn++ % requests.size()], &response);
         const double ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
         if (status.ok()) {
           mine.push_back(ms);
@@ -134,6 +157,7 @@ int main(int argc, char** argv) {
                         {"seconds", elapsed},
                         {"concurrency", concurrency},
                         {"k", k},
+                        {"mix", requests.size()},
                         {"rps", ok / elapsed},
                         {"trajectories_per_s", static_cast<double>(trajectories.load()) / elapsed},
                         {"latency_ms", {{"p50", pct(0.5)}, {"p90", pct(0.9)}, {"p99", pct(0.99)},

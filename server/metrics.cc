@@ -1,5 +1,7 @@
 #include "server/metrics.h"
 
+#include <algorithm>
+
 #include <prometheus/text_serializer.h>
 
 #include "absl/strings/str_cat.h"
@@ -18,11 +20,19 @@ const prometheus::Histogram::BucketBoundaries& LatencyBuckets() {
 ServiceMetrics::ServiceMetrics(int workers, const std::string& model_name, const std::string& model_version,
                                const std::string& preset)
     : registry_(std::make_shared<prometheus::Registry>()) {
-  requests_ = &prometheus::BuildCounter().Name("mmst_requests_total").Help("RPCs answered, by method and status code").Register(*registry_);
-  request_seconds_ = &prometheus::BuildHistogram()
-                          .Name("mmst_request_duration_seconds")
-                          .Help("Time from receiving an RPC to answering it, by method")
-                          .Register(*registry_);
+  auto& requests = prometheus::BuildCounter().Name("mmst_requests_total").Help("RPCs answered, by method and status code").Register(*registry_);
+  auto& request_seconds = prometheus::BuildHistogram()
+                              .Name("mmst_request_duration_seconds")
+                              .Help("Time from receiving an RPC to answering it, by method")
+                              .Register(*registry_);
+  static const char* kCodeNames[kCodes] = {
+      "OK",        "CANCELLED",         "UNKNOWN",     "INVALID_ARGUMENT", "DEADLINE_EXCEEDED", "NOT_FOUND",
+      "ALREADY_EXISTS", "PERMISSION_DENIED", "RESOURCE_EXHAUSTED", "FAILED_PRECONDITION", "ABORTED", "OUT_OF_RANGE",
+      "UNIMPLEMENTED", "INTERNAL",     "UNAVAILABLE", "DATA_LOSS",        "UNAUTHENTICATED"};
+  for (const auto& method : Methods()) {
+    for (const char* code : kCodeNames) requests_.push_back(&requests.Add({{"method", method}, {"code", code}}));
+    request_seconds_.push_back(&request_seconds.Add({{"method", method}}, LatencyBuckets()));
+  }
   auto& trajectories = prometheus::BuildCounter().Name("mmst_trajectories_sampled_total").Help("Trajectories sampled").Register(*registry_);
   auto& agents = prometheus::BuildCounter().Name("mmst_agents_predicted_total").Help("Agents predicted").Register(*registry_);
   auto& busy = prometheus::BuildCounter().Name("mmst_worker_busy_seconds_total").Help("Seconds each worker spent computing").Register(*registry_);
@@ -52,10 +62,20 @@ ServiceMetrics::ServiceMetrics(int workers, const std::string& model_name, const
 }
 
 
+const std::vector<std::string>& ServiceMetrics::Methods() {
+  static const std::vector<std::string> kMethods = {"PredictTrajectories", "PredictScene", "GetModelInfo"};
+  return kMethods;
+}
 
-void ServiceMetrics::RecordRequest(const std::string& method, const std::string& code, double seconds) {
-  requests_->Add({{"method", method}, {"code", code}}).Increment();
-  request_seconds_->Add({{"method", method}}, LatencyBuckets()).Observe(seconds);
+size_t ServiceMetrics::MethodIndex(const std::string& method) const {
+  const auto& m = Methods();
+  return static_cast<size_t>(std::find(m.begin(), m.end(), method) - m.begin()) % m.size();
+}
+
+void ServiceMetrics::RecordRequest(const std::string& method, int code, double seconds) {
+  const size_t m = MethodIndex(method);
+  requests_[m * kCodes + static_cast<size_t>(code >= 0 && code < kCodes ? code : 2)]->Increment();
+  request_seconds_[m]->Observe(seconds);
 }
 
 prometheus::Histogram& ServiceMetrics::Stage(const std::string& stage) {

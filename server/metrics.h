@@ -21,7 +21,11 @@ class ServiceMetrics {
   /// Registry only (tests); Expose() serves it over HTTP.
   ServiceMetrics(int workers, const std::string& model_name, const std::string& model_version, const std::string& preset);
 
-  void RecordRequest(const std::string& method, const std::string& code, double seconds);
+  /// The RPC methods counted, in the order of the children arrays.
+  static const std::vector<std::string>& Methods();
+  /// One answered RPC. `code` is a gRPC (= absl) status code, 0..16. Lock-free: every
+  /// (method, code) child exists from the start (and so every series is exported from 0).
+  void RecordRequest(const std::string& method, int code, double seconds);
   prometheus::Counter& Trajectories(int worker) { return *trajectories_[static_cast<size_t>(worker)]; }
   prometheus::Counter& Agents(int worker) { return *agents_[static_cast<size_t>(worker)]; }
   prometheus::Counter& BusySeconds(int worker) { return *busy_[static_cast<size_t>(worker)]; }
@@ -38,8 +42,10 @@ class ServiceMetrics {
 
  private:
   std::shared_ptr<prometheus::Registry> registry_;
-  prometheus::Family<prometheus::Counter>* requests_;
-  prometheus::Family<prometheus::Histogram>* request_seconds_;
+  static constexpr int kCodes = 17;
+  size_t MethodIndex(const std::string& method) const;
+  std::vector<prometheus::Counter*> requests_;              // [method * kCodes + code]
+  std::vector<prometheus::Histogram*> request_seconds_;     // [method]
   std::vector<prometheus::Counter*> trajectories_, agents_, busy_;
   prometheus::Histogram* queue_wait_;
   prometheus::Histogram* inference_;

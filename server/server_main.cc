@@ -40,6 +40,7 @@ ABSL_FLAG(int, max_queue, 256, "Most requests waiting; beyond it RESOURCE_EXHAUS
 ABSL_FLAG(int, max_k, 8192, "Most trajectories per agent");
 ABSL_FLAG(int, max_agents, 256, "Most agents per PredictScene call");
 ABSL_FLAG(int, max_message_mb, 64, "Largest request message, MiB (beyond: RESOURCE_EXHAUSTED)");
+ABSL_FLAG(int, warmup_passes, 3, "Warm-up passes per worker before health says SERVING");
 ABSL_FLAG(double, grace_period_s, 10.0, "On SIGTERM: how long in-flight requests may take to finish");
 ABSL_FLAG(std::string, tls_cert, "", "PEM server certificate (with --tls_key: TLS)");
 ABSL_FLAG(std::string, tls_key, "", "PEM server private key");
@@ -175,6 +176,7 @@ int main(int argc, char** argv) {
 
   mmst::server::ModelPoolOptions po;
   po.workers = workers;
+  po.warmup_passes = std::max(0, absl::GetFlag(FLAGS_warmup_passes));
   auto pool = mmst::server::ModelPool::Start(*loaded, scheduler, &metrics, po);
   if (!pool.ok()) {
     std::cerr << "mmst-server: " << pool.status().message() << "\n";

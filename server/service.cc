@@ -11,19 +11,6 @@ grpc::Status ToGrpc(const absl::Status& s) {
 
 namespace {
 
-const char* CodeName(grpc::StatusCode code) {
-  switch (code) {
-    case grpc::OK: return "OK";
-    case grpc::CANCELLED: return "CANCELLED";
-    case grpc::INVALID_ARGUMENT: return "INVALID_ARGUMENT";
-    case grpc::DEADLINE_EXCEEDED: return "DEADLINE_EXCEEDED";
-    case grpc::RESOURCE_EXHAUSTED: return "RESOURCE_EXHAUSTED";
-    case grpc::UNAVAILABLE: return "UNAVAILABLE";
-    case grpc::INTERNAL: return "INTERNAL";
-    default: return "UNKNOWN";
-  }
-}
-
 Clock::time_point Deadline(grpc::CallbackServerContext* context) {
   const auto d = context->deadline();
   const auto left = d - std::chrono::system_clock::now();
@@ -76,7 +63,7 @@ grpc::ServerUnaryReactor* PredictorService::Run(grpc::CallbackServerContext* con
   const auto start = Clock::now();
   auto finish = [this, reactor, method, start](const absl::Status& status) {
     if (metrics_) {
-      metrics_->RecordRequest(method, CodeName(static_cast<grpc::StatusCode>(status.code())),
+      metrics_->RecordRequest(method, static_cast<int>(status.code()),
                               std::chrono::duration<double>(Clock::now() - start).count());
     }
     reactor->Finish(ToGrpc(status));
@@ -182,7 +169,7 @@ grpc::ServerUnaryReactor* PredictorService::GetModelInfo(grpc::CallbackServerCon
   info->set_max_agents_per_call(decoder_.limits().max_agents_per_call);
   info->set_config_json(identity_.config_json);
   auto* reactor = context->DefaultReactor();
-  if (metrics_) metrics_->RecordRequest("GetModelInfo", "OK", 0);
+  if (metrics_) metrics_->RecordRequest("GetModelInfo", 0, 0);
   reactor->Finish(grpc::Status::OK);
   return reactor;
 }

@@ -22,7 +22,7 @@ add_test(NAME cli.mmst COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh $<TARGET_
 # The service: the scheduler with a test clock, and the real mmst-server binary on loopback through
 # the real client (serving the shipped default model).
 add_executable(service_tests scheduler_test.cc service_test.cc train_serve_test.cc)
-target_link_libraries(service_tests PRIVATE mmst::client mmst::health_proto mmst::server_core mmst::datasets GTest::gtest GTest::gmock
+target_link_libraries(service_tests PRIVATE mmst::client_inputs mmst::health_proto mmst::server_core mmst::datasets GTest::gtest GTest::gmock
   GTest::gtest_main mmst::warnings)
 target_compile_definitions(service_tests PRIVATE MMST_SERVER_BINARY="$<TARGET_FILE:mmst-server>"
   MMST_TEST_MODEL="${PROJECT_SOURCE_DIR}/model/weights/mmst-cpu.mmst")
@@ -31,3 +31,6 @@ gtest_discover_tests(service_tests DISCOVERY_TIMEOUT 60 PROPERTIES RUN_SERIAL TR
 add_test(NAME service.tls_pinning COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tls_pinning_test.sh
   ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} ${PROJECT_SOURCE_DIR}/model/weights/mmst-cpu.mmst)
 set_tests_properties(service.tls_pinning PROPERTIES RUN_SERIAL TRUE)
+add_test(NAME service.client_cli COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/client_cli_test.sh
+  ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} ${PROJECT_SOURCE_DIR}/model/weights/mmst-cpu.mmst ${CMAKE_CURRENT_SOURCE_DIR}/data)
+set_tests_properties(service.client_cli PROPERTIES RUN_SERIAL TRUE)

@@ -5,6 +5,7 @@
 #include <filesystem>
 
 #include "client/client.h"
+#include "client/inputs.h"
 #include "datasets/dataset.h"
 #include "features/feature_builder.h"
 #include "server/request_decoder.h"
@@ -64,6 +65,27 @@ TEST(TrainServe, DatasetPathAndRequestPathGiveIdenticalInputs) {
   long long set = 0;
   for (auto v : served->global_map) set += v;
   EXPECT_GT(set, 100);  // the chunks are not empty
+
+  // Serving with a raster patch cut from the dataset's own map (what mmst-load and mmst-client
+  // send for dataset samples): the same inputs again.
+  auto requests = client::RequestsFromDataset(dir, 0, 5, client::PatchExtent::FromConfig(config), 4);
+  ASSERT_TRUE(requests.ok()) << requests.status();
+  ASSERT_EQ(requests->size(), 1u);  // clipped to the dataset
+  const auto& request = requests->front().request;
+  ASSERT_TRUE(request.map().has_raster());
+  EXPECT_EQ(request.map().raster().layers_size(), config.raster.num_layers());  // only the model's layers
+  EXPECT_EQ(requests->front().future.size(), 12u);
+  auto patch = decoder.DecodeMap(request.map(), "map");
+  ASSERT_TRUE(patch.ok()) << patch.status();
+  auto agent2 = decoder.DecodeAgent(request.history(), 4, 1, "history");
+  ASSERT_TRUE(agent2.ok()) << agent2.status();
+  auto from_patch = builder.Build(agent2->history, {}, *patch);
+  ASSERT_TRUE(from_patch.ok()) << from_patch.status();
+  EXPECT_EQ(trained->state, from_patch->state);
+  EXPECT_EQ(trained->global_map, from_patch->global_map);
+  EXPECT_EQ(trained->local_maps, from_patch->local_maps);
+  // The patch is no bigger than the model needs: about (100 + 5 + margins) m a side at 0.25 m.
+  EXPECT_LT(request.map().raster().layers(0).rows() * request.map().raster().layers(0).cols(), 700u * 700u);
 }
 
 }  // namespace

@@ -10,6 +10,7 @@
 #include "datasets/dataset.h"
 #include "evaluation/mmst_predictor.h"
 #include "evaluation/physics.h"
+#include "features/layer_style.h"
 #include "model/checkpoint.h"
 #include "model/seeds.h"
 #include "model/config.h"
@@ -25,27 +26,6 @@ struct VizOptions {
   uint64_t seed = 0;
   int scale = 8;  // output pixels per global-chunk pixel
 };
-
-// Layer colours (BGR), drawn in order so later layers sit on top.
-cv::Scalar LayerColour(const std::string& layer) {
-  if (layer == "drivable_area") return {200, 200, 200};
-  if (layer == "road_segment") return {170, 170, 150};
-  if (layer == "lane") return {120, 120, 120};
-  if (layer == "walkway") return {120, 200, 120};
-  if (layer == "ped_crossing") return {60, 200, 240};
-  return {200, 120, 200};
-}
-
-cv::Mat Paint(const uint8_t* layers, int count, int rows, int cols, const std::vector<std::string>& names, int scale) {
-  cv::Mat image(rows, cols, CV_8UC3, cv::Scalar(255, 255, 255));
-  for (int l = 0; l < count; ++l) {
-    cv::Mat mask(rows, cols, CV_8U, const_cast<uint8_t*>(layers + static_cast<size_t>(l) * rows * cols));
-    image.setTo(LayerColour(names[static_cast<size_t>(l)]), mask);
-  }
-  cv::Mat big;
-  cv::resize(image, big, {cols * scale, rows * scale}, 0, 0, cv::INTER_NEAREST);
-  return big;
-}
 
 int RunViz(const VizOptions& o) {
   std::unique_ptr<evaluation::Predictor> model;
@@ -82,7 +62,7 @@ int RunViz(const VizOptions& o) {
   }
   const auto& r = config->raster;
   const int layers = r.num_layers(), s = o.scale;
-  cv::Mat global = Paint(sample->global_map.data(), layers, r.global_rows_px, r.global_cols_px, r.layers, s);
+  cv::Mat global = features::PaintLayers(sample->global_map.data(), layers, r.global_rows_px, r.global_cols_px, r.layers, s);
   const double dx = (r.global_ahead_m + r.global_behind_m) / r.global_rows_px;
   const double dy = 2 * r.global_half_width_m / r.global_cols_px;
   auto to_px = [&](float x, float y) {
@@ -121,7 +101,7 @@ int RunViz(const VizOptions& o) {
   const int local_scale = std::max(2, 400 / (config->history_steps * size));
   std::vector<cv::Mat> tiles;
   for (int t = 0; t < config->history_steps; ++t) {
-    cv::Mat tile = Paint(sample->local_maps.data() + static_cast<size_t>(t) * per, layers, size, size, r.layers, local_scale);
+    cv::Mat tile = features::PaintLayers(sample->local_maps.data() + static_cast<size_t>(t) * per, layers, size, size, r.layers, local_scale);
     cv::drawMarker(tile, {tile.cols / 2, tile.rows / 2}, {0, 0, 220}, cv::MARKER_TRIANGLE_UP, 10, 2);
     cv::copyMakeBorder(tile, tile, 2, 2, 2, 2, cv::BORDER_CONSTANT, {0, 0, 0});
     tiles.push_back(tile);
