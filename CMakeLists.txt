@@ -31,6 +31,7 @@ add_subdirectory(training)
 add_subdirectory(proto)
 add_subdirectory(server)
 add_subdirectory(client)
+add_subdirectory(sim)
 add_subdirectory(tools)
 
 if(MMST_BUILD_TESTS)

@@ -6,6 +6,7 @@
 #include "absl/strings/str_cat.h"
 #include "client/client.h"
 #include "datasets/dataset.h"
+#include "features/feature_builder.h"
 #include "sources/nuscenes.h"
 #include "sources/sumo_fcd.h"
 #include "sources/sumo_net.h"
@@ -33,23 +34,12 @@ PatchExtent PatchExtent::FromConfig(const MmstConfig& config) {
 }
 
 features::Bounds PatchBounds(const std::vector<features::TrackPoint>& history, const PatchExtent& e) {
-  features::Bounds b;
-  if (history.empty()) return b;
-  // Global chunk: the rectangle [-behind, ahead] x [-half_width, half_width] of the frame at t.
-  const features::AgentFrame frame(history.back().pose);
-  for (double x : {-e.behind_m, e.ahead_m})
-    for (double y : {-e.half_width_m, e.half_width_m}) b.Extend(frame.ToWorld({x, y}));
-  // Local chunks: a square of local_extent at any rotation around every history point.
-  const double r = e.local_extent_m / std::sqrt(2.0);
-  for (const auto& p : history) {
-    b.Extend({p.pose.x - r, p.pose.y - r});
-    b.Extend({p.pose.x + r, p.pose.y + r});
-  }
-  b.min_x -= e.margin_m;
-  b.min_y -= e.margin_m;
-  b.max_x += e.margin_m;
-  b.max_y += e.margin_m;
-  return b;
+  RasterConfig raster;
+  raster.global_ahead_m = e.ahead_m;
+  raster.global_behind_m = e.behind_m;
+  raster.global_half_width_m = e.half_width_m;
+  raster.local_extent_m = e.local_extent_m;
+  return features::ReadArea(history, raster).Grown(e.margin_m);
 }
 
 absl::StatusOr<v1::RasterPatch> CutRasterPatch(const features::MapRaster& map, const features::Bounds& bounds,

@@ -5,6 +5,6 @@ target_include_directories(mmst_evaluation PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(mmst_evaluation PUBLIC mmst::datasets nlohmann_json::nlohmann_json PRIVATE mmst::warnings)
 add_library(mmst::evaluation ALIAS mmst_evaluation)
 
-add_library(mmst_evaluation_mmst STATIC mmst_predictor.cc)
+add_library(mmst_evaluation_mmst STATIC mmst_predictor.cc baseline_predictor.cc load_predictor.cc)
 target_link_libraries(mmst_evaluation_mmst PUBLIC mmst::evaluation mmst::features_torch PRIVATE mmst::warnings)
 add_library(mmst::evaluation_mmst ALIAS mmst_evaluation_mmst)

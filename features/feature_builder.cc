@@ -6,6 +6,21 @@
 
 namespace mmst::features {
 
+Bounds ReadArea(const std::vector<TrackPoint>& history, const RasterConfig& c) {
+  Bounds b;
+  if (history.empty()) return b;
+  const AgentFrame frame(history.back().pose);
+  for (double x : {-c.global_behind_m, c.global_ahead_m})
+    for (double y : {-c.global_half_width_m, c.global_half_width_m}) b.Extend(frame.ToWorld({x, y}));
+  const double r = c.local_extent_m / std::sqrt(2.0);
+  for (const auto& p : history) {
+    b.Extend({p.pose.x - r, p.pose.y - r});
+    b.Extend({p.pose.x + r, p.pose.y + r});
+  }
+  return b;
+}
+
+
 FeatureBuilder::FeatureBuilder(MmstConfig config, double tolerance_s)
     : config_(std::move(config)), tolerance_s_(tolerance_s) {}
 

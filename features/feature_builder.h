@@ -24,6 +24,10 @@ struct FeatureSample {
   std::vector<uint8_t> local_maps;  ///< D [T, L, size, size], 0/1, each in its step's frame
 };
 
+/// The world area FeatureBuilder reads for this history (last point = time t): the global chunk
+/// of the frame at t and a local chunk, at any rotation, around every history point.
+Bounds ReadArea(const std::vector<TrackPoint>& history, const RasterConfig& raster);
+
 class FeatureBuilder {
  public:
   explicit FeatureBuilder(MmstConfig config, double tolerance_s = 0.05);

@@ -22,6 +22,33 @@ void Bounds::Extend(const Vec2& p) {
   max_y = std::max(max_y, p.y);
 }
 
+void Bounds::Include(const Bounds& b) {
+  if (b.empty) return;
+  Extend(Vec2{b.min_x, b.min_y});
+  Extend(Vec2{b.max_x, b.max_y});
+}
+
+Bounds Bounds::Intersect(const Bounds& o) const {
+  Bounds r;
+  if (empty || o.empty) return r;
+  r.min_x = std::max(min_x, o.min_x);
+  r.min_y = std::max(min_y, o.min_y);
+  r.max_x = std::min(max_x, o.max_x);
+  r.max_y = std::min(max_y, o.max_y);
+  r.empty = r.min_x > r.max_x || r.min_y > r.max_y;
+  return r;
+}
+
+Bounds Bounds::Grown(double m) const {
+  Bounds r = *this;
+  if (r.empty) return r;
+  r.min_x -= m;
+  r.min_y -= m;
+  r.max_x += m;
+  r.max_y += m;
+  return r;
+}
+
 Bounds MapGeometry::bounds() const {
   Bounds b;
   for (const auto& [name, layer] : layers) {

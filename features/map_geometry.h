@@ -42,6 +42,10 @@ struct Bounds {
   double min_x = 0, min_y = 0, max_x = 0, max_y = 0;
   bool empty = true;
   void Extend(const Vec2& p);
+  void Include(const Bounds& b);  ///< grows to contain b
+  /// The overlap of two bounds (empty if they do not meet).
+  Bounds Intersect(const Bounds& other) const;
+  Bounds Grown(double margin_m) const;
 };
 
 struct MapGeometry {

@@ -28,6 +28,13 @@ constexpr double kMaxPixels = 2.0e9;  // refuse absurd maps before allocating
 absl::StatusOr<MapRaster> MapRaster::Render(const MapGeometry& geometry,
                                             const std::vector<std::string>& layers,
                                             double resolution_m, double margin_m) {
+  Bounds b = geometry.bounds();
+  if (b.empty) return absl::InvalidArgumentError(absl::StrCat("map '", geometry.name, "' has no geometry"));
+  return RenderArea(geometry, layers, resolution_m, b.Grown(margin_m));
+}
+
+absl::StatusOr<MapRaster> MapRaster::RenderArea(const MapGeometry& geometry, const std::vector<std::string>& layers,
+                                                double resolution_m, const Bounds& b) {
   if (!(resolution_m > 0)) return absl::InvalidArgumentError("raster resolution must be > 0");
   for (const auto& name : layers) {
     if (!IsKnownLayer(name)) {
@@ -35,13 +42,12 @@ absl::StatusOr<MapRaster> MapRaster::Render(const MapGeometry& geometry,
                                                      absl::StrJoin(KnownLayers(), ", "), ")"));
     }
   }
-  Bounds b = geometry.bounds();
-  if (b.empty) return absl::InvalidArgumentError(absl::StrCat("map '", geometry.name, "' has no geometry"));
+  if (b.empty) return absl::InvalidArgumentError(absl::StrCat("map '", geometry.name, "': empty area to render"));
   // Snap the corner to the world grid of pixel centres (multiples of the resolution).
-  const double min_x = std::floor((b.min_x - margin_m) / resolution_m) * resolution_m;
-  const double max_y = std::ceil((b.max_y + margin_m) / resolution_m) * resolution_m;
-  const int cols = static_cast<int>(std::ceil((b.max_x + margin_m - min_x) / resolution_m)) + 1;
-  const int rows = static_cast<int>(std::ceil((max_y - (b.min_y - margin_m)) / resolution_m)) + 1;
+  const double min_x = std::floor(b.min_x / resolution_m) * resolution_m;
+  const double max_y = std::ceil(b.max_y / resolution_m) * resolution_m;
+  const int cols = static_cast<int>(std::ceil((b.max_x - min_x) / resolution_m)) + 1;
+  const int rows = static_cast<int>(std::ceil((max_y - b.min_y) / resolution_m)) + 1;
   if (static_cast<double>(rows) * cols * std::max<size_t>(1, layers.size()) > kMaxPixels) {
     return absl::ResourceExhaustedError(absl::StrCat("map '", geometry.name, "' at ", resolution_m,
                                                      " m/px would need ", rows, " x ", cols, " px per layer"));

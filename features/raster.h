@@ -32,6 +32,9 @@ class MapRaster {
   static absl::StatusOr<MapRaster> Render(const MapGeometry& geometry,
                                           const std::vector<std::string>& layers,
                                           double resolution_m, double margin_m = 30.0);
+  /// Renders only `area` (world frame; shapes beyond it are clipped), on the same world grid.
+  static absl::StatusOr<MapRaster> RenderArea(const MapGeometry& geometry, const std::vector<std::string>& layers,
+                                              double resolution_m, const Bounds& area);
 
   /// Wraps existing bitmaps (CV_8U, non-zero = present), all the same size, whose pixel (col 0,
   /// row 0) centre is at world `corner` pose: +col runs along the pose's heading, +row to its right

@@ -1,6 +1,7 @@
 #include "model/checkpoint.h"
 
 #include "model/atomic_file.h"
+#include "model/checkpoint_io.h"
 
 #include <cstdio>
 #include <filesystem>
@@ -11,6 +12,7 @@
 #include "absl/strings/str_replace.h"
 
 namespace mmst {
+namespace checkpoint_io {
 namespace {
 
 // Archive keys become TorchScript attribute names: no dots allowed.
@@ -21,14 +23,16 @@ std::string ShapeString(c10::IntArrayRef shape) {
 }
 
 // Every named parameter and buffer of the model, by dotted name.
-std::map<std::string, torch::Tensor> NamedState(Mmst& model) {
+std::map<std::string, torch::Tensor> NamedState(torch::nn::Module& model) {
   std::map<std::string, torch::Tensor> state;
-  for (const auto& item : model->named_parameters(/*recurse=*/true)) state[item.key()] = item.value();
-  for (const auto& item : model->named_buffers(/*recurse=*/true)) state[item.key()] = item.value();
+  for (const auto& item : model.named_parameters(/*recurse=*/true)) state[item.key()] = item.value();
+  for (const auto& item : model.named_buffers(/*recurse=*/true)) state[item.key()] = item.value();
   return state;
 }
 
-absl::Status ReadArchive(const std::string& path, torch::serialize::InputArchive& archive) {
+}  // namespace
+
+absl::Status ReadArchive(const std::string& path, const char* expected_format, torch::serialize::InputArchive& archive) {
   std::error_code ec;
   if (!std::filesystem::is_regular_file(path, ec)) {
     return absl::NotFoundError(absl::StrCat("checkpoint '", path, "' does not exist or is not a file"));
@@ -42,41 +46,26 @@ absl::Status ReadArchive(const std::string& path, torch::serialize::InputArchive
                                             e.what_without_backtrace()));
   }
   c10::IValue format;
-  if (!archive.try_read("format", format) || !format.isString() ||
-      format.toStringRef() != kCheckpointFormat) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("'", path, "' is not an ", kCheckpointFormat, " file"));
+  if (!archive.try_read("format", format) || !format.isString()) {
+    return absl::InvalidArgumentError(absl::StrCat("'", path, "' is not an MMST project checkpoint (no format record)"));
+  }
+  if (expected_format && format.toStringRef() != expected_format) {
+    return absl::InvalidArgumentError(absl::StrCat("'", path, "' is a ", format.toStringRef(), " file, not an ",
+                                                   expected_format, " file"));
   }
   return absl::OkStatus();
 }
 
-absl::StatusOr<nlohmann::json> ReadJson(torch::serialize::InputArchive& archive,
-                                        const std::string& path, const char* key) {
-  c10::IValue value;
-  if (!archive.try_read(key, value) || !value.isString()) {
-    return absl::DataLossError(absl::StrCat("checkpoint '", path, "' has no '", key, "' record"));
-  }
-  auto j = nlohmann::json::parse(value.toStringRef(), nullptr, /*allow_exceptions=*/false);
-  if (j.is_discarded()) {
-    return absl::DataLossError(absl::StrCat("checkpoint '", path, "': record '", key, "' is not JSON"));
-  }
-  return j;
-}
-
-absl::StatusOr<MmstConfig> ConfigFromArchive(torch::serialize::InputArchive& archive,
-                                             const std::string& path) {
-  auto j = ReadJson(archive, path, "config");
-  if (!j.ok()) return j.status();
-  auto config = MmstConfigFromJson(*j);
-  if (!config.ok()) {
-    return absl::Status(config.status().code(),
-                        absl::StrCat("checkpoint '", path, "': ", config.status().message()));
-  }
-  return config;
+absl::StatusOr<std::string> ReadFormat(const std::string& path) {
+  torch::serialize::InputArchive archive;
+  if (auto s = ReadArchive(path, nullptr, archive); !s.ok()) return s;
+  c10::IValue format;
+  archive.try_read("format", format);
+  return format.toStringRef();
 }
 
 absl::Status CopyWeights(torch::serialize::InputArchive& archive, const std::string& path,
-                         Mmst& model) {
+                         torch::nn::Module& model) {
   // Read and check everything first, copy only when all of it fits.
   auto state = NamedState(model);
   std::vector<std::pair<torch::Tensor, torch::Tensor>> copies;
@@ -104,6 +93,41 @@ absl::Status CopyWeights(torch::serialize::InputArchive& archive, const std::str
   return absl::OkStatus();
 }
 
+void WriteWeights(torch::serialize::OutputArchive& archive, torch::nn::Module& model) {
+  for (const auto& [name, tensor] : NamedState(model)) archive.write(Key(name), tensor.detach(), /*is_buffer=*/true);
+}
+
+absl::StatusOr<nlohmann::json> ReadJson(torch::serialize::InputArchive& archive,
+                                        const std::string& path, const char* key) {
+  c10::IValue value;
+  if (!archive.try_read(key, value) || !value.isString()) {
+    return absl::DataLossError(absl::StrCat("checkpoint '", path, "' has no '", key, "' record"));
+  }
+  auto j = nlohmann::json::parse(value.toStringRef(), nullptr, /*allow_exceptions=*/false);
+  if (j.is_discarded()) {
+    return absl::DataLossError(absl::StrCat("checkpoint '", path, "': record '", key, "' is not JSON"));
+  }
+  return j;
+}
+
+}  // namespace checkpoint_io
+
+namespace {
+using checkpoint_io::ReadArchive;
+using checkpoint_io::ReadJson;
+
+absl::StatusOr<MmstConfig> ConfigFromArchive(torch::serialize::InputArchive& archive,
+                                             const std::string& path) {
+  auto j = ReadJson(archive, path, "config");
+  if (!j.ok()) return j.status();
+  auto config = MmstConfigFromJson(*j);
+  if (!config.ok()) {
+    return absl::Status(config.status().code(),
+                        absl::StrCat("checkpoint '", path, "': ", config.status().message()));
+  }
+  return config;
+}
+
 }  // namespace
 
 absl::Status WriteArchiveAtomically(
@@ -128,9 +152,7 @@ absl::Status SaveCheckpoint(const std::string& path, Mmst& model, const nlohmann
     archive.write("config", c10::IValue(ToJsonString(model->config)));
     archive.write("feature_stats", c10::IValue(nlohmann::json(stats).dump()));
     archive.write("metadata", c10::IValue(metadata.dump()));
-    for (const auto& [name, tensor] : NamedState(model)) {
-      archive.write(Key(name), tensor.detach(), /*is_buffer=*/true);
-    }
+    checkpoint_io::WriteWeights(archive, *model);
     if (extra) extra(archive);
   });
 }
@@ -138,7 +160,7 @@ absl::Status SaveCheckpoint(const std::string& path, Mmst& model, const nlohmann
 absl::Status ReadCheckpointArchive(const std::string& path,
                                    const std::function<absl::Status(torch::serialize::InputArchive&)>& read) {
   torch::serialize::InputArchive archive;
-  if (auto s = ReadArchive(path, archive); !s.ok()) return s;
+  if (auto s = ReadArchive(path, kCheckpointFormat, archive); !s.ok()) return s;
   try {
     return read(archive);
   } catch (const c10::Error& e) {
@@ -148,13 +170,13 @@ absl::Status ReadCheckpointArchive(const std::string& path,
 
 absl::StatusOr<MmstConfig> ReadCheckpointConfig(const std::string& path) {
   torch::serialize::InputArchive archive;
-  if (auto s = ReadArchive(path, archive); !s.ok()) return s;
+  if (auto s = ReadArchive(path, kCheckpointFormat, archive); !s.ok()) return s;
   return ConfigFromArchive(archive, path);
 }
 
 absl::StatusOr<LoadedModel> LoadCheckpoint(const std::string& path) {
   torch::serialize::InputArchive archive;
-  if (auto s = ReadArchive(path, archive); !s.ok()) return s;
+  if (auto s = ReadArchive(path, kCheckpointFormat, archive); !s.ok()) return s;
   auto config = ConfigFromArchive(archive, path);
   if (!config.ok()) return config.status();
   auto metadata = ReadJson(archive, path, "metadata");
@@ -163,7 +185,7 @@ absl::StatusOr<LoadedModel> LoadCheckpoint(const std::string& path) {
   loaded.config = *config;
   loaded.metadata = *metadata;
   loaded.model = Mmst(loaded.config);
-  if (auto s = CopyWeights(archive, path, loaded.model); !s.ok()) return s;
+  if (auto s = checkpoint_io::CopyWeights(archive, path, *loaded.model); !s.ok()) return s;
   loaded.feature_stats = loaded.model->GetFeatureStats();
   if (auto s = Validate(loaded.feature_stats, loaded.config.state_features); !s.ok()) {
     return absl::DataLossError(absl::StrCat("checkpoint '", path, "': ", s.message()));
@@ -173,8 +195,8 @@ absl::StatusOr<LoadedModel> LoadCheckpoint(const std::string& path) {
 
 absl::Status LoadWeightsInto(const std::string& path, Mmst& model) {
   torch::serialize::InputArchive archive;
-  if (auto s = ReadArchive(path, archive); !s.ok()) return s;
-  return CopyWeights(archive, path, model);
+  if (auto s = ReadArchive(path, kCheckpointFormat, archive); !s.ok()) return s;
+  return checkpoint_io::CopyWeights(archive, path, *model);
 }
 
 }  // namespace mmst

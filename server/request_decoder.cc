@@ -5,6 +5,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
+#include "features/feature_builder.h"
 
 namespace mmst::server {
 namespace {
@@ -72,7 +73,8 @@ absl::StatusOr<DecodedAgent> RequestDecoder::DecodeAgent(const v1::AgentHistory&
   return out;
 }
 
-absl::StatusOr<features::MapRaster> RequestDecoder::DecodeMap(const v1::MapPatch& map, const std::string& field) const {
+absl::StatusOr<features::MapRaster> RequestDecoder::DecodeMap(const v1::MapPatch& map, const std::string& field,
+                                                             const std::vector<DecodedAgent>& agents) const {
   const auto& wanted = config_.raster.layers;
   auto known = [&](const std::string& name) { return std::find(wanted.begin(), wanted.end(), name) != wanted.end(); };
   if (map.has_raster()) {
@@ -170,14 +172,21 @@ absl::StatusOr<features::MapRaster> RequestDecoder::DecodeMap(const v1::MapPatch
         layer.strips.push_back(std::move(strip));
       }
     }
-    const auto b = geometry.bounds();
-    if (b.empty) return Invalid(base, "has no geometry");
+    const auto all = geometry.bounds();
+    if (all.empty) return Invalid(base, "has no geometry");
+    features::Bounds need;
+    for (const auto& a : agents) need.Include(features::ReadArea(a.history, config_.raster).Grown(2.0));
+    features::Bounds b = all.Grown(1.0);
+    if (!need.empty) {
+      b = b.Intersect(need);
+      if (b.empty) b = need;  // the agents are off the map: an empty map where they read
+    }
     const double cols = (b.max_x - b.min_x) / vector_resolution_m_ + 1, rows = (b.max_y - b.min_y) / vector_resolution_m_ + 1;
     if (rows * cols > static_cast<double>(limits_.max_raster_pixels)) {
-      return Invalid(base, absl::StrCat("spans ", b.max_x - b.min_x, " x ", b.max_y - b.min_y, " m: at ", vector_resolution_m_,
+      return Invalid(base, absl::StrCat("spans ", b.max_x - b.min_x, " x ", b.max_y - b.min_y, " m where the agents read: at ", vector_resolution_m_,
                                         " m/px that is above the limit max_raster_pixels = ", limits_.max_raster_pixels));
     }
-    auto raster = features::MapRaster::Render(geometry, wanted, vector_resolution_m_, /*margin_m=*/1.0);
+    auto raster = features::MapRaster::RenderArea(geometry, wanted, vector_resolution_m_, b);
     if (!raster.ok()) return Invalid(base, std::string(raster.status().message()));
     return raster;
   }

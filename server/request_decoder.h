@@ -28,7 +28,11 @@ class RequestDecoder {
 
   absl::StatusOr<DecodedAgent> DecodeAgent(const v1::AgentHistory& history, uint32_t k, std::optional<uint64_t> seed,
                                            const std::string& field) const;
-  absl::StatusOr<features::MapRaster> DecodeMap(const v1::MapPatch& map, const std::string& field) const;
+  /// A vector patch is rendered only where `agents` read (features::ReadArea, 2 m margin), so a
+  /// caller may send more geometry than needed (a whole district) without it being rasterised;
+  /// with no agents, all of it.
+  absl::StatusOr<features::MapRaster> DecodeMap(const v1::MapPatch& map, const std::string& field,
+                                                const std::vector<DecodedAgent>& agents = {}) const;
 
   const MmstConfig& config() const { return config_; }
   const ServerLimits& limits() const { return limits_; }

@@ -107,7 +107,7 @@ grpc::ServerUnaryReactor* PredictorService::PredictTrajectories(grpc::CallbackSe
   absl::StatusOr<std::vector<DecodedAgent>> agents =
       agent.ok() ? absl::StatusOr<std::vector<DecodedAgent>>(std::vector<DecodedAgent>{*agent}) : agent.status();
   absl::StatusOr<features::MapRaster> map = absl::InvalidArgumentError("map: not decoded");
-  if (agents.ok()) map = decoder_.DecodeMap(request->map(), "map");
+  if (agents.ok()) map = decoder_.DecodeMap(request->map(), "map", *agents);
   std::vector<DecodedAgent> copy = agents.ok() ? *agents : std::vector<DecodedAgent>{};
   return Run(context, "PredictTrajectories", std::move(agents), std::move(map),
              [this, response, copy](std::vector<AgentResult> results) {
@@ -137,7 +137,7 @@ grpc::ServerUnaryReactor* PredictorService::PredictScene(grpc::CallbackServerCon
     }
   }
   absl::StatusOr<features::MapRaster> map = absl::InvalidArgumentError("map: not decoded");
-  if (agents.ok()) map = decoder_.DecodeMap(request->map(), "map");
+  if (agents.ok()) map = decoder_.DecodeMap(request->map(), "map", *agents);
   std::vector<DecodedAgent> copy = agents.ok() ? *agents : std::vector<DecodedAgent>{};
   return Run(context, "PredictScene", std::move(agents), std::move(map),
              [this, response, copy](std::vector<AgentResult> results) {

@@ -14,6 +14,12 @@ namespace mmst::sources {
 
 double SumoAngleToHeading(double degrees) { return features::WrapAngle(M_PI / 2 - degrees * M_PI / 180); }
 
+features::Pose2 SumoVehicleCentre(double x, double y, double angle_deg, double length_m) {
+  // Front bumper -> centre: half a length back along the heading.
+  const double heading = SumoAngleToHeading(angle_deg);
+  return {x - 0.5 * length_m * std::cos(heading), y - 0.5 * length_m * std::sin(heading), heading};
+}
+
 absl::StatusOr<std::vector<features::Track>> ParseFcd(const std::string& xml, const std::string& name,
                                                       const FcdOptions& options) {
   pugi::xml_document doc;
@@ -41,9 +47,7 @@ absl::StatusOr<std::vector<features::Track>> ParseFcd(const std::string& xml, co
       const std::string type = vehicle.attribute("type").as_string();
       auto length_it = options.length_by_type.find(type);
       const double length = length_it != options.length_by_type.end() ? length_it->second : options.default_length_m;
-      const double heading = SumoAngleToHeading(angle);
-      // Front bumper -> centre: half a length back along the heading.
-      features::TrackPoint p{time, {x - 0.5 * length * std::cos(heading), y - 0.5 * length * std::sin(heading), heading}};
+      const features::TrackPoint p{time, SumoVehicleCentre(x, y, angle, length)};
       auto [it, inserted] = index.emplace(id, tracks.size());
       if (inserted) tracks.push_back({id, {}});
       tracks[it->second].points.push_back(p);

@@ -21,6 +21,9 @@ struct FcdOptions {
 
 /// SUMO angle (degrees, clockwise from north) -> heading (radians, counter-clockwise from east).
 double SumoAngleToHeading(double degrees);
+/// A SUMO vehicle's centre pose from its front-bumper position, SUMO angle and length (FCD and
+/// libsumo's Vehicle::getPosition both give the front bumper).
+features::Pose2 SumoVehicleCentre(double x, double y, double angle_deg, double length_m);
 
 absl::StatusOr<std::vector<features::Track>> ParseFcd(const std::string& xml, const std::string& name,
                                                       const FcdOptions& options = {});

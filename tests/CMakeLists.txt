@@ -21,8 +21,8 @@ add_test(NAME cli.mmst COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh $<TARGET_
 
 # The service: the scheduler with a test clock, and the real mmst-server binary on loopback through
 # the real client (serving the shipped default model).
-add_executable(service_tests scheduler_test.cc service_test.cc train_serve_test.cc)
-target_link_libraries(service_tests PRIVATE mmst::client_inputs mmst::health_proto mmst::server_core mmst::datasets GTest::gtest GTest::gmock
+add_executable(service_tests scheduler_test.cc service_test.cc train_serve_test.cc sim_test.cc)
+target_link_libraries(service_tests PRIVATE mmst::client_inputs mmst::sim mmst::health_proto mmst::server_core mmst::datasets GTest::gtest GTest::gmock
   GTest::gtest_main mmst::warnings)
 target_compile_definitions(service_tests PRIVATE MMST_SERVER_BINARY="$<TARGET_FILE:mmst-server>"
   MMST_TEST_MODEL="${PROJECT_SOURCE_DIR}/model/weights/mmst-cpu.mmst")
@@ -34,3 +34,8 @@ set_tests_properties(service.tls_pinning PROPERTIES RUN_SERIAL TRUE)
 add_test(NAME service.client_cli COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/client_cli_test.sh
   ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} ${PROJECT_SOURCE_DIR}/model/weights/mmst-cpu.mmst ${CMAKE_CURRENT_SOURCE_DIR}/data)
 set_tests_properties(service.client_cli PROPERTIES RUN_SERIAL TRUE)
+
+# The closed loop: SUMO in-process drives the real server through the client library.
+add_test(NAME sim.closed_loop COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/sim_closed_loop_test.sh
+  ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} ${PROJECT_SOURCE_DIR}/model/weights/mmst-cpu.mmst)
+set_tests_properties(sim.closed_loop PROPERTIES RUN_SERIAL TRUE)

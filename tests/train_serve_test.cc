@@ -1,5 +1,6 @@
 // No train/serve skew: the same track and map through the dataset path (training) and through the
 // server's request decoder (serving) give identical model inputs.
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -86,6 +87,45 @@ TEST(TrainServe, DatasetPathAndRequestPathGiveIdenticalInputs) {
   EXPECT_EQ(trained->local_maps, from_patch->local_maps);
   // The patch is no bigger than the model needs: about (100 + 5 + margins) m a side at 0.25 m.
   EXPECT_LT(request.map().raster().layers(0).rows() * request.map().raster().layers(0).cols(), 700u * 700u);
+}
+
+}  // namespace
+}  // namespace mmst
+
+namespace mmst {
+namespace {
+
+TEST(TrainServe, VectorPatchIsRenderedOnlyWhereTheAgentsRead) {
+  const auto config = *Preset("cpu");
+  server::RequestDecoder decoder(config, {});
+  // A 5 km x 5 km patch: rendered whole at 0.25 m it would be 400 M pixels, far above the limit.
+  features::MapGeometry near, city;
+  near.layer("drivable_area").strips.push_back({{{0, 0}, {5000, 0}}, 8});
+  near.layer("lane").strips.push_back({{{0, 0}, {5000, 0}}, 3.5});
+  city = near;
+  city.layer("drivable_area").strips.push_back({{{5000, 0}, {5000, 5000}}, 8});
+  std::vector<features::TrackPoint> track;
+  for (int i = 0; i < 5; ++i) track.push_back({0.5 * i, {100.0 + 5 * i, 0.5, 0.01}});
+  auto agent = decoder.DecodeAgent(client::MakeHistory("car", track), 4, 1, "history");
+  ASSERT_TRUE(agent.ok()) << agent.status();
+
+  auto whole = decoder.DecodeMap(client::MakeVectorPatch(city), "map");  // no agents: all of it
+  ASSERT_FALSE(whole.ok());
+  EXPECT_THAT(std::string(whole.status().message()), ::testing::HasSubstr("max_raster_pixels"));
+
+  auto clipped = decoder.DecodeMap(client::MakeVectorPatch(city), "map", {*agent});
+  ASSERT_TRUE(clipped.ok()) << clipped.status();
+  auto reference = decoder.DecodeMap(client::MakeVectorPatch(near), "map");  // 5 km x 8 m: fits
+  ASSERT_TRUE(reference.ok()) << reference.status();
+  const features::FeatureBuilder builder(config);
+  auto a = builder.Build(agent->history, {}, *clipped);
+  auto b = builder.Build(agent->history, {}, *reference);
+  ASSERT_TRUE(a.ok() && b.ok());
+  EXPECT_EQ(a->global_map, b->global_map);
+  EXPECT_EQ(a->local_maps, b->local_maps);
+  long long set = 0;
+  for (auto v : a->global_map) set += v;
+  EXPECT_GT(set, 100);
 }
 
 }  // namespace

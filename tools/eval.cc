@@ -7,9 +7,8 @@
 #include <nlohmann/json.hpp>
 
 #include "evaluation/evaluator.h"
-#include "evaluation/mmst_predictor.h"
+#include "evaluation/load_predictor.h"
 #include "evaluation/physics.h"
-#include "model/checkpoint.h"
 #include "model/threads.h"
 #include "tools/commands.h"
 #include "tools/progress.h"
@@ -50,7 +49,7 @@ void PrintTable(const nlohmann::json& r) {
 void RegisterEval(CLI::App& app) {
   auto f = std::make_shared<EvalFlags>();
   auto* cmd = app.add_subcommand("eval", "minADE_k / minFDE_k / MissRate_k / OffRoadRate of a model or baseline");
-  auto* model = cmd->add_option("--model", f->model, "MMST checkpoint")->check(CLI::ExistingFile);
+  auto* model = cmd->add_option("--model", f->model, "Checkpoint: MMST, MTP or CoverNet")->check(CLI::ExistingFile);
   auto* baseline = cmd->add_option("--baseline", f->baseline, "cv (constant velocity) or oracle (physics oracle)")
                        ->check(CLI::IsMember({"cv", "oracle"}));
   model->excludes(baseline);
@@ -77,13 +76,13 @@ void RegisterEval(CLI::App& app) {
     std::unique_ptr<evaluation::Predictor> predictor;
     MmstConfig config;
     if (!f->model.empty()) {
-      auto loaded = LoadCheckpoint(f->model);
+      auto loaded = evaluation::LoadPredictor(f->model);
       if (!loaded.ok()) {
         std::cerr << "mmst eval: " << loaded.status().message() << "\n";
         throw CLI::RuntimeError(1);
       }
-      config = loaded->config;
-      predictor = std::make_unique<evaluation::MmstPredictor>(loaded->model, "MMST (" + config.preset + ")");
+      config = loaded->features;
+      predictor = std::move(loaded->predictor);
     } else {
       auto c = Preset(f->preset);
       if (!c.ok()) throw CLI::ValidationError("--preset", std::string(c.status().message()));

@@ -15,16 +15,32 @@ namespace {
 
 struct TrainFlags {
   training::TrainOptions options;
-  std::string preset = "cpu", model_config, train_config, distance;
+  std::string preset = "cpu", model_config, train_config, distance, backbone = "resnet18";
   int threads = 0;
 };
+
+std::string Fixed(double v, int digits) {
+  char text[64];
+  std::snprintf(text, sizeof(text), "%.*f", digits, v);
+  return text;
+}
 
 }  // namespace
 
 void RegisterTrain(CLI::App& app) {
   auto f = std::make_shared<TrainFlags>();
   auto& t = f->options.train;
-  auto* cmd = app.add_subcommand("train", "Train MMST on a dataset (checkpoint each epoch, --resume to continue)");
+  auto* cmd = app.add_subcommand("train", "Train MMST, MTP or CoverNet on a dataset (checkpoint each epoch, --resume to continue)");
+  auto& b = f->options.baseline;
+  cmd->add_option("--kind", f->options.kind, "Model: mmst (default), mtp or covernet")
+      ->check(CLI::IsMember({"mmst", "mtp", "covernet"}));
+  cmd->add_option("--backbone", f->backbone, "MTP / CoverNet backbone: resnet18 or resnet50")
+      ->check(CLI::IsMember({"resnet18", "resnet50"}));
+  cmd->add_option("--backbone-width", b.backbone_width, "Backbone first-stage channels (64: standard)")
+      ->check(CLI::Range(1, 512));
+  cmd->add_option("--hidden", b.hidden, "MTP / CoverNet hidden FC width (devkit: 4096)")->check(CLI::Range(1, 1 << 16));
+  cmd->add_option("--modes", b.modes, "MTP modes")->check(CLI::Range(1, 4096));
+  cmd->add_option("--epsilon", b.epsilon_m, "CoverNet trajectory-set cover radius, metres")->check(CLI::Range(0.01, 1000.0));
   cmd->add_option("--data", f->options.data_dir, "Training dataset directory")->required()->check(CLI::ExistingDirectory);
   cmd->add_option("--val", f->options.val_dir, "Validation dataset directory (minADE/minFDE each epoch)")
       ->check(CLI::ExistingDirectory);
@@ -88,6 +104,7 @@ void RegisterTrain(CLI::App& app) {
       throw CLI::RuntimeError(1);
     }
     o.model = *config;
+    o.baseline.backbone_depth = f->backbone == "resnet50" ? 50 : 18;
     ConfigureTorchThreads(f->threads);
     std::unique_ptr<ProgressBar> bar;
     int bar_epoch = -1;
@@ -98,8 +115,8 @@ void RegisterTrain(CLI::App& app) {
             bar = std::make_unique<ProgressBar>("epoch " + std::to_string(r.epoch + 1) + "/" + std::to_string(o.train.epochs));
             bar_epoch = r.epoch;
           }
-          char extra[128];
-          std::snprintf(extra, sizeof(extra), "loss %.4f kl %.3f mon %.3f", r.loss, r.kl, r.mon);
+          std::string extra = "loss " + Fixed(r.loss, 4);
+          for (const auto& [name, value] : r.terms) extra += " " + name + " " + Fixed(value, 3);
           bar->Update(r.step, r.steps, extra);
         },
         [&](const nlohmann::json& epoch) { std::cout << epoch.dump() << std::endl; });

@@ -7,13 +7,14 @@
 #include "absl/strings/str_cat.h"
 #include "datasets/loader.h"
 #include "evaluation/evaluator.h"
-#include "evaluation/mmst_predictor.h"
 #include "features/tensors.h"
 #include "model/atomic_file.h"
 #include "model/checkpoint.h"
-#include "model/losses.h"
+#include "model/baselines.h"
 #include "model/seeds.h"
 #include "model/sps.h"
+#include "model/trajectory_set.h"
+#include "training/trainable.h"
 
 namespace mmst::training {
 namespace {
@@ -21,11 +22,12 @@ namespace {
 using nlohmann::json;
 using Clock = std::chrono::steady_clock;
 
-std::unique_ptr<torch::optim::Optimizer> MakeOptimizer(const TrainConfig& c, Mmst& model, long long steps_per_epoch) {
+std::unique_ptr<torch::optim::Optimizer> MakeOptimizer(const TrainConfig& c, torch::nn::Module& model,
+                                                       long long steps_per_epoch) {
   if (c.optimizer == "adam") {
-    return std::make_unique<torch::optim::Adam>(model->parameters(), torch::optim::AdamOptions(c.adam_lr));
+    return std::make_unique<torch::optim::Adam>(model.parameters(), torch::optim::AdamOptions(c.adam_lr));
   }
-  return std::make_unique<SPS>(model->parameters(), SPSOptions(c.sps_gamma_b)
+  return std::make_unique<SPS>(model.parameters(), SPSOptions(c.sps_gamma_b)
                                                         .c(c.sps_c)
                                                         .smooth(c.sps_smooth)
                                                         .batches_per_epoch(std::max<long long>(1, steps_per_epoch)));
@@ -40,6 +42,51 @@ absl::Status WriteLog(const std::string& path, const json& history) {
   std::string text;
   for (const auto& epoch : history) text += epoch.dump() + "\n";
   return WriteFileAtomically(path, text);
+}
+
+// CoverNet's set: every training future in its agent frame, greedily covered at epsilon.
+torch::Tensor BuildTrajectorySet(const datasets::Dataset& data, int future_steps, double epsilon_m) {
+  std::vector<FlatTrajectory> futures;
+  for (const auto& s : data.samples()) {
+    if (static_cast<int>(s.window.future.size()) != future_steps) continue;
+    const features::AgentFrame frame(s.window.history.back().pose);
+    FlatTrajectory f;
+    for (const auto& p : s.window.future) {
+      const auto a = frame.ToAgent({p.pose.x, p.pose.y});
+      f.push_back(static_cast<float>(a.x));
+      f.push_back(static_cast<float>(a.y));
+    }
+    futures.push_back(std::move(f));
+  }
+  const auto members = GreedyTrajectoryCover(futures, epsilon_m);
+  auto set = torch::empty({static_cast<int64_t>(members.size()), future_steps, 2});
+  float* out = set.data_ptr<float>();
+  for (size_t m : members) out = std::copy(futures[m].begin(), futures[m].end(), out);
+  return set;
+}
+
+absl::StatusOr<std::unique_ptr<Trainable>> NewModel(const TrainOptions& o, const datasets::Dataset& data) {
+  if (o.kind == "mmst") {
+    Mmst model(o.model);
+    model->SetFeatureStats(data.feature_stats());
+    return MakeTrainable(model);
+  }
+  BaselineConfig c = o.baseline;
+  c.kind = o.kind;
+  c.features = o.model;
+  if (auto s = Validate(c); !s.ok()) return s;
+  torch::Tensor set;
+  if (c.kind == "covernet") {
+    const auto start = Clock::now();
+    set = BuildTrajectorySet(data, c.features.future_steps, c.epsilon_m);
+    if (set.size(0) == 0) return absl::InvalidArgumentError("no training future to build CoverNet's trajectory set from");
+    std::fprintf(stderr, "train: CoverNet trajectory set at eps %.3g m: %lld members from %zu futures (%.1f s)\n",
+                 c.epsilon_m, static_cast<long long>(set.size(0)), data.size(),
+                 std::chrono::duration<double>(Clock::now() - start).count());
+  }
+  BaselineNet model(c, set);
+  model->SetFeatureStats(data.feature_stats());
+  return MakeTrainable(model);
 }
 
 }  // namespace
@@ -63,7 +110,8 @@ absl::StatusOr<json> Train(const TrainOptions& options, const std::function<void
   const std::string state_path = options.out + ".state";
   const std::string log_path = options.out + ".log.jsonl";
 
-  Mmst model{nullptr};
+  std::unique_ptr<Trainable> model;
+  std::string kind = options.kind;
   int start_epoch = 0;
   json history = json::array();
   std::unique_ptr<torch::optim::Optimizer> optimizer;
@@ -73,14 +121,15 @@ absl::StatusOr<json> Train(const TrainOptions& options, const std::function<void
   lo.threads = tc.loader_threads;
   lo.drop_last = (*data)->size() >= static_cast<size_t>(tc.batch_size);  // batch norm needs > 1 sample
   if (options.resume && std::filesystem::exists(state_path)) {
-    auto loaded = LoadCheckpoint(state_path);
+    auto loaded = LoadTrainable(state_path);
     if (!loaded.ok()) return loaded.status();
-    model = loaded->model;
+    model = std::move(loaded->model);
     const auto& meta = loaded->metadata;
     if (!meta.contains("epochs_done") || !meta.contains("train") || !meta.contains("history")) {
       return absl::DataLossError(absl::StrCat(state_path, " is not a training state (no epochs_done / train / history)"));
     }
     start_epoch = meta.at("epochs_done").get<int>();
+    kind = meta.value("kind", std::string("mmst"));
     history = meta.at("history");
     auto stored = TrainConfigFromJson(meta.at("train"));
     if (!stored.ok()) return stored.status();
@@ -89,7 +138,7 @@ absl::StatusOr<json> Train(const TrainOptions& options, const std::function<void
     tc.epochs = epochs;
     lo.batch_size = tc.batch_size;
     lo.seed = tc.seed;
-    optimizer = MakeOptimizer(tc, model, StepsPerEpoch(tc, (*data)->size(), lo));
+    optimizer = MakeOptimizer(tc, model->module(), StepsPerEpoch(tc, (*data)->size(), lo));
     auto s = ReadCheckpointArchive(state_path, [&](torch::serialize::InputArchive& archive) {
       torch::serialize::InputArchive opt;
       if (!archive.try_read("optimizer", opt)) return absl::DataLossError(absl::StrCat(state_path, " has no optimizer state"));
@@ -102,21 +151,23 @@ absl::StatusOr<json> Train(const TrainOptions& options, const std::function<void
       std::fprintf(stderr, "train: no %s yet; starting a new run\n", state_path.c_str());
     }
     torch::manual_seed(tc.seed);
-    model = Mmst(options.model);
-    model->SetFeatureStats((*data)->feature_stats());
+    auto made = NewModel(options, **data);
+    if (!made.ok()) return made.status();
+    model = std::move(*made);
   }
 
-  const features::FeatureBuilder builder(model->config);
+  const features::FeatureBuilder builder(model->features());
   datasets::BatchLoader loader(**data, builder, lo);
   const long long steps = StepsPerEpoch(tc, (*data)->size(), lo);
-  if (!optimizer) optimizer = MakeOptimizer(tc, model, steps);
+  if (!optimizer) optimizer = MakeOptimizer(tc, model->module(), steps);
 
   for (int epoch = start_epoch; epoch < tc.epochs; ++epoch) {
     const auto epoch_start = Clock::now();
     torch::manual_seed(DeriveSeed(tc.seed, static_cast<uint64_t>(epoch)));
-    model->train();
+    model->module().train();
     loader.StartEpoch(epoch);
-    double sum_loss = 0, sum_kl = 0, sum_mon = 0, load_seconds = 0;
+    double sum_loss = 0, load_seconds = 0;
+    std::map<std::string, double> sum_terms;
     long long done = 0, samples = 0;
     for (; done < steps; ++done) {
       const auto wait = Clock::now();
@@ -127,11 +178,10 @@ absl::StatusOr<json> Train(const TrainOptions& options, const std::function<void
       if (batch->size() < 2) continue;  // a trailing batch of one: batch norm cannot train on it
       std::vector<const features::FeatureSample*> ptrs;
       for (const auto& s : *batch) ptrs.push_back(&s);
-      auto inputs = features::ToAgentBatch(ptrs, model->config);
-      auto future = features::ToFutureTensor(ptrs, model->config);
+      auto inputs = features::ToAgentBatch(ptrs, model->features());
+      auto future = features::ToFutureTensor(ptrs, model->features());
       optimizer->zero_grad();
-      auto out = model->ForwardTrain(inputs, future, tc.loss.n_samples);
-      auto loss = ComputeMmstLoss(out.predictions, future, out.posterior.mu, out.posterior.logvar, tc.loss);
+      auto loss = model->Loss(inputs, future, tc);
       loss.total.backward();
       double step_size = 0;
       if (auto* sps = dynamic_cast<SPS*>(optimizer.get())) {
@@ -141,14 +191,13 @@ absl::StatusOr<json> Train(const TrainOptions& options, const std::function<void
         optimizer->step();
         step_size = tc.adam_lr;
       }
-      StepReport r{epoch, done + 1, steps, loss.total.item<double>(), loss.kl.item<double>(), loss.mon.item<double>(), step_size};
+      StepReport r{epoch, done + 1, steps, loss.total.item<double>(), step_size, loss.terms};
       if (!std::isfinite(r.loss)) {
         return absl::InternalError(absl::StrCat("the loss became ", r.loss, " at epoch ", epoch + 1, " step ", done + 1,
                                                 "; lower sps_gamma_b / adam_lr"));
       }
       sum_loss += r.loss;
-      sum_kl += r.kl;
-      sum_mon += r.mon;
+      for (const auto& [name, value] : r.terms) sum_terms[name] += value;
       samples += static_cast<long long>(ptrs.size());
       if (on_step) on_step(r);
     }
@@ -156,11 +205,10 @@ absl::StatusOr<json> Train(const TrainOptions& options, const std::function<void
     json entry{{"epoch", epoch + 1},
                {"steps", done},
                {"loss", done ? sum_loss / done : 0},
-               {"kl", done ? sum_kl / done : 0},
-               {"mon", done ? sum_mon / done : 0},
                {"seconds", train_seconds},
                {"samples_per_second", train_seconds > 0 ? samples / train_seconds : 0},
                {"loader_wait_share", train_seconds > 0 ? load_seconds / train_seconds : 0}};
+    for (const auto& [name, sum] : sum_terms) entry[name] = done ? sum / done : 0;
     if (auto* sps = dynamic_cast<SPS*>(optimizer.get())) entry["last_step_size"] = sps->last_step_size();
     if (val) {
       evaluation::EvalOptions eo;
@@ -168,24 +216,23 @@ absl::StatusOr<json> Train(const TrainOptions& options, const std::function<void
       eo.seed = tc.seed;
       eo.max_samples = tc.val_max_samples;
       eo.threads = tc.loader_threads;
-      Mmst replica = std::dynamic_pointer_cast<MmstImpl>(model->clone());
-      evaluation::MmstPredictor predictor(replica);
-      auto metrics = evaluation::Evaluate(predictor, *val, builder, eo);
+      auto predictor = model->Replica();
+      auto metrics = evaluation::Evaluate(*predictor, *val, builder, eo);
       if (!metrics.ok()) return metrics.status();
       entry["val"] = {{"samples", (*metrics)["samples"]}, {"minADE", (*metrics)["minADE"]}, {"minFDE", (*metrics)["minFDE"]},
                       {"missRate", (*metrics)["missRate"]}, {"offRoadRate", (*metrics)["offRoadRate"]}};
     }
     history.push_back(entry);
-    const json meta{{"epochs_done", epoch + 1}, {"train", json(tc)}, {"history", history},
+    const json meta{{"epochs_done", epoch + 1}, {"train", json(tc)}, {"history", history}, {"kind", kind},
                     {"data", options.data_dir}, {"val", options.val_dir}};
     // State first: a crash between the two writes leaves a state one epoch ahead, which resume uses.
-    auto s = SaveCheckpoint(state_path, model, meta, [&](torch::serialize::OutputArchive& archive) {
+    auto s = model->Save(state_path, meta, [&](torch::serialize::OutputArchive& archive) {
       torch::serialize::OutputArchive opt;
       optimizer->save(opt);
       archive.write("optimizer", opt);
     });
     if (!s.ok()) return s;
-    if (s = SaveCheckpoint(options.out, model, meta); !s.ok()) return s;
+    if (s = model->Save(options.out, meta, {}); !s.ok()) return s;
     if (s = WriteLog(log_path, history); !s.ok()) return s;
     if (on_epoch) on_epoch(entry);
   }

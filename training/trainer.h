@@ -1,5 +1,6 @@
 #pragma once
-// The MMST training loop: epochs over a dataset with SPS (or Adam), validation each epoch, an
+// The training loop of every model of the project (MMST and the learned baselines, through
+// training/trainable.h): epochs over a dataset with SPS (or Adam), validation each epoch, an
 // atomic checkpoint after each epoch, resume from the last one, and a JSON-lines log.
 //
 // Files for --out FILE:
@@ -8,11 +9,13 @@
 //   FILE.log.jsonl  one JSON object per finished epoch
 
 #include <functional>
+#include <map>
 #include <string>
 
 #include <nlohmann/json.hpp>
 
 #include "absl/status/statusor.h"
+#include "model/baseline_config.h"
 #include "model/config.h"
 #include "training/train_config.h"
 
@@ -22,7 +25,11 @@ struct TrainOptions {
   std::string data_dir;
   std::string val_dir;  ///< empty: no validation
   std::string out;
-  MmstConfig model;     ///< ignored on resume (the checkpoint's config is used)
+  std::string kind = "mmst";  ///< "mmst", "mtp" or "covernet"; ignored on resume
+  MmstConfig model;     ///< MMST's config, and the baselines' input geometry; ignored on resume
+  /// MTP / CoverNet sizes (its `features` are replaced by `model`). A new CoverNet builds its
+  /// trajectory set from the training split's futures at epsilon_m.
+  BaselineConfig baseline;
   TrainConfig train;
   bool resume = false;
 };
@@ -31,7 +38,8 @@ struct TrainOptions {
 struct StepReport {
   int epoch = 0;
   long long step = 0, steps = 0;
-  double loss = 0, kl = 0, mon = 0, step_size = 0;
+  double loss = 0, step_size = 0;
+  std::map<std::string, double> terms;  ///< the loss's named parts (MMST: kl, mon)
 };
 
 /// Runs (or resumes) training to train.epochs. Returns the log of every epoch.

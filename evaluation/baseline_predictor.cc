@@ -1,0 +1,35 @@
+#include "evaluation/baseline_predictor.h"
+
+#include "features/tensors.h"
+
+namespace mmst::evaluation {
+
+BaselinePredictor::BaselinePredictor(BaselineNet model) : model_(std::move(model)) { model_->eval(); }
+
+std::string BaselinePredictor::name() const { return BaselineName(model_->config); }
+
+size_t BaselinePredictor::modes() const {
+  return static_cast<size_t>(model_->config.kind == "mtp" ? model_->config.modes : model_->config.set_size);
+}
+
+std::vector<std::vector<Trajectory>> BaselinePredictor::Predict(const std::vector<const features::FeatureSample*>& samples,
+                                                                size_t k, const std::vector<uint64_t>&) {
+  torch::NoGradGuard no_grad;
+  const auto batch = features::ToAgentBatch(samples, model_->config.features);
+  auto [trajectories, logits] = model_->Modes(batch);
+  const int64_t keep = std::min<int64_t>(static_cast<int64_t>(k), logits.size(1));
+  const auto order = std::get<1>(logits.topk(keep, 1));  // most probable first
+  const auto chosen = trajectories.gather(
+      1, order.view({order.size(0), keep, 1, 1}).expand({order.size(0), keep, trajectories.size(2), 2}));
+  const auto c = chosen.to(torch::kFloat64).contiguous();
+  const double* p = c.data_ptr<double>();
+  std::vector<std::vector<Trajectory>> out(samples.size());
+  for (auto& agent : out) {
+    agent.resize(static_cast<size_t>(keep));
+    for (auto& t : agent)
+      for (int64_t f = 0; f < c.size(2); ++f, p += 2) t.push_back({p[0], p[1]});
+  }
+  return out;
+}
+
+}  // namespace mmst::evaluation

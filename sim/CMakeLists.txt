@@ -1,0 +1,12 @@
+# mmst_sim: vehicle tracking, scene grouping and online scoring (no SUMO, no torch);
+# mmst-sim: the closed-loop bridge (libsumo in-process, the client library to the service).
+add_library(mmst_sim STATIC tracker.cc scorer.cc scenes.cc)
+target_link_libraries(mmst_sim PUBLIC mmst::client_inputs mmst::evaluation PRIVATE mmst::warnings)
+add_library(mmst::sim ALIAS mmst_sim)
+
+find_library(SUMOCPP_LIBRARY NAMES sumocpp REQUIRED)
+find_path(SUMOCPP_INCLUDE_DIR libsumo/libsumo.h REQUIRED)
+add_executable(mmst-sim sim_main.cc)
+target_include_directories(mmst-sim SYSTEM PRIVATE ${SUMOCPP_INCLUDE_DIR})
+target_link_libraries(mmst-sim PRIVATE mmst::sim ${SUMOCPP_LIBRARY} CLI11::CLI11 nlohmann_json::nlohmann_json
+  Threads::Threads mmst::warnings)

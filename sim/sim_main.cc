@@ -1,0 +1,335 @@
+// mmst-sim: closed loop with SUMO. Runs a scenario in-process (libsumo), steps it at 2 Hz, keeps the
+// last 2 s of every vehicle, and at every step sends the vehicles with a full history to the
+// prediction service (one PredictScene call per tile of the network, vector map patch), then
+// scores the predictions online when their 6 s have passed, against constant velocity on the
+// same vehicles and steps. A progress line while it runs; a JSON summary at the end.
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <mutex>
+#include <thread>
+
+#include <CLI/CLI.hpp>
+#include <libsumo/libsumo.h>
+#include <nlohmann/json.hpp>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_join.h"
+#include "client/client.h"
+#include "client/inputs.h"
+#include "client/render.h"
+#include "evaluation/physics.h"
+#include "features/motion_state.h"
+#include "model/seeds.h"
+#include "sim/scenes.h"
+#include "sim/scorer.h"
+#include "sim/tracker.h"
+#include "sources/sumo_fcd.h"
+#include "sources/sumo_net.h"
+#include "tools/progress.h"
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+namespace v1 = mmst::v1;
+
+struct SimOptions {
+  std::string net, target, json, png_dir, on_failure = "continue";
+  std::vector<std::string> routes, sumo_args;
+  double sim_seconds = 600, begin_s = 0, png_resolution_m = 1.0;
+  uint32_t k = 10;
+  std::vector<size_t> ks;
+  long long deadline_ms = 2000;
+  int parallel = 4, png_every = 0, sumo_seed = 1;
+  uint64_t seed = 1;
+  mmst::sim::SceneOptions scenes;
+};
+
+const char* CodeName(grpc::StatusCode code) {
+  static const char* kNames[] = {"OK", "CANCELLED", "UNKNOWN", "INVALID_ARGUMENT", "DEADLINE_EXCEEDED", "NOT_FOUND",
+                                 "ALREADY_EXISTS", "PERMISSION_DENIED", "RESOURCE_EXHAUSTED", "FAILED_PRECONDITION",
+                                 "ABORTED", "OUT_OF_RANGE", "UNIMPLEMENTED", "INTERNAL", "UNAVAILABLE", "DATA_LOSS",
+                                 "UNAUTHENTICATED"};
+  const int c = static_cast<int>(code);
+  return c >= 0 && c <= 16 ? kNames[c] : "UNKNOWN";
+}
+
+nlohmann::json Percentiles(std::vector<double> v) {
+  if (v.empty()) return nullptr;
+  std::sort(v.begin(), v.end());
+  auto at = [&](double q) { return v[std::min(v.size() - 1, static_cast<size_t>(q * static_cast<double>(v.size())))]; };
+  return {{"p50", at(0.5)}, {"p90", at(0.9)}, {"p99", at(0.99)}, {"max", v.back()}, {"count", v.size()}};
+}
+
+/// Constant velocity and heading from the history's motion state (the evaluation's baseline), world frame.
+mmst::evaluation::Trajectory ConstantVelocity(const std::vector<mmst::features::TrackPoint>& history, int steps,
+                                              double dt) {
+  const auto state = mmst::features::ComputeMotionState(history).back();
+  const auto agent = mmst::evaluation::PhysicsTrajectory(mmst::evaluation::PhysicsModel::kConstantVelocity, state[0],
+                                                         state[1], state[2], steps, dt);
+  const mmst::features::AgentFrame frame(history.back().pose);
+  mmst::evaluation::Trajectory world;
+  for (const auto& p : agent) {
+    const auto w = frame.ToWorld({p[0], p[1]});
+    world.push_back({w.x, w.y});
+  }
+  return world;
+}
+
+int Run(const SimOptions& o) {
+  mmst::client::ClientOptions co;
+  co.target = o.target;
+  co.deadline = std::chrono::milliseconds(o.deadline_ms);
+  co.max_attempts = 1;  // a failed call is counted, not retried into the next step
+  auto client = mmst::client::PredictorClient::Create(co);
+  if (!client.ok()) {
+    std::cerr << "mmst-sim: " << client.status().message() << "\n";
+    return 2;
+  }
+  v1::ModelInfo info;
+  if (auto s = (*client)->GetModelInfo(&info); !s.ok()) {
+    std::cerr << "mmst-sim: cannot reach the prediction service at " << o.target << ": " << CodeName(s.error_code())
+              << " " << s.error_message() << "\n";
+    return 2;
+  }
+  if (info.step_seconds() != 0.5) {
+    std::cerr << "mmst-sim: the served model steps " << info.step_seconds() << " s; the bridge runs SUMO at 0.5 s\n";
+    return 2;
+  }
+  auto network = mmst::sources::LoadSumoNet(o.net);
+  if (!network.ok()) {
+    std::cerr << "mmst-sim: " << network.status().message() << "\n";
+    return 2;
+  }
+  const int history_steps = static_cast<int>(info.history_steps()), future_steps = static_cast<int>(info.future_steps());
+  const auto extent = mmst::client::PatchExtent::FromModelInfo(info);
+  std::vector<size_t> ks = o.ks;
+  if (ks.empty())
+    for (size_t k : {1, 5, 10, 20, 50, 100, 200})
+      if (k <= o.k) ks.push_back(k);
+  if (std::find(ks.begin(), ks.end(), o.k) == ks.end()) ks.push_back(o.k);
+  for (size_t k : ks)
+    if (k > o.k) {
+      std::cerr << "mmst-sim: --ks has " << k << " > --k " << o.k << "\n";
+      return 2;
+    }
+
+  std::vector<std::string> args = {"-n", o.net, "--step-length", "0.5", "--begin", absl::StrCat(o.begin_s),
+                                   "--seed", std::to_string(o.sumo_seed), "--no-step-log", "--no-warnings",
+                                   "--ignore-route-errors", "--time-to-teleport", "120"};
+  if (!o.routes.empty()) {
+    args.push_back("-r");
+    args.push_back(absl::StrJoin(o.routes, ","));
+  }
+  args.insert(args.end(), o.sumo_args.begin(), o.sumo_args.end());
+  try {
+    libsumo::Simulation::load(args);
+  } catch (const std::exception& e) {
+    std::cerr << "mmst-sim: SUMO did not start (" << absl::StrJoin(args, " ") << "): " << e.what() << "\n";
+    return 2;
+  }
+
+  mmst::features::WindowOptions window;
+  window.history_steps = history_steps;
+  mmst::sim::VehicleTracker tracker(window);
+  mmst::sim::OnlineScorer scorer(ks, future_steps);
+  std::map<std::string, long long> failed_calls;
+  std::map<std::string, std::string> first_errors;  // code -> the first message seen
+  long long calls = 0, ok_calls = 0, agent_steps = 0, agents_predicted = 0, agents_failed = 0, steps = 0;
+  std::vector<double> call_ms, step_ms;
+  std::unique_ptr<mmst::features::MapRaster> picture_map;
+  if (o.png_every > 0) std::filesystem::create_directories(o.png_dir);
+  const long long planned = static_cast<long long>(std::llround(o.sim_seconds / 0.5));
+  mmst::tools::ProgressBar progress("sim");
+  const auto wall_start = Clock::now();
+  bool stop = false;
+  int rc = 0;
+
+  while (steps < planned && !stop) {
+    double time_s = 0;
+    std::map<std::string, mmst::features::Pose2> now;
+    try {
+      libsumo::Simulation::step();
+      time_s = libsumo::Simulation::getTime();
+      for (const auto& id : libsumo::Vehicle::getIDList()) {
+        const auto p = libsumo::Vehicle::getPosition(id);
+        now[id] = mmst::sources::SumoVehicleCentre(p.x, p.y, libsumo::Vehicle::getAngle(id), libsumo::Vehicle::getLength(id));
+      }
+    } catch (const std::exception& e) {
+      std::cerr << "mmst-sim: SUMO failed at step " << steps << ": " << e.what() << "\n";
+      rc = 2;
+      break;
+    }
+    ++steps;
+    const auto changes = tracker.Step(time_s, now);
+    for (const auto& id : changes.left) scorer.Drop(id, "left");
+    for (const auto& id : changes.jumped) scorer.Drop(id, "jumped");
+    for (const auto& [id, pose] : now) scorer.Observe(id, pose);
+
+    const auto ready = tracker.Ready();
+    agent_steps += static_cast<long long>(ready.size());
+    std::map<std::string, std::vector<mmst::features::TrackPoint>> histories;
+    for (const auto& id : ready) histories[id] = tracker.History(id);
+    const auto scenes = mmst::sim::GroupIntoScenes(ready, histories, o.scenes);
+    std::vector<v1::PredictSceneRequest> requests;
+    for (size_t s = 0; s < scenes.size(); ++s) {
+      requests.push_back(mmst::sim::BuildSceneRequest(scenes[s], histories, *network, extent, o.k,
+                                                      mmst::DeriveSeed(o.seed, static_cast<uint64_t>(steps) * 4096 + s)));
+    }
+    std::vector<v1::PredictSceneResponse> responses(requests.size());
+    std::vector<grpc::Status> statuses(requests.size());
+    std::vector<double> latencies(requests.size());
+    const auto step_start = Clock::now();
+    std::atomic<size_t> next{0};
+    auto work = [&] {
+      for (size_t i; (i = next++) < requests.size();) {
+        const auto t0 = Clock::now();
+        statuses[i] = (*client)->PredictScene(requests[i], &responses[i]);
+        latencies[i] = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+      }
+    };
+    std::vector<std::thread> pool;
+    for (int t = 1; t < std::min<int>(o.parallel, static_cast<int>(requests.size())); ++t) pool.emplace_back(work);
+    work();
+    for (auto& t : pool) t.join();
+    if (!requests.empty()) step_ms.push_back(std::chrono::duration<double, std::milli>(Clock::now() - step_start).count());
+
+    std::vector<mmst::client::DrawnAgent> drawn;
+    for (size_t i = 0; i < requests.size(); ++i) {
+      ++calls;
+      call_ms.push_back(latencies[i]);
+      const auto n = static_cast<long long>(scenes[i].size());
+      if (!statuses[i].ok() || responses[i].predictions_size() != static_cast<int>(n)) {
+        const std::string code = statuses[i].ok() ? "WRONG_ANSWER" : CodeName(statuses[i].error_code());
+        ++failed_calls[code];
+        first_errors.emplace(code, statuses[i].ok() ? "answer has the wrong number of agents" : statuses[i].error_message());
+        agents_failed += n;
+        if (o.on_failure == "stop") {
+          std::cerr << "mmst-sim: call failed at t = " << time_s << " s: " << statuses[i].error_message() << "\n";
+          stop = true;
+          rc = 1;
+        }
+        continue;
+      }
+      ++ok_calls;
+      agents_predicted += n;
+      for (const auto& prediction : responses[i].predictions()) {
+        std::vector<mmst::evaluation::Trajectory> model;
+        for (const auto& t : prediction.trajectories()) {
+          auto& line = model.emplace_back();
+          for (const auto& p : t.world()) line.push_back({p.x(), p.y()});
+        }
+        const auto& history = histories.at(prediction.agent_id());
+        if (o.png_every > 0 && steps % o.png_every == 0) {
+          auto& d = drawn.emplace_back();
+          for (const auto& p : history) d.past.push_back({p.pose.x, p.pose.y});
+          for (const auto& t : model) {
+            auto& line = d.futures.emplace_back();
+            for (const auto& p : t) line.push_back({p[0], p[1]});
+          }
+        }
+        scorer.Add(prediction.agent_id(), time_s, std::move(model), ConstantVelocity(history, future_steps, 0.5));
+      }
+    }
+    if (!drawn.empty()) {
+      if (!picture_map) {
+        auto raster = mmst::features::MapRaster::Render(*network, info.layers().empty()
+                                                                      ? std::vector<std::string>{"drivable_area"}
+                                                                      : std::vector<std::string>(info.layers().begin(), info.layers().end()),
+                                                        o.png_resolution_m);
+        if (raster.ok()) picture_map = std::make_unique<mmst::features::MapRaster>(*std::move(raster));
+        else std::cerr << "mmst-sim: cannot draw the network: " << raster.status().message() << "\n";
+      }
+      if (picture_map) {
+        mmst::client::DrawOptions d;
+        d.resolution_m = o.png_resolution_m;
+        d.caption = absl::StrCat("t = ", time_s, " s, ", drawn.size(), " vehicles; past blue, predictions red");
+        const auto path = absl::StrCat(o.png_dir, "/step-", steps, ".png");
+        if (auto s = mmst::client::DrawScene(*picture_map, drawn, path, d); !s.ok())
+          std::cerr << "mmst-sim: " << s.message() << "\n";
+      }
+    }
+    const auto ade = scorer.model().MinAde(o.k);
+    const auto cv = scorer.baseline().MinAde(1);
+    progress.Update(steps, planned,
+                    absl::StrCat("t=", time_s, "s vehicles ", now.size(), " predicted ", agents_predicted, " scored ",
+                                 scorer.scored(), ade ? absl::StrCat(" minADE_", o.k, " ", *ade) : "",
+                                 cv ? absl::StrCat(" (cv ", *cv, ")") : ""));
+    if (libsumo::Simulation::getMinExpectedNumber() == 0 && now.empty()) break;  // the demand is over
+  }
+  try {
+    libsumo::Simulation::close();
+  } catch (const std::exception&) {
+  }
+  const double wall = std::chrono::duration<double>(Clock::now() - wall_start).count();
+  nlohmann::json unscored = scorer.unscored();
+  nlohmann::json failed = failed_calls;
+  nlohmann::json summary{
+      {"network", o.net},
+      {"target", o.target},
+      {"model", {{"name", info.name()}, {"version", info.version()}, {"preset", info.preset()}}},
+      {"k", o.k},
+      {"steps", steps},
+      {"simulated_seconds", steps * 0.5},
+      {"wall_seconds", wall},
+      {"realtime_factor", wall > 0 ? steps * 0.5 / wall : 0.0},
+      {"vehicles_seen", tracker.vehicles_seen()},
+      // agent_steps = agents_predicted + agents_failed; agents_predicted = scored + unscored + pending.
+      {"agent_steps_with_full_history", agent_steps},
+      {"agents_predicted", agents_predicted},
+      {"agents_failed", agents_failed},
+      {"calls", {{"total", calls}, {"ok", ok_calls}, {"failed", failed}, {"first_errors", first_errors}}},
+      {"scored", scorer.scored()},
+      {"unscored", unscored},
+      {"pending_at_end", scorer.pending()},
+      {"mmst", scorer.model().ToJson()},
+      {"constant_velocity", scorer.baseline().ToJson()},
+      {"call_latency_ms", Percentiles(call_ms)},
+      {"step_latency_ms", Percentiles(step_ms)},
+  };
+  std::cout << summary.dump(2) << "\n";
+  if (!o.json.empty()) {
+    std::ofstream out(o.json);
+    out << summary.dump(2) << "\n";
+    if (!out) {
+      std::cerr << "mmst-sim: cannot write '" << o.json << "'\n";
+      return 2;
+    }
+  }
+  return rc;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"Closed loop: SUMO (libsumo) drives the MMST prediction service over gRPC"};
+  SimOptions o;
+  app.add_option("--net", o.net, "SUMO .net.xml")->required()->check(CLI::ExistingFile);
+  app.add_option("--routes", o.routes, "Demand: SUMO route or trip files (repeatable)")->check(CLI::ExistingFile);
+  app.add_option("--sumo-arg", o.sumo_args, "Extra argument passed to SUMO (repeatable)");
+  app.add_option("--sumo-seed", o.sumo_seed, "SUMO's random seed");
+  app.add_option("--target", o.target, "Prediction service host:port (several: comma separated)")->required();
+  app.add_option("--seconds", o.sim_seconds, "Simulated seconds")->check(CLI::Range(0.5, 1e6));
+  app.add_option("--begin", o.begin_s, "Simulation start time, s");
+  app.add_option("--k", o.k, "Trajectories per vehicle")->check(CLI::Range(1, 65536));
+  app.add_option("--ks", o.ks, "k values to score (default: 1, 5, 10, ... up to --k)")->delimiter(',');
+  app.add_option("--seed", o.seed, "Sampling seed of the requests");
+  app.add_option("--deadline-ms", o.deadline_ms, "Deadline per call");
+  app.add_option("--parallel", o.parallel, "Calls in flight per step")->check(CLI::Range(1, 256));
+  app.add_option("--tile", o.scenes.tile_m, "Side of the tiles vehicles are grouped into scenes by, m")
+      ->check(CLI::Range(10.0, 1e5));
+  app.add_option("--max-agents", o.scenes.max_agents, "Most vehicles per call")->check(CLI::Range(1, 4096));
+  app.add_option("--on-failure", o.on_failure, "When a call fails: continue (count it) or stop")
+      ->check(CLI::IsMember({"continue", "stop"}));
+  app.add_option("--json", o.json, "Also write the summary here");
+  app.add_option("--png-every", o.png_every, "Draw every N-th step (0: never)")->check(CLI::Range(0, 1 << 30));
+  app.add_option("--png-dir", o.png_dir, "Where the step pictures go")->default_val("sim-png");
+  app.add_option("--png-resolution", o.png_resolution_m, "Metres per picture pixel")->check(CLI::Range(0.05, 50.0));
+  CLI11_PARSE(app, argc, argv);
+  return Run(o);
+}

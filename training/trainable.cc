@@ -1,0 +1,81 @@
+#include "training/trainable.h"
+
+#include "evaluation/baseline_predictor.h"
+#include "evaluation/mmst_predictor.h"
+#include "model/baseline_checkpoint.h"
+#include "model/checkpoint.h"
+#include "model/checkpoint_io.h"
+#include "model/losses.h"
+
+namespace mmst::training {
+namespace {
+
+class TrainableMmst final : public Trainable {
+ public:
+  explicit TrainableMmst(Mmst model) : model_(std::move(model)) {}
+  torch::nn::Module& module() override { return *model_; }
+  const MmstConfig& features() const override { return model_->config; }
+  BatchLoss Loss(const AgentBatch& inputs, const torch::Tensor& future, const TrainConfig& tc) override {
+    auto out = model_->ForwardTrain(inputs, future, tc.loss.n_samples);
+    auto loss = ComputeMmstLoss(out.predictions, future, out.posterior.mu, out.posterior.logvar, tc.loss);
+    return {loss.total, {{"kl", loss.kl.item<double>()}, {"mon", loss.mon.item<double>()}}};
+  }
+  absl::Status Save(const std::string& path, const nlohmann::json& metadata,
+                    const std::function<void(torch::serialize::OutputArchive&)>& extra) override {
+    return SaveCheckpoint(path, model_, metadata, extra);
+  }
+  std::unique_ptr<evaluation::Predictor> Replica() override {
+    return std::make_unique<evaluation::MmstPredictor>(std::dynamic_pointer_cast<MmstImpl>(model_->clone()));
+  }
+
+ private:
+  Mmst model_;
+};
+
+class TrainableBaseline final : public Trainable {
+ public:
+  explicit TrainableBaseline(BaselineNet model) : model_(std::move(model)) {}
+  torch::nn::Module& module() override { return *model_; }
+  const MmstConfig& features() const override { return model_->config.features; }
+  BatchLoss Loss(const AgentBatch& inputs, const torch::Tensor& future, const TrainConfig&) override {
+    auto [trajectories, logits] = model_->Modes(inputs);
+    const auto& c = model_->config;
+    const auto loss = c.kind == "mtp"
+                          ? MtpLoss(trajectories, logits, future, c.mtp_angle_threshold_deg, c.mtp_regression_weight)
+                          : CoverNetLoss(model_->trajectory_set, logits, future);
+    return {loss.total,
+            {{"classification", loss.classification.item<double>()}, {"regression", loss.regression.item<double>()}}};
+  }
+  absl::Status Save(const std::string& path, const nlohmann::json& metadata,
+                    const std::function<void(torch::serialize::OutputArchive&)>& extra) override {
+    return SaveBaselineCheckpoint(path, model_, metadata, extra);
+  }
+  std::unique_ptr<evaluation::Predictor> Replica() override {
+    return std::make_unique<evaluation::BaselinePredictor>(std::dynamic_pointer_cast<BaselineNetImpl>(model_->clone()));
+  }
+
+ private:
+  BaselineNet model_;
+};
+
+}  // namespace
+
+std::unique_ptr<Trainable> MakeTrainable(Mmst model) { return std::make_unique<TrainableMmst>(std::move(model)); }
+std::unique_ptr<Trainable> MakeTrainable(BaselineNet model) {
+  return std::make_unique<TrainableBaseline>(std::move(model));
+}
+
+absl::StatusOr<LoadedTrainable> LoadTrainable(const std::string& path) {
+  auto format = checkpoint_io::ReadFormat(path);
+  if (!format.ok()) return format.status();
+  if (*format == kBaselineCheckpointFormat) {
+    auto loaded = LoadBaselineCheckpoint(path);
+    if (!loaded.ok()) return loaded.status();
+    return LoadedTrainable{MakeTrainable(loaded->model), loaded->metadata};
+  }
+  auto loaded = LoadCheckpoint(path);
+  if (!loaded.ok()) return loaded.status();
+  return LoadedTrainable{MakeTrainable(loaded->model), loaded->metadata};
+}
+
+}  // namespace mmst::training
