@@ -160,7 +160,7 @@ absl::Status SaveCheckpoint(const std::string& path, Mmst& model, const nlohmann
 absl::Status ReadCheckpointArchive(const std::string& path,
                                    const std::function<absl::Status(torch::serialize::InputArchive&)>& read) {
   torch::serialize::InputArchive archive;
-  if (auto s = ReadArchive(path, kCheckpointFormat, archive); !s.ok()) return s;
+  if (auto s = ReadArchive(path, nullptr, archive); !s.ok()) return s;
   try {
     return read(archive);
   } catch (const c10::Error& e) {

@@ -28,7 +28,7 @@ absl::Status SaveCheckpoint(const std::string& path, Mmst& model,
                             const nlohmann::json& metadata = nlohmann::json::object(),
                             const std::function<void(torch::serialize::OutputArchive&)>& extra = {});
 
-/// Opens a checkpoint's archive for records written by `extra` above.
+/// Opens a checkpoint's archive (any format of the project) for records written by `extra`.
 absl::Status ReadCheckpointArchive(const std::string& path,
                                    const std::function<absl::Status(torch::serialize::InputArchive&)>& read);
 

@@ -1,23 +1,33 @@
 #!/usr/bin/env bash
 # Installs every Debian 12 package this project needs to build, test and run.
 # Idempotent: safe to run again; CI runs it on every submission.
+# Usage: install-deps.sh [--build-only]   (--build-only: what building the service, client and tool
+# needs, no test, simulator or deployment tools: the container's build stage)
 set -euo pipefail
 
-PACKAGES=(
+BUILD=(
   # toolchain
   build-essential cmake ninja-build ccache pkg-config git openssl curl
   # model: LibTorch (CPU), a fast BLAS for it, tcmalloc (DESIGN.md section 5)
   libtorch-dev libopenblas0-openmp libgoogle-perftools-dev
-  # config, CLI and tests
-  libabsl-dev nlohmann-json3-dev libcli11-dev libgtest-dev libgmock-dev googletest libbenchmark-dev
-  zlib1g-dev
+  # config and CLI
+  libabsl-dev nlohmann-json3-dev libcli11-dev zlib1g-dev
   # features and map sources: rasteriser, XML
   libopencv-imgproc-dev libopencv-imgcodecs-dev libpugixml-dev
-  # SUMO: the traffic simulator and its tools (benchmark data, real-output tests)
-  sumo sumo-tools python3
   # the service: gRPC, Protobuf, Prometheus client
   libgrpc++-dev protobuf-compiler-grpc libprotobuf-dev protobuf-compiler prometheus-cpp-dev
 )
+FULL=(
+  # tests and benchmarks
+  libgtest-dev libgmock-dev googletest libbenchmark-dev
+  # SUMO: the simulator, its tools and libsumo (benchmark data, real-output tests, mmst-sim)
+  sumo sumo-tools python3 python3-matplotlib
+  # deployment checks: Prometheus (promtool, a real server in a test), manifest linting (yamllint;
+  # deploy/check_manifests.py does the schema checks), building the image without a Docker engine
+  prometheus yamllint buildah debootstrap
+)
+PACKAGES=("${BUILD[@]}")
+[[ "${1:-}" == "--build-only" ]] || PACKAGES+=("${FULL[@]}")
 
 SUDO=""
 if [[ $(id -u) -ne 0 ]]; then SUDO="sudo"; fi

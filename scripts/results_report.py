@@ -1,72 +1,163 @@
 #!/usr/bin/env python3
-"""Writes docs/RESULTS.md (to stdout) from the JSON files scripts/results.sh produced. Every figure
-comes from those files; nothing is typed in by hand."""
+"""Writes docs/RESULTS.md (to stdout) and the figures (DOCS/figures/*.png) from the JSON files
+scripts/results.sh produced. Every figure comes from those files; nothing is typed in by hand.
+Usage: results_report.py WORK_DIR DOCS_DIR"""
 import json
 import sys
 from pathlib import Path
 
-work = Path(sys.argv[1])
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+work, docs = Path(sys.argv[1]), Path(sys.argv[2])
 ev = work / "eval"
 timing = json.loads((work / "timing.json").read_text())
-rows = [json.loads((ev / f).read_text()) for f in ("mmst.json", "oracle.json", "cv.json")]
-large = json.loads((ev / "mmst-large-k.json").read_text())
 counts = {s: (work / "bench" / f"{s}.txt").read_text().split("\n")[0] for s in ("train", "val", "test")}
 
 
-def cell(v):
-    return "-" if v is None else f"{v:.2f}"
+def load(name):
+    p = ev / f"{name}.json"
+    return json.loads(p.read_text()) if p.exists() else None
 
 
-ks = [str(k) for k in rows[0]["ks"]]
-training = f"training {timing['training_s']} s"
+def cell(v, digits=2):
+    return "-" if v is None else f"{v:.{digits}f}"
+
+
+def run_log(name):
+    p = work / "runs" / f"{name}.mmst.log.jsonl"
+    if not p.exists():
+        return None
+    return [json.loads(line) for line in p.read_text().splitlines() if line.strip()]
+
+
+mmst = load("mmst")
+ks = [str(k) for k in mmst["ks"]]
+baselines = [n for n in ("mtp5", "mtp16", "covernet2", "covernet4", "covernet8") if load(n)]
+table3 = [("mmst", mmst)] + [(n, load(n)) for n in baselines] + [("oracle", load("oracle")), ("cv", load("cv"))]
+
 log = Path(timing["model"] + ".log.jsonl")
 if timing["training_s"] == 0 and log.exists():
     epochs = [json.loads(line) for line in log.read_text().splitlines() if line.strip()]
-    training = (f"training not rerun (MODEL given): its log ({log.name}) records {len(epochs)} epochs in "
+    training = (f"MMST training not rerun (MODEL given): its log ({log.name}) records {len(epochs)} epochs in "
                 f"{sum(e['seconds'] for e in epochs):.0f} s")
-out = []
-out.append("# Results\n")
-out.append("Produced by `scripts/results.sh` (this file is its output; rerun it to reproduce). "
-           f"Machine: {timing['machine']}; date {timing['date']}; time: benchmark {timing['benchmark_s']} s, "
-           f"{training}, evaluation {timing['evaluation_s']} s.\n")
+else:
+    training = f"MMST training {timing['training_s']} s"
+out = ["# Results\n"]
+bench_time = (f"benchmark {timing['benchmark_s']} s" if timing["benchmark_s"] > 0
+              else "benchmark reused from an earlier run of the same script")
+out.append("Produced by `scripts/results.sh` (this file and `docs/figures/` are its output; rerun it to "
+           f"reproduce). Machine: {timing['machine']}; date {timing['date']}. Time: {bench_time}, {training}, MMST evaluation {timing['evaluation_s']} s, ablations "
+           f"{timing['ablations_s']} s, baselines {timing['baselines_s']} s; {timing['total_s']} s in all.\n")
 out.append("Data: the SUMO benchmark (`scripts/make-sumo-benchmark.sh`, docs/DATA.md): "
            f"train {counts['train']}, val {counts['val']}, test {counts['test']} (the Berlin network, never "
            "seen in training). MMST: the `cpu` preset, "
            f"{timing['epochs']} epochs, SPS, alpha 1, beta 1, n 32, L2 (`{timing['model']}`).\n")
+bb = f"ResNet-{timing['backbone'].replace('resnet', '')}" + \
+    ("" if timing["backbone_width"] == 64 else f" at width {timing['backbone_width']}")
+sched = "whole epochs" if timing["baseline_steps"] == 0 else f"at most {timing['baseline_steps']} steps an epoch"
+out.append(f"Baselines: MTP and CoverNet on a {bb} backbone trained from scratch (the paper used ResNet-50 "
+           "pre-trained on ImageNet, which cannot be downloaded here) over the same global chunk M and motion "
+           f"state as MMST, hidden FC 4096 as the devkit, Adam (lr 5e-4), {timing['baseline_epochs']} epochs, "
+           f"{sched}, batch 64. CoverNet's sets are greedy covers of the training futures (max pointwise "
+           "distance <= epsilon).\n")
 out.append("Metrics are the standard ones (devkit): minADE_k / minFDE_k in metres, MissRate_k at 2 m, "
            "OffRoadRate over all predicted trajectories. MMST's samples are iid draws from the prior, so its "
-           "top-k is its first k samples; the physics baselines have one mode (\"-\" above it).\n")
+           "top-k is its first k samples; the baselines rank their modes by probability; \"-\" where a model "
+           "has fewer modes than k.\n")
 out.append("## Table III on the Berlin test split: minADE_k / minFDE_k\n")
 out.append("| model | parameters | " + " | ".join(f"k={k}" for k in ks) + " |")
 out.append("|---|---|" + "---|" * len(ks))
-for r in rows:
+for _, r in table3:
     out.append(f"| {r['model']} | {r['parameters']:,} | " +
                " | ".join(f"{cell(r['minADE'][k])} / {cell(r['minFDE'][k])}" for k in ks) + " |")
 out.append("")
 out.append("## MissRate_k and OffRoadRate\n")
 out.append("| model | " + " | ".join(f"MR k={k}" for k in ks) + " | OffRoadRate |")
 out.append("|---|" + "---|" * (len(ks) + 1))
-for r in rows:
-    out.append(f"| {r['model']} | " + " | ".join(cell(r['missRate'][k]) for k in ks) + f" | {cell(r['offRoadRate'])} |")
+for _, r in table3:
+    out.append(f"| {r['model']} | " + " | ".join(cell(r['missRate'][k], 3) for k in ks) +
+               f" | {cell(r['offRoadRate'], 3)} |")
 out.append("")
-out.append(f"## Large k (the paper's figures 3 and 4), first {large['samples']} test samples\n")
+
+short = (f"{timing['ablation_epochs']} epochs of at most {timing['ablation_steps']} steps (batch 64), "
+         "a shorter schedule than the main model's")
+for title, names, label in (("Table I: MoN samples n (L2)", [f"n{n}" for n in (16, 32, 64, 128, 256)], "n"),
+                            ("Table II: MoN distance (n 32)", ["l1", "n32", "mix"], "distance")):
+    rows = [(n, load(n)) for n in names if load(n)]
+    if not rows:
+        continue
+    out.append(f"## {title}\n")
+    out.append(f"MMST `cpu` preset, {short}; Berlin test split.\n")
+    sub = [k for k in ("1", "5", "10", "20", "50", "100", "200") if k in ks]
+    out.append(f"| {label} | " + " | ".join(f"k={k}" for k in sub) + " | train s |")
+    out.append("|---|" + "---|" * (len(sub) + 1))
+    for n, r in rows:
+        tag = {"l1": "L1", "n32": "L2", "mix": "mix (lambda 0.5)"}.get(n, n[1:]) if label == "distance" else n[1:]
+        lg = run_log(n) or []
+        secs = sum(e["seconds"] for e in lg)
+        out.append(f"| {tag} | " + " | ".join(f"{cell(r['minADE'][k])} / {cell(r['minFDE'][k])}" for k in sub) +
+                   f" | {secs:.0f} |")
+    out.append("")
+
+out.append("## Training runs\n")
+out.append("| run | epochs | steps | train s | samples/s | loader wait share | last val minADE_10 |")
+out.append("|---|---|---|---|---|---|---|")
+for name in ["n16", "n32", "n64", "n128", "n256", "l1", "mix"] + baselines:
+    lg = run_log(name)
+    if not lg:
+        continue
+    val = lg[-1].get("val", {}).get("minADE", {}).get("10")
+    out.append(f"| {name} | {len(lg)} | {sum(e['steps'] for e in lg)} | {sum(e['seconds'] for e in lg):.0f} | "
+               f"{sum(e['samples_per_second'] for e in lg) / len(lg):.0f} | "
+               f"{sum(e['loader_wait_share'] for e in lg) / len(lg):.3f} | {cell(val)} |")
+out.append("")
+
+large = load("mmst-large-k")
 lk = [str(k) for k in large["ks"]]
+out.append(f"## Large k (the paper's figures 3 and 4), first {large['samples']} test samples\n")
 out.append("| k | " + " | ".join(lk) + " |")
 out.append("|---|" + "---|" * len(lk))
-out.append("| minADE_k | " + " | ".join(cell(large["minADE"][k]) for k in lk) + " |")
-out.append("| minFDE_k | " + " | ".join(cell(large["minFDE"][k]) for k in lk) + " |")
-out.append("| MissRate_k | " + " | ".join(cell(large["missRate"][k]) for k in lk) + " |")
+for m in ("minADE", "minFDE", "missRate"):
+    out.append(f"| {m}_k | " + " | ".join(cell(large[m][k], 3 if m == "missRate" else 2) for k in lk) + " |")
 out.append("")
-out.append("## Not in this report yet\n")
-out.append("- MTP and CoverNet baselines (issue 4), Table I (MoN n) and Table II (distance) ablations, and the "
-           "figures as PNG plots.\n"
-           "- The paper's own setting on nuScenes, for a user who has it (not run here: no nuScenes copy can be "
-           "downloaded on this machine):\n\n"
-           "  ```sh\n"
-           "  mmst data nuscenes --dataroot /data/nuscenes --version v1.0-trainval --split train --out nu-train\n"
-           "  mmst data nuscenes --dataroot /data/nuscenes --version v1.0-trainval --split train_val --out nu-val\n"
-           "  mmst data nuscenes --dataroot /data/nuscenes --version v1.0-trainval --split val --out nu-test\n"
-           "  mmst train --data nu-train --val nu-val --preset paper --epochs 360 --batch 64 --n 32 --out mmst-paper.mmst\n"
-           "  mmst eval --model mmst-paper.mmst --data nu-test --k 1,5,10,20,50,100,200 --json paper.json\n"
-           "  ```\n")
+figures = docs / "figures"
+figures.mkdir(parents=True, exist_ok=True)
+for metric, fig in (("minADE", "fig3-minade-vs-k.png"), ("minFDE", "fig4-minfde-vs-k.png")):
+    plt.figure(figsize=(6, 4))
+    xs = [int(k) for k in lk]
+    plt.plot(xs, [large[metric][k] for k in lk], "o-", label=mmst["model"])
+    for name in baselines:
+        r = load(name)
+        pts = [(int(k), r[metric][k]) for k in ks if r[metric][k] is not None and int(k) >= 16]
+        if pts:
+            plt.plot([p[0] for p in pts], [p[1] for p in pts], "s--", label=r["model"])
+    for name, style in (("oracle", ":"), ("cv", "-.")):
+        r = load(name)
+        plt.axhline(r[metric]["1"], linestyle=style, color="gray", label=f"{r['model']} (k=1)")
+    plt.xscale("log", base=2)
+    plt.xlabel("k")
+    plt.ylabel(f"{metric}_k (m)")
+    plt.title(f"{metric}_k on the Berlin test split (first {large['samples']} samples for MMST)")
+    plt.legend(fontsize=7)
+    plt.grid(alpha=0.3)
+    plt.tight_layout()
+    plt.savefig(figures / fig, dpi=110)
+    plt.close()
+    out.append(f"![{metric} against k](figures/{fig})\n")
+
+out.append("## The paper's setting on nuScenes (not run here)\n")
+out.append("For a user who has nuScenes (no copy can be downloaded on this machine): the `paper` preset, 360 "
+           "epochs, the devkit's prediction split.\n\n"
+           "```sh\n"
+           "mmst data nuscenes --dataroot /data/nuscenes --version v1.0-trainval --split train --out nu-train\n"
+           "mmst data nuscenes --dataroot /data/nuscenes --version v1.0-trainval --split train_val --out nu-val\n"
+           "mmst data nuscenes --dataroot /data/nuscenes --version v1.0-trainval --split val --out nu-test\n"
+           "mmst train --data nu-train --val nu-val --preset paper --epochs 360 --batch 64 --n 32 --out mmst-paper.mmst\n"
+           "mmst eval --model mmst-paper.mmst --data nu-test --k 1,5,10,20,50,100,200 --json paper.json\n"
+           "mmst train --kind covernet --epsilon 4 --backbone resnet50 --data nu-train --val nu-val --preset paper \\\n"
+           "  --optimizer adam --lr 1e-4 --epochs 20 --out covernet4.mmst\n"
+           "```\n")
 print("\n".join(out))

@@ -57,6 +57,8 @@ ServiceMetrics::ServiceMetrics(int workers, const std::string& model_name, const
   batch_size_ = &prometheus::BuildHistogram().Name("mmst_batch_size_agents").Help("Agents per batch").Register(*registry_)
                      .Add({}, prometheus::Histogram::BucketBoundaries{1, 2, 4, 8, 16, 32, 64, 128, 256});
   queue_depth_ = &prometheus::BuildGauge().Name("mmst_queue_depth").Help("Requests waiting").Register(*registry_).Add({});
+  queue_capacity_ = &prometheus::BuildGauge().Name("mmst_queue_capacity").Help("Most requests that may wait (--max-queue)")
+                         .Register(*registry_).Add({});
   prometheus::BuildGauge().Name("mmst_model_info").Help("The served model").Register(*registry_)
       .Add({{"name", model_name}, {"version", model_version}, {"preset", preset}}).Set(1);
 }

@@ -36,6 +36,8 @@ class ServiceMetrics {
   prometheus::Histogram& Stage(const std::string& stage);
   prometheus::Histogram& BatchSize() { return *batch_size_; }
   prometheus::Gauge& QueueDepth() { return *queue_depth_; }
+  /// The queue's bound (--max-queue): depth / capacity is the saturation alerts and scaling read.
+  void SetQueueCapacity(double requests) { queue_capacity_->Set(requests); }
   std::shared_ptr<prometheus::Registry> registry() const { return registry_; }
   /// The text exposition of everything registered (what /metrics serves).
   std::string Serialize() const;
@@ -54,6 +56,7 @@ class ServiceMetrics {
   prometheus::Histogram* stage_response_;
   prometheus::Histogram* batch_size_;
   prometheus::Gauge* queue_depth_;
+  prometheus::Gauge* queue_capacity_;
 };
 
 }  // namespace mmst::server

@@ -128,6 +128,7 @@ int main(int argc, char** argv) {
   const int workers = absl::GetFlag(FLAGS_workers) > 0 ? absl::GetFlag(FLAGS_workers)
                                                        : static_cast<int>(mmst::server::AllowedCpus().size());
   mmst::server::ServiceMetrics metrics(workers, "MMST", version.str(), loaded->config.preset);
+  metrics.SetQueueCapacity(static_cast<double>(so.max_queue_tasks));
   std::unique_ptr<mmst::server::MetricsHttpServer> metrics_http;
   if (absl::GetFlag(FLAGS_metrics_port) > 0) {
     auto m = mmst::server::MetricsHttpServer::Start(absl::GetFlag(FLAGS_host), absl::GetFlag(FLAGS_metrics_port),

@@ -3,7 +3,8 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 
 add_executable(model_tests
-  capsules_test.cc losses_test.cc sps_test.cc model_test.cc config_test.cc tensors_test.cc training_test.cc)
+  capsules_test.cc losses_test.cc sps_test.cc model_test.cc config_test.cc tensors_test.cc training_test.cc
+  baselines_test.cc)
 target_link_libraries(model_tests PRIVATE
   mmst::model_testing mmst::features_torch mmst::training mmst::datasets_testing GTest::gtest GTest::gmock GTest::gtest_main mmst::tcmalloc mmst::warnings)
 gtest_discover_tests(model_tests DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=1")
@@ -36,6 +37,21 @@ add_test(NAME service.client_cli COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/client_cli_
 set_tests_properties(service.client_cli PROPERTIES RUN_SERIAL TRUE)
 
 # The closed loop: SUMO in-process drives the real server through the client library.
+if(TARGET mmst-sim)
 add_test(NAME sim.closed_loop COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/sim_closed_loop_test.sh
   ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} ${PROJECT_SOURCE_DIR}/model/weights/mmst-cpu.mmst)
 set_tests_properties(sim.closed_loop PROPERTIES RUN_SERIAL TRUE)
+endif()
+
+# deploy/: real tools on the manifests, rules and dashboard; a real Prometheus scraping a real
+# server; the image built and run without a Docker engine (when buildah is installed).
+add_test(NAME deploy.manifests COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/deploy_test.sh ${PROJECT_SOURCE_DIR})
+add_test(NAME deploy.prometheus_live COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/prometheus_live_test.sh
+  ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} ${PROJECT_SOURCE_DIR}/model/weights/mmst-cpu.mmst ${PROJECT_SOURCE_DIR})
+set_tests_properties(deploy.prometheus_live PROPERTIES RUN_SERIAL TRUE)
+find_program(BUILDAH_PROGRAM buildah)
+find_program(DEBOOTSTRAP_PROGRAM debootstrap)
+if(BUILDAH_PROGRAM AND DEBOOTSTRAP_PROGRAM)
+  add_test(NAME deploy.container COMMAND ${PROJECT_SOURCE_DIR}/scripts/container.sh)
+  set_tests_properties(deploy.container PROPERTIES RUN_SERIAL TRUE TIMEOUT 3600)
+endif()
