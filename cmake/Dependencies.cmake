@@ -14,8 +14,10 @@ find_package(absl REQUIRED CONFIG)
 # is referenced directly: it replaces malloc by being loaded.
 find_library(TCMALLOC_LIBRARY NAMES tcmalloc_minimal tcmalloc REQUIRED)
 add_library(mmst_tcmalloc INTERFACE)
-target_link_libraries(mmst_tcmalloc INTERFACE
-  "-Wl,--push-state,--no-as-needed" ${TCMALLOC_LIBRARY} "-Wl,--pop-state")
+if(NOT (MMST_SANITIZE OR MMST_FUZZ))  # the sanitizers bring their own allocator
+  target_link_libraries(mmst_tcmalloc INTERFACE
+    "-Wl,--push-state,--no-as-needed" ${TCMALLOC_LIBRARY} "-Wl,--pop-state")
+endif()
 add_library(mmst::tcmalloc ALIAS mmst_tcmalloc)
 
 # OpenCV core + imgproc + imgcodecs (Debian's split -dev packages ship no CMake config).

@@ -18,4 +18,8 @@ absl::Status ReplaceFileAtomically(const std::string& path,
 /// The same for a text (or any byte string).
 absl::Status WriteFileAtomically(const std::string& path, const std::string& contents);
 
+/// Removes temporary files a killed writer left next to `path` (PATH.tmp.PID, and those of the
+/// files PATH.* written alongside it, e.g. PATH.state.tmp.PID). Returns how many were removed.
+int RemoveStaleTemporaries(const std::string& path);
+
 }  // namespace mmst

@@ -83,7 +83,8 @@ buildah run --isolation chroot "$ctr" -- /usr/local/bin/mmst-client predict --ta
 curl -sf "http://127.0.0.1:$m/metrics" >"$work/metrics.txt" || fail "scrape /metrics"
 grep -q '^mmst_trajectories_sampled_total{worker="0"} ' "$work/metrics.txt" || fail "metrics lack trajectories"
 grep -q 'mmst_requests_total{code="OK",method="PredictTrajectories"} 1' "$work/metrics.txt" || fail "request not counted"
-pid=$(pgrep -f "mmst-server --host 127.0.0.1 --port $p" | head -1)
+# The server itself, not the `buildah run` wrapping it (whose command line contains the same words).
+pid=$(pgrep -f "^/usr/local/bin/mmst-server --host 127.0.0.1 --port $p" | head -1)
 [[ -n "$pid" ]] || fail "cannot find the server process"
 [[ $(stat -c %u /proc/"$pid") -eq 10001 ]] || fail "the server does not run as uid 10001"
 kill -TERM "$pid"

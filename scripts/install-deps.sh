@@ -25,6 +25,8 @@ FULL=(
   # deployment checks: Prometheus (promtool, a real server in a test), manifest linting (yamllint;
   # deploy/check_manifests.py does the schema checks), building the image without a Docker engine
   prometheus yamllint buildah debootstrap
+  # reliability: libFuzzer and the sanitizers (clang), fuzz/ and MMST_SANITIZE
+  clang-14 libclang-rt-14-dev
 )
 PACKAGES=("${BUILD[@]}")
 [[ "${1:-}" == "--build-only" ]] || PACKAGES+=("${FULL[@]}")

@@ -6,7 +6,8 @@
 # Usage: scripts/results.sh [WORK_DIR]   (default /tmp/mmst-results)
 # Env: EPOCHS (MMST, default 12); MODEL=FILE evaluates that MMST checkpoint instead of training one;
 #      ABLATION_EPOCHS / ABLATION_STEPS (default 2 epochs of at most 200 steps);
-#      BASELINE_EPOCHS / BASELINE_STEPS (default 3 whole epochs); BACKBONE (resnet18) / BACKBONE_WIDTH (64).
+#      BASELINE_EPOCHS / BASELINE_STEPS (default: the ablations' schedule, so MTP and CoverNet compare
+#      with the n = 32 run at equal budget); BACKBONE (resnet18) / BACKBONE_WIDTH (64).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 work=${1:-/tmp/mmst-results}
@@ -14,8 +15,8 @@ mmst=${MMST:-build/bin/mmst}
 epochs=${EPOCHS:-12}
 ab_epochs=${ABLATION_EPOCHS:-2}
 ab_steps=${ABLATION_STEPS:-200}
-bl_epochs=${BASELINE_EPOCHS:-3}
-bl_steps=${BASELINE_STEPS:-0}
+bl_epochs=${BASELINE_EPOCHS:-$ab_epochs}
+bl_steps=${BASELINE_STEPS:-$ab_steps}
 backbone=${BACKBONE:-resnet18}
 width=${BACKBONE_WIDTH:-64}
 mkdir -p "$work/eval" "$work/runs"
@@ -46,11 +47,14 @@ if [[ -z "$model" ]]; then
 fi
 t2=$(stamp)
 evaluate mmst "$model"
-"$mmst" eval --baseline cv --data "$bench/test" --k "$ks" --json "$work/eval/cv.json" >/dev/null 2>&1
-"$mmst" eval --baseline oracle --data "$bench/test" --k "$ks" --json "$work/eval/oracle.json" >/dev/null 2>&1
+for b in cv oracle; do
+  [[ -f "$work/eval/$b.json" ]] || "$mmst" eval --baseline "$b" --data "$bench/test" --k "$ks" --json "$work/eval/$b.json" \
+    >/dev/null 2>&1
+done
 # Figures 3 and 4: k from 2^4 to 2^13, on the first 500 test samples.
-"$mmst" eval --model "$model" --data "$bench/test" --k 16,32,64,128,256,512,1024,2048,4096,8192 --seed 7 \
-  --max-samples 500 --json "$work/eval/mmst-large-k.json" >/dev/null 2>&1
+[[ -f "$work/eval/mmst-large-k.json" && "$work/eval/mmst-large-k.json" -nt "$model" ]] ||
+  "$mmst" eval --model "$model" --data "$bench/test" --k 16,32,64,128,256,512,1024,2048,4096,8192 --seed 7 \
+    --max-samples 500 --json "$work/eval/mmst-large-k.json" >/dev/null 2>&1
 t3=$(stamp)
 
 # Table I (MoN n) and Table II (distance), shorter schedules.

@@ -36,7 +36,11 @@ def run_log(name):
 mmst = load("mmst")
 ks = [str(k) for k in mmst["ks"]]
 baselines = [n for n in ("mtp5", "mtp16", "covernet2", "covernet4", "covernet8") if load(n)]
-table3 = [("mmst", mmst)] + [(n, load(n)) for n in baselines] + [("oracle", load("oracle")), ("cv", load("cv"))]
+short_mmst = load("n32")
+if short_mmst:
+    short_mmst = dict(short_mmst, model=f"{short_mmst['model']}, short schedule")
+table3 = [("mmst", mmst)] + ([("n32", short_mmst)] if short_mmst else []) + [(n, load(n)) for n in baselines] + \
+    [("oracle", load("oracle")), ("cv", load("cv"))]
 
 log = Path(timing["model"] + ".log.jsonl")
 if timing["training_s"] == 0 and log.exists():
@@ -63,6 +67,9 @@ out.append(f"Baselines: MTP and CoverNet on a {bb} backbone trained from scratch
            f"state as MMST, hidden FC 4096 as the devkit, Adam (lr 5e-4), {timing['baseline_epochs']} epochs, "
            f"{sched}, batch 64. CoverNet's sets are greedy covers of the training futures (max pointwise "
            "distance <= epsilon).\n")
+out.append("\"short schedule\" rows (the Table I n = 32 run, MTP, CoverNet) all trained for "
+           f"{timing['ablation_epochs']} epochs of at most {timing['ablation_steps']} steps of batch 64: equal budgets, "
+           "far less than the main MMST model's.\n")
 out.append("Metrics are the standard ones (devkit): minADE_k / minFDE_k in metres, MissRate_k at 2 m, "
            "OffRoadRate over all predicted trajectories. MMST's samples are iid draws from the prior, so its "
            "top-k is its first k samples; the baselines rank their modes by probability; \"-\" where a model "

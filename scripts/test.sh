@@ -1,8 +1,12 @@
 #!/usr/bin/env bash
 # The project's test command (README; .ci/run runs exactly this): installs what is missing,
-# builds, and runs every test through CTest.
+# builds, runs every test through CTest (the container build among them, when buildah is
+# installed), then runs each fuzz target briefly (clang build in build-fuzz/).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/install-deps.sh
 scripts/build.sh
 ctest --test-dir "${BUILD_DIR:-build}" -j2 --output-on-failure --timeout 600
+if command -v clang++-14 >/dev/null; then
+  fuzz/run.sh "${FUZZ_SECONDS:-10}"
+fi

@@ -8,6 +8,10 @@
 
 namespace mmst::server {
 namespace {
+constexpr const char* kCodeNames[] = {
+    "OK",        "CANCELLED",         "UNKNOWN",     "INVALID_ARGUMENT", "DEADLINE_EXCEEDED", "NOT_FOUND",
+    "ALREADY_EXISTS", "PERMISSION_DENIED", "RESOURCE_EXHAUSTED", "FAILED_PRECONDITION", "ABORTED", "OUT_OF_RANGE",
+    "UNIMPLEMENTED", "INTERNAL",     "UNAVAILABLE", "DATA_LOSS",        "UNAUTHENTICATED"};
 
 const prometheus::Histogram::BucketBoundaries& LatencyBuckets() {
   static const prometheus::Histogram::BucketBoundaries kBuckets = {0.0005, 0.001, 0.002, 0.005, 0.01, 0.02, 0.05,
@@ -25,10 +29,6 @@ ServiceMetrics::ServiceMetrics(int workers, const std::string& model_name, const
                               .Name("mmst_request_duration_seconds")
                               .Help("Time from receiving an RPC to answering it, by method")
                               .Register(*registry_);
-  static const char* kCodeNames[kCodes] = {
-      "OK",        "CANCELLED",         "UNKNOWN",     "INVALID_ARGUMENT", "DEADLINE_EXCEEDED", "NOT_FOUND",
-      "ALREADY_EXISTS", "PERMISSION_DENIED", "RESOURCE_EXHAUSTED", "FAILED_PRECONDITION", "ABORTED", "OUT_OF_RANGE",
-      "UNIMPLEMENTED", "INTERNAL",     "UNAVAILABLE", "DATA_LOSS",        "UNAUTHENTICATED"};
   for (const auto& method : Methods()) {
     for (const char* code : kCodeNames) requests_.push_back(&requests.Add({{"method", method}, {"code", code}}));
     request_seconds_.push_back(&request_seconds.Add({{"method", method}}, LatencyBuckets()));
@@ -72,6 +72,16 @@ const std::vector<std::string>& ServiceMetrics::Methods() {
 size_t ServiceMetrics::MethodIndex(const std::string& method) const {
   const auto& m = Methods();
   return static_cast<size_t>(std::find(m.begin(), m.end(), method) - m.begin()) % m.size();
+}
+
+std::string ServiceMetrics::AnsweredSummary() const {
+  std::string out;
+  for (int code = 0; code < kCodes; ++code) {
+    double n = 0;
+    for (size_t m = 0; m < Methods().size(); ++m) n += requests_[m * kCodes + static_cast<size_t>(code)]->Value();
+    if (n > 0) out += (out.empty() ? "" : " ") + std::string(kCodeNames[code]) + " " + std::to_string(static_cast<long long>(n));
+  }
+  return out.empty() ? "none" : out;
 }
 
 void ServiceMetrics::RecordRequest(const std::string& method, int code, double seconds) {

@@ -26,6 +26,9 @@ class ServiceMetrics {
   /// One answered RPC. `code` is a gRPC (= absl) status code, 0..16. Lock-free: every
   /// (method, code) child exists from the start (and so every series is exported from 0).
   void RecordRequest(const std::string& method, int code, double seconds);
+  /// The requests the handlers answered, by code ("OK 688 UNAVAILABLE 2"; "none"): what the
+  /// server logs when it stops, so a drain can be checked against what the callers saw.
+  std::string AnsweredSummary() const;
   prometheus::Counter& Trajectories(int worker) { return *trajectories_[static_cast<size_t>(worker)]; }
   prometheus::Counter& Agents(int worker) { return *agents_[static_cast<size_t>(worker)]; }
   prometheus::Counter& BusySeconds(int worker) { return *busy_[static_cast<size_t>(worker)]; }

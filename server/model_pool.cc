@@ -1,5 +1,7 @@
 #include "server/model_pool.h"
 
+#include <stdexcept>
+
 #include <pthread.h>
 #include <sched.h>
 
@@ -46,7 +48,7 @@ void WarmUp(Mmst& model, const features::FeatureBuilder& builder, int passes) {
 }
 
 void RunBatch(int worker, Mmst& model, const features::FeatureBuilder& builder,
-              std::vector<std::unique_ptr<PredictionTask>>& batch, ServiceMetrics* metrics) {
+              std::vector<std::unique_ptr<PredictionTask>>& batch, ServiceMetrics* metrics, bool inject_fault) {
   const auto start = Clock::now();
   std::vector<features::FeatureSample> samples;
   std::vector<SampleSpec> specs;
@@ -83,10 +85,18 @@ void RunBatch(int worker, Mmst& model, const features::FeatureBuilder& builder,
   try {
     std::vector<const features::FeatureSample*> ptrs;
     for (const auto& s : samples) ptrs.push_back(&s);
+    if (inject_fault) throw std::runtime_error("injected fault (--inject-model-fault-every)");
     trajectories = SampleTrajectories(model, features::ToAgentBatch(ptrs, model->config), specs);
-  } catch (const std::exception& e) {
+  } catch (...) {
     // A failure inside the model answers this batch with INTERNAL; the worker keeps serving.
-    const auto status = absl::InternalError(absl::StrCat("model failure: ", e.what()));
+    std::string what = "unknown exception";
+    try {
+      throw;
+    } catch (const std::exception& e) {
+      what = e.what();
+    } catch (...) {
+    }
+    const auto status = absl::InternalError(absl::StrCat("model failure: ", what));
     for (size_t t = 0; t < batch.size(); ++t)
       if (!failed[t]) batch[t]->Fail(status);
     return;
@@ -143,7 +153,10 @@ absl::StatusOr<std::unique_ptr<ModelPool>> ModelPool::Start(const LoadedModel& l
   for (int w = 0; w < n; ++w) {
     Mmst replica = std::dynamic_pointer_cast<MmstImpl>(loaded.model->clone());
     replica->eval();
+    // `options` is read only before the worker reports ready (Start waits for that); the fault
+    // setting, used for the worker's whole life, is copied.
     pool->threads_.emplace_back([&mu, &cv, &ready, &failure, &pool, &options, &scheduler, metrics, w, replica,
+                                  fault_every = options.inject_fault_every,
                                   cpu = cpus[static_cast<size_t>(w) % cpus.size()]]() mutable {
       pthread_setname_np(pthread_self(), ("mmst-worker-" + std::to_string(w)).c_str());
       const int pinned = PinTo(cpu);
@@ -163,11 +176,12 @@ absl::StatusOr<std::unique_ptr<ModelPool>> ModelPool::Start(const LoadedModel& l
       }
       cv.notify_all();
       if (!error.empty()) return;
-      for (;;) {
+      for (long long batches = 1;; ++batches) {
         auto batch = scheduler.NextBatch();
         if (batch.empty()) return;
         if (metrics) metrics->QueueDepth().Set(static_cast<double>(scheduler.queued_tasks()));
-        RunBatch(w, replica, builder, batch, metrics);
+        const bool fault = fault_every > 0 && batches % fault_every == 0;
+        RunBatch(w, replica, builder, batch, metrics, fault);
       }
     });
   }

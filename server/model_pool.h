@@ -17,6 +17,9 @@ namespace mmst::server {
 struct ModelPoolOptions {
   int workers = 0;  ///< 0: one per allowed CPU
   int warmup_passes = 3;
+  /// Fault injection (tests of the failure path): every N-th batch of each worker throws inside the
+  /// model step, as a model failure would. 0: never.
+  int inject_fault_every = 0;
 };
 
 class ModelPool {

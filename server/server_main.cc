@@ -41,6 +41,8 @@ ABSL_FLAG(int, max_k, 8192, "Most trajectories per agent");
 ABSL_FLAG(int, max_agents, 256, "Most agents per PredictScene call");
 ABSL_FLAG(int, max_message_mb, 64, "Largest request message, MiB (beyond: RESOURCE_EXHAUSTED)");
 ABSL_FLAG(int, warmup_passes, 3, "Warm-up passes per worker before health says SERVING");
+ABSL_FLAG(int, inject_model_fault_every, 0,
+          "Fault injection for tests: every N-th batch of a worker fails inside the model (0: never)");
 ABSL_FLAG(double, grace_period_s, 10.0, "On SIGTERM: how long in-flight requests may take to finish");
 ABSL_FLAG(std::string, tls_cert, "", "PEM server certificate (with --tls_key: TLS)");
 ABSL_FLAG(std::string, tls_key, "", "PEM server private key");
@@ -82,6 +84,14 @@ std::vector<std::string> EnvArgs() {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // SIGTERM / SIGINT are taken by sigwait in main once serving. Blocked here, before any thread
+  // exists, so every thread (gRPC's, the workers, the metrics server) inherits the mask: otherwise
+  // the signal may land on one of them and kill the process without a drain.
+  sigset_t signals;
+  sigemptyset(&signals);
+  sigaddset(&signals, SIGTERM);
+  sigaddset(&signals, SIGINT);
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
   absl::SetProgramUsageMessage("MMST trajectory prediction server (gRPC mmst.v1.TrajectoryPredictor)");
   absl::FlagsUsageConfig usage;
   usage.contains_help_flags = [](absl::string_view file) { return absl::StrContains(file, "server_main"); };
@@ -168,16 +178,10 @@ int main(int argc, char** argv) {
   auto* health = server->GetHealthCheckService();
   health->SetServingStatus(false);  // not ready until the model is warm
 
-  // SIGTERM / SIGINT are handled on a thread of their own.
-  sigset_t signals;
-  sigemptyset(&signals);
-  sigaddset(&signals, SIGTERM);
-  sigaddset(&signals, SIGINT);
-  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
-
   mmst::server::ModelPoolOptions po;
   po.workers = workers;
   po.warmup_passes = std::max(0, absl::GetFlag(FLAGS_warmup_passes));
+  po.inject_fault_every = std::max(0, absl::GetFlag(FLAGS_inject_model_fault_every));
   auto pool = mmst::server::ModelPool::Start(*loaded, scheduler, &metrics, po);
   if (!pool.ok()) {
     std::cerr << "mmst-server: " << pool.status().message() << "\n";
@@ -200,6 +204,6 @@ int main(int argc, char** argv) {
   shutdown.join();
   scheduler.Stop();
   (*pool)->Join();
-  std::cout << "mmst-server: stopped" << std::endl;
+  std::cout << "mmst-server: stopped; requests answered: " << metrics.AnsweredSummary() << std::endl;
   return 0;
 }

@@ -218,13 +218,19 @@ absl::StatusOr<NuScenesWindow> NuScenes::Window(const std::string& key, int hist
 }
 
 absl::StatusOr<features::MapGeometry> LoadNuScenesMap(const std::string& path) {
-  auto j = ReadJsonFile(path);
-  if (!j.ok()) return j.status();
+  auto text = ReadMaybeGzipped(path);
+  if (!text.ok()) return text.status();
+  return ParseNuScenesMap(*text, path);
+}
+
+absl::StatusOr<features::MapGeometry> ParseNuScenesMap(const std::string& text, const std::string& path) {
+  auto j = json::parse(text, nullptr, /*allow_exceptions=*/false);
+  if (j.is_discarded()) return absl::InvalidArgumentError(absl::StrCat(path, ": not valid JSON"));
   features::MapGeometry map;
   map.name = path;
   try {
     std::unordered_map<std::string, features::Vec2> nodes;
-    for (const auto& n : j->at("node")) nodes[n.at("token").get<std::string>()] = {n.at("x").get<double>(), n.at("y").get<double>()};
+    for (const auto& n : j.at("node")) nodes[n.at("token").get<std::string>()] = {n.at("x").get<double>(), n.at("y").get<double>()};
     auto ring = [&](const json& tokens, const std::string& owner) {
       features::Polygon polygon;
       for (const auto& t : tokens) {
@@ -235,7 +241,7 @@ absl::StatusOr<features::MapGeometry> LoadNuScenesMap(const std::string& path) {
       return polygon;
     };
     std::unordered_map<std::string, features::Area> polygons;
-    for (const auto& p : j->at("polygon")) {
+    for (const auto& p : j.at("polygon")) {
       const auto token = p.at("token").get<std::string>();
       features::Area area(ring(p.at("exterior_node_tokens"), "polygon '" + token + "'"));
       for (const auto& hole : p.value("holes", json::array())) area.holes.push_back(ring(hole.at("node_tokens"), "polygon '" + token + "'"));
@@ -246,7 +252,7 @@ absl::StatusOr<features::MapGeometry> LoadNuScenesMap(const std::string& path) {
       if (it == polygons.end()) throw std::out_of_range(absl::StrCat(owner, " refers to unknown polygon '", token, "'"));
       return it->second;
     };
-    for (const auto& r : j->at("drivable_area")) {
+    for (const auto& r : j.at("drivable_area")) {
       for (const auto& t : r.at("polygon_tokens"))
         map.layer("drivable_area").polygons.push_back(polygon(t.get<std::string>(), "drivable_area '" + r.at("token").get<std::string>() + "'"));
     }
@@ -254,8 +260,8 @@ absl::StatusOr<features::MapGeometry> LoadNuScenesMap(const std::string& path) {
         {"road_segment", "road_segment"}, {"lane", "lane"}, {"lane_connector", "lane"},
         {"walkway", "walkway"}, {"ped_crossing", "ped_crossing"}};
     for (const auto& [table, layer] : single) {
-      if (!j->contains(table)) continue;
-      for (const auto& r : j->at(table)) {
+      if (!j.contains(table)) continue;
+      for (const auto& r : j.at(table)) {
         map.layer(layer).polygons.push_back(polygon(r.at("polygon_token").get<std::string>(),
                                                     absl::StrCat(table, " '", r.at("token").get<std::string>(), "'")));
       }

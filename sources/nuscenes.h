@@ -65,6 +65,8 @@ class NuScenes {
 /// Reads a map expansion JSON into the semantic layers: drivable_area (polygons with holes),
 /// road_segment, lane (+ lane_connector), walkway, ped_crossing.
 absl::StatusOr<features::MapGeometry> LoadNuScenesMap(const std::string& path);
+/// The same from the file's text; `path` names it in errors.
+absl::StatusOr<features::MapGeometry> ParseNuScenesMap(const std::string& text, const std::string& path);
 
 /// Yaw (rad, counter-clockwise from +x) of a [w, x, y, z] quaternion.
 double QuaternionYaw(double w, double x, double y, double z);

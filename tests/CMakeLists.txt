@@ -55,3 +55,8 @@ if(BUILDAH_PROGRAM AND DEBOOTSTRAP_PROGRAM)
   add_test(NAME deploy.container COMMAND ${PROJECT_SOURCE_DIR}/scripts/container.sh)
   set_tests_properties(deploy.container PROPERTIES RUN_SERIAL TRUE TIMEOUT 3600)
 endif()
+
+# Reliability: fault injection against the real binaries.
+add_test(NAME reliability.faults COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/faults_test.sh
+  ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} ${PROJECT_SOURCE_DIR}/model/weights/mmst-cpu.mmst)
+set_tests_properties(reliability.faults PROPERTIES RUN_SERIAL TRUE)

@@ -61,6 +61,18 @@ if command -v netgenerate >/dev/null && command -v sumo >/dev/null && [[ -f /usr
   grep -q '"5": null' "$work/cv.json" || fail "cv has one mode: k=5 must be null"
   "$mmst" viz --data "$work/sumo" --index 0 --model "$work/m.mmst" --k 5 --baseline cv --out "$work/m.png" >/dev/null \
     || fail "viz --model"
+  # The learned baselines through the same tools: train, eval (k above the modes: null), viz --modes.
+  "$mmst" train --kind covernet --epsilon 4 --backbone-width 4 --hidden 16 --data "$work/sumo" --preset cpu \
+    --out "$work/cn.mmst" --epochs 1 --max-steps 2 --batch 8 --optimizer adam --threads 1 >/dev/null 2>"$work/cn.err" \
+    || fail "train covernet: $(cat "$work/cn.err")"
+  grep -q "CoverNet trajectory set at eps 4 m:" "$work/cn.err" || fail "no trajectory-set message"
+  "$mmst" eval --model "$work/cn.mmst" --data "$work/sumo" --k 1,100000 --max-samples 10 --json "$work/cn.json" \
+    >/dev/null 2>&1 && fail "k above the sampler limit accepted"
+  "$mmst" eval --model "$work/cn.mmst" --data "$work/sumo" --k 1,5000 --max-samples 10 --json "$work/cn.json" >/dev/null 2>&1 \
+    || fail "eval covernet"
+  grep -q '"model": "CoverNet (eps 4 m' "$work/cn.json" && grep -q '"5000": null' "$work/cn.json" || fail "covernet eval: $(cat "$work/cn.json")"
+  "$mmst" viz --data "$work/sumo" --index 0 --model "$work/m.mmst" --modes "$work/cn.mmst" --k 5 --out "$work/cn.png" \
+    >/dev/null || fail "viz --modes"
   printf 'garbage' >"$work/bad.mmst"
   if "$mmst" eval --model "$work/bad.mmst" --data "$work/sumo" 2>"$work/err" >/dev/null; then fail "corrupt model accepted"; fi
   grep -q "bad.mmst" "$work/err" || fail "corrupt model message"

@@ -66,7 +66,7 @@ class Server : public ::testing::Test {
     if (pid_ == 0) {
       const std::string p = std::to_string(port_), m = std::to_string(metrics_port_);
       ::execl(MMST_SERVER_BINARY, MMST_SERVER_BINARY, "--model", MMST_TEST_MODEL, "--host", "127.0.0.1", "--port",
-              p.c_str(), "--metrics-port", m.c_str(), "--workers", "2", "--max-k", "1000", "--max-agents", "8",
+              p.c_str(), "--metrics-port", m.c_str(), "--workers", "2", "--max-k", "1000", "--max-agents", "8", "--max-message-mb", "4",
               static_cast<char*>(nullptr));
       std::_Exit(127);
     }
@@ -220,6 +220,50 @@ TEST_F(Server, InvalidRequestsNameTheFieldAndTheServerGoesOn) {
   EXPECT_THAT(status.error_message(), HasSubstr("max_agents_per_call"));
   v1::PredictResponse fine;
   EXPECT_TRUE(client_->Predict(Request(2, 1), &fine).ok());  // still serving
+}
+
+TEST_F(Server, EveryLimitIsRefusedNamingIt) {
+  // k, history length, raster size: INVALID_ARGUMENT naming the limit (agents per call: above).
+  auto big_k = Request(1001, 1);
+  v1::PredictResponse out;
+  auto status = client_->Predict(big_k, &out);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(status.error_message(), HasSubstr("max_k"));
+
+  auto long_history = Request(2, 1);
+  auto* poses = long_history.mutable_history()->mutable_poses();
+  const auto first = poses->Get(0);
+  poses->Clear();
+  for (int i = 0; i < 65; ++i) {
+    auto* p = poses->Add();
+    *p = first;
+    p->set_time_s(0.5 * i);
+    p->set_x(4.0 * i);
+  }
+  status = client_->Predict(long_history, &out);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(status.error_message(), HasSubstr("max_history_poses"));
+
+  auto huge_raster = Request(2, 1);
+  auto* layer = huge_raster.mutable_map()->mutable_raster()->add_layers();
+  huge_raster.mutable_map()->mutable_raster()->set_resolution_m(0.25);
+  layer->set_name("drivable_area");
+  layer->set_rows(5000);
+  layer->set_cols(5000);  // 25 M pixels > 4096^2; no data sent: the size check comes first
+  status = client_->Predict(huge_raster, &out);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(status.error_message(), HasSubstr("max_raster_pixels"));
+
+  // A message above --max-message-mb (4 here): RESOURCE_EXHAUSTED from gRPC, before decoding.
+  auto heavy = Request(2, 1);
+  auto* big = heavy.mutable_map()->mutable_raster()->add_layers();
+  big->set_name("drivable_area");
+  big->set_rows(2500);
+  big->set_cols(2500);
+  big->set_data(std::string(2500 * 2500, '\1'));  // 6.25 MB
+  status = client_->Predict(heavy, &out);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED) << status.error_message();
+  EXPECT_TRUE(client_->Predict(Request(2, 1), &out).ok());  // still serving
 }
 
 TEST_F(Server, RasterPatchWorks) {

@@ -1,6 +1,7 @@
-// `mmst viz --data DIR --index I --out FILE.png [--model FILE --k N] [--baseline cv]`: one sample as
-// the model sees it: the global chunk's layers in colour (agent frame, driving up), the past, the
-// ground-truth future, a model's k samples and baseline modes, and the local chunks below it.
+// `mmst viz --data DIR --index I --out FILE.png [--model FILE --k N] [--baseline cv] [--modes FILE]`:
+// one sample as the model sees it: the global chunk's layers in colour (agent frame, driving up),
+// the past, the ground-truth future, a model's k samples (MMST, or an MTP / CoverNet checkpoint's
+// top-k modes), physics baselines and learned baselines' modes, and the local chunks below it.
 #include <iostream>
 #include <memory>
 
@@ -8,10 +9,9 @@
 #include <opencv2/imgproc.hpp>
 
 #include "datasets/dataset.h"
-#include "evaluation/mmst_predictor.h"
+#include "evaluation/load_predictor.h"
 #include "evaluation/physics.h"
 #include "features/layer_style.h"
-#include "model/checkpoint.h"
 #include "model/seeds.h"
 #include "model/config.h"
 #include "tools/commands.h"
@@ -21,7 +21,7 @@ namespace {
 
 struct VizOptions {
   std::string data, out, preset = "cpu", config, model;
-  std::vector<std::string> baselines;
+  std::vector<std::string> baselines, mode_models;
   size_t index = 0, k = 20;
   uint64_t seed = 0;
   int scale = 8;  // output pixels per global-chunk pixel
@@ -31,13 +31,13 @@ int RunViz(const VizOptions& o) {
   std::unique_ptr<evaluation::Predictor> model;
   absl::StatusOr<MmstConfig> config = absl::UnknownError("no config");
   if (!o.model.empty()) {
-    auto loaded = LoadCheckpoint(o.model);
+    auto loaded = evaluation::LoadPredictor(o.model);
     if (!loaded.ok()) {
       std::cerr << "mmst viz: " << loaded.status().message() << "\n";
       return 1;
     }
-    config = loaded->config;  // the model's own raster geometry
-    model = std::make_unique<evaluation::MmstPredictor>(loaded->model);
+    config = loaded->features;  // the model's own raster geometry
+    model = std::move(loaded->predictor);
   } else {
     config = o.config.empty() ? Preset(o.preset) : LoadMmstConfig(o.config);
   }
@@ -87,6 +87,15 @@ int RunViz(const VizOptions& o) {
     const auto predicted = model->Predict({&*sample}, o.k, {DeriveSeed(o.seed, o.index)});
     for (const auto& t : predicted[0]) draw_thin(t, {40, 40, 230});
   }
+  for (const auto& path : o.mode_models) {
+    auto other = evaluation::LoadPredictor(path);
+    if (!other.ok()) {
+      std::cerr << "mmst viz: " << other.status().message() << "\n";
+      return 1;
+    }
+    const auto modes = other->predictor->Predict({&*sample}, o.k, {DeriveSeed(o.seed, o.index)});
+    for (const auto& t : modes[0]) draw_thin(t, {200, 0, 200});  // learned baselines' modes: purple
+  }
   for (const auto& b : o.baselines) {
     auto baseline = evaluation::PhysicsBaseline::FromName(b, config->future_steps, config->step_seconds);
     const auto modes = baseline->Predict({&*sample}, 1, {0});
@@ -112,7 +121,7 @@ int RunViz(const VizOptions& o) {
   global.copyTo(canvas(cv::Rect(0, 0, global.cols, global.rows)));
   strip.copyTo(canvas(cv::Rect(0, global.rows + 30, strip.cols, strip.rows)));
   const auto& key = (*dataset)->samples()[o.index].key;
-  cv::putText(canvas, key + "  past blue, truth green, MMST red, baseline orange", {4, global.rows + 20},
+  cv::putText(canvas, key + "  past blue, truth green, model red, baselines orange / purple", {4, global.rows + 20},
               cv::FONT_HERSHEY_SIMPLEX, 0.4, {0, 0, 0}, 1, cv::LINE_AA);
   if (!cv::imwrite(o.out, canvas)) {
     std::cerr << "mmst viz: cannot write '" << o.out << "'\n";
@@ -133,9 +142,11 @@ void RegisterViz(CLI::App& app) {
   auto* preset = viz->add_option("--preset", o->preset, "Model preset whose raster geometry to use (default cpu)");
   viz->add_option("--config", o->config, "Model config JSON instead of a preset")->excludes(preset)->check(CLI::ExistingFile);
   viz->add_option("--scale", o->scale, "Output pixels per global-chunk pixel")->check(CLI::Range(1, 32));
-  viz->add_option("--model", o->model, "Draw k samples of this MMST checkpoint")->check(CLI::ExistingFile)->excludes(preset);
+  viz->add_option("--model", o->model, "Draw k samples of this checkpoint (MMST, MTP or CoverNet)")->check(CLI::ExistingFile)->excludes(preset);
   viz->add_option("--k", o->k, "Samples to draw")->check(CLI::Range(1, 1000));
   viz->add_option("--seed", o->seed, "Sampling seed");
+  viz->add_option("--modes", o->mode_models, "Also draw the top-k modes of this checkpoint (MTP, CoverNet; repeatable)")
+      ->check(CLI::ExistingFile);
   viz->add_option("--baseline", o->baselines, "Also draw a baseline: cv, oracle (repeatable)")
       ->check(CLI::IsMember({"cv", "oracle"}));
   viz->callback([o] {

@@ -108,6 +108,10 @@ absl::StatusOr<json> Train(const TrainOptions& options, const std::function<void
     val = std::move(*v);
   }
   const std::string state_path = options.out + ".state";
+  // A run killed while writing leaves a temporary beside the files it was replacing: the files
+  // under their final names are always whole; the temporaries are garbage.
+  if (const int stale = RemoveStaleTemporaries(options.out); stale > 0)
+    std::fprintf(stderr, "train: removed %d temporary file(s) a killed run left beside %s\n", stale, options.out.c_str());
   const std::string log_path = options.out + ".log.jsonl";
 
   std::unique_ptr<Trainable> model;

@@ -1,0 +1,43 @@
+#include "fuzz/fuzz_support.h"
+
+#include <optional>
+
+#include "features/feature_builder.h"
+#include "server/request_decoder.h"
+
+namespace mmst::fuzz {
+namespace {
+
+const server::RequestDecoder& Decoder() {
+  static const server::RequestDecoder decoder(*Preset("cpu"), server::ServerLimits{});
+  return decoder;
+}
+
+void Build(const std::vector<server::DecodedAgent>& agents, const v1::MapPatch& map) {
+  auto raster = Decoder().DecodeMap(map, "map", agents);
+  if (!raster.ok()) return;
+  static const features::FeatureBuilder builder(*Preset("cpu"));
+  for (const auto& a : agents) (void)builder.Build(a.history, {}, *raster);
+}
+
+}  // namespace
+
+void DecodeAndBuild(const v1::PredictRequest& r) {
+  std::optional<uint64_t> seed;
+  if (r.has_seed()) seed = r.seed();
+  auto agent = Decoder().DecodeAgent(r.history(), r.k(), seed, "history");
+  if (agent.ok()) Build({*agent}, r.map());
+}
+
+void DecodeAndBuild(const v1::PredictSceneRequest& r) {
+  if (r.agents_size() == 0 || static_cast<uint32_t>(r.agents_size()) > Decoder().limits().max_agents_per_call) return;
+  std::vector<server::DecodedAgent> agents;
+  for (int i = 0; i < r.agents_size(); ++i) {
+    auto a = Decoder().DecodeAgent(r.agents(i), r.k(), std::nullopt, "agents");
+    if (!a.ok()) return;
+    agents.push_back(*a);
+  }
+  Build(agents, r.map());
+}
+
+}  // namespace mmst::fuzz
