@@ -1,6 +1,7 @@
 #include "features/raster.h"
 
 #include <algorithm>
+#include <climits>
 #include <cmath>
 
 #include <opencv2/imgproc.hpp>
@@ -15,10 +16,24 @@ namespace {
 constexpr int kShift = 4;
 constexpr double kScale = 1 << kShift;
 
-cv::Point ToFixed(const cv::Matx23d& a, const Vec2& p) {
-  const double u = a(0, 0) * p.x + a(0, 1) * p.y + a(0, 2);
-  const double v = a(1, 0) * p.x + a(1, 1) * p.y + a(1, 2);
-  return {static_cast<int>(std::lround(u * kScale)), static_cast<int>(std::lround(v * kScale))};
+// OpenCV draws in int fixed point (coordinates x 2^kShift, and its line code adds more to them):
+// a vertex beyond this many fixed-point units cannot be drawn, and casting it would be undefined.
+constexpr double kMaxFixed = static_cast<double>(1 << 28);
+// cv::line's limit on thickness (MAX_THICKNESS in OpenCV's drawing.cpp).
+constexpr double kMaxThicknessPx = 32767;
+
+bool ToFixed(const cv::Matx23d& a, const Vec2& p, cv::Point* out) {
+  const double u = (a(0, 0) * p.x + a(0, 1) * p.y + a(0, 2)) * kScale;
+  const double v = (a(1, 0) * p.x + a(1, 1) * p.y + a(1, 2)) * kScale;
+  if (!(std::abs(u) < kMaxFixed) || !(std::abs(v) < kMaxFixed)) return false;  // also NaN
+  *out = {static_cast<int>(std::lround(u)), static_cast<int>(std::lround(v))};
+  return true;
+}
+
+absl::Status TooFar(const std::string& map, const std::string& layer, const Vec2& p, double resolution_m) {
+  return absl::InvalidArgumentError(absl::StrCat("map '", map, "' layer '", layer, "': vertex (", p.x, ", ", p.y,
+                                                 ") is not finite or lies more than ", kMaxFixed / kScale,
+                                                 " px from the rendered area at ", resolution_m, " m/px"));
 }
 
 constexpr double kMaxPixels = 2.0e9;  // refuse absurd maps before allocating
@@ -43,15 +58,21 @@ absl::StatusOr<MapRaster> MapRaster::RenderArea(const MapGeometry& geometry, con
     }
   }
   if (b.empty) return absl::InvalidArgumentError(absl::StrCat("map '", geometry.name, "': empty area to render"));
+  if (!std::isfinite(b.min_x) || !std::isfinite(b.max_x) || !std::isfinite(b.min_y) || !std::isfinite(b.max_y)) {
+    return absl::InvalidArgumentError(absl::StrCat("map '", geometry.name, "': the area to render is not finite"));
+  }
   // Snap the corner to the world grid of pixel centres (multiples of the resolution).
   const double min_x = std::floor(b.min_x / resolution_m) * resolution_m;
   const double max_y = std::ceil(b.max_y / resolution_m) * resolution_m;
-  const int cols = static_cast<int>(std::ceil((b.max_x - min_x) / resolution_m)) + 1;
-  const int rows = static_cast<int>(std::ceil((max_y - b.min_y) / resolution_m)) + 1;
-  if (static_cast<double>(rows) * cols * std::max<size_t>(1, layers.size()) > kMaxPixels) {
+  // Sized in doubles first: a huge area must be refused, not overflow an int.
+  const double cols_d = std::ceil((b.max_x - min_x) / resolution_m) + 1;
+  const double rows_d = std::ceil((max_y - b.min_y) / resolution_m) + 1;
+  if (!(rows_d * cols_d * static_cast<double>(std::max<size_t>(1, layers.size())) <= kMaxPixels)) {
     return absl::ResourceExhaustedError(absl::StrCat("map '", geometry.name, "' at ", resolution_m,
-                                                     " m/px would need ", rows, " x ", cols, " px per layer"));
+                                                     " m/px would need ", rows_d, " x ", cols_d, " px per layer"));
   }
+  const int cols = static_cast<int>(cols_d);
+  const int rows = static_cast<int>(rows_d);
   MapRaster r;
   r.layers_ = layers;
   r.resolution_m_ = resolution_m;
@@ -62,22 +83,25 @@ absl::StatusOr<MapRaster> MapRaster::RenderArea(const MapGeometry& geometry, con
     cv::Mat bitmap = cv::Mat::zeros(rows, cols, CV_8U);
     auto it = geometry.layers.find(name);
     if (it != geometry.layers.end()) {
+      absl::Status bad;
       auto ring = [&](const Polygon& polygon) {
-        std::vector<cv::Point> points;
-        for (const auto& p : polygon) points.push_back(ToFixed(r.world_to_pixel_, p));
+        std::vector<cv::Point> points(polygon.size());
+        for (size_t i = 0; i < polygon.size() && bad.ok(); ++i)
+          if (!ToFixed(r.world_to_pixel_, polygon[i], &points[i])) bad = TooFar(geometry.name, name, polygon[i], resolution_m);
         return points;
       };
       for (const auto& area : it->second.polygons) {
         if (area.exterior.size() < 3) continue;
-        if (area.holes.empty()) {
-          cv::fillPoly(bitmap, std::vector<std::vector<cv::Point>>{ring(area.exterior)}, cv::Scalar(1), cv::LINE_8, kShift);
+        std::vector<std::vector<cv::Point>> contours{ring(area.exterior)};
+        for (const auto& hole : area.holes)
+          if (hole.size() >= 3) contours.push_back(ring(hole));
+        if (!bad.ok()) return bad;
+        if (contours.size() == 1) {
+          cv::fillPoly(bitmap, contours, cv::Scalar(1), cv::LINE_8, kShift);
           continue;
         }
         // Exterior and holes as one even-odd fill inside the exterior's bounding box, merged into
         // the layer (a plain fill of the layer would erase what other areas drew in the holes).
-        std::vector<std::vector<cv::Point>> contours{ring(area.exterior)};
-        for (const auto& hole : area.holes)
-          if (hole.size() >= 3) contours.push_back(ring(hole));
         std::vector<cv::Point> corners;
         for (const auto& p : contours[0]) corners.emplace_back(p.x >> kShift, p.y >> kShift);
         cv::Rect box = cv::boundingRect(corners);
@@ -90,11 +114,17 @@ absl::StatusOr<MapRaster> MapRaster::RenderArea(const MapGeometry& geometry, con
         target |= mask;
       }
       for (const auto& strip : it->second.strips) {
-        const int thickness = std::max(1, static_cast<int>(std::lround(strip.width_m / resolution_m)));
-        for (size_t i = 1; i < strip.line.size(); ++i) {
-          cv::line(bitmap, ToFixed(r.world_to_pixel_, strip.line[i - 1]),
-                   ToFixed(r.world_to_pixel_, strip.line[i]), cv::Scalar(1), thickness, cv::LINE_8, kShift);
+        const double width_px = strip.width_m / resolution_m;
+        if (!std::isfinite(width_px) || width_px > kMaxThicknessPx) {
+          return absl::InvalidArgumentError(absl::StrCat("map '", geometry.name, "' layer '", name, "': line width ",
+                                                         strip.width_m, " m is not finite or above ", kMaxThicknessPx,
+                                                         " px at ", resolution_m, " m/px"));
         }
+        const int thickness = std::max(1, static_cast<int>(std::lround(width_px)));
+        const std::vector<cv::Point> points = ring(strip.line);
+        if (!bad.ok()) return bad;
+        for (size_t i = 1; i < points.size(); ++i)
+          cv::line(bitmap, points[i - 1], points[i], cv::Scalar(1), thickness, cv::LINE_8, kShift);
       }
     }
     r.bitmaps_.push_back(bitmap);
@@ -159,7 +189,28 @@ absl::Status MapRaster::Cut(const AgentFrame& frame, double x0, double y0, doubl
     return cv::Vec2d(a(0, 0) * w.x + a(0, 1) * w.y + a(0, 2), a(1, 0) * w.x + a(1, 1) * w.y + a(1, 2));
   };
   const cv::Vec2d o = source(0, 0), ec = source(1, 0) - o, er = source(0, 1) - o;
-  const cv::Matx23d dst_to_src(ec[0], er[0], o[0], ec[1], er[1], o[1]);
+  // Warp from the part of the bitmap the cut can reach, not the whole map: OpenCV's remap refuses
+  // sources of SHRT_MAX pixels or more on a side (a city at 0.5 m/px is larger), and a small source
+  // is faster. The part: the destination's four corners in source pixels, plus a pixel of margin.
+  double u0 = o[0], u1 = o[0], v0 = o[1], v1 = o[1];
+  for (const cv::Vec2d& p : {o + ec * cols, o + er * rows, o + ec * cols + er * rows}) {
+    u0 = std::min(u0, p[0]), u1 = std::max(u1, p[0]), v0 = std::min(v0, p[1]), v1 = std::max(v1, p[1]);
+  }
+  const cv::Size full = bitmaps_.empty() ? cv::Size() : bitmaps_[0].size();
+  const double left = std::max(0.0, std::floor(u0) - 2), top = std::max(0.0, std::floor(v0) - 2);
+  const double right = std::min<double>(full.width, std::ceil(u1) + 3), bottom = std::min<double>(full.height, std::ceil(v1) + 3);
+  if (!(u0 <= u1 && v0 <= v1)) return absl::InvalidArgumentError("raster cut: the agent frame is not finite");
+  cv::Rect part;  // empty when the cut lies wholly outside the map: all zeros
+  if (left < right && top < bottom) {
+    part = cv::Rect(static_cast<int>(left), static_cast<int>(top), static_cast<int>(right - left),
+                    static_cast<int>(bottom - top));
+  }
+  if (part.width >= SHRT_MAX || part.height >= SHRT_MAX) {
+    return absl::InvalidArgumentError(absl::StrCat("raster cut spans ", part.width, " x ", part.height,
+                                                   " map pixels (the map's resolution ", resolution_m_,
+                                                   " m/px is too fine for the cut; limit ", SHRT_MAX - 1, ")"));
+  }
+  const cv::Matx23d dst_to_src(ec[0], er[0], o[0] - part.x, ec[1], er[1], o[1] - part.y);
   for (const auto& name : wanted) {
     auto it = std::find(layers_.begin(), layers_.end(), name);
     if (it == layers_.end()) {
@@ -169,7 +220,11 @@ absl::Status MapRaster::Cut(const AgentFrame& frame, double x0, double y0, doubl
     const size_t offset = out.size();
     out.resize(offset + static_cast<size_t>(rows) * cols);
     cv::Mat dst(rows, cols, CV_8U, out.data() + offset);
-    cv::warpAffine(bitmaps_[static_cast<size_t>(it - layers_.begin())], dst, cv::Mat(dst_to_src),
+    if (part.empty()) {
+      dst.setTo(0);
+      continue;
+    }
+    cv::warpAffine(bitmaps_[static_cast<size_t>(it - layers_.begin())](part), dst, cv::Mat(dst_to_src),
                    dst.size(), cv::INTER_NEAREST | cv::WARP_INVERSE_MAP, cv::BORDER_CONSTANT, cv::Scalar(0));
   }
   return absl::OkStatus();

@@ -27,16 +27,36 @@ for t in "${targets[@]}"; do
   mkdir -p "$corpus" "$out/crashes/$t"
   cp -n fuzz/corpus/"$t"/* "$corpus"/ 2>/dev/null || true
   [[ "$t" == request_fuzzer ]] && "$build/bin/make_fuzz_seeds" "$corpus"
-  # ASan's allocator instead of LibTorch's expectations: no leak checks (libtorch keeps statics).
-  if ASAN_OPTIONS=detect_leaks=0:allocator_may_return_null=1 UBSAN_OPTIONS=print_stacktrace=1 \
-      "$build/bin/$t" -max_total_time="$seconds" -print_final_stats=1 -rss_limit_mb=4096 -max_len=65536 \
-      -artifact_prefix="$out/crashes/$t/" -timeout=20 "$corpus" >"$out/$t.log" 2>&1; then
-    result=ok
-  else
+  # No leak checks (LibTorch keeps statics). One known finding is counted, not fatal: LibTorch's
+  # unpickler trusts the lengths in a checkpoint, so a corrupt one asks for tens of GB. Under ASan
+  # that aborts the process (operator new cannot throw there); a normal build gets std::bad_alloc,
+  # which the loader reports as DATA_LOSS naming the file (test
+  # Checkpoints.FuzzRegressionsAreRefusedNamingTheFile replays fuzz/known-oom/). Such a run is
+  # restarted for the time left, its input kept in $out/known-oom/; any other failure is a crash.
+  result=ok runs=0 ooms=0 end=$((SECONDS + seconds))
+  while ((SECONDS < end)); do
+    if ASAN_OPTIONS=detect_leaks=0:allocator_may_return_null=1 UBSAN_OPTIONS=print_stacktrace=1 \
+        "$build/bin/$t" -max_total_time=$((end - SECONDS)) -print_final_stats=1 -rss_limit_mb=4096 -max_len=65536 \
+        -artifact_prefix="$out/crashes/$t/" -timeout=20 "$corpus" >"$out/$t.log" 2>&1; then
+      ok=1
+    else
+      ok=0
+    fi
+    n=$(sed -n 's/^stat::number_of_executed_units: *//p' "$out/$t.log" | tail -1)
+    runs=$((runs + ${n:-0}))
+    ((ok)) && break
+    if [[ "$t" == checkpoint_fuzzer ]] && grep -q "AddressSanitizer: allocator is out of memory" "$out/$t.log" &&
+        grep -A3 "allocator is out of memory" "$out/$t.log" | grep -q "#1 .*libtorch_cpu"; then
+      ooms=$((ooms + 1))
+      mkdir -p "$out/known-oom/$t"
+      mv "$out/crashes/$t/"* "$out/known-oom/$t/" 2>/dev/null || true
+      continue
+    fi
     result="CRASH (see $out/$t.log, $out/crashes/$t/)"
     failed=1
-  fi
-  runs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$out/$t.log" | tail -1)
+    break
+  done
+  ((ooms)) && result="$result; $ooms OOMs in LibTorch's unpickler (known, see fuzz/README.md)"
   rate=$(awk -v n="${runs:-0}" -v s="$seconds" 'BEGIN { printf "%.0f", n / s }')
   printf '%-22s %12s %10s %s\n' "$t" "${runs:-?}" "$rate" "$result"
   table+=("| $t | ${runs:-?} | $rate | $result |")

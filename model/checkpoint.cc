@@ -44,6 +44,9 @@ absl::Status ReadArchive(const std::string& path, const char* expected_format, t
                                             "' is not a readable MMST checkpoint (truncated or "
                                             "corrupt?): ",
                                             e.what_without_backtrace()));
+  } catch (const std::exception& e) {  // LibTorch's unpickler also throws std:: errors on corrupt input
+    return absl::DataLossError(absl::StrCat("checkpoint '", path,
+                                            "' is not a readable MMST checkpoint (truncated or corrupt?): ", e.what()));
   }
   c10::IValue format;
   if (!archive.try_read("format", format) || !format.isString()) {
@@ -165,6 +168,8 @@ absl::Status ReadCheckpointArchive(const std::string& path,
     return read(archive);
   } catch (const c10::Error& e) {
     return absl::DataLossError(absl::StrCat("checkpoint '", path, "': ", e.what_without_backtrace()));
+  } catch (const std::exception& e) {
+    return absl::DataLossError(absl::StrCat("checkpoint '", path, "': ", e.what()));
   }
 }
 

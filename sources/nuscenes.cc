@@ -124,6 +124,16 @@ absl::StatusOr<std::unique_ptr<NuScenes>> NuScenes::Load(const std::string& data
     return ok();
   });
   if (!s.ok()) return s;
+  // The prev / next chain may point forward, so it is checked once everything is read.
+  for (const auto& [token, a] : db->annotations_) {
+    for (const std::string* link : {&a.prev, &a.next}) {
+      if (!link->empty() && !db->annotations_.count(*link)) {
+        return absl::NotFoundError(absl::StrCat(dir, "sample_annotation.json: record '", token, "' has ",
+                                                link == &a.prev ? "prev" : "next", " '", *link,
+                                                "', which is no sample_annotation"));
+      }
+    }
+  }
   return db;
 }
 

@@ -7,6 +7,7 @@ add_executable(model_tests
   baselines_test.cc)
 target_link_libraries(model_tests PRIVATE
   mmst::model_testing mmst::features_torch mmst::training mmst::datasets_testing GTest::gtest GTest::gmock GTest::gtest_main mmst::tcmalloc mmst::warnings)
+target_compile_definitions(model_tests PRIVATE MMST_FUZZ_DIR="${PROJECT_SOURCE_DIR}/fuzz")
 gtest_discover_tests(model_tests DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=1")
 
 # Feature library and scene sources: no torch, fast to build.

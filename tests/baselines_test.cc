@@ -66,7 +66,9 @@ TEST(TrajectorySet, CoversEveryTrainingFutureWithinEpsilon) {
       ASSERT_LE(best, eps + 1e-6);
     }
     // A coarser cover needs fewer members.
-    if (eps > 2) EXPECT_LT(members.size(), GreedyTrajectoryCover(futures, eps / 2).size());
+    if (eps > 2) {
+      EXPECT_LT(members.size(), GreedyTrajectoryCover(futures, eps / 2).size());
+    }
   }
 }
 
@@ -228,9 +230,31 @@ TEST(BaselineTraining, MtpAndCoverNetTrainAndResume) {
     auto loaded = evaluation::LoadPredictor(o.out);
     ASSERT_TRUE(loaded.ok()) << loaded.status();
     EXPECT_GT(loaded->predictor->parameters(), 0);
-    if (kind == "covernet") EXPECT_GE(loaded->predictor->modes(), 1u);
+    if (kind == "covernet") {
+      EXPECT_GE(loaded->predictor->modes(), 1u);
+    }
   }
   fs::remove_all(dir);
+}
+
+// Every checkpoint input the fuzzer found crashing is refused with an error naming the file:
+// fuzz/corpus/checkpoint_fuzzer/regression-* (LibTorch's unpickler threw std::out_of_range, which
+// the loaders did not catch: they caught only c10::Error) and fuzz/known-oom/checkpoint_fuzzer/*
+// (corrupt lengths that make the unpickler ask for tens of GB: std::bad_alloc here).
+TEST(Checkpoints, FuzzRegressionsAreRefusedNamingTheFile) {
+  int seen = 0;
+  std::vector<fs::path> files;
+  for (const char* dir : {"/corpus/checkpoint_fuzzer", "/known-oom/checkpoint_fuzzer"})
+    for (const auto& entry : fs::directory_iterator(std::string(MMST_FUZZ_DIR) + dir)) files.push_back(entry.path());
+  for (const auto& file : files) {
+    if (file.filename().string().rfind("regression-", 0) != 0) continue;
+    ++seen;
+    const std::string path = file.string();
+    auto loaded = evaluation::LoadPredictor(path);
+    ASSERT_FALSE(loaded.ok()) << path;
+    EXPECT_THAT(std::string(loaded.status().message()), HasSubstr(path));
+  }
+  EXPECT_GE(seen, 3);
 }
 
 }  // namespace

@@ -2,6 +2,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "features/feature_builder.h"
@@ -13,6 +14,7 @@
 namespace mmst::features {
 namespace {
 
+using ::testing::AllOf;
 using ::testing::HasSubstr;
 
 TEST(AgentFrame, KnownPointAndRoundTrip) {
@@ -202,6 +204,64 @@ TEST(Raster, RefusesUnknownLayers) {
   std::vector<uint8_t> out;
   EXPECT_THAT(std::string(raster->CutLocal(AgentFrame({0, 0, 0}), TestRaster(), out).message()),
               HasSubstr("drivable_area"));
+}
+
+// Found by the fuzzers (request_fuzzer, sumo_fuzzer): geometry OpenCV cannot draw must be refused
+// with a message, not abort (cv::line's thickness assertion) or overflow an int (UB).
+TEST(Raster, RefusesGeometryItCannotDraw) {
+  const Bounds area = Square(0, 10, 0, 10).bounds();
+  MapGeometry wide = Square(0, 10, 0, 10);
+  wide.layer("lane").strips.push_back({{{0, 5}, {10, 5}}, 1e9});
+  auto r = MapRaster::RenderArea(wide, {"drivable_area", "lane"}, 0.5, area);
+  EXPECT_EQ(r.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(std::string(r.status().message()), AllOf(HasSubstr("layer 'lane'"), HasSubstr("line width 1e+09 m")));
+
+  MapGeometry far = Square(0, 10, 0, 10);
+  far.layer("lane").strips.push_back({{{0, 5}, {1e106, 5}}, 3});
+  r = MapRaster::RenderArea(far, {"lane"}, 0.5, area);
+  EXPECT_EQ(r.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(std::string(r.status().message()), HasSubstr("vertex (1e+106, 5)"));
+  far.layer("drivable_area").polygons.push_back({{0, 0}, {std::nan(""), 0}, {0, 1}});
+  r = MapRaster::RenderArea(far, {"drivable_area"}, 0.5, area);
+  EXPECT_THAT(std::string(r.status().message()), HasSubstr("is not finite"));
+
+  // An area too large for an int of pixels: RESOURCE_EXHAUSTED (was a double -> int overflow).
+  r = MapRaster::Render(Square(0, 1e106, 0, 1), {"drivable_area"}, 0.5);
+  EXPECT_EQ(r.status().code(), absl::StatusCode::kResourceExhausted);
+  // A strip of a sane width far outside the area is still drawn (clipped), not refused.
+  MapGeometry outside = Square(0, 10, 0, 10);
+  outside.layer("lane").strips.push_back({{{-5000, 5}, {5000, 5}}, 3});
+  EXPECT_TRUE(MapRaster::RenderArea(outside, {"lane"}, 0.5, area).ok());
+}
+
+// Found by request_fuzzer: a raster patch 32,767 px or more on a side made cv::warpAffine throw
+// (its remap limit). Cuts now warp from the part of the map they reach: a wide map gives exactly
+// the cut a small map of the same place gives.
+TEST(Raster, CutsFromMapsWiderThanOpenCvCanRemap) {
+  const double res = 0.5;
+  auto pattern = [](int rows, int cols, int col0) {  // a checker of 3 px cells, on map columns
+    cv::Mat m(rows, cols, CV_8U);
+    for (int r = 0; r < rows; ++r)
+      for (int c = 0; c < cols; ++c) m.at<uint8_t>(r, c) = (((c + col0) / 3 + r / 3) % 2) ? 1 : 0;
+    return m;
+  };
+  // Wide: 40,000 px from x = 0; small: 1,200 px of the same columns from x = 9,600 m (px 19,200);
+  // both 600 rows from y = 250 m down. Every cut below reaches at most 105 m from its agent.
+  auto wide = MapRaster::FromBitmaps({pattern(600, 40000, 0)}, {"drivable_area"}, res, {0, 250, 0});
+  auto small = MapRaster::FromBitmaps({pattern(600, 1200, 19200)}, {"drivable_area"}, res, {9600, 250, 0});
+  ASSERT_TRUE(wide.ok()) << wide.status();
+  ASSERT_TRUE(small.ok()) << small.status();
+  for (const Pose2& agent : {Pose2{9900, 100, 0.3}, Pose2{9950, 90, -2.0}, Pose2{9880, 120, 1.2}}) {
+    std::vector<uint8_t> a, b;
+    ASSERT_TRUE(wide->CutGlobal(AgentFrame(agent), TestRaster(), a).ok());
+    ASSERT_TRUE(small->CutGlobal(AgentFrame(agent), TestRaster(), b).ok());
+    EXPECT_EQ(a, b);
+    EXPECT_GT(std::count(a.begin(), a.end(), 1), 100);
+  }
+  // Wholly off the map: all zeros, not an error.
+  std::vector<uint8_t> off;
+  ASSERT_TRUE(wide->CutLocal(AgentFrame({-5000, -5000, 0}), TestRaster(), off).ok());
+  EXPECT_EQ(std::count(off.begin(), off.end(), 0), static_cast<long>(off.size()));
 }
 
 TEST(FeatureBuilder, BuildsAgentFrameSample) {

@@ -13,6 +13,7 @@
 namespace mmst::sources {
 namespace {
 
+using ::testing::AllOf;
 using ::testing::HasSubstr;
 
 const std::string kRoot = std::string(MMST_TEST_DATA_DIR) + "/nuscenes_tiny";
@@ -76,6 +77,17 @@ TEST(NuScenes, MissingTableOrTokenIsNamed) {
   auto bad = NuScenes::Load(dir.string(), "v1.0-tiny");
   EXPECT_THAT(std::string(bad.status().message()), HasSubstr("sample_annotation.json: record 20"));
   EXPECT_THAT(std::string(bad.status().message()), HasSubstr("instXXXX"));
+
+  // A next link to an annotation that does not exist (found by nuscenes_fuzzer: Window() threw
+  // std::out_of_range following it) is refused at load, naming the record and the link.
+  text.replace(text.find("\"instXXXX\""), 10, "\"inst1ped\"");
+  text.replace(text.find("\"next\": \"ann01\""), 15, "\"next\": \"annZZ\"");
+  std::ofstream(table) << text;
+  auto dangling = NuScenes::Load(dir.string(), "v1.0-tiny");
+  EXPECT_EQ(dangling.status().code(), absl::StatusCode::kNotFound);
+  EXPECT_THAT(std::string(dangling.status().message()),
+              AllOf(HasSubstr("sample_annotation.json: record 'ann00' has next 'annZZ'"), HasSubstr("no sample_annotation")));
+  std::filesystem::remove_all(dir);
 }
 
 TEST(NuScenes, MapExpansionLayers) {
