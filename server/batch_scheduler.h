@@ -3,11 +3,20 @@
 // worker takes up to max_batch_size units (agents), waiting at most max_queue_delay after the
 // oldest task arrived. A full queue refuses at once (RESOURCE_EXHAUSTED, retryable); tasks whose
 // deadline passed or whose caller went away are dropped when met, never computed.
+//
+// Deadline-aware under overload: the workers report each batch's time (ReportBatch), from which
+// the scheduler keeps the time per unit (agent) and estimates when a new task would finish, the
+// pool taken as serving all queued and running units at `workers` units per unit time. A task that would finish after its
+// deadline is refused at once (RESOURCE_EXHAUSTED: another replica or a retry may make it), and a
+// queued task that can no longer finish in time is dropped (DEADLINE_EXCEEDED) instead of being
+// computed for nobody. Without this a FIFO queue longer than the deadline collapses: every task
+// waits past its deadline and the workers compute answers no caller receives.
 // Knows nothing of gRPC or the model.
 //
 // Task needs: size_t size() const; Clock::time_point deadline() const; bool cancelled() const;
 //             void Fail(const absl::Status&).
 
+#include <algorithm>
 #include <chrono>
 #include <condition_variable>
 #include <deque>
@@ -31,6 +40,10 @@ struct BatchSchedulerOptions {
   std::chrono::microseconds max_queue_delay{2000};
   /// Most tasks waiting; beyond it Schedule answers RESOURCE_EXHAUSTED.
   size_t max_queue_tasks = 256;
+  /// Workers taking batches in parallel (the estimate of when a new task would finish).
+  size_t workers = 1;
+  /// Refuse / drop tasks that cannot finish before their deadline (see above).
+  bool deadline_aware = true;
   /// The clock (tests drive time through it).
   std::function<Clock::time_point()> now = [] { return Clock::now(); };
 };
@@ -49,7 +62,18 @@ class BatchScheduler {
         return absl::ResourceExhaustedError(
             absl::StrCat("the request queue is full (", options_.max_queue_tasks, " waiting); retry later"));
       }
-      queue_.push_back({std::move(task), options_.now()});
+      const auto now = options_.now();
+      if (options_.deadline_aware && task->deadline() != Clock::time_point::max()) {
+        const size_t ahead = QueuedUnitsLocked() + running_units_ + task->size();
+        const auto done_at = now + unit_time_ * static_cast<long>(ahead) / static_cast<long>(std::max<size_t>(1, options_.workers));
+        if (done_at > task->deadline()) {
+          return absl::ResourceExhaustedError(absl::StrCat(
+              "overloaded: the request would finish in about ",
+              std::chrono::duration_cast<std::chrono::milliseconds>(done_at - now).count(),
+              " ms, after its deadline; retry later or on another server"));
+        }
+      }
+      queue_.push_back({std::move(task), now});
     }
     cv_.notify_all();
     return absl::OkStatus();
@@ -78,7 +102,35 @@ class BatchScheduler {
       batch.push_back(std::move(queue_.front().task));
       queue_.pop_front();
     }
+    if (options_.deadline_aware && unit_time_ > Clock::duration::zero()) {
+      // A task due before the whole batch is done would be computed for nobody.
+      const auto done_at = options_.now() + unit_time_ * static_cast<long>(units);
+      for (auto it = batch.begin(); it != batch.end();) {
+        if ((*it)->deadline() < done_at && batch.size() > 1) {
+          units -= (*it)->size();
+          (*it)->Fail(absl::DeadlineExceededError("the request could not finish before its deadline"));
+          it = batch.erase(it);
+        } else {
+          ++it;
+        }
+      }
+    }
+    running_units_ += units;
     return batch;
+  }
+
+  /// A worker finished a batch (one NextBatch) of `units` in `seconds`: the time per unit follows
+  /// it (exponential average over about the last 8 batches).
+  void ReportBatch(size_t units, double seconds) {
+    std::lock_guard<std::mutex> lock(mu_);
+    running_units_ -= std::min(running_units_, units);
+    if (units == 0 || !(seconds >= 0)) return;
+    const auto per_unit = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(seconds / units));
+    unit_time_ = unit_time_ == Clock::duration::zero() ? per_unit : unit_time_ + (per_unit - unit_time_) / 8;
+  }
+  Clock::duration expected_unit_time() const {
+    std::lock_guard<std::mutex> lock(mu_);
+    return unit_time_;
   }
 
   /// No new tasks; queued ones are still handed out.
@@ -111,6 +163,9 @@ class BatchScheduler {
       } else if (it->task->deadline() <= now) {
         it->task->Fail(absl::DeadlineExceededError("the deadline passed while the request was queued"));
         it = queue_.erase(it);
+      } else if (options_.deadline_aware && it->task->deadline() - now < unit_time_ * static_cast<long>(it->task->size())) {
+        it->task->Fail(absl::DeadlineExceededError("the request could not finish before its deadline"));
+        it = queue_.erase(it);
       } else {
         ++it;
       }
@@ -128,6 +183,8 @@ class BatchScheduler {
   std::condition_variable cv_;
   std::deque<Entry> queue_ ABSL_GUARDED_BY(mu_);
   bool stopped_ ABSL_GUARDED_BY(mu_) = false;
+  Clock::duration unit_time_ ABSL_GUARDED_BY(mu_) = Clock::duration::zero();  // none measured yet
+  size_t running_units_ ABSL_GUARDED_BY(mu_) = 0;  // handed out, not yet reported
 };
 
 }  // namespace mmst::server

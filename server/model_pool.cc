@@ -181,7 +181,11 @@ absl::StatusOr<std::unique_ptr<ModelPool>> ModelPool::Start(const LoadedModel& l
         if (batch.empty()) return;
         if (metrics) metrics->QueueDepth().Set(static_cast<double>(scheduler.queued_tasks()));
         const bool fault = fault_every > 0 && batches % fault_every == 0;
+        size_t units = 0;
+        for (const auto& task : batch) units += task->size();
+        const auto t0 = Clock::now();
         RunBatch(w, replica, builder, batch, metrics, fault);
+        scheduler.ReportBatch(units, std::chrono::duration<double>(Clock::now() - t0).count());
       }
     });
   }

@@ -31,6 +31,9 @@ ABSL_FLAG(std::string, host, "0.0.0.0", "Address to listen on");
 ABSL_FLAG(int, port, 50051, "gRPC port");
 ABSL_FLAG(int, metrics_port, 9090, "Prometheus /metrics HTTP port (0: no metrics server)");
 ABSL_FLAG(std::string, model, "", "Checkpoint to serve (default: the shipped model)");
+ABSL_FLAG(bool, deadline_aware_queue, true,
+          "Refuse at once (RESOURCE_EXHAUSTED) a request that would finish after its deadline, and drop "
+          "queued ones that no longer can, estimating from the measured batch time");
 ABSL_FLAG(int, workers, 0, "Model workers, one pinned CPU each (0: every CPU allowed to the process)");
 ABSL_FLAG(int, max_batch, 32, "Most agents per batch");
 ABSL_FLAG(int, max_queue_delay_us, 0,
@@ -133,10 +136,12 @@ int main(int argc, char** argv) {
   so.max_batch_size = static_cast<size_t>(std::max(1, absl::GetFlag(FLAGS_max_batch)));
   so.max_queue_delay = std::chrono::microseconds(std::max(0, absl::GetFlag(FLAGS_max_queue_delay_us)));
   so.max_queue_tasks = static_cast<size_t>(std::max(1, absl::GetFlag(FLAGS_max_queue)));
-  mmst::server::PredictionScheduler scheduler(so);
-
   const int workers = absl::GetFlag(FLAGS_workers) > 0 ? absl::GetFlag(FLAGS_workers)
                                                        : static_cast<int>(mmst::server::AllowedCpus().size());
+  so.workers = static_cast<size_t>(workers);
+  so.deadline_aware = absl::GetFlag(FLAGS_deadline_aware_queue);
+  mmst::server::PredictionScheduler scheduler(so);
+
   mmst::server::ServiceMetrics metrics(workers, "MMST", version.str(), loaded->config.preset);
   metrics.SetQueueCapacity(static_cast<double>(so.max_queue_tasks));
   std::unique_ptr<mmst::server::MetricsHttpServer> metrics_http;

@@ -114,6 +114,81 @@ TEST(Scheduler, ExpiredAndCancelledTasksAreDroppedNotRun) {
   EXPECT_EQ(cancelled_status.code(), absl::StatusCode::kCancelled);
 }
 
+TEST(Scheduler, UnitTimeIsAnExponentialAverageOfTheReports) {
+  TestClock clock;
+  BatchScheduler<FakeTask> s(Options(clock, 4, 10, std::chrono::microseconds(0)));
+  auto ms = [&] { return std::chrono::duration_cast<std::chrono::microseconds>(s.expected_unit_time()).count() / 1000.0; };
+  EXPECT_EQ(s.expected_unit_time(), Clock::duration::zero());
+  s.ReportBatch(4, 0.1);  // the first report is taken as it is: 25 ms per unit
+  EXPECT_DOUBLE_EQ(ms(), 25);
+  s.ReportBatch(4, 0.9);  // 225 ms per unit: 25 + (225 - 25) / 8 = 50
+  EXPECT_DOUBLE_EQ(ms(), 50);
+  s.ReportBatch(0, 5.0);  // an empty batch says nothing
+  EXPECT_DOUBLE_EQ(ms(), 50);
+}
+
+// Overload: 25 ms per unit on one worker and 8 units queued: a new 1-unit task finishes after
+// (8 + 1) x 25 = 225 ms. One due in 200 ms is refused at once; one due in 350 ms is queued, and
+// dropped (not run) once less than its own 25 ms is left to it.
+TEST(Scheduler, RefusesWhatWouldMissItsDeadlineAndDropsWhatNoLongerCan) {
+  using std::chrono::milliseconds;
+  for (bool aware : {true, false}) {
+    TestClock clock;
+    auto o = Options(clock, 4, 100, std::chrono::microseconds(0));
+    o.deadline_aware = aware;
+    BatchScheduler<FakeTask> s(o);
+    s.ReportBatch(4, 0.1);
+    for (int i = 0; i < 2; ++i) {
+      auto t = std::make_unique<FakeTask>();
+      t->units = 4;
+      ASSERT_TRUE(s.Schedule(t).ok());
+    }
+    auto tight = std::make_unique<FakeTask>();
+    tight->due = clock.now + milliseconds(200);
+    const absl::Status refused = s.Schedule(tight);
+    absl::Status dropped;
+    auto loose = std::make_unique<FakeTask>();
+    loose->due = clock.now + milliseconds(350);
+    loose->failed = &dropped;
+    ASSERT_TRUE(s.Schedule(loose).ok());
+    if (!aware) {
+      EXPECT_TRUE(refused.ok());
+      EXPECT_EQ(s.queued_tasks(), 4u);
+      continue;
+    }
+    EXPECT_EQ(refused.code(), absl::StatusCode::kResourceExhausted);
+    EXPECT_NE(refused.message().find("would finish in about 225 ms, after its deadline"), absl::string_view::npos)
+        << refused.message();
+    EXPECT_NE(tight, nullptr);  // refused: still the caller's
+    clock.now += milliseconds(330);  // 20 ms left to `loose`, less than its 25 ms
+    auto batch = s.NextBatch();
+    ASSERT_EQ(batch.size(), 1u);
+    EXPECT_EQ(batch[0]->units, 4u);
+    EXPECT_EQ(dropped.code(), absl::StatusCode::kDeadlineExceeded);
+    EXPECT_EQ(s.queued_tasks(), 1u);  // the other 4-unit task, no deadline
+  }
+}
+
+// A task in a batch that would finish after its deadline is dropped from the batch, not computed.
+TEST(Scheduler, DropsFromTheBatchWhatTheBatchWouldMake) {
+  TestClock clock;
+  BatchScheduler<FakeTask> s(Options(clock, 8, 100, std::chrono::microseconds(0)));
+  s.ReportBatch(1, 0.01);  // 10 ms per unit
+  absl::Status dropped;
+  auto a = std::make_unique<FakeTask>();
+  a->units = 6;
+  auto b = std::make_unique<FakeTask>();
+  b->due = clock.now + std::chrono::milliseconds(100);
+  b->failed = &dropped;
+  ASSERT_TRUE(s.Schedule(a).ok());
+  ASSERT_TRUE(s.Schedule(b).ok());  // 7 units x 10 ms = 70 ms: admitted
+  clock.now += std::chrono::milliseconds(40);  // 60 ms left; the batch of 7 units takes 70 ms
+  auto batch = s.NextBatch();
+  ASSERT_EQ(batch.size(), 1u);
+  EXPECT_EQ(batch[0]->units, 6u);
+  EXPECT_EQ(dropped.code(), absl::StatusCode::kDeadlineExceeded);
+}
+
 TEST(Scheduler, StopDrainsThenEnds) {
   TestClock clock;
   BatchScheduler<FakeTask> s(Options(clock, 8, 10, std::chrono::seconds(10)));
