@@ -21,7 +21,7 @@ p=$(port); m=$(port)
 build/bin/mmst-server --model "$model" --host 127.0.0.1 --port "$p" --metrics-port "$m" >"$work/server.log" 2>&1 &
 server=$!
 sampler=""
-trap 'kill $sampler 2>/dev/null; kill -TERM $server 2>/dev/null; wait $server 2>/dev/null || true' EXIT
+trap 'kill $sampler 2>/dev/null || true; kill -TERM $server 2>/dev/null || true; wait $server 2>/dev/null || true' EXIT
 for _ in $(seq 1 300); do grep -q "serving" "$work/server.log" && break; sleep 0.1; done
 grep -q "serving" "$work/server.log" || { cat "$work/server.log"; exit 1; }
 start=$(date +%s)
