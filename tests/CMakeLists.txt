@@ -16,7 +16,8 @@ add_executable(features_tests features_test.cc sources_test.cc sumo_real_test.cc
 target_compile_definitions(features_tests PRIVATE MMST_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
 target_link_libraries(features_tests PRIVATE
   mmst::evaluation mmst::datasets_testing mmst::datasets mmst::sources mmst::features ZLIB::ZLIB GTest::gtest GTest::gmock GTest::gtest_main mmst::warnings)
-gtest_discover_tests(features_tests DISCOVERY_TIMEOUT 60)
+# Label torch_free: the sanitizer subset CI runs (scripts/test.sh, docs/RELIABILITY.md).
+gtest_discover_tests(features_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS torch_free)
 
 # The `mmst` tool end to end.
 add_test(NAME cli.mmst COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh $<TARGET_FILE:mmst> ${CMAKE_CURRENT_SOURCE_DIR}/data)

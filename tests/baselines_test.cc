@@ -244,7 +244,23 @@ TEST(BaselineTraining, MtpAndCoverNetTrainAndResume) {
 TEST(Checkpoints, FuzzRegressionsAreRefusedNamingTheFile) {
   int seen = 0;
   std::vector<fs::path> files;
-  for (const char* dir : {"/corpus/checkpoint_fuzzer", "/known-oom/checkpoint_fuzzer"})
+  std::vector<std::string> dirs = {"/corpus/checkpoint_fuzzer"};
+  // Under ASan a huge operator new aborts instead of throwing std::bad_alloc (scripts/sanitize.sh):
+  // the known-OOM inputs are for the normal build only.
+#if defined(__SANITIZE_ADDRESS__)
+#define MMST_TEST_UNDER_ASAN 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define MMST_TEST_UNDER_ASAN 1
+#endif
+#endif
+#ifdef MMST_TEST_UNDER_ASAN
+  constexpr bool kAsan = true;
+#else
+  constexpr bool kAsan = false;
+#endif
+  if (!kAsan) dirs.push_back("/known-oom/checkpoint_fuzzer");
+  for (const auto& dir : dirs)
     for (const auto& entry : fs::directory_iterator(std::string(MMST_FUZZ_DIR) + dir)) files.push_back(entry.path());
   for (const auto& file : files) {
     if (file.filename().string().rfind("regression-", 0) != 0) continue;
@@ -254,7 +270,7 @@ TEST(Checkpoints, FuzzRegressionsAreRefusedNamingTheFile) {
     ASSERT_FALSE(loaded.ok()) << path;
     EXPECT_THAT(std::string(loaded.status().message()), HasSubstr(path));
   }
-  EXPECT_GE(seen, 3);
+  EXPECT_GE(seen, kAsan ? 1 : 3);
 }
 
 }  // namespace
