@@ -84,7 +84,7 @@ absl::StatusOr<MapRaster> MapRaster::RenderArea(const MapGeometry& geometry, con
     auto it = geometry.layers.find(name);
     if (it != geometry.layers.end()) {
       absl::Status bad;
-      auto ring = [&](const Polygon& polygon) {
+      auto fixed_points = [&](const Polygon& polygon) {  // a ring or a strip's line
         std::vector<cv::Point> points(polygon.size());
         for (size_t i = 0; i < polygon.size() && bad.ok(); ++i)
           if (!ToFixed(r.world_to_pixel_, polygon[i], &points[i])) bad = TooFar(geometry.name, name, polygon[i], resolution_m);
@@ -92,9 +92,9 @@ absl::StatusOr<MapRaster> MapRaster::RenderArea(const MapGeometry& geometry, con
       };
       for (const auto& area : it->second.polygons) {
         if (area.exterior.size() < 3) continue;
-        std::vector<std::vector<cv::Point>> contours{ring(area.exterior)};
+        std::vector<std::vector<cv::Point>> contours{fixed_points(area.exterior)};
         for (const auto& hole : area.holes)
-          if (hole.size() >= 3) contours.push_back(ring(hole));
+          if (hole.size() >= 3) contours.push_back(fixed_points(hole));
         if (!bad.ok()) return bad;
         if (contours.size() == 1) {
           cv::fillPoly(bitmap, contours, cv::Scalar(1), cv::LINE_8, kShift);
@@ -121,7 +121,7 @@ absl::StatusOr<MapRaster> MapRaster::RenderArea(const MapGeometry& geometry, con
                                                          " px at ", resolution_m, " m/px"));
         }
         const int thickness = std::max(1, static_cast<int>(std::lround(width_px)));
-        const std::vector<cv::Point> points = ring(strip.line);
+        const std::vector<cv::Point> points = fixed_points(strip.line);
         if (!bad.ok()) return bad;
         for (size_t i = 1; i < points.size(); ++i)
           cv::line(bitmap, points[i - 1], points[i], cv::Scalar(1), thickness, cv::LINE_8, kShift);
@@ -196,10 +196,10 @@ absl::Status MapRaster::Cut(const AgentFrame& frame, double x0, double y0, doubl
   for (const cv::Vec2d& p : {o + ec * cols, o + er * rows, o + ec * cols + er * rows}) {
     u0 = std::min(u0, p[0]), u1 = std::max(u1, p[0]), v0 = std::min(v0, p[1]), v1 = std::max(v1, p[1]);
   }
+  if (!(u0 <= u1 && v0 <= v1)) return absl::InvalidArgumentError("raster cut: the agent frame is not finite");
   const cv::Size full = bitmaps_.empty() ? cv::Size() : bitmaps_[0].size();
   const double left = std::max(0.0, std::floor(u0) - 2), top = std::max(0.0, std::floor(v0) - 2);
   const double right = std::min<double>(full.width, std::ceil(u1) + 3), bottom = std::min<double>(full.height, std::ceil(v1) + 3);
-  if (!(u0 <= u1 && v0 <= v1)) return absl::InvalidArgumentError("raster cut: the agent frame is not finite");
   cv::Rect part;  // empty when the cut lies wholly outside the map: all zeros
   if (left < right && top < bottom) {
     part = cv::Rect(static_cast<int>(left), static_cast<int>(top), static_cast<int>(right - left),

@@ -30,6 +30,11 @@ std::map<std::string, torch::Tensor> NamedState(torch::nn::Module& model) {
   return state;
 }
 
+// A LibTorch error without its C++ backtrace; any other exception's own text.
+std::string ErrorText(const std::exception& e) {
+  if (const auto* c10 = dynamic_cast<const c10::Error*>(&e)) return c10->what_without_backtrace();
+  return e.what();
+}
 }  // namespace
 
 absl::Status ReadArchive(const std::string& path, const char* expected_format, torch::serialize::InputArchive& archive) {
@@ -39,14 +44,10 @@ absl::Status ReadArchive(const std::string& path, const char* expected_format, t
   }
   try {
     archive.load_from(path);
-  } catch (const c10::Error& e) {
+  } catch (const std::exception& e) {  // c10::Error, and the std:: errors LibTorch's unpickler throws
     return absl::DataLossError(absl::StrCat("checkpoint '", path,
-                                            "' is not a readable MMST checkpoint (truncated or "
-                                            "corrupt?): ",
-                                            e.what_without_backtrace()));
-  } catch (const std::exception& e) {  // LibTorch's unpickler also throws std:: errors on corrupt input
-    return absl::DataLossError(absl::StrCat("checkpoint '", path,
-                                            "' is not a readable MMST checkpoint (truncated or corrupt?): ", e.what()));
+                                            "' is not a readable MMST checkpoint (truncated or corrupt?): ",
+                                            ErrorText(e)));
   }
   c10::IValue format;
   if (!archive.try_read("format", format) || !format.isString()) {
@@ -166,10 +167,8 @@ absl::Status ReadCheckpointArchive(const std::string& path,
   if (auto s = ReadArchive(path, nullptr, archive); !s.ok()) return s;
   try {
     return read(archive);
-  } catch (const c10::Error& e) {
-    return absl::DataLossError(absl::StrCat("checkpoint '", path, "': ", e.what_without_backtrace()));
   } catch (const std::exception& e) {
-    return absl::DataLossError(absl::StrCat("checkpoint '", path, "': ", e.what()));
+    return absl::DataLossError(absl::StrCat("checkpoint '", path, "': ", checkpoint_io::ErrorText(e)));
   }
 }
 

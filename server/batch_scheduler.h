@@ -6,8 +6,8 @@
 //
 // Deadline-aware under overload: the workers report each batch's time (ReportBatch), from which
 // the scheduler keeps the time per unit (agent) and estimates when a new task would finish, the
-// pool taken as serving all queued and running units at `workers` units per unit time. A task that would finish after its
-// deadline is refused at once (RESOURCE_EXHAUSTED: another replica or a retry may make it), and a
+// pool taken as serving all queued and running units at `workers` units per unit time. A task
+// that would finish after its deadline is refused at once (RESOURCE_EXHAUSTED: another replica or a retry may make it), and a
 // queued task that can no longer finish in time is dropped (DEADLINE_EXCEEDED) instead of being
 // computed for nobody. Without this a FIFO queue longer than the deadline collapses: every task
 // waits past its deadline and the workers compute answers no caller receives.

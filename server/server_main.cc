@@ -33,7 +33,7 @@ ABSL_FLAG(int, metrics_port, 9090, "Prometheus /metrics HTTP port (0: no metrics
 ABSL_FLAG(std::string, model, "", "Checkpoint to serve (default: the shipped model)");
 ABSL_FLAG(bool, deadline_aware_queue, true,
           "Refuse at once (RESOURCE_EXHAUSTED) a request that would finish after its deadline, and drop "
-          "queued ones that no longer can, estimating from the measured batch time");
+          "queued ones that no longer can, estimating from the measured time per agent");
 ABSL_FLAG(int, workers, 0, "Model workers, one pinned CPU each (0: every CPU allowed to the process)");
 ABSL_FLAG(int, max_batch, 32, "Most agents per batch");
 ABSL_FLAG(int, max_queue_delay_us, 0,
