@@ -99,7 +99,7 @@ refuse "$work/mtp.mmst" "mmst-baseline-v1 file, not an mmst-checkpoint-v1"
 trainer=$!
 for _ in $(seq 1 1200); do [[ -s m.mmst.log.jsonl ]] && break; sleep 0.1; done
 [[ -s m.mmst.log.jsonl ]] || { kill -9 $trainer; cat train1.log; fail "no first epoch"; }
-sleep 1.5  # into the second epoch
+sleep 0.3  # into the second epoch (an epoch here takes over a second; two more must not finish)
 kill -9 $trainer 2>/dev/null || fail "the run finished before it could be killed (make it longer)"
 wait $trainer 2>/dev/null || true
 epochs_before=$(wc -l <m.mmst.log.jsonl)
