@@ -24,7 +24,8 @@ FULL=(
   sumo sumo-tools python3 python3-matplotlib
   # deployment checks: Prometheus (promtool, a real server in a test), manifest linting (yamllint;
   # deploy/check_manifests.py does the schema checks), building the image without a Docker engine
-  prometheus yamllint buildah debootstrap
+  # (procps: pgrep finds the server inside the container)
+  prometheus yamllint buildah debootstrap procps
   # reliability: libFuzzer and the sanitizers (clang), fuzz/ and MMST_SANITIZE
   clang-14 libclang-rt-14-dev
 )
