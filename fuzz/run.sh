@@ -1,16 +1,39 @@
 #!/usr/bin/env bash
-# Builds the libFuzzer targets (clang-14, AddressSanitizer + UBSan) and runs each for a while on its
-# seed corpus (fuzz/corpus/TARGET, copied so the repo's seeds stay as committed). Prints the
-# executions per target and fails if any target found a crash (the reproducer is kept in
-# $OUT/crashes/TARGET/). Usage: fuzz/run.sh [SECONDS_PER_TARGET] [TARGET...]   (default 30 s, all)
+# Builds the libFuzzer targets (clang-14, AddressSanitizer + UBSan) and runs each on its seed corpus
+# (fuzz/corpus/TARGET, copied so the repo's seeds stay as committed). Prints the executions per
+# target and fails if any target found a crash (the reproducer is kept in $OUT/crashes/TARGET/).
+#
+#   fuzz/run.sh [SECONDS_PER_TARGET] [TARGET...]   exploration: as long as asked (default 30 s, all),
+#                                                  random seed, the corpus kept in $OUT between runs
+#   fuzz/run.sh --ci [TARGET...]                   CI: a fixed seed, a fixed number of runs per target
+#                                                  and a fresh copy of the committed corpus, so the
+#                                                  verdict is the same every time: it fails only on a
+#                                                  crash that this exact sequence of inputs reaches
+#
 # Env: REPORT=FILE also writes the table there as Markdown (docs/FUZZ.md); BUILD_DIR (default build-fuzz; shared with scripts/sanitize.sh), OUT (default /tmp/mmst-fuzz), JOBS (default 2).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export CCACHE_BASEDIR=${CCACHE_BASEDIR:-$PWD} CCACHE_NOHASHDIR=${CCACHE_NOHASHDIR:-1}
-seconds=${1:-30}
-shift || true
+ci=0
+if [[ "${1:-}" == "--ci" ]]; then
+  ci=1
+  shift
+fi
+# CI's runs per target (about 10 s each on one 2-core VM core; a slower machine takes longer but
+# replays the same inputs). A cap on time would only cut the sequence short, never change it.
+declare -A ci_runs=([request_fuzzer]=60000 [request_json_fuzzer]=20000 [sumo_fuzzer]=40000 [nuscenes_fuzzer]=3000
+  [checkpoint_fuzzer]=3000)
+seconds=30
+if ((!ci)) && [[ "${1:-}" =~ ^[0-9]+$ ]]; then
+  seconds=$1
+  shift
+fi
 build=${BUILD_DIR:-build-fuzz}
 out=${OUT:-/tmp/mmst-fuzz}
+if ((ci)); then
+  out=$(mktemp -d /tmp/mmst-fuzz-ci.XXXXXX)
+  seconds=600  # a safety cap per target, far above the runs' need
+fi
 targets=("$@")
 ((${#targets[@]})) || targets=(request_fuzzer request_json_fuzzer sumo_fuzzer nuscenes_fuzzer checkpoint_fuzzer)
 if [[ ! -f "$build/CMakeCache.txt" ]]; then
@@ -27,37 +50,22 @@ for t in "${targets[@]}"; do
   mkdir -p "$corpus" "$out/crashes/$t"
   cp -n fuzz/corpus/"$t"/* "$corpus"/ 2>/dev/null || true
   [[ "$t" == request_fuzzer ]] && "$build/bin/make_fuzz_seeds" "$corpus"
-  # No leak checks (LibTorch keeps statics). One known finding is counted, not fatal: LibTorch's
-  # unpickler trusts the lengths in a checkpoint, so a corrupt one asks for tens of GB. Under ASan
-  # that aborts the process (operator new cannot throw there); a normal build gets std::bad_alloc,
-  # which the loader reports as DATA_LOSS naming the file (test
-  # Checkpoints.FuzzRegressionsAreRefusedNamingTheFile replays fuzz/known-oom/). Such a run is
-  # restarted for the time left, its input kept in $out/known-oom/; any other failure is a crash.
-  result=ok runs=0 ooms=0 end=$((SECONDS + seconds))
-  while ((SECONDS < end)); do
-    if ASAN_OPTIONS=detect_leaks=0:allocator_may_return_null=1 UBSAN_OPTIONS=print_stacktrace=1 \
-        "$build/bin/$t" -max_total_time=$((end - SECONDS)) -print_final_stats=1 -rss_limit_mb=4096 -max_len=65536 \
-        -artifact_prefix="$out/crashes/$t/" -timeout=20 "$corpus" >"$out/$t.log" 2>&1; then
-      ok=1
-    else
-      ok=0
-    fi
-    n=$(sed -n 's/^stat::number_of_executed_units: *//p' "$out/$t.log" | tail -1)
-    runs=$((runs + ${n:-0}))
-    ((ok)) && break
-    if [[ "$t" == checkpoint_fuzzer ]] && grep -q "AddressSanitizer: allocator is out of memory" "$out/$t.log" &&
-        grep -A3 "allocator is out of memory" "$out/$t.log" | grep -q "#1 .*libtorch_cpu"; then
-      ooms=$((ooms + 1))
-      mkdir -p "$out/known-oom/$t"
-      mv "$out/crashes/$t/"* "$out/known-oom/$t/" 2>/dev/null || true
-      continue
-    fi
+  # No leak checks (LibTorch keeps statics). Every failure is a finding: the unpickler's huge
+  # allocations are refused before LibTorch reads a checkpoint (model/archive_check.h).
+  result=ok runs=0 start=$SECONDS
+  mode=(-max_total_time="$seconds")
+  ((ci)) && mode=(-seed=1 -runs="${ci_runs[$t]:-10000}" -max_total_time="$seconds")
+  if ASAN_OPTIONS=detect_leaks=0:allocator_may_return_null=1 UBSAN_OPTIONS=print_stacktrace=1 \
+      "$build/bin/$t" "${mode[@]}" -print_final_stats=1 -rss_limit_mb=4096 -max_len=65536 \
+      -artifact_prefix="$out/crashes/$t/" -timeout=60 "$corpus" >"$out/$t.log" 2>&1; then
+    :
+  else
     result="CRASH (see $out/$t.log, $out/crashes/$t/)"
     failed=1
-    break
-  done
-  ((ooms)) && result="$result; $ooms OOMs in LibTorch's unpickler (known, see fuzz/README.md)"
-  rate=$(awk -v n="${runs:-0}" -v s="$seconds" 'BEGIN { printf "%.0f", n / s }')
+  fi
+  runs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$out/$t.log" | tail -1)
+  elapsed=$((SECONDS - start > 0 ? SECONDS - start : 1))
+  rate=$(awk -v n="${runs:-0}" -v s="$elapsed" 'BEGIN { printf "%.0f", n / s }')
   printf '%-22s %12s %10s %s\n' "$t" "${runs:-?}" "$rate" "$result"
   table+=("| $t | ${runs:-?} | $rate | $result |")
 done
@@ -65,12 +73,14 @@ if [[ -n "${REPORT:-}" ]]; then
   {
     echo "# Fuzzing"
     echo
-    echo "Generated by \`fuzz/run.sh $seconds\` (do not edit by hand) on $(nproc) CPUs ($(lscpu | sed -n 's/^Model name: *//p' | head -1)),"
-    echo "$(date -u +%Y-%m-%d), clang-14 libFuzzer with AddressSanitizer + UBSan, $seconds s per target from the seeds in fuzz/corpus/."
+    echo "Generated by \`fuzz/run.sh $( ((ci)) && echo --ci || echo "$seconds")\` (do not edit by hand) on $(nproc) CPUs ($(lscpu | sed -n 's/^Model name: *//p' | head -1)),"
+    echo "$(date -u +%Y-%m-%d), clang-14 libFuzzer with AddressSanitizer + UBSan, $( ((ci)) && echo "the CI run counts, seed 1," || echo "$seconds s per target") from the seeds in fuzz/corpus/."
     echo
     echo "| target | executions | exec/s | result |"
     echo "|---|---|---|---|"
     printf '%s\n' "${table[@]}"
   } >"$REPORT"
 fi
+# CI keeps its folder only when it holds a finding.
+((ci && !failed)) && rm -rf "$out"
 exit $failed

@@ -1,5 +1,6 @@
 #include "model/checkpoint.h"
 
+#include "model/archive_check.h"
 #include "model/atomic_file.h"
 #include "model/checkpoint_io.h"
 
@@ -41,6 +42,10 @@ absl::Status ReadArchive(const std::string& path, const char* expected_format, t
   std::error_code ec;
   if (!std::filesystem::is_regular_file(path, ec)) {
     return absl::NotFoundError(absl::StrCat("checkpoint '", path, "' does not exist or is not a file"));
+  }
+  // LibTorch allocates whatever sizes the archive declares before reading them: check them first.
+  if (auto s = archive_check::CheckArchiveFile(path); !s.ok()) {
+    return absl::Status(s.code(), absl::StrCat("checkpoint ", s.message()));
   }
   try {
     archive.load_from(path);

@@ -7,15 +7,16 @@ add_executable(model_tests
   baselines_test.cc)
 target_link_libraries(model_tests PRIVATE
   mmst::model_testing mmst::features_torch mmst::training mmst::datasets_testing GTest::gtest GTest::gmock GTest::gtest_main mmst::tcmalloc mmst::warnings)
-target_compile_definitions(model_tests PRIVATE MMST_FUZZ_DIR="${PROJECT_SOURCE_DIR}/fuzz")
+target_compile_definitions(model_tests PRIVATE MMST_FUZZ_DIR="${PROJECT_SOURCE_DIR}/fuzz" MMST_TOOL="$<TARGET_FILE:mmst>")
+add_dependencies(model_tests mmst)
 gtest_discover_tests(model_tests DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=1")
 
 # Feature library and scene sources: no torch, fast to build.
 add_executable(features_tests features_test.cc sources_test.cc sumo_real_test.cc nuscenes_test.cc datasets_test.cc
-  evaluation_test.cc)
+  evaluation_test.cc archive_check_test.cc)
 target_compile_definitions(features_tests PRIVATE MMST_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
 target_link_libraries(features_tests PRIVATE
-  mmst::evaluation mmst::datasets_testing mmst::datasets mmst::sources mmst::features ZLIB::ZLIB GTest::gtest GTest::gmock GTest::gtest_main mmst::warnings)
+  mmst::evaluation mmst::datasets_testing mmst::datasets mmst::sources mmst::features mmst::model_config ZLIB::ZLIB GTest::gtest GTest::gmock GTest::gtest_main mmst::warnings)
 # Label torch_free: the sanitizer subset CI runs (scripts/test.sh, docs/RELIABILITY.md).
 gtest_discover_tests(features_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS torch_free)
 

@@ -3,6 +3,13 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <fcntl.h>
+#include <spawn.h>
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -17,6 +24,8 @@
 #include "model/resnet.h"
 #include "model/trajectory_set.h"
 #include "training/trainer.h"
+
+extern char** environ;
 
 namespace mmst {
 namespace {
@@ -237,40 +246,79 @@ TEST(BaselineTraining, MtpAndCoverNetTrainAndResume) {
   fs::remove_all(dir);
 }
 
-// Every checkpoint input the fuzzer found crashing is refused with an error naming the file:
-// fuzz/corpus/checkpoint_fuzzer/regression-* (LibTorch's unpickler threw std::out_of_range, which
-// the loaders did not catch: they caught only c10::Error) and fuzz/known-oom/checkpoint_fuzzer/*
-// (corrupt lengths that make the unpickler ask for tens of GB: std::bad_alloc here).
+// Every corrupt checkpoint in fuzz/corpus/checkpoint_fuzzer/regression-* is refused with an error
+// naming the file: the fuzzer's finds (LibTorch's unpickler threw std::out_of_range, which the
+// loaders did not catch; corrupt lengths that made it ask for tens of GB) and the hand-made ones of
+// fuzz/make_checkpoint_regressions.py (a 4 GB string, a memo index of 250 M, huge zip entries).
 TEST(Checkpoints, FuzzRegressionsAreRefusedNamingTheFile) {
   int seen = 0;
-  std::vector<fs::path> files;
-  std::vector<std::string> dirs = {"/corpus/checkpoint_fuzzer"};
-  // Under ASan a huge operator new aborts instead of throwing std::bad_alloc (scripts/sanitize.sh):
-  // the known-OOM inputs are for the normal build only.
-#if defined(__SANITIZE_ADDRESS__)
-#define MMST_TEST_UNDER_ASAN 1
-#elif defined(__has_feature)
-#if __has_feature(address_sanitizer)
-#define MMST_TEST_UNDER_ASAN 1
-#endif
-#endif
-#ifdef MMST_TEST_UNDER_ASAN
-  constexpr bool kAsan = true;
-#else
-  constexpr bool kAsan = false;
-#endif
-  if (!kAsan) dirs.push_back("/known-oom/checkpoint_fuzzer");
-  for (const auto& dir : dirs)
-    for (const auto& entry : fs::directory_iterator(std::string(MMST_FUZZ_DIR) + dir)) files.push_back(entry.path());
-  for (const auto& file : files) {
-    if (file.filename().string().rfind("regression-", 0) != 0) continue;
+  for (const auto& entry : fs::directory_iterator(std::string(MMST_FUZZ_DIR) + "/corpus/checkpoint_fuzzer")) {
+    if (entry.path().filename().string().rfind("regression-", 0) != 0) continue;
     ++seen;
-    const std::string path = file.string();
+    const std::string path = entry.path().string();
     auto loaded = evaluation::LoadPredictor(path);
     ASSERT_FALSE(loaded.ok()) << path;
     EXPECT_THAT(std::string(loaded.status().message()), HasSubstr(path));
   }
-  EXPECT_GE(seen, kAsan ? 1 : 3);
+  EXPECT_GE(seen, 7);
+}
+
+struct ToolRun {
+  int exit_code = -1;
+  long max_rss_kb = 0;  // the child's peak resident set (getrusage via wait4)
+  std::string err;
+};
+
+// Runs `mmst ARGS...` as a child process and measures its peak memory.
+ToolRun RunTool(const std::vector<std::string>& args) {
+  const fs::path err_file = fs::temp_directory_path() / ("mmst_tool_err_" + std::to_string(::getpid()));
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_addopen(&actions, 1, "/dev/null", O_WRONLY, 0);
+  posix_spawn_file_actions_addopen(&actions, 2, err_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0600);
+  std::vector<std::string> argv_s = {MMST_TOOL};
+  argv_s.insert(argv_s.end(), args.begin(), args.end());
+  std::vector<char*> argv;
+  for (auto& a : argv_s) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  ToolRun run;
+  pid_t pid = 0;
+  if (posix_spawn(&pid, MMST_TOOL, &actions, nullptr, argv.data(), environ) != 0) return run;
+  posix_spawn_file_actions_destroy(&actions);
+  int status = 0;
+  rusage usage{};
+  if (wait4(pid, &status, 0, &usage) != pid) return run;
+  run.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  run.max_rss_kb = usage.ru_maxrss;
+  std::ifstream in(err_file);
+  run.err.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  fs::remove(err_file);
+  return run;
+}
+
+// The same files through `mmst info --model` (the path the server takes at start): refused, and
+// never with a peak memory much above reading a sound archive. Without the archive checks the
+// crafted string took 4.3 GB and the crafted memo index 8 GB (LibTorch 1.13, measured).
+TEST(Checkpoints, CorruptArchivesAreRefusedWithinBoundedMemory) {
+  const std::string dir = std::string(MMST_FUZZ_DIR) + "/corpus/checkpoint_fuzzer/";
+  // A sound archive of another format: LibTorch reads it all before the format check refuses it.
+  const ToolRun sound = RunTool({"info", "--model", dir + "tiny-mtp.mmst"});
+  ASSERT_EQ(sound.exit_code, 1) << sound.err;
+  ASSERT_THAT(sound.err, HasSubstr("mmst-baseline-v1"));
+  int seen = 0;
+  for (const auto& entry : fs::directory_iterator(dir)) {
+    if (entry.path().filename().string().rfind("regression-", 0) != 0) continue;
+    ++seen;
+    const std::string path = entry.path().string();
+    const ToolRun run = RunTool({"info", "--model", path});
+    EXPECT_EQ(run.exit_code, 1) << path << ": " << run.err;
+    EXPECT_THAT(run.err, HasSubstr(path));
+    // Peak memory: within 32 MiB (or 16 x the file) of reading the sound archive.
+    const long allowed_kb = std::max<long>(32 * 1024, 16 * static_cast<long>(fs::file_size(entry.path())) / 1024);
+    EXPECT_LE(run.max_rss_kb, sound.max_rss_kb + allowed_kb)
+        << path << ": peak RSS " << run.max_rss_kb << " KB against " << sound.max_rss_kb << " KB for a sound archive";
+  }
+  EXPECT_GE(seen, 7);
 }
 
 }  // namespace
