@@ -6,6 +6,7 @@
 
 #include "model/losses.h"
 #include "model/mmst.h"
+#include "model/modes.h"
 #include "model/sampling.h"
 #include "model/sps.h"
 #include "model/testing/synthetic.h"
@@ -57,6 +58,23 @@ void BM_Inference(benchmark::State& state, const std::string& preset) {
       benchmark::Counter(static_cast<double>(agents * k), benchmark::Counter::kIsIterationInvariantRate);
 }
 
+// k weighted modes of one agent as the server computes them: `draws` samples in one decode, then
+// k-means on the CPU (model/modes.h). Against BM_Inference at the same k, the overhead of modes.
+void BM_Modes(benchmark::State& state, const std::string& preset) {
+  const auto config = PresetOrDie(preset);
+  const int64_t k = state.range(0), draws = state.range(1);
+  torch::manual_seed(0);
+  mmst::Mmst model(config);
+  model->eval();
+  auto sample = mmst::testing::MakeSyntheticBatch(config, 1, 2);
+  for (int i = 0; i < 3; ++i) mmst::SampleTrajectories(model, sample.batch, draws, 7);  // warm-up
+  for (auto _ : state) {
+    auto out = mmst::SampleTrajectories(model, sample.batch, draws, 7)[0].contiguous();  // [draws, F, 2]
+    auto modes = mmst::ClusterModes(out.data_ptr<float>(), draws, out.size(1), k, 7);
+    benchmark::DoNotOptimize(modes.data());
+  }
+}
+
 void InferenceArgs(benchmark::internal::Benchmark* b) {
   b->ArgNames({"agents", "k"})->Args({1, 10})->Args({1, 100})->Args({1, 1000})->Args({64, 10});
   b->Unit(benchmark::kMillisecond)->UseRealTime();
@@ -68,6 +86,9 @@ BENCHMARK_CAPTURE(BM_TrainStep, cpu, std::string("cpu"))->Unit(benchmark::kMilli
 BENCHMARK_CAPTURE(BM_TrainStep, paper, std::string("paper"))->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(3);
 BENCHMARK_CAPTURE(BM_Inference, cpu, std::string("cpu"))->Apply(InferenceArgs);
 BENCHMARK_CAPTURE(BM_Inference, paper, std::string("paper"))->Apply(InferenceArgs);
+BENCHMARK_CAPTURE(BM_Modes, cpu, std::string("cpu"))
+    ->ArgNames({"k", "draws"})->Args({1, 200})->Args({10, 200})->Args({10, 1000})
+    ->Unit(benchmark::kMillisecond)->UseRealTime();
 
 int main(int argc, char** argv) {
   // Threads: MMST_BENCH_THREADS, else every CPU this process may use.

@@ -49,7 +49,16 @@ struct PredictOptions {
   std::optional<uint32_t> k;
   std::optional<uint64_t> seed;
   bool scene = false;
+  bool modes = false;            ///< OUTPUT_MODES instead of samples
+  std::optional<uint32_t> draws;
 };
+
+// The output choice of the command line, on either request kind.
+template <class Request>
+void SetOutput(const PredictOptions& o, Request& request) {
+  if (o.modes) request.set_output(mmst::v1::OUTPUT_MODES);
+  if (o.draws) request.set_draws(*o.draws);
+}
 
 /// The map patch as the server decodes it, and the picture of the answer on it.
 int Draw(const mmst::v1::ModelInfo& info, const mmst::v1::MapPatch& patch,
@@ -90,6 +99,7 @@ int RunPredict(mmst::client::PredictorClient& client, const PredictOptions& o) {
       return Fail(o.request_path + " is not a PredictSceneRequest: " + s.ToString());
     if (o.k) request.set_k(*o.k);
     if (o.seed) request.set_seed(*o.seed);
+    SetOutput(o, request);
     mmst::v1::PredictSceneResponse response;
     if (auto s = client.PredictScene(request, &response); !s.ok())
       return Fail(std::to_string(s.error_code()) + " " + s.error_message(), 1);
@@ -126,6 +136,7 @@ int RunPredict(mmst::client::PredictorClient& client, const PredictOptions& o) {
     built = *std::move(r);
   }
   if (o.seed) built.request.set_seed(*o.seed);
+  SetOutput(o, built.request);
   if (!o.save_request.empty()) {
     std::ofstream out(o.save_request);
     out << ToJson(built.request);
@@ -178,6 +189,10 @@ int main(int argc, char** argv) {
   predict->add_option("--key", o.key, "nuScenes prediction key {instance}_{sample}")->needs(nusc);
   predict->add_option("--k", o.k, "Trajectories (default: the file's, or 10)")->check(CLI::Range(1, 65536));
   predict->add_option("--seed", o.seed, "Sampling seed (same seed, same answer)");
+  predict->add_flag("--modes", o.modes,
+                    "Ask for k weighted modes (clusters of many draws, most likely first) instead of k samples");
+  predict->add_option("--draws", o.draws, "With --modes: samples drawn to find the modes (default: the server's)")
+      ->check(CLI::Range(1, 1 << 16));
   predict->add_flag("--scene", o.scene, "The --request file is a PredictSceneRequest")->needs(request);
   predict->add_option("--png", o.png, "Also draw the answer on the map to this PNG");
   predict->add_option("--save-request", o.save_request, "Write the request sent as protobuf JSON")->excludes("--scene");

@@ -8,6 +8,7 @@
 #include <fstream>
 #include <iostream>
 #include <map>
+#include <optional>
 #include <mutex>
 #include <sstream>
 #include <thread>
@@ -48,6 +49,8 @@ int main(int argc, char** argv) {
   long long deadline_ms = 2000;
   std::string request_path, json_path, dataset;
   size_t mix = 256, first = 0;
+  bool modes = false;
+  std::optional<uint32_t> draws;
   app.add_option("--target", options.target, "host:port (several: comma separated)")->required();
   app.add_option("--concurrency", concurrency, "Concurrent callers")->check(CLI::Range(1, 1024));
   app.add_option("--duration", duration_s, "Seconds")->check(CLI::Range(0.1, 86400.0));
@@ -61,6 +64,9 @@ int main(int argc, char** argv) {
   app.add_option("--mix", mix, "How many dataset samples in the mix")->check(CLI::Range(1, 1 << 20));
   app.add_option("--first", first, "First dataset sample of the mix");
   app.add_option("--json", json_path, "Write the report as JSON");
+  app.add_flag("--modes", modes, "Ask for k weighted modes instead of k samples");
+  app.add_option("--draws", draws, "With --modes: samples drawn per agent to find them (default: the server's)")
+      ->check(CLI::Range(1, 1 << 16));
   CLI11_PARSE(app, argc, argv);
 
   options.deadline = std::chrono::milliseconds(deadline_ms);
@@ -95,6 +101,10 @@ int main(int argc, char** argv) {
     request.set_k(k);
   } else {
     requests.push_back(BuiltInRequest(k));
+  }
+  for (auto& r : requests) {
+    if (modes) r.set_output(mmst::v1::OUTPUT_MODES);
+    if (draws) r.set_draws(*draws);
   }
   std::mutex mu;
   std::vector<double> latencies_ms;

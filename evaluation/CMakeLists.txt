@@ -2,7 +2,7 @@
 # mmst_evaluation_mmst: MMST behind the Predictor interface.
 add_library(mmst_evaluation STATIC metrics.cc physics.cc evaluator.cc)
 target_include_directories(mmst_evaluation PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(mmst_evaluation PUBLIC mmst::datasets nlohmann_json::nlohmann_json PRIVATE mmst::warnings)
+target_link_libraries(mmst_evaluation PUBLIC mmst::datasets mmst::model_config nlohmann_json::nlohmann_json PRIVATE mmst::warnings)
 add_library(mmst::evaluation ALIAS mmst_evaluation)
 
 add_library(mmst_evaluation_mmst STATIC mmst_predictor.cc baseline_predictor.cc load_predictor.cc)

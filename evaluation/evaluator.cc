@@ -3,10 +3,12 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <map>
 
 #include "absl/strings/str_cat.h"
 #include "datasets/loader.h"
 #include "evaluation/physics.h"
+#include "model/modes.h"
 #include "model/seeds.h"
 
 namespace mmst::evaluation {
@@ -25,6 +27,24 @@ bool LeavesLayer(const Trajectory& t, const features::Pose2& origin, const featu
   return false;
 }
 
+std::vector<Trajectory> RankedModes(const std::vector<Trajectory>& draws, size_t k, uint64_t seed) {
+  if (draws.empty()) return {};
+  const size_t points = draws[0].size();
+  std::vector<float> flat;
+  flat.reserve(draws.size() * points * 2);
+  for (const auto& t : draws)
+    for (const auto& p : t) flat.insert(flat.end(), {static_cast<float>(p[0]), static_cast<float>(p[1])});
+  std::vector<Trajectory> out;
+  for (const auto& m : ClusterModes(flat.data(), static_cast<int64_t>(draws.size()), static_cast<int64_t>(points),
+                                    static_cast<int64_t>(k), DeriveSeed(seed, kModesSeedStream))) {
+    auto& t = out.emplace_back();
+    for (size_t j = 0; j < points; ++j) t.push_back({m.trajectory[2 * j], m.trajectory[2 * j + 1]});
+  }
+  // Fewer distinct draws than k: min over k is the min over what there is.
+  while (out.size() < k) out.push_back(out.back());
+  return out;
+}
+
 absl::StatusOr<nlohmann::json> Evaluate(Predictor& predictor, const datasets::Dataset& dataset,
                                         const features::FeatureBuilder& builder, const EvalOptions& options,
                                         const std::function<void(long long, long long)>& progress) {
@@ -34,8 +54,13 @@ absl::StatusOr<nlohmann::json> Evaluate(Predictor& predictor, const datasets::Da
   if (max_k > static_cast<size_t>(kMaxSamplesPerAgent)) {
     return absl::InvalidArgumentError(absl::StrCat("k = ", max_k, " is above the limit ", kMaxSamplesPerAgent));
   }
-  const size_t draw = predictor.modes() ? std::min(max_k, predictor.modes()) : max_k;
+  const bool modes = options.mode_draws > 0 && predictor.modes() == 0;
+  const size_t draw = predictor.modes() ? std::min(max_k, predictor.modes())
+                                        : (modes ? std::max(options.mode_draws, max_k) : max_k);
   MetricsAccumulator metrics(options.ks);
+  std::map<size_t, MetricsAccumulator> per_k;  // modes: one per k, each fed its own clustering
+  if (modes)
+    for (size_t k : options.ks) per_k.emplace(k, MetricsAccumulator({k}));
   datasets::LoaderOptions loader_options;
   loader_options.batch_size = options.batch_size;
   loader_options.shuffle = false;
@@ -62,18 +87,38 @@ absl::StatusOr<nlohmann::json> Evaluate(Predictor& predictor, const datasets::Da
       const auto& map = dataset.maps()[static_cast<size_t>(s.map)];
       const auto& layers = map.layers();
       const auto drivable = std::find(layers.begin(), layers.end(), "drivable_area");
-      std::vector<bool> off_road;
-      if (drivable != layers.end()) {
-        for (const auto& t : predictions[i]) {
-          off_road.push_back(LeavesLayer(t, samples[i]->origin, map, static_cast<size_t>(drivable - layers.begin())));
+      auto off_road_of = [&](const std::vector<Trajectory>& set) {
+        std::vector<bool> off_road;
+        if (drivable != layers.end()) {
+          for (const auto& t : set) {
+            off_road.push_back(LeavesLayer(t, samples[i]->origin, map, static_cast<size_t>(drivable - layers.begin())));
+          }
         }
+        return off_road;
+      };
+      if (!modes) {
+        metrics.Add(predictions[i], FutureOf(*samples[i]), off_road_of(predictions[i]));
+        continue;
       }
-      metrics.Add(predictions[i], FutureOf(*samples[i]), off_road);
+      for (auto& [k, acc] : per_k) {
+        auto set = RankedModes(predictions[i], k, seeds[i]);
+        // OffRoadRate: over the modes of the largest k.
+        acc.Add(set, FutureOf(*samples[i]), k == max_k ? off_road_of(set) : std::vector<bool>{});
+      }
     }
     done += static_cast<long long>(samples.size());
     if (progress) progress(done, total);
   }
   nlohmann::json out = metrics.ToJson();
+  if (modes) {
+    out = per_k.at(max_k).ToJson();
+    for (const auto& [k, acc] : per_k) {
+      const auto j = acc.ToJson();
+      for (const char* key : {"minADE", "minFDE", "missRate"}) out[key][std::to_string(k)] = j[key][std::to_string(k)];
+    }
+    out["output"] = "modes";
+    out["draws"] = draw;
+  }
   out["model"] = predictor.name();
   out["parameters"] = predictor.parameters();
   out["seed"] = options.seed;

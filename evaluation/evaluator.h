@@ -20,12 +20,20 @@ struct EvalOptions {
   int batch_size = 64;
   int threads = 2;          ///< feature-building threads
   long long max_samples = 0;  ///< evaluate only the first N samples (0: all)
+  /// Samplers only: 0 scores the first k samples; else k weighted modes for each k, clustered from
+  /// max(mode_draws, k_max) draws (model/modes.h, as the server answers OUTPUT_MODES), ranked.
+  size_t mode_draws = 0;
 };
 
 /// Whether each point of `t` (agent frame of `origin`) lies on the map layer `layer` of `map`.
 /// Points outside the map count as off.
 bool LeavesLayer(const Trajectory& t, const features::Pose2& origin, const features::MapRaster& map,
                  size_t layer);
+
+/// k weighted modes of one agent's draws (model/modes.h), most likely first, clustered with a seed
+/// derived from `seed` as the server derives it; repeated to k when the draws hold fewer distinct
+/// trajectories.
+std::vector<Trajectory> RankedModes(const std::vector<Trajectory>& draws, size_t k, uint64_t seed);
 
 /// {"model", "parameters", "samples", "minADE", "minFDE", "missRate", "offRoadRate", "seed", "ks", "seconds"}
 absl::StatusOr<nlohmann::json> Evaluate(Predictor& predictor, const datasets::Dataset& dataset,

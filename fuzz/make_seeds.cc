@@ -42,6 +42,10 @@ int main(int argc, char** argv) {
     l->set_data(std::string(256, '\1'));
   }
   write("raster", 0, raster);
+  mmst::v1::PredictRequest modes = vector;
+  modes.set_output(mmst::v1::OUTPUT_MODES);
+  modes.set_draws(50);
+  write("modes", 0, modes);
   mmst::v1::PredictSceneRequest scene;
   *scene.mutable_map() = vector.map();
   *scene.add_agents() = vector.history();

@@ -62,6 +62,8 @@ void VisitFields(MmstConfig& c, Visitor&& v) {
   v("generator_hidden", c.generator_hidden);
   v("leaky_slope", c.leaky_slope);
   v("position_scale_m", c.position_scale_m);
+  v("output_head", c.output_head);
+  v("map_input", c.map_input);
 }
 
 template <class T>
@@ -241,6 +243,14 @@ absl::Status Validate(const MmstConfig& c) {
   if (unique.size() != c.raster.layers.size()) {
     return absl::InvalidArgumentError(absl::StrCat("config field 'raster.layers' has a duplicate: ",
                                                    absl::StrJoin(c.raster.layers, ", ")));
+  }
+  if (c.output_head != "positions" && c.output_head != "displacements") {
+    return absl::InvalidArgumentError(absl::StrCat("config field 'output_head' must be positions or displacements, got '",
+                                                   c.output_head, "'"));
+  }
+  if (c.map_input != "rasters" && c.map_input != "none") {
+    return absl::InvalidArgumentError(absl::StrCat("config field 'map_input' must be rasters or none, got '",
+                                                   c.map_input, "'"));
   }
   if (auto s = ValidateCaps("local_caps", c.local_caps, c.raster.local_size_px, c.raster.local_size_px);
       !s.ok())

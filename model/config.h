@@ -84,6 +84,14 @@ struct MmstConfig {
   /// Positions enter the past and future encoders divided by this, and the generator's output is
   /// multiplied by it, so the network works with numbers near 1 while trajectories span ~100 m.
   double position_scale_m = 10.0;
+  /// What the generator's last layer outputs (beyond the paper, which gives absolute positions):
+  ///   "positions"      the 12 (x, y) points themselves (the paper)
+  ///   "displacements"  the step from each point to the next, summed from the agent's position, so
+  ///                    a trajectory is continuous by construction and its steps share one scale
+  std::string output_head = "positions";
+  /// An ablation, to measure what the map is worth: "rasters" (the model reads its map chunks) or
+  /// "none" (the encoders see all-zero chunks, so only the motion history informs the prediction).
+  std::string map_input = "rasters";
 
   /// l_t width: flattened final local capsules.
   int local_embedding() const { return local_final_caps * local_final_dim; }

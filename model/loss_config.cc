@@ -35,6 +35,8 @@ absl::Status Validate(const LossConfig& c) {
         absl::StrCat("loss field 'n_samples' must be >= 1, got ", c.n_samples));
   if (!(std::isfinite(c.lambda) && c.lambda > 0))
     return absl::InvalidArgumentError(absl::StrCat("loss field 'lambda' must be > 0, got ", c.lambda));
+  if (!(std::isfinite(c.elbo_weight) && c.elbo_weight >= 0))
+    return absl::InvalidArgumentError(absl::StrCat("loss field 'elbo_weight' must be >= 0, got ", c.elbo_weight));
   return absl::OkStatus();
 }
 
@@ -43,7 +45,8 @@ void to_json(nlohmann::json& j, const LossConfig& c) {
                      {"beta", c.beta},
                      {"n_samples", c.n_samples},
                      {"distance", DistanceName(c.distance)},
-                     {"lambda", c.lambda}};
+                     {"lambda", c.lambda},
+                     {"elbo_weight", c.elbo_weight}};
 }
 
 absl::StatusOr<LossConfig> LossConfigFromJson(const nlohmann::json& j) {
@@ -56,6 +59,7 @@ absl::StatusOr<LossConfig> LossConfigFromJson(const nlohmann::json& j) {
       else if (key == "beta") c.beta = item.value().get<double>();
       else if (key == "n_samples") c.n_samples = item.value().get<int>();
       else if (key == "lambda") c.lambda = item.value().get<double>();
+      else if (key == "elbo_weight") c.elbo_weight = item.value().get<double>();
       else if (key == "distance") {
         auto d = ParseDistance(item.value().get<std::string>());
         if (!d.ok()) return d.status();

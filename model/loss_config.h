@@ -29,6 +29,12 @@ struct LossConfig {
   int n_samples = 32;    ///< n: latent samples per agent in the MoN loss
   Distance distance = Distance::kL2;
   double lambda = 0.5;   ///< weight of the mixed distance
+  /// Weight of the ELBO's reconstruction term beside MoN (beyond the paper, which has none; 0 is
+  /// the paper): gamma * mean over the n posterior samples of d(Y, Y_hat). MoN alone penalises only
+  /// the closest sample, so the other samples get no gradient and the recognition network none
+  /// either (its KL falls to ~0.1 nats: the latent goes unused); this term asks every posterior
+  /// sample to explain the future, so z must carry it and prior samples spread like futures do.
+  double elbo_weight = 0.0;
 };
 
 absl::Status Validate(const LossConfig& c);

@@ -37,8 +37,12 @@ MmstLoss ComputeMmstLoss(const torch::Tensor& predictions, const torch::Tensor& 
                          const torch::Tensor& mu, const torch::Tensor& logvar,
                          const LossConfig& config) {
   auto kl = KlToStandardNormal(mu, logvar).mean();
-  auto mon = MinOverNLoss(predictions, future, config.distance, config.lambda).loss.mean();
-  return {config.alpha * kl + config.beta * mon, kl, mon};
+  auto d = TrajectoryDistance(predictions, future, config.distance, config.lambda);  // [B, n]
+  auto mon = std::get<0>(d.min(/*dim=*/1)).mean();
+  auto recon = d.mean();
+  auto total = config.alpha * kl + config.beta * mon;
+  if (config.elbo_weight > 0) total = total + config.elbo_weight * recon;
+  return {total, kl, mon, recon};
 }
 
 }  // namespace mmst

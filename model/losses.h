@@ -29,10 +29,11 @@ struct MmstLoss {
   torch::Tensor total;  ///< scalar J
   torch::Tensor kl;     ///< scalar, mean over agents
   torch::Tensor mon;    ///< scalar, mean over agents
+  torch::Tensor recon;  ///< scalar: mean over agents and samples of d(Y, Y_hat) (the ELBO term)
 };
 
 /// The weighted objective, averaged over the agents of the batch (so its scale does not depend on
-/// the batch size).
+/// the batch size): alpha KL + beta MoN + elbo_weight recon.
 MmstLoss ComputeMmstLoss(const torch::Tensor& predictions, const torch::Tensor& future,
                          const torch::Tensor& mu, const torch::Tensor& logvar,
                          const LossConfig& config);

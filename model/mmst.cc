@@ -70,7 +70,10 @@ torch::Tensor GeneratorImpl::forward(const torch::Tensor& z, const torch::Tensor
   auto h = Leaky(fc1->forward(torch::cat({z, condition}, 1)), slope);
   h = Leaky(fc2->forward(torch::cat({h, state_summary}, 1)), slope);
   h = Leaky(fc3->forward(h), slope);
-  return (fc4->forward(h) * config.position_scale_m).view({z.size(0), config.future_steps, 2});
+  auto out = (fc4->forward(h) * config.position_scale_m).view({z.size(0), config.future_steps, 2});
+  // Displacement head: point f is the sum of the first f + 1 steps from the origin (the agent).
+  if (config.output_head == "displacements") out = out.cumsum(1);
+  return out;
 }
 
 MmstImpl::MmstImpl(const MmstConfig& config_) : config(config_) {
@@ -107,11 +110,13 @@ AgentEncoding MmstImpl::Encode(const AgentBatch& batch) {
   const double slope = config.leaky_slope;
   const auto b = batch.size();
   // Local chunks -> l_t; state -> Phi_state(s_t); LSTM over s_hat_t = concat(l_t, Phi_state(s_t)).
-  auto l = local_encoder->forward(batch.local_maps);                        // [B, T, E_l]
+  // The "none" ablation: the same network on blank chunks.
+  const bool blank = config.map_input == "none";
+  auto l = local_encoder->forward(blank ? torch::zeros_like(batch.local_maps) : batch.local_maps);  // [B, T, E_l]
   auto s = Leaky(state_fc->forward((batch.state - state_mean) / state_std), slope);  // [B, T, S]
   auto lstm_out = state_lstm->forward(torch::cat({l, s}, 2));
   auto s_hat = std::get<0>(std::get<1>(lstm_out))[0];  // h_n: [layers=1, B, H] -> [B, H]
-  auto m_hat = global_encoder->forward(batch.global_map);                    // [B, E_g]
+  auto m_hat = global_encoder->forward(blank ? torch::zeros_like(batch.global_map) : batch.global_map);  // [B, E_g]
   auto p_hat = Leaky(past_fc->forward(batch.past.reshape({b, -1}) / config.position_scale_m), slope);  // [B, past_fc]
   return {torch::cat({p_hat, m_hat}, 1), s_hat};
 }

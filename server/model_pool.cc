@@ -8,11 +8,14 @@
 #include <chrono>
 #include <condition_variable>
 #include <mutex>
+#include <random>
 
 #include "absl/strings/str_cat.h"
 #include "features/feature_builder.h"
 #include "features/tensors.h"
+#include "model/modes.h"
 #include "model/sampling.h"
+#include "model/seeds.h"
 
 namespace mmst::server {
 namespace {
@@ -73,7 +76,8 @@ void RunBatch(int worker, Mmst& model, const features::FeatureBuilder& builder,
     }
     for (size_t a = 0; a < mine.size(); ++a) {
       const auto& agent = batch[t]->agents[a];
-      specs.push_back({static_cast<int64_t>(agent.k), agent.seed});
+      // Modes draw `draws` samples and cluster them below; samples draw k.
+      specs.push_back({static_cast<int64_t>(agent.draws ? agent.draws : agent.k), agent.seed});
       samples.push_back(std::move(mine[a]));
       owner.push_back(t);
     }
@@ -108,9 +112,19 @@ void RunBatch(int worker, Mmst& model, const features::FeatureBuilder& builder,
     AgentResult r;
     r.origin = samples[i].origin;
     r.time_s = batch[owner[i]]->agents[results[owner[i]].size()].history.back().time_s;
+    const auto& agent = batch[owner[i]]->agents[results[owner[i]].size()];
     auto c = trajectories[i].contiguous();
-    r.agent_frame.assign(c.data_ptr<float>(), c.data_ptr<float>() + c.numel());
     sampled += c.size(0);
+    if (agent.draws) {
+      // The clustering is seeded from the request's seed, so a seeded request keeps its answer.
+      const uint64_t seed = agent.seed ? DeriveSeed(*agent.seed, kModesSeedStream) : std::random_device{}();
+      for (const auto& m : ClusterModes(c.data_ptr<float>(), c.size(0), c.size(1), agent.k, seed)) {
+        r.agent_frame.insert(r.agent_frame.end(), m.trajectory.begin(), m.trajectory.end());
+        r.probabilities.push_back(m.probability);
+      }
+    } else {
+      r.agent_frame.assign(c.data_ptr<float>(), c.data_ptr<float>() + c.numel());
+    }
     results[owner[i]].push_back(std::move(r));
   }
   if (metrics) {

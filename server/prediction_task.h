@@ -17,6 +17,7 @@ struct AgentResult {
   features::Pose2 origin;
   double time_s = 0;  ///< t: the last history pose's time
   std::vector<float> agent_frame;
+  std::vector<double> probabilities;  ///< modes: one per trajectory, ranked; empty for iid samples
 };
 
 struct PredictionTask {

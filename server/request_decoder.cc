@@ -28,6 +28,21 @@ RequestDecoder::RequestDecoder(MmstConfig config, ServerLimits limits)
   vector_resolution_m_ = std::min(features::kMapResolutionM, finest / 2);
 }
 
+absl::StatusOr<uint32_t> RequestDecoder::DecodeDraws(v1::Output output, uint32_t k,
+                                                      std::optional<uint32_t> draws) const {
+  if (output == v1::OUTPUT_SAMPLES) {
+    if (draws) return Invalid("draws", "is only used with output = OUTPUT_MODES");
+    return 0u;
+  }
+  if (output != v1::OUTPUT_MODES) return Invalid("output", absl::StrCat("is not a known Output value: ", output));
+  if (!draws) return std::min(limits_.max_draws, std::max(limits_.default_draws, k));
+  if (*draws < k || *draws > limits_.max_draws) {
+    return Invalid("draws", absl::StrCat("must be in [k = ", k, ", ", limits_.max_draws,
+                                         "] (the server's max_draws), got ", *draws));
+  }
+  return *draws;
+}
+
 absl::StatusOr<DecodedAgent> RequestDecoder::DecodeAgent(const v1::AgentHistory& h, uint32_t k,
                                                          std::optional<uint64_t> seed, const std::string& field) const {
   if (k < 1 || k > limits_.max_k) {

@@ -20,6 +20,8 @@ struct DecodedAgent {
   std::vector<features::TrackPoint> history;  ///< the last history_steps poses
   uint32_t k = 1;
   std::optional<uint64_t> seed;
+  /// 0: k iid samples; else k weighted modes found among this many draws (>= k).
+  uint32_t draws = 0;
 };
 
 class RequestDecoder {
@@ -28,6 +30,9 @@ class RequestDecoder {
 
   absl::StatusOr<DecodedAgent> DecodeAgent(const v1::AgentHistory& history, uint32_t k, std::optional<uint64_t> seed,
                                            const std::string& field) const;
+  /// DecodedAgent::draws for a request's output choice: 0 for samples; for modes the draws asked
+  /// for (k .. max_draws) or the default (at least k). Refuses draws without OUTPUT_MODES.
+  absl::StatusOr<uint32_t> DecodeDraws(v1::Output output, uint32_t k, std::optional<uint32_t> draws) const;
   /// A vector patch is rendered only where `agents` read (features::ReadArea, 2 m margin), so a
   /// caller may send more geometry than needed (a whole district) without it being rasterised;
   /// with no agents, all of it.

@@ -1,5 +1,6 @@
 // mmst-server: the stateless prediction service. Flags (Abseil) with environment overrides
 // (MMST_<FLAG>, e.g. MMST_WORKERS=2); `--flag-name` and `--flag_name` both work.
+#include <algorithm>
 #include <csignal>
 #include <cstdlib>
 #include <fstream>
@@ -41,6 +42,8 @@ ABSL_FLAG(int, max_queue_delay_us, 0,
           "joins (measured best on 2 CPUs, bench/README.md)");
 ABSL_FLAG(int, max_queue, 256, "Most requests waiting; beyond it RESOURCE_EXHAUSTED");
 ABSL_FLAG(int, max_k, 8192, "Most trajectories per agent");
+ABSL_FLAG(int, max_draws, 8192, "OUTPUT_MODES: most samples drawn per agent to find its modes");
+ABSL_FLAG(int, default_draws, 200, "OUTPUT_MODES: samples drawn when a request names none (at least k)");
 ABSL_FLAG(int, max_agents, 256, "Most agents per PredictScene call");
 ABSL_FLAG(int, max_message_mb, 64, "Largest request message, MiB (beyond: RESOURCE_EXHAUSTED)");
 ABSL_FLAG(int, warmup_passes, 3, "Warm-up passes per worker before health says SERVING");
@@ -130,6 +133,8 @@ int main(int argc, char** argv) {
 
   mmst::server::ServerLimits limits;
   limits.max_k = static_cast<uint32_t>(std::max(1, absl::GetFlag(FLAGS_max_k)));
+  limits.max_draws = static_cast<uint32_t>(std::max(1, absl::GetFlag(FLAGS_max_draws)));
+  limits.default_draws = static_cast<uint32_t>(std::clamp(absl::GetFlag(FLAGS_default_draws), 1, absl::GetFlag(FLAGS_max_draws)));
   limits.max_agents_per_call = static_cast<uint32_t>(std::max(1, absl::GetFlag(FLAGS_max_agents)));
   mmst::server::RequestDecoder decoder(loaded->config, limits);
   mmst::server::BatchSchedulerOptions so;

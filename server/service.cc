@@ -37,7 +37,7 @@ void PredictorService::FillPrediction(const DecodedAgent& agent, const AgentResu
   const size_t k = per ? r.agent_frame.size() / per : 0;
   for (size_t j = 0; j < k; ++j) {
     auto* t = out->add_trajectories();
-    t->set_probability(1.0 / static_cast<double>(k));
+    t->set_probability(r.probabilities.empty() ? 1.0 / static_cast<double>(k) : r.probabilities[j]);
     for (int s = 0; s < c.future_steps; ++s) {
       const double x = r.agent_frame[j * per + static_cast<size_t>(s) * 2];
       const double y = r.agent_frame[j * per + static_cast<size_t>(s) * 2 + 1];
@@ -103,7 +103,12 @@ grpc::ServerUnaryReactor* PredictorService::PredictTrajectories(grpc::CallbackSe
                                                                 v1::PredictResponse* response) {
   std::optional<uint64_t> seed;
   if (request->has_seed()) seed = request->seed();
-  auto agent = decoder_.DecodeAgent(request->history(), request->k(), seed, "history");
+  std::optional<uint32_t> draws_asked;
+  if (request->has_draws()) draws_asked = request->draws();
+  auto draws = decoder_.DecodeDraws(request->output(), request->k(), draws_asked);
+  auto agent = draws.ok() ? decoder_.DecodeAgent(request->history(), request->k(), seed, "history")
+                          : absl::StatusOr<DecodedAgent>(draws.status());
+  if (agent.ok()) agent->draws = *draws;
   absl::StatusOr<std::vector<DecodedAgent>> agents =
       agent.ok() ? absl::StatusOr<std::vector<DecodedAgent>>(std::vector<DecodedAgent>{*agent}) : agent.status();
   absl::StatusOr<features::MapRaster> map = absl::InvalidArgumentError("map: not decoded");
@@ -123,7 +128,12 @@ grpc::ServerUnaryReactor* PredictorService::PredictScene(grpc::CallbackServerCon
   std::optional<uint64_t> seed;
   if (request->has_seed()) seed = request->seed();
   absl::StatusOr<std::vector<DecodedAgent>> agents = std::vector<DecodedAgent>{};
-  if (request->agents_size() == 0) {
+  std::optional<uint32_t> draws_asked;
+  if (request->has_draws()) draws_asked = request->draws();
+  auto draws = decoder_.DecodeDraws(request->output(), request->k(), draws_asked);
+  if (!draws.ok()) {
+    agents = draws.status();
+  } else if (request->agents_size() == 0) {
     agents = absl::InvalidArgumentError("agents: is empty; send at least one agent");
   } else if (static_cast<uint32_t>(request->agents_size()) > decoder_.limits().max_agents_per_call) {
     agents = absl::InvalidArgumentError(absl::StrCat("agents: has ", request->agents_size(),
@@ -132,8 +142,12 @@ grpc::ServerUnaryReactor* PredictorService::PredictScene(grpc::CallbackServerCon
   } else {
     for (int i = 0; i < request->agents_size() && agents.ok(); ++i) {
       auto a = decoder_.DecodeAgent(request->agents(i), request->k(), seed, absl::StrCat("agents[", i, "]"));
-      if (!a.ok()) agents = a.status();
-      else agents->push_back(std::move(*a));
+      if (!a.ok()) {
+        agents = a.status();
+      } else {
+        a->draws = *draws;
+        agents->push_back(std::move(*a));
+      }
     }
   }
   absl::StatusOr<features::MapRaster> map = absl::InvalidArgumentError("map: not decoded");
@@ -167,6 +181,8 @@ grpc::ServerUnaryReactor* PredictorService::GetModelInfo(grpc::CallbackServerCon
   info->set_parameters(identity_.parameters);
   info->set_max_k(decoder_.limits().max_k);
   info->set_max_agents_per_call(decoder_.limits().max_agents_per_call);
+  info->set_max_draws(decoder_.limits().max_draws);
+  info->set_default_draws(decoder_.limits().default_draws);
   info->set_config_json(identity_.config_json);
   auto* reactor = context->DefaultReactor();
   if (metrics_) metrics_->RecordRequest("GetModelInfo", 0, 0);

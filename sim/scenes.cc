@@ -30,7 +30,7 @@ std::vector<std::vector<std::string>> GroupIntoScenes(
 v1::PredictSceneRequest BuildSceneRequest(const std::vector<std::string>& ids,
                                           const std::map<std::string, std::vector<features::TrackPoint>>& histories,
                                           const features::MapGeometry& network, const client::PatchExtent& extent,
-                                          uint32_t k, uint64_t seed) {
+                                          uint32_t k, uint64_t seed, uint32_t mode_draws) {
   v1::PredictSceneRequest request;
   features::Bounds all;
   for (const auto& id : ids) {
@@ -41,6 +41,10 @@ v1::PredictSceneRequest BuildSceneRequest(const std::vector<std::string>& ids,
   *request.mutable_map() = client::MakeVectorPatch(client::CropGeometry(network, all));
   request.set_k(k);
   request.set_seed(seed);
+  if (mode_draws) {
+    request.set_output(v1::OUTPUT_MODES);
+    request.set_draws(std::max(mode_draws, k));
+  }
   return request;
 }
 

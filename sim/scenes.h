@@ -27,9 +27,10 @@ std::vector<std::vector<std::string>> GroupIntoScenes(
 
 /// One PredictScene request for `ids`: their histories and the network's geometry cropped to the
 /// union of their patch bounds.
+/// mode_draws > 0 asks for k weighted modes found among that many draws (OUTPUT_MODES).
 v1::PredictSceneRequest BuildSceneRequest(const std::vector<std::string>& ids,
                                           const std::map<std::string, std::vector<features::TrackPoint>>& histories,
                                           const features::MapGeometry& network, const client::PatchExtent& extent,
-                                          uint32_t k, uint64_t seed);
+                                          uint32_t k, uint64_t seed, uint32_t mode_draws = 0);
 
 }  // namespace mmst::sim

@@ -47,6 +47,7 @@ struct SimOptions {
   long long deadline_ms = 2000;
   int parallel = 4, png_every = 0, sumo_seed = 1;
   uint64_t seed = 1;
+  uint32_t mode_draws = 0;  ///< > 0: OUTPUT_MODES from this many draws
   mmst::sim::SceneOptions scenes;
 };
 
@@ -179,7 +180,8 @@ int Run(const SimOptions& o) {
     std::vector<v1::PredictSceneRequest> requests;
     for (size_t s = 0; s < scenes.size(); ++s) {
       requests.push_back(mmst::sim::BuildSceneRequest(scenes[s], histories, *network, extent, o.k,
-                                                      mmst::DeriveSeed(o.seed, static_cast<uint64_t>(steps) * 4096 + s)));
+                                                      mmst::DeriveSeed(o.seed, static_cast<uint64_t>(steps) * 4096 + s),
+                                                      o.mode_draws));
     }
     std::vector<v1::PredictSceneResponse> responses(requests.size());
     std::vector<grpc::Status> statuses(requests.size());
@@ -319,6 +321,8 @@ int main(int argc, char** argv) {
   app.add_option("--k", o.k, "Trajectories per vehicle")->check(CLI::Range(1, 65536));
   app.add_option("--ks", o.ks, "k values to score (default: 1, 5, 10, ... up to --k)")->delimiter(',');
   app.add_option("--seed", o.seed, "Sampling seed of the requests");
+  app.add_option("--modes", o.mode_draws,
+                 "Ask for k weighted modes clustered from this many draws (at least k) instead of k samples");
   app.add_option("--deadline-ms", o.deadline_ms, "Deadline per call");
   app.add_option("--parallel", o.parallel, "Calls in flight per step")->check(CLI::Range(1, 256));
   app.add_option("--tile", o.scenes.tile_m, "Side of the tiles vehicles are grouped into scenes by, m")

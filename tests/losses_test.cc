@@ -77,6 +77,24 @@ TEST(MmstLoss, WeightedSum) {
   EXPECT_NEAR(loss.total.item<float>(), 2.0 * 0.5 + 0.1 * std::sqrt(2.0), 1e-5);
 }
 
+TEST(MmstLoss, ElboTermIsTheMeanDistanceOverSamples) {
+  // L2 distances 1.5, sqrt(2), 2 (MonCase): recon = (1.5 + 1.414 + 2) / 3; MoN = sqrt(2); KL = 0.5.
+  MonCase c;
+  auto mu = torch::tensor({{1.0f, 0.0f}});
+  auto logvar = torch::zeros({1, 2});
+  LossConfig config;
+  config.elbo_weight = 0.5;
+  auto loss = ComputeMmstLoss(c.predictions, c.future, mu, logvar, config);
+  const double recon = (1.5 + std::sqrt(2.0) + 2.0) / 3;
+  EXPECT_NEAR(loss.recon.item<float>(), recon, 1e-5);
+  EXPECT_NEAR(loss.total.item<float>(), 0.5 + std::sqrt(2.0) + 0.5 * recon, 1e-5);
+  // Unlike MoN, it reaches every sample.
+  auto predictions = c.predictions.clone().requires_grad_(true);
+  config.beta = 0;
+  ComputeMmstLoss(predictions, c.future, mu, logvar, config).total.backward();
+  for (int i = 0; i < 3; ++i) EXPECT_GT(predictions.grad()[0][i].abs().sum().item<float>(), 0.0f) << i;
+}
+
 TEST(MinOverN, RefusesMismatchedShapes) {
   EXPECT_THROW(TrajectoryDistance(torch::zeros({2, 3, 12, 2}), torch::zeros({2, 11, 2}), Distance::kL2),
                c10::Error);

@@ -145,6 +145,48 @@ TEST(Checkpoint, RoundTripGivesIdenticalOutputs) {
   EXPECT_EQ(config->preset, "cpu");
 }
 
+// The displacement head sums the generator's steps: with the last layer's weights zeroed and its
+// bias (dx, dy) per step, point f is (f + 1) * (dx, dy) * position_scale_m.
+TEST(Generator, DisplacementHeadIntegratesSteps) {
+  auto c = PresetConfig("cpu");
+  c.output_head = "displacements";
+  Mmst model(c);
+  model->eval();
+  {
+    torch::NoGradGuard no_grad;
+    model->generator->fc4->weight.zero_();
+    auto bias = torch::tensor({0.1f, -0.05f}).repeat({c.future_steps});
+    model->generator->fc4->bias.copy_(bias);
+  }
+  auto s = testing::MakeSyntheticBatch(c, 2, 1);
+  auto y = SampleTrajectories(model, s.batch, 3, 7);  // [2, 3, F, 2]
+  for (int f = 0; f < c.future_steps; ++f) {
+    EXPECT_NEAR(y[1][2][f][0].item<float>(), (f + 1) * 0.1 * c.position_scale_m, 1e-4) << f;
+    EXPECT_NEAR(y[1][2][f][1].item<float>(), (f + 1) * -0.05 * c.position_scale_m, 1e-4) << f;
+  }
+  c.output_head = "velocity";
+  EXPECT_THAT(std::string(Validate(c).message()), HasSubstr("output_head"));
+}
+
+// The map ablation: with map_input "none" the samples do not depend on the map chunks.
+TEST(MapInput, NoneIgnoresTheMaps) {
+  auto c = PresetConfig("cpu");
+  c.map_input = "none";
+  torch::manual_seed(3);
+  Mmst model(c);
+  model->eval();
+  auto s = testing::MakeSyntheticBatch(c, 2, 4);
+  auto a = SampleTrajectories(model, s.batch, 3, 11);
+  s.batch.global_map = torch::rand_like(s.batch.global_map);
+  s.batch.local_maps = torch::rand_like(s.batch.local_maps);
+  EXPECT_TRUE(torch::equal(a, SampleTrajectories(model, s.batch, 3, 11)));
+  c.map_input = "rasters";
+  torch::manual_seed(3);
+  Mmst with_maps(c);
+  with_maps->eval();
+  EXPECT_FALSE(torch::equal(SampleTrajectories(with_maps, s.batch, 3, 11), a));
+}
+
 TEST(Checkpoint, MismatchedShapeIsRefusedNamingTheParameter) {
   const auto path = TempPath("cpu.mmst");
   Mmst cpu(PresetConfig("cpu"));

@@ -183,6 +183,49 @@ void OneRasterLayer(v1::PredictRequest& r, size_t bytes) {
   l->set_data(std::string(bytes, '\1'));
 }
 
+// k weighted modes: at most k, ranked, probabilities summing to 1; the same seed, the same modes.
+TEST_F(Server, ModesAreRankedWithProbabilitiesThatSumToOne) {
+  auto request = Request(4, 42);
+  request.set_output(v1::OUTPUT_MODES);
+  request.set_draws(300);
+  v1::PredictResponse a, b;
+  ASSERT_TRUE(client_->Predict(request, &a).ok());
+  ASSERT_TRUE(client_->Predict(request, &b).ok());
+  EXPECT_EQ(a.prediction().SerializeAsString(), b.prediction().SerializeAsString());
+  const auto& p = a.prediction();
+  ASSERT_GE(p.trajectories_size(), 1);
+  ASSERT_LE(p.trajectories_size(), 4);
+  double total = 0;
+  for (int j = 0; j < p.trajectories_size(); ++j) {
+    EXPECT_EQ(p.trajectories(j).world_size(), 12);
+    EXPECT_GT(p.trajectories(j).probability(), 0);
+    if (j) EXPECT_GE(p.trajectories(j - 1).probability(), p.trajectories(j).probability());
+    total += p.trajectories(j).probability();
+  }
+  EXPECT_NEAR(total, 1.0, 1e-9);
+  // Each probability is a share of the 300 draws.
+  for (const auto& t : p.trajectories()) EXPECT_NEAR(t.probability() * 300, std::round(t.probability() * 300), 1e-6);
+  // A scene answers every agent the same way; the default draws apply without `draws`.
+  v1::PredictSceneRequest scene;
+  *scene.mutable_map() = request.map();
+  *scene.add_agents() = request.history();
+  scene.set_k(4);
+  scene.set_seed(42);
+  scene.set_output(v1::OUTPUT_MODES);
+  scene.set_draws(300);
+  v1::PredictSceneResponse s;
+  ASSERT_TRUE(client_->PredictScene(scene, &s).ok());
+  EXPECT_EQ(s.predictions(0).SerializeAsString(), p.SerializeAsString());
+  request.clear_draws();
+  v1::PredictResponse by_default;
+  ASSERT_TRUE(client_->Predict(request, &by_default).ok());
+  EXPECT_LE(by_default.prediction().trajectories_size(), 4);
+  v1::ModelInfo info;
+  ASSERT_TRUE(client_->GetModelInfo(&info).ok());
+  EXPECT_EQ(info.default_draws(), 200u);
+  EXPECT_GE(info.max_draws(), 300u);
+}
+
 TEST_F(Server, InvalidRequestsNameTheFieldAndTheServerGoesOn) {
   struct Case {
     const char* field;
@@ -191,6 +234,10 @@ TEST_F(Server, InvalidRequestsNameTheFieldAndTheServerGoesOn) {
   const std::vector<Case> cases = {
       {"k", [](v1::PredictRequest& r) { r.set_k(0); }},
       {"k", [](v1::PredictRequest& r) { r.set_k(5000); }},
+      {"draws", [](v1::PredictRequest& r) { r.set_output(v1::OUTPUT_MODES); r.set_draws(2); }},  // fewer than k = 3
+      {"draws", [](v1::PredictRequest& r) { r.set_output(v1::OUTPUT_MODES); r.set_draws(100000); }},
+      {"draws", [](v1::PredictRequest& r) { r.set_draws(50); }},  // draws without OUTPUT_MODES
+      {"output", [](v1::PredictRequest& r) { r.set_output(static_cast<v1::Output>(7)); }},
       {"history.poses", [](v1::PredictRequest& r) { r.mutable_history()->clear_poses(); }},
       {"history.poses", [](v1::PredictRequest& r) { r.mutable_history()->mutable_poses()->DeleteSubrange(0, 3); }},
       {"history.poses[2].x", [](v1::PredictRequest& r) { r.mutable_history()->mutable_poses(2)->set_x(NAN); }},

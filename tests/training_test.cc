@@ -2,7 +2,9 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
+#include <functional>
 #include <fstream>
 
 #include "datasets/testing/synthetic_dataset.h"
@@ -66,6 +68,37 @@ TEST(Trainer, ResumedRunEqualsUninterruptedRun) {
   int lines = 0;
   for (std::string line; std::getline(log, line);) ++lines;
   EXPECT_EQ(lines, 2);
+}
+
+// The options beyond the paper train and round-trip through a checkpoint like the faithful model.
+TEST(Trainer, ModelOptionsTrainAndRoundTrip) {
+  const auto data = datasets::testing::WriteStraightRoadDataset((Dir() / "data_opts").string(), 32);
+  struct Option {
+    const char* name;
+    std::function<void(TrainOptions&)> set;
+  };
+  const std::vector<Option> options = {
+      {"displacements", [](TrainOptions& o) { o.model.output_head = "displacements"; }},
+      {"elbo", [](TrainOptions& o) { o.train.loss.elbo_weight = 1.0; }},
+      {"no-map", [](TrainOptions& o) { o.model.map_input = "none"; }},
+  };
+  for (const auto& option : options) {
+    const auto out = (Dir() / (std::string(option.name) + ".mmst")).string();
+    fs::remove(out + ".state");
+    auto o = SmallRun(data, out, 1);
+    option.set(o);
+    auto log = Train(o);
+    ASSERT_TRUE(log.ok()) << option.name << ": " << log.status();
+    EXPECT_TRUE(std::isfinite((*log)[0]["loss"].get<double>())) << option.name;
+    EXPECT_TRUE((*log)[0].contains("recon")) << option.name;
+    auto loaded = LoadCheckpoint(out);
+    ASSERT_TRUE(loaded.ok()) << option.name << ": " << loaded.status();
+    EXPECT_EQ(loaded->config.output_head, o.model.output_head);
+    EXPECT_EQ(loaded->config.map_input, o.model.map_input);
+    auto state = LoadCheckpoint(out + ".state");
+    ASSERT_TRUE(state.ok()) << option.name << ": " << state.status();
+    EXPECT_EQ(state->metadata["train"]["loss"]["elbo_weight"].get<double>(), o.train.loss.elbo_weight);
+  }
 }
 
 TEST(Trainer, CorruptStateIsRefusedClearly) {

@@ -57,6 +57,8 @@ void RegisterEval(CLI::App& app) {
   cmd->add_option("--k", f->ks, "k values, comma separated (up to 65536)")->delimiter(',');
   cmd->add_option("--json", f->json_out, "Write the results as JSON");
   cmd->add_option("--seed", f->options.seed, "Sampling seed (same seed, same numbers)");
+  cmd->add_option("--modes", f->options.mode_draws,
+                  "Score k weighted modes clustered from this many draws (at least k) instead of the first k samples");
   cmd->add_option("--max-samples", f->options.max_samples, "Evaluate the first N samples only");
   cmd->add_option("--batch", f->options.batch_size, "Agents per forward pass");
   cmd->add_option("--preset", f->preset, "Raster geometry for baselines (default cpu)");

@@ -15,7 +15,7 @@ namespace {
 
 struct TrainFlags {
   training::TrainOptions options;
-  std::string preset = "cpu", model_config, train_config, distance, backbone = "resnet18";
+  std::string preset = "cpu", model_config, train_config, distance, backbone = "resnet18", output_head, map_input;
   int threads = 0;
 };
 
@@ -48,6 +48,11 @@ void RegisterTrain(CLI::App& app) {
   auto* preset = cmd->add_option("--preset", f->preset, "Model preset (paper, cpu)");
   cmd->add_option("--model-config", f->model_config, "Model config JSON instead of a preset")
       ->excludes(preset)->check(CLI::ExistingFile);
+  cmd->add_option("--output-head", f->output_head,
+                  "MMST generator output: positions (the paper) or displacements (summed steps)")
+      ->check(CLI::IsMember({"positions", "displacements"}));
+  cmd->add_option("--map-input", f->map_input, "Ablation: rasters (default) or none (the encoders see blank maps)")
+      ->check(CLI::IsMember({"rasters", "none"}));
   cmd->add_option("--config", f->train_config, "Training config JSON (flags given too override it)")->check(CLI::ExistingFile);
   cmd->add_flag("--resume", f->options.resume, "Continue from FILE.state if it exists");
   cmd->add_option("--epochs", t.epochs, "Epochs in all (a resumed run goes on to this many)");
@@ -62,6 +67,8 @@ void RegisterTrain(CLI::App& app) {
   cmd->add_option("--alpha", t.loss.alpha, "KL weight");
   cmd->add_option("--beta", t.loss.beta, "MoN weight");
   cmd->add_option("--lambda", t.loss.lambda, "Weight of the mixed distance");
+  cmd->add_option("--elbo-weight", t.loss.elbo_weight,
+                  "Weight of the ELBO reconstruction term beside MoN (0: the paper's MoN only)");
   cmd->add_option("--seed", t.seed, "Seed (epoch e uses (seed, e))");
   cmd->add_option("--loader-threads", t.loader_threads, "Feature-building threads");
   cmd->add_option("--max-steps", t.max_steps_per_epoch, "Steps per epoch at most (0: whole epochs)");
@@ -91,6 +98,7 @@ void RegisterTrain(CLI::App& app) {
         if (n == "--alpha") merged.loss.alpha = o.train.loss.alpha;
         if (n == "--beta") merged.loss.beta = o.train.loss.beta;
         if (n == "--lambda") merged.loss.lambda = o.train.loss.lambda;
+        if (n == "--elbo-weight") merged.loss.elbo_weight = o.train.loss.elbo_weight;
         if (n == "--seed") merged.seed = o.train.seed;
         if (n == "--loader-threads") merged.loader_threads = o.train.loader_threads;
         if (n == "--max-steps") merged.max_steps_per_epoch = o.train.max_steps_per_epoch;
@@ -104,6 +112,8 @@ void RegisterTrain(CLI::App& app) {
       throw CLI::RuntimeError(1);
     }
     o.model = *config;
+    if (!f->output_head.empty()) o.model.output_head = f->output_head;
+    if (!f->map_input.empty()) o.model.map_input = f->map_input;
     o.baseline.backbone_depth = f->backbone == "resnet50" ? 50 : 18;
     ConfigureTorchThreads(f->threads);
     std::unique_ptr<ProgressBar> bar;

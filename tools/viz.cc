@@ -2,6 +2,7 @@
 // one sample as the model sees it: the global chunk's layers in colour (agent frame, driving up),
 // the past, the ground-truth future, a model's k samples (MMST, or an MTP / CoverNet checkpoint's
 // top-k modes), physics baselines and learned baselines' modes, and the local chunks below it.
+#include <algorithm>
 #include <iostream>
 #include <memory>
 
@@ -9,6 +10,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "datasets/dataset.h"
+#include "evaluation/evaluator.h"
 #include "evaluation/load_predictor.h"
 #include "evaluation/physics.h"
 #include "features/layer_style.h"
@@ -23,6 +25,7 @@ struct VizOptions {
   std::string data, out, preset = "cpu", config, model;
   std::vector<std::string> baselines, mode_models;
   size_t index = 0, k = 20;
+  size_t draws = 0;  ///< MMST: draw k weighted modes of this many samples instead of k samples
   uint64_t seed = 0;
   int scale = 8;  // output pixels per global-chunk pixel
 };
@@ -84,7 +87,10 @@ int RunViz(const VizOptions& o) {
     }
   };
   if (model) {
-    const auto predicted = model->Predict({&*sample}, o.k, {DeriveSeed(o.seed, o.index)});
+    const uint64_t seed = DeriveSeed(o.seed, o.index);
+    const bool modes = o.draws > 0 && model->modes() == 0;
+    auto predicted = model->Predict({&*sample}, modes ? std::max(o.draws, o.k) : o.k, {seed});
+    if (modes) predicted[0] = evaluation::RankedModes(predicted[0], o.k, seed);
     for (const auto& t : predicted[0]) draw_thin(t, {40, 40, 230});
   }
   for (const auto& path : o.mode_models) {
@@ -145,6 +151,8 @@ void RegisterViz(CLI::App& app) {
   viz->add_option("--model", o->model, "Draw k samples of this checkpoint (MMST, MTP or CoverNet)")->check(CLI::ExistingFile)->excludes(preset);
   viz->add_option("--k", o->k, "Samples to draw")->check(CLI::Range(1, 1000));
   viz->add_option("--seed", o->seed, "Sampling seed");
+  viz->add_option("--draws", o->draws, "MMST: draw the k weighted modes of this many samples instead of k samples")
+      ->check(CLI::Range(1, 1 << 16));
   viz->add_option("--modes", o->mode_models, "Also draw the top-k modes of this checkpoint (MTP, CoverNet; repeatable)")
       ->check(CLI::ExistingFile);
   viz->add_option("--baseline", o->baselines, "Also draw a baseline: cv, oracle (repeatable)")

@@ -18,7 +18,8 @@ class TrainableMmst final : public Trainable {
   BatchLoss Loss(const AgentBatch& inputs, const torch::Tensor& future, const TrainConfig& tc) override {
     auto out = model_->ForwardTrain(inputs, future, tc.loss.n_samples);
     auto loss = ComputeMmstLoss(out.predictions, future, out.posterior.mu, out.posterior.logvar, tc.loss);
-    return {loss.total, {{"kl", loss.kl.item<double>()}, {"mon", loss.mon.item<double>()}}};
+    return {loss.total,
+            {{"kl", loss.kl.item<double>()}, {"mon", loss.mon.item<double>()}, {"recon", loss.recon.item<double>()}}};
   }
   absl::Status Save(const std::string& path, const nlohmann::json& metadata,
                     const std::function<void(torch::serialize::OutputArchive&)>& extra) override {

@@ -1,0 +1,76 @@
+// Weighted modes from samples, on hand-made trajectories whose clusters are known.
+#include "model/modes.h"
+
+#include <gtest/gtest.h>
+
+#include <random>
+#include <vector>
+
+namespace mmst {
+namespace {
+
+constexpr int64_t kPoints = 12;
+
+// A straight trajectory of kPoints points with step (dx, dy), plus small noise.
+void Append(std::vector<float>& out, float dx, float dy, std::mt19937& rng, float noise) {
+  std::normal_distribution<float> n(0.f, noise);
+  for (int64_t p = 1; p <= kPoints; ++p) {
+    out.push_back(dx * p + n(rng));
+    out.push_back(dy * p + n(rng));
+  }
+}
+
+TEST(Modes, TwoSeparatedGroupsGiveTheirShares) {
+  std::mt19937 rng(3);
+  std::vector<float> x;
+  // 30 turning left first, then 70 going straight: ranked by mass, not by order.
+  for (int i = 0; i < 30; ++i) Append(x, 3.f, 2.f, rng, 0.1f);
+  for (int i = 0; i < 70; ++i) Append(x, 4.f, 0.f, rng, 0.1f);
+  auto modes = ClusterModes(x.data(), 100, kPoints, 2, /*seed=*/9);
+  ASSERT_EQ(modes.size(), 2u);
+  EXPECT_DOUBLE_EQ(modes[0].probability, 0.7);
+  EXPECT_DOUBLE_EQ(modes[1].probability, 0.3);
+  EXPECT_EQ(modes[0].members, 70);
+  // The straight mode's last point is near (48, 0), the left one's near (36, 24).
+  EXPECT_NEAR(modes[0].trajectory[2 * kPoints - 2], 48.f, 0.2f);
+  EXPECT_NEAR(modes[0].trajectory[2 * kPoints - 1], 0.f, 0.2f);
+  EXPECT_NEAR(modes[1].trajectory[2 * kPoints - 2], 36.f, 0.2f);
+  EXPECT_NEAR(modes[1].trajectory[2 * kPoints - 1], 24.f, 0.2f);
+}
+
+TEST(Modes, MoreModesThanDistinctSamplesGivesTheDistinctOnes) {
+  std::mt19937 rng(1);
+  std::vector<float> x;
+  for (int i = 0; i < 6; ++i) Append(x, 4.f, 0.f, rng, 0.f);
+  for (int i = 0; i < 4; ++i) Append(x, 0.f, 4.f, rng, 0.f);
+  auto modes = ClusterModes(x.data(), 10, kPoints, 5, 2);
+  ASSERT_EQ(modes.size(), 2u);
+  EXPECT_DOUBLE_EQ(modes[0].probability, 0.6);
+  EXPECT_DOUBLE_EQ(modes[1].probability, 0.4);
+  // k above the number of draws is the same case.
+  auto one = ClusterModes(x.data(), 1, kPoints, 10, 2);
+  ASSERT_EQ(one.size(), 1u);
+  EXPECT_DOUBLE_EQ(one[0].probability, 1.0);
+}
+
+TEST(Modes, SameSeedSameModesAndProbabilitiesSumToOne) {
+  std::mt19937 rng(5);
+  std::vector<float> x;
+  std::uniform_real_distribution<float> u(-1.f, 4.f);
+  for (int i = 0; i < 200; ++i) Append(x, u(rng), u(rng), rng, 0.3f);  // no clear clusters
+  auto a = ClusterModes(x.data(), 200, kPoints, 10, 77);
+  auto b = ClusterModes(x.data(), 200, kPoints, 10, 77);
+  ASSERT_EQ(a.size(), 10u);
+  ASSERT_EQ(a.size(), b.size());
+  double total = 0;
+  for (size_t i = 0; i < a.size(); ++i) {
+    EXPECT_EQ(a[i].trajectory, b[i].trajectory) << i;
+    EXPECT_EQ(a[i].members, b[i].members) << i;
+    if (i) EXPECT_GE(a[i - 1].probability, a[i].probability) << i;
+    total += a[i].probability;
+  }
+  EXPECT_NEAR(total, 1.0, 1e-12);
+}
+
+}  // namespace
+}  // namespace mmst
