@@ -51,5 +51,13 @@ done
 wait
 [[ -f "$out/cv.eval.json" ]] || "$mmst" eval --baseline cv --data "$bench/test" --k 1 --max-samples "$eval_n" \
   --json "$out/cv.eval.json" >/dev/null 2>&1
-/usr/bin/python3 scripts/diagnose_report.py "$out" "${order[@]}" >"$out/table.md"
+# The shipped model (12 epochs of SPS on the earlier, smaller train split) as a reference row.
+shipped=${SHIPPED:-model/weights/mmst-cpu.mmst}
+if [[ ! -f "$out/shipped.eval.json" ]]; then
+  "$mmst" eval --model "$shipped" --data "$bench/test" --k 1,5,10,20 --max-samples "$eval_n" --threads 1 \
+    --json "$out/shipped.eval.json" >/dev/null 2>&1
+  "$mmst" eval --model "$shipped" --data "$bench/test" --k 1,5,10 --modes 200 --max-samples "$eval_n" --threads 1 \
+    --json "$out/shipped.modes.json" >/dev/null 2>&1
+fi
+/usr/bin/python3 scripts/diagnose_report.py "$out" shipped "${order[@]}" >"$out/table.md"
 cat "$out/table.md"
