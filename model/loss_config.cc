@@ -37,6 +37,8 @@ absl::Status Validate(const LossConfig& c) {
     return absl::InvalidArgumentError(absl::StrCat("loss field 'lambda' must be > 0, got ", c.lambda));
   if (!(std::isfinite(c.elbo_weight) && c.elbo_weight >= 0))
     return absl::InvalidArgumentError(absl::StrCat("loss field 'elbo_weight' must be >= 0, got ", c.elbo_weight));
+  if (!(std::isfinite(c.offroad_weight) && c.offroad_weight >= 0))
+    return absl::InvalidArgumentError(absl::StrCat("loss field 'offroad_weight' must be >= 0, got ", c.offroad_weight));
   return absl::OkStatus();
 }
 
@@ -46,7 +48,8 @@ void to_json(nlohmann::json& j, const LossConfig& c) {
                      {"n_samples", c.n_samples},
                      {"distance", DistanceName(c.distance)},
                      {"lambda", c.lambda},
-                     {"elbo_weight", c.elbo_weight}};
+                     {"elbo_weight", c.elbo_weight},
+                     {"offroad_weight", c.offroad_weight}};
 }
 
 absl::StatusOr<LossConfig> LossConfigFromJson(const nlohmann::json& j) {
@@ -60,6 +63,7 @@ absl::StatusOr<LossConfig> LossConfigFromJson(const nlohmann::json& j) {
       else if (key == "n_samples") c.n_samples = item.value().get<int>();
       else if (key == "lambda") c.lambda = item.value().get<double>();
       else if (key == "elbo_weight") c.elbo_weight = item.value().get<double>();
+      else if (key == "offroad_weight") c.offroad_weight = item.value().get<double>();
       else if (key == "distance") {
         auto d = ParseDistance(item.value().get<std::string>());
         if (!d.ok()) return d.status();

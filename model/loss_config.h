@@ -35,6 +35,11 @@ struct LossConfig {
   /// either (its KL falls to ~0.1 nats: the latent goes unused); this term asks every posterior
   /// sample to explain the future, so z must carry it and prior samples spread like futures do.
   double elbo_weight = 0.0;
+  /// Weight of an off-road term (beyond the paper; 0 is the paper): the mean over every sample's
+  /// points of 1 - the drivable layer of the global chunk M there (smoothed, read bilinearly), so
+  /// every sample, not only MoN's closest, is pulled back onto the road. Needs a "drivable_area"
+  /// layer. Points outside M are not counted.
+  double offroad_weight = 0.0;
 };
 
 absl::Status Validate(const LossConfig& c);

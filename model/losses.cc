@@ -26,6 +26,32 @@ torch::Tensor TrajectoryDistance(const torch::Tensor& predictions, const torch::
   TORCH_CHECK(false, "unknown distance");
 }
 
+torch::Tensor OffRoadPenalty(const torch::Tensor& predictions, const torch::Tensor& drivable, const RasterConfig& r,
+                             int64_t blur_px) {
+  TORCH_CHECK(predictions.dim() == 4 && predictions.size(3) == 2, "predictions must be [B, n, F, 2], got ",
+              predictions.sizes());
+  TORCH_CHECK(drivable.dim() == 3 && drivable.size(0) == predictions.size(0), "drivable must be [B, rows, cols], got ",
+              drivable.sizes());
+  auto map = drivable.unsqueeze(1).to(predictions.dtype());  // [B, 1, rows, cols]
+  if (blur_px > 0) {
+    map = torch::avg_pool2d(map, {2 * blur_px + 1, 2 * blur_px + 1}, {1, 1}, {blur_px, blur_px},
+                            /*ceil_mode=*/false, /*count_include_pad=*/false);
+  }
+  const auto x = predictions.select(3, 0), y = predictions.select(3, 1);  // [B, n, F]
+  // grid_sample's (u, v) in [-1, 1] across the image (align_corners false: the outer pixel edges):
+  // u along the columns (col 0 at y = +half_width), v along the rows (row 0 at x = ahead).
+  const auto u = -y / r.global_half_width_m;
+  const auto v = 2 * (r.global_ahead_m - x) / (r.global_ahead_m + r.global_behind_m) - 1;
+  auto grid = torch::stack({u, v}, -1);  // [B, n, F, 2]
+  namespace F = torch::nn::functional;
+  auto on = F::grid_sample(map, grid, F::GridSampleFuncOptions().mode(torch::kBilinear).padding_mode(torch::kBorder)
+                                          .align_corners(false))
+                .squeeze(1);  // [B, n, F]
+  auto inside = (u.abs() <= 1) & (v.abs() <= 1);
+  auto off = (1 - on) * inside.to(on.dtype());
+  return off.sum() / inside.sum().clamp_min(1).to(on.dtype());
+}
+
 MinOverN MinOverNLoss(const torch::Tensor& predictions, const torch::Tensor& future,
                       Distance distance, double lambda) {
   auto d = TrajectoryDistance(predictions, future, distance, lambda);

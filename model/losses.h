@@ -3,6 +3,7 @@
 
 #include <torch/torch.h>
 
+#include "model/config.h"
 #include "model/loss_config.h"
 
 namespace mmst {
@@ -31,6 +32,14 @@ struct MmstLoss {
   torch::Tensor mon;    ///< scalar, mean over agents
   torch::Tensor recon;  ///< scalar: mean over agents and samples of d(Y, Y_hat) (the ELBO term)
 };
+
+/// The off-road term: mean over agents, samples and points of 1 - drivable(p), where drivable is
+/// the global chunk's drivable layer `drivable` [B, rows, cols] (agent frame, the raster convention
+/// of model/config.h), averaged over a (2 blur_px + 1)^2 window so that points a few pixels off the
+/// road still get a gradient, and read bilinearly at each point of `predictions` [B, n, F, 2].
+/// Points outside the chunk are not counted. Returns a scalar.
+torch::Tensor OffRoadPenalty(const torch::Tensor& predictions, const torch::Tensor& drivable, const RasterConfig& raster,
+                             int64_t blur_px = 2);
 
 /// The weighted objective, averaged over the agents of the batch (so its scale does not depend on
 /// the batch size): alpha KL + beta MoN + elbo_weight recon.

@@ -25,8 +25,9 @@ declare -A flags=(
   [elbo]="--elbo-weight 1"
   [displacements-elbo]="--output-head displacements --elbo-weight 1"
   [no-map]="--map-input none"
+  [displacements-elbo-offroad]="--output-head displacements --elbo-weight 1 --offroad-weight 5"
 )
-order=(faithful sps no-map displacements elbo displacements-elbo)
+order=(faithful sps no-map displacements elbo displacements-elbo displacements-elbo-offroad)
 variants=("$@")
 ((${#variants[@]})) || variants=("${order[@]}")
 

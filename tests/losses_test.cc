@@ -95,6 +95,26 @@ TEST(MmstLoss, ElboTermIsTheMeanDistanceOverSamples) {
   for (int i = 0; i < 3; ++i) EXPECT_GT(predictions.grad()[0][i].abs().sum().item<float>(), 0.0f) << i;
 }
 
+// A 2 x 2 drivable layer over x in [0, 10] ahead, y in [-5, 5]: the left column (y > 0) is road.
+// Points at the left pixel's centre (on), the right pixel's centre (off), on the boundary between
+// them (bilinear: half on) and 10 m past the chunk (not counted): (0 + 1 + 0.5) / 3.
+TEST(OffRoad, PenaltyReadsTheDrivableLayerBilinearly) {
+  RasterConfig r;
+  r.global_ahead_m = 10;
+  r.global_behind_m = 0;
+  r.global_half_width_m = 5;
+  r.global_rows_px = 2;
+  r.global_cols_px = 2;
+  auto drivable = torch::tensor({1.f, 0.f, 1.f, 0.f}).view({1, 2, 2});
+  auto points = torch::tensor({7.5f, 2.5f, 7.5f, -2.5f, 7.5f, 0.f, 20.f, 0.f}).view({1, 1, 4, 2}).requires_grad_(true);
+  auto off = OffRoadPenalty(points, drivable, r, /*blur_px=*/0);
+  EXPECT_NEAR(off.item<float>(), 0.5, 1e-6);
+  off.backward();
+  // The boundary point is pushed left, onto the road (-d off / dy > 0).
+  EXPECT_LT(points.grad()[0][0][2][1].item<float>(), 0.f);
+  EXPECT_EQ(points.grad()[0][0][3].abs().sum().item<float>(), 0.f);  // outside: no gradient
+}
+
 TEST(MinOverN, RefusesMismatchedShapes) {
   EXPECT_THROW(TrajectoryDistance(torch::zeros({2, 3, 12, 2}), torch::zeros({2, 11, 2}), Distance::kL2),
                c10::Error);

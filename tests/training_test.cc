@@ -81,6 +81,7 @@ TEST(Trainer, ModelOptionsTrainAndRoundTrip) {
       {"displacements", [](TrainOptions& o) { o.model.output_head = "displacements"; }},
       {"elbo", [](TrainOptions& o) { o.train.loss.elbo_weight = 1.0; }},
       {"no-map", [](TrainOptions& o) { o.model.map_input = "none"; }},
+      {"offroad", [](TrainOptions& o) { o.train.loss.offroad_weight = 1.0; }},
   };
   for (const auto& option : options) {
     const auto out = (Dir() / (std::string(option.name) + ".mmst")).string();
@@ -98,6 +99,8 @@ TEST(Trainer, ModelOptionsTrainAndRoundTrip) {
     auto state = LoadCheckpoint(out + ".state");
     ASSERT_TRUE(state.ok()) << option.name << ": " << state.status();
     EXPECT_EQ(state->metadata["train"]["loss"]["elbo_weight"].get<double>(), o.train.loss.elbo_weight);
+    EXPECT_EQ(state->metadata["train"]["loss"]["offroad_weight"].get<double>(), o.train.loss.offroad_weight);
+    EXPECT_EQ((*log)[0].contains("offroad"), o.train.loss.offroad_weight > 0) << option.name;
   }
 }
 

@@ -67,6 +67,8 @@ void RegisterTrain(CLI::App& app) {
   cmd->add_option("--alpha", t.loss.alpha, "KL weight");
   cmd->add_option("--beta", t.loss.beta, "MoN weight");
   cmd->add_option("--lambda", t.loss.lambda, "Weight of the mixed distance");
+  cmd->add_option("--offroad-weight", t.loss.offroad_weight,
+                  "Weight of the off-road term on every sample (0: the paper's objective)");
   cmd->add_option("--elbo-weight", t.loss.elbo_weight,
                   "Weight of the ELBO reconstruction term beside MoN (0: the paper's MoN only)");
   cmd->add_option("--seed", t.seed, "Seed (epoch e uses (seed, e))");
@@ -99,6 +101,7 @@ void RegisterTrain(CLI::App& app) {
         if (n == "--beta") merged.loss.beta = o.train.loss.beta;
         if (n == "--lambda") merged.loss.lambda = o.train.loss.lambda;
         if (n == "--elbo-weight") merged.loss.elbo_weight = o.train.loss.elbo_weight;
+        if (n == "--offroad-weight") merged.loss.offroad_weight = o.train.loss.offroad_weight;
         if (n == "--seed") merged.seed = o.train.seed;
         if (n == "--loader-threads") merged.loader_threads = o.train.loader_threads;
         if (n == "--max-steps") merged.max_steps_per_epoch = o.train.max_steps_per_epoch;

@@ -1,5 +1,7 @@
 #include "training/trainable.h"
 
+#include <algorithm>
+
 #include "evaluation/baseline_predictor.h"
 #include "evaluation/mmst_predictor.h"
 #include "model/baseline_checkpoint.h"
@@ -18,8 +20,18 @@ class TrainableMmst final : public Trainable {
   BatchLoss Loss(const AgentBatch& inputs, const torch::Tensor& future, const TrainConfig& tc) override {
     auto out = model_->ForwardTrain(inputs, future, tc.loss.n_samples);
     auto loss = ComputeMmstLoss(out.predictions, future, out.posterior.mu, out.posterior.logvar, tc.loss);
-    return {loss.total,
-            {{"kl", loss.kl.item<double>()}, {"mon", loss.mon.item<double>()}, {"recon", loss.recon.item<double>()}}};
+    std::map<std::string, double> terms = {
+        {"kl", loss.kl.item<double>()}, {"mon", loss.mon.item<double>()}, {"recon", loss.recon.item<double>()}};
+    if (tc.loss.offroad_weight > 0) {
+      const auto& layers = model_->config.raster.layers;
+      const auto drivable = std::find(layers.begin(), layers.end(), "drivable_area");
+      TORCH_CHECK(drivable != layers.end(), "offroad_weight needs a drivable_area layer in the model's raster layers");
+      auto off = OffRoadPenalty(out.predictions, inputs.global_map.select(1, drivable - layers.begin()),
+                                model_->config.raster);
+      loss.total = loss.total + tc.loss.offroad_weight * off;
+      terms["offroad"] = off.item<double>();
+    }
+    return {loss.total, terms};
   }
   absl::Status Save(const std::string& path, const nlohmann::json& metadata,
                     const std::function<void(torch::serialize::OutputArchive&)>& extra) override {
