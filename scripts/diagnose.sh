@@ -52,13 +52,16 @@ done
 wait
 [[ -f "$out/cv.eval.json" ]] || "$mmst" eval --baseline cv --data "$bench/test" --k 1 --max-samples "$eval_n" \
   --json "$out/cv.eval.json" >/dev/null 2>&1
-# The shipped model (12 epochs of SPS on the earlier, smaller train split) as a reference row.
-shipped=${SHIPPED:-model/weights/mmst-cpu.mmst}
-if [[ ! -f "$out/shipped.eval.json" ]]; then
-  "$mmst" eval --model "$shipped" --data "$bench/test" --k 1,5,10,20 --max-samples "$eval_n" --threads 1 \
-    --json "$out/shipped.eval.json" >/dev/null 2>&1
-  "$mmst" eval --model "$shipped" --data "$bench/test" --k 1,5,10 --modes 200 --max-samples "$eval_n" --threads 1 \
-    --json "$out/shipped.modes.json" >/dev/null 2>&1
-fi
-/usr/bin/python3 scripts/diagnose_report.py "$out" shipped "${order[@]}" >"$out/table.md"
+# Reference rows: the model shipped before these options (the faithful cpu preset, 12 epochs of SPS
+# on the earlier, smaller train split) and the model shipped now (model/weights/mmst-cpu.mmst).
+for ref in old-shipped:model/weights/mmst-cpu-faithful.mmst shipped:model/weights/mmst-cpu.mmst; do
+  name=${ref%%:*} file=${ref#*:}
+  [[ -f "$out/$name.eval.json" ]] && continue
+  "$mmst" eval --model "$file" --data "$bench/test" --k 1,5,10,20 --max-samples "$eval_n" --threads 1 \
+    --json "$out/$name.eval.json" >/dev/null 2>&1
+  "$mmst" eval --model "$file" --data "$bench/test" --k 1,5,10 --modes 200 --max-samples "$eval_n" --threads 1 \
+    --json "$out/$name.modes.json" >/dev/null 2>&1
+  cp "$file.log.jsonl" "$out/$name.mmst.log.jsonl" 2>/dev/null || true
+done
+/usr/bin/python3 scripts/diagnose_report.py "$out" old-shipped "${order[@]}" shipped >"$out/table.md"
 cat "$out/table.md"
