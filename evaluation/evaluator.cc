@@ -109,9 +109,8 @@ absl::StatusOr<nlohmann::json> Evaluate(Predictor& predictor, const datasets::Da
     done += static_cast<long long>(samples.size());
     if (progress) progress(done, total);
   }
-  nlohmann::json out = metrics.ToJson();
+  nlohmann::json out = modes ? per_k.at(max_k).ToJson() : metrics.ToJson();
   if (modes) {
-    out = per_k.at(max_k).ToJson();
     for (const auto& [k, acc] : per_k) {
       const auto j = acc.ToJson();
       for (const char* key : {"minADE", "minFDE", "missRate"}) out[key][std::to_string(k)] = j[key][std::to_string(k)];

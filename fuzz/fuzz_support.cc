@@ -25,18 +25,14 @@ void Build(const std::vector<server::DecodedAgent>& agents, const v1::MapPatch& 
 void DecodeAndBuild(const v1::PredictRequest& r) {
   std::optional<uint64_t> seed;
   if (r.has_seed()) seed = r.seed();
-  std::optional<uint32_t> draws;
-  if (r.has_draws()) draws = r.draws();
-  if (!Decoder().DecodeDraws(r.output(), r.k(), draws).ok()) return;
+  if (!Decoder().DecodeDraws(r).ok()) return;
   auto agent = Decoder().DecodeAgent(r.history(), r.k(), seed, "history");
   if (agent.ok()) Build({*agent}, r.map());
 }
 
 void DecodeAndBuild(const v1::PredictSceneRequest& r) {
   if (r.agents_size() == 0 || static_cast<uint32_t>(r.agents_size()) > Decoder().limits().max_agents_per_call) return;
-  std::optional<uint32_t> draws;
-  if (r.has_draws()) draws = r.draws();
-  if (!Decoder().DecodeDraws(r.output(), r.k(), draws).ok()) return;
+  if (!Decoder().DecodeDraws(r).ok()) return;
   std::vector<server::DecodedAgent> agents;
   for (int i = 0; i < r.agents_size(); ++i) {
     auto a = Decoder().DecodeAgent(r.agents(i), r.k(), std::nullopt, "agents");

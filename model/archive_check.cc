@@ -282,10 +282,10 @@ absl::StatusOr<std::vector<ZipEntry>> ReadZipDirectory(std::string_view file) {
     if (!Fits(e.local_header_offset, kLocalSize, size) || Le(file, e.local_header_offset, 4) != kLocalHeader) {
       return Corrupt(absl::StrCat(name, " has no local header at ", e.local_header_offset));
     }
-    const uint64_t data_at = e.local_header_offset + kLocalSize + Le(file, e.local_header_offset + 26, 2) +
-                             Le(file, e.local_header_offset + 28, 2);
-    if (!Fits(data_at, e.compressed_size, size)) {
-      return Corrupt(absl::StrCat(name, " has ", e.compressed_size, " bytes at ", data_at, ", past the end of the ",
+    e.data_offset = e.local_header_offset + kLocalSize + Le(file, e.local_header_offset + 26, 2) +
+                    Le(file, e.local_header_offset + 28, 2);
+    if (!Fits(e.data_offset, e.compressed_size, size)) {
+      return Corrupt(absl::StrCat(name, " has ", e.compressed_size, " bytes at ", e.data_offset, ", past the end of the ",
                                   size, "-byte file"));
     }
     if (e.size > budget - declared) {
@@ -299,12 +299,8 @@ absl::StatusOr<std::vector<ZipEntry>> ReadZipDirectory(std::string_view file) {
 }
 
 namespace {
-std::string_view EntryData(std::string_view file, const ZipEntry& e) {
-  // ReadZipDirectory checked the local header and the data's range.
-  const uint64_t data_at =
-      e.local_header_offset + kLocalSize + Le(file, e.local_header_offset + 26, 2) + Le(file, e.local_header_offset + 28, 2);
-  return file.substr(data_at, e.compressed_size);
-}
+// ReadZipDirectory checked the data's range.
+std::string_view EntryData(std::string_view file, const ZipEntry& e) { return file.substr(e.data_offset, e.compressed_size); }
 
 // zlib's crc32 takes a uInt length: feed it in pieces.
 uint32_t Crc32(std::string_view bytes) {
@@ -372,7 +368,7 @@ absl::Status CheckArchive(std::string_view file) {
   return absl::OkStatus();
 }
 
-absl::Status CheckArchiveFile(const std::string& path) {
+absl::StatusOr<std::string> ReadCheckedArchive(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) return absl::NotFoundError(absl::StrCat("cannot read '", path, "'"));
   std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
@@ -380,7 +376,7 @@ absl::Status CheckArchiveFile(const std::string& path) {
   if (auto s = CheckArchive(bytes); !s.ok()) {
     return absl::DataLossError(absl::StrCat("'", path, "' is not a sound archive: ", s.message()));
   }
-  return absl::OkStatus();
+  return bytes;
 }
 
 }  // namespace mmst::archive_check

@@ -26,6 +26,7 @@ struct ZipEntry {
   uint64_t compressed_size = 0;    ///< bytes in the file
   uint64_t size = 0;               ///< declared bytes after extraction
   uint64_t local_header_offset = 0;
+  uint64_t data_offset = 0;        ///< where the entry's bytes start (after its local header)
 };
 
 /// The declared sizes of all entries together may exceed the file by this factor (plus
@@ -57,8 +58,9 @@ absl::Status CheckPickle(std::string_view pickle);
 /// ends in ".pkl".
 absl::Status CheckArchive(std::string_view file);
 
-/// CheckArchive on the file at `path`; errors name the file (DATA_LOSS for a corrupt archive,
-/// NOT_FOUND when it cannot be read).
-absl::Status CheckArchiveFile(const std::string& path);
+/// The bytes of the file at `path`, after CheckArchive passed on them; errors name the file
+/// (DATA_LOSS for a corrupt archive, NOT_FOUND when it cannot be read). Load these bytes rather
+/// than the file again, so that what was checked is what is read.
+absl::StatusOr<std::string> ReadCheckedArchive(const std::string& path);
 
 }  // namespace mmst::archive_check

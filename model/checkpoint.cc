@@ -43,12 +43,12 @@ absl::Status ReadArchive(const std::string& path, const char* expected_format, t
   if (!std::filesystem::is_regular_file(path, ec)) {
     return absl::NotFoundError(absl::StrCat("checkpoint '", path, "' does not exist or is not a file"));
   }
-  // LibTorch allocates whatever sizes the archive declares before reading them: check them first.
-  if (auto s = archive_check::CheckArchiveFile(path); !s.ok()) {
-    return absl::Status(s.code(), absl::StrCat("checkpoint ", s.message()));
-  }
+  // LibTorch allocates whatever sizes the archive declares before reading them: check them first,
+  // and hand LibTorch the bytes that were checked.
+  auto bytes = archive_check::ReadCheckedArchive(path);
+  if (!bytes.ok()) return absl::Status(bytes.status().code(), absl::StrCat("checkpoint ", bytes.status().message()));
   try {
-    archive.load_from(path);
+    archive.load_from(bytes->data(), bytes->size());
   } catch (const std::exception& e) {  // c10::Error, and the std:: errors LibTorch's unpickler throws
     return absl::DataLossError(absl::StrCat("checkpoint '", path,
                                             "' is not a readable MMST checkpoint (truncated or corrupt?): ",

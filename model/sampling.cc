@@ -2,7 +2,6 @@
 
 #include <ATen/CPUGeneratorImpl.h>
 
-#include <random>
 
 namespace mmst {
 
@@ -24,12 +23,11 @@ std::vector<torch::Tensor> SampleTrajectories(Mmst& model, const AgentBatch& bat
   c10::InferenceMode inference;
   auto encoding = model->Encode(batch);
 
-  thread_local std::mt19937_64 entropy{std::random_device{}()};
   std::vector<torch::Tensor> latents;
   std::vector<int64_t> counts;
   latents.reserve(specs.size());
   for (const auto& spec : specs) {
-    latents.push_back(PriorLatents(spec.k, model->config.latent_dim, spec.seed ? *spec.seed : entropy()));
+    latents.push_back(PriorLatents(spec.k, model->config.latent_dim, spec.seed ? *spec.seed : FreshSeed()));
     counts.push_back(spec.k);
   }
   auto z = torch::cat(latents, 0);  // [sum k, latent], agent-major

@@ -2,6 +2,7 @@
 // Seed derivation shared by sampling and evaluation (plain C++).
 
 #include <cstdint>
+#include <random>
 
 namespace mmst {
 
@@ -11,6 +12,12 @@ inline uint64_t DeriveSeed(uint64_t seed, uint64_t index) {
   z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
   z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
   return z ^ (z >> 31);
+}
+
+/// A seed for work the caller did not seed (one entropy read per thread, then a fast generator).
+inline uint64_t FreshSeed() {
+  thread_local std::mt19937_64 entropy{std::random_device{}()};
+  return entropy();
 }
 
 }  // namespace mmst

@@ -8,7 +8,6 @@
 #include <chrono>
 #include <condition_variable>
 #include <mutex>
-#include <random>
 
 #include "absl/strings/str_cat.h"
 #include "features/feature_builder.h"
@@ -111,13 +110,13 @@ void RunBatch(int worker, Mmst& model, const features::FeatureBuilder& builder,
   for (size_t i = 0; i < samples.size(); ++i) {
     AgentResult r;
     r.origin = samples[i].origin;
-    r.time_s = batch[owner[i]]->agents[results[owner[i]].size()].history.back().time_s;
     const auto& agent = batch[owner[i]]->agents[results[owner[i]].size()];
+    r.time_s = agent.history.back().time_s;
     auto c = trajectories[i].contiguous();
     sampled += c.size(0);
     if (agent.draws) {
       // The clustering is seeded from the request's seed, so a seeded request keeps its answer.
-      const uint64_t seed = agent.seed ? DeriveSeed(*agent.seed, kModesSeedStream) : std::random_device{}();
+      const uint64_t seed = agent.seed ? DeriveSeed(*agent.seed, kModesSeedStream) : FreshSeed();
       for (const auto& m : ClusterModes(c.data_ptr<float>(), c.size(0), c.size(1), agent.k, seed)) {
         r.agent_frame.insert(r.agent_frame.end(), m.trajectory.begin(), m.trajectory.end());
         r.probabilities.push_back(m.probability);

@@ -33,6 +33,11 @@ class RequestDecoder {
   /// DecodedAgent::draws for a request's output choice: 0 for samples; for modes the draws asked
   /// for (k .. max_draws) or the default (at least k). Refuses draws without OUTPUT_MODES.
   absl::StatusOr<uint32_t> DecodeDraws(v1::Output output, uint32_t k, std::optional<uint32_t> draws) const;
+  /// The same from a PredictRequest or a PredictSceneRequest (both carry output, k and draws).
+  template <class Request>
+  absl::StatusOr<uint32_t> DecodeDraws(const Request& r) const {
+    return DecodeDraws(r.output(), r.k(), r.has_draws() ? std::optional<uint32_t>(r.draws()) : std::nullopt);
+  }
   /// A vector patch is rendered only where `agents` read (features::ReadArea, 2 m margin), so a
   /// caller may send more geometry than needed (a whole district) without it being rasterised;
   /// with no agents, all of it.

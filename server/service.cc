@@ -103,9 +103,7 @@ grpc::ServerUnaryReactor* PredictorService::PredictTrajectories(grpc::CallbackSe
                                                                 v1::PredictResponse* response) {
   std::optional<uint64_t> seed;
   if (request->has_seed()) seed = request->seed();
-  std::optional<uint32_t> draws_asked;
-  if (request->has_draws()) draws_asked = request->draws();
-  auto draws = decoder_.DecodeDraws(request->output(), request->k(), draws_asked);
+  auto draws = decoder_.DecodeDraws(*request);
   auto agent = draws.ok() ? decoder_.DecodeAgent(request->history(), request->k(), seed, "history")
                           : absl::StatusOr<DecodedAgent>(draws.status());
   if (agent.ok()) agent->draws = *draws;
@@ -128,9 +126,7 @@ grpc::ServerUnaryReactor* PredictorService::PredictScene(grpc::CallbackServerCon
   std::optional<uint64_t> seed;
   if (request->has_seed()) seed = request->seed();
   absl::StatusOr<std::vector<DecodedAgent>> agents = std::vector<DecodedAgent>{};
-  std::optional<uint32_t> draws_asked;
-  if (request->has_draws()) draws_asked = request->draws();
-  auto draws = decoder_.DecodeDraws(request->output(), request->k(), draws_asked);
+  auto draws = decoder_.DecodeDraws(*request);
   if (!draws.ok()) {
     agents = draws.status();
   } else if (request->agents_size() == 0) {

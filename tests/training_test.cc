@@ -121,5 +121,19 @@ TEST(Trainer, BadConfigIsNamed) {
   EXPECT_THAT(std::string(Train(o).status().message()), HasSubstr("optimizer"));
 }
 
+TEST(Trainer, OffRoadTermWithoutADrivableLayerIsRefusedBeforeTraining) {
+  const auto data = datasets::testing::WriteStraightRoadDataset((Dir() / "data_nodrive").string(), 32);
+  const auto out = (Dir() / "nodrive.mmst").string();
+  fs::remove(out + ".state");
+  auto o = SmallRun(data, out, 1);
+  o.model.raster.layers = {"lane", "walkway"};
+  o.train.loss.offroad_weight = 1.0;
+  auto s = Train(o);
+  ASSERT_FALSE(s.ok());
+  EXPECT_EQ(s.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(std::string(s.status().message()), HasSubstr("offroad_weight"));
+  EXPECT_FALSE(fs::exists(out));
+}
+
 }  // namespace
 }  // namespace mmst::training

@@ -14,7 +14,10 @@ namespace {
 
 class TrainableMmst final : public Trainable {
  public:
-  explicit TrainableMmst(Mmst model) : model_(std::move(model)) {}
+  explicit TrainableMmst(Mmst model) : model_(std::move(model)) {
+    const auto& layers = model_->config.raster.layers;
+    drivable_ = std::find(layers.begin(), layers.end(), "drivable_area") - layers.begin();
+  }
   torch::nn::Module& module() override { return *model_; }
   const MmstConfig& features() const override { return model_->config; }
   BatchLoss Loss(const AgentBatch& inputs, const torch::Tensor& future, const TrainConfig& tc) override {
@@ -22,12 +25,8 @@ class TrainableMmst final : public Trainable {
     auto loss = ComputeMmstLoss(out.predictions, future, out.posterior.mu, out.posterior.logvar, tc.loss);
     std::map<std::string, double> terms = {
         {"kl", loss.kl.item<double>()}, {"mon", loss.mon.item<double>()}, {"recon", loss.recon.item<double>()}};
-    if (tc.loss.offroad_weight > 0) {
-      const auto& layers = model_->config.raster.layers;
-      const auto drivable = std::find(layers.begin(), layers.end(), "drivable_area");
-      TORCH_CHECK(drivable != layers.end(), "offroad_weight needs a drivable_area layer in the model's raster layers");
-      auto off = OffRoadPenalty(out.predictions, inputs.global_map.select(1, drivable - layers.begin()),
-                                model_->config.raster);
+    if (tc.loss.offroad_weight > 0) {  // Train() checked that the drivable layer exists
+      auto off = OffRoadPenalty(out.predictions, inputs.global_map.select(1, drivable_), model_->config.raster);
       loss.total = loss.total + tc.loss.offroad_weight * off;
       terms["offroad"] = off.item<double>();
     }
@@ -43,6 +42,7 @@ class TrainableMmst final : public Trainable {
 
  private:
   Mmst model_;
+  int64_t drivable_ = 0;  ///< the drivable_area channel of the global chunk (layers.size() when absent)
 };
 
 class TrainableBaseline final : public Trainable {

@@ -1,5 +1,6 @@
 #include "training/trainer.h"
 
+#include <algorithm>
 #include <chrono>
 #include <filesystem>
 #include <fstream>
@@ -160,6 +161,11 @@ absl::StatusOr<json> Train(const TrainOptions& options, const std::function<void
     model = std::move(*made);
   }
 
+  // Said before the first step, not from inside it.
+  if (const auto& layers = model->features().raster.layers;
+      tc.loss.offroad_weight > 0 && std::find(layers.begin(), layers.end(), "drivable_area") == layers.end()) {
+    return absl::InvalidArgumentError("loss field 'offroad_weight' needs a drivable_area layer in the model's raster");
+  }
   const features::FeatureBuilder builder(model->features());
   datasets::BatchLoader loader(**data, builder, lo);
   const long long steps = StepsPerEpoch(tc, (*data)->size(), lo);
