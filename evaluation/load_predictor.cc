@@ -8,7 +8,7 @@
 
 namespace mmst::evaluation {
 
-absl::StatusOr<LoadedPredictor> LoadPredictor(const std::string& path) {
+absl::StatusOr<LoadedPredictor> LoadPredictor(const std::string& path, double latent_scale) {
   auto format = checkpoint_io::ReadFormat(path);
   if (!format.ok()) return format.status();
   LoadedPredictor out;
@@ -22,7 +22,9 @@ absl::StatusOr<LoadedPredictor> LoadPredictor(const std::string& path) {
   auto loaded = LoadCheckpoint(path);
   if (!loaded.ok()) return loaded.status();
   out.features = loaded->config;
-  out.predictor = std::make_unique<MmstPredictor>(loaded->model, "MMST (" + loaded->config.preset + ")");
+  SamplingOptions sampling;
+  sampling.latent_scale = latent_scale;
+  out.predictor = std::make_unique<MmstPredictor>(loaded->model, "MMST (" + loaded->config.preset + ")", sampling);
   return out;
 }
 

@@ -16,6 +16,7 @@ struct LoadedPredictor {
   MmstConfig features;  ///< the time axis and raster geometry its inputs are built with
 };
 
-absl::StatusOr<LoadedPredictor> LoadPredictor(const std::string& path);
+/// `latent_scale` applies to MMST only (model/sampling.h: 1 is the prior, 0 fixes z).
+absl::StatusOr<LoadedPredictor> LoadPredictor(const std::string& path, double latent_scale = 1.0);
 
 }  // namespace mmst::evaluation

@@ -5,7 +5,8 @@
 
 namespace mmst::evaluation {
 
-MmstPredictor::MmstPredictor(Mmst model, std::string name) : model_(std::move(model)), name_(std::move(name)) {
+MmstPredictor::MmstPredictor(Mmst model, std::string name, SamplingOptions sampling)
+    : model_(std::move(model)), name_(std::move(name)), sampling_(sampling) {
   model_->eval();
 }
 
@@ -14,7 +15,7 @@ std::vector<std::vector<Trajectory>> MmstPredictor::Predict(const std::vector<co
   auto batch = features::ToAgentBatch(samples, model_->config);
   std::vector<SampleSpec> specs;
   for (size_t i = 0; i < samples.size(); ++i) specs.push_back({static_cast<int64_t>(k), seeds.at(i)});
-  auto per_agent = SampleTrajectories(model_, batch, specs);
+  auto per_agent = SampleTrajectories(model_, batch, specs, sampling_);
   std::vector<std::vector<Trajectory>> out;
   for (const auto& t : per_agent) {
     auto c = t.to(torch::kFloat64).contiguous();  // [k, F, 2]

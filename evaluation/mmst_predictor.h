@@ -3,12 +3,13 @@
 
 #include "evaluation/predictor.h"
 #include "model/mmst.h"
+#include "model/sampling.h"
 
 namespace mmst::evaluation {
 
 class MmstPredictor final : public Predictor {
  public:
-  explicit MmstPredictor(Mmst model, std::string name = "MMST");
+  explicit MmstPredictor(Mmst model, std::string name = "MMST", SamplingOptions sampling = {});
   std::string name() const override { return name_; }
   size_t modes() const override { return 0; }
   long long parameters() const override { return model_->ParameterCount(); }
@@ -18,6 +19,7 @@ class MmstPredictor final : public Predictor {
  private:
   Mmst model_;
   std::string name_;
+  SamplingOptions sampling_;
 };
 
 }  // namespace mmst::evaluation

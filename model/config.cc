@@ -64,6 +64,7 @@ void VisitFields(MmstConfig& c, Visitor&& v) {
   v("position_scale_m", c.position_scale_m);
   v("output_head", c.output_head);
   v("map_input", c.map_input);
+  v("map_encoder", c.map_encoder);
 }
 
 template <class T>
@@ -251,6 +252,10 @@ absl::Status Validate(const MmstConfig& c) {
   if (c.map_input != "rasters" && c.map_input != "none") {
     return absl::InvalidArgumentError(absl::StrCat("config field 'map_input' must be rasters or none, got '",
                                                    c.map_input, "'"));
+  }
+  if (c.map_encoder != "capsules" && c.map_encoder != "cnn") {
+    return absl::InvalidArgumentError(absl::StrCat("config field 'map_encoder' must be capsules or cnn, got '",
+                                                   c.map_encoder, "'"));
   }
   if (auto s = ValidateCaps("local_caps", c.local_caps, c.raster.local_size_px, c.raster.local_size_px);
       !s.ok())

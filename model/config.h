@@ -92,6 +92,11 @@ struct MmstConfig {
   /// An ablation, to measure what the map is worth: "rasters" (the model reads its map chunks) or
   /// "none" (the encoders see all-zero chunks, so only the motion history informs the prediction).
   std::string map_input = "rasters";
+  /// How the map chunks are encoded (beyond the paper, to measure what the capsules are worth):
+  ///   "capsules"  the paper's CapsNets: primary capsules, routing by agreement
+  ///   "cnn"       the same two convolutions with LeakyReLU, then fully connected layers of the
+  ///               same shapes as the capsule layers' transforms (same parameter count, no routing)
+  std::string map_encoder = "capsules";
 
   /// l_t width: flattened final local capsules.
   int local_embedding() const { return local_final_caps * local_final_dim; }

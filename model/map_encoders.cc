@@ -1,5 +1,7 @@
 #include "model/map_encoders.h"
 
+#include <cmath>
+
 namespace mmst {
 
 CapsuleBaseImpl::CapsuleBaseImpl(const CapsNetConfig& config_, int64_t in_channels_,
@@ -23,6 +25,15 @@ torch::Tensor CapsuleBaseImpl::forward(const torch::Tensor& x) {
   return primary->forward(torch::leaky_relu(conv->forward(x), leaky_slope));
 }
 
+torch::Tensor CapsuleBaseImpl::PlainFeatures(const torch::Tensor& x) {
+  auto h = torch::leaky_relu(conv->forward(x), leaky_slope);
+  return torch::leaky_relu(primary->conv->forward(h), leaky_slope).flatten(1);
+}
+
+namespace {
+bool Plain(const MmstConfig& c) { return c.map_encoder == "cnn"; }
+}  // namespace
+
 LocalMapEncoderImpl::LocalMapEncoderImpl(const MmstConfig& config_) : config(config_) { reset(); }
 
 void LocalMapEncoderImpl::reset() {
@@ -31,6 +42,15 @@ void LocalMapEncoderImpl::reset() {
   const int64_t primary_caps = static_cast<int64_t>(grid) * grid * caps.primary_types;
   const int64_t layers = config.raster.num_layers();
   base = register_module("base", CapsuleBase(caps, /*in_channels=*/1, config.leaky_slope));
+  if (Plain(config)) {
+    // The capsule layers' transforms hold in * out weights per group; so do these.
+    const int64_t in = primary_caps * caps.primary_dim, out = caps.higher_caps * caps.higher_dim;
+    const double bound = 1.0 / std::sqrt(static_cast<double>(in));  // torch::nn::Linear's init
+    per_layer_weight = register_parameter("per_layer_weight", torch::empty({layers, in, out}).uniform_(-bound, bound));
+    per_layer_bias = register_parameter("per_layer_bias", torch::empty({layers, out}).uniform_(-bound, bound));
+    final_fc = register_module("final_fc", torch::nn::Linear(layers * out, config.local_embedding()));
+    return;
+  }
   per_layer = register_module(
       "per_layer", CapsuleLayer(CapsuleLayerOptions(primary_caps, caps.primary_dim,
                                                     caps.higher_caps, caps.higher_dim)
@@ -50,6 +70,14 @@ torch::Tensor LocalMapEncoderImpl::forward(const torch::Tensor& local_maps) {
               "local maps must be [B, T, ", layers, ", ", size, ", ", size, "], got ",
               local_maps.sizes());
   const auto b = local_maps.size(0), t = local_maps.size(1);
+  if (Plain(config)) {
+    auto features = base->PlainFeatures(local_maps.reshape({b * t * layers, 1, size, size}));
+    features = features.view({b * t, layers, -1}).transpose(0, 1);  // [L, B*T, in]
+    auto h = torch::leaky_relu(torch::baddbmm(per_layer_bias.unsqueeze(1), features, per_layer_weight),
+                               config.leaky_slope);  // [L, B*T, out]
+    h = h.transpose(0, 1).reshape({b * t, -1});
+    return torch::leaky_relu(final_fc->forward(h), config.leaky_slope).view({b, t, config.local_embedding()});
+  }
   // Every layer image is its own single-channel input to the shared base.
   auto primary = base->forward(local_maps.reshape({b * t * layers, 1, size, size}));
   primary = primary.view({b * t, layers, primary.size(1), primary.size(2)});
@@ -66,6 +94,10 @@ void GlobalMapEncoderImpl::reset() {
   const int64_t primary_caps = static_cast<int64_t>(caps.PrimaryGrid(config.raster.global_rows_px)) *
                                caps.PrimaryGrid(config.raster.global_cols_px) * caps.primary_types;
   base = register_module("base", CapsuleBase(caps, config.raster.num_layers(), config.leaky_slope));
+  if (Plain(config)) {
+    higher_fc = register_module("higher_fc", torch::nn::Linear(primary_caps * caps.primary_dim, config.global_embedding()));
+    return;
+  }
   higher = register_module(
       "higher", CapsuleLayer(CapsuleLayerOptions(primary_caps, caps.primary_dim, caps.higher_caps,
                                                  caps.higher_dim)
@@ -79,6 +111,9 @@ torch::Tensor GlobalMapEncoderImpl::forward(const torch::Tensor& global_map) {
                   global_map.size(3) == cols,
               "global map must be [B, ", layers, ", ", rows, ", ", cols, "], got ",
               global_map.sizes());
+  if (Plain(config)) {
+    return torch::leaky_relu(higher_fc->forward(base->PlainFeatures(global_map)), config.leaky_slope);
+  }
   auto primary = base->forward(global_map).unsqueeze(1);  // [B, 1, N, D]
   return higher->forward(primary).reshape({global_map.size(0), config.global_embedding()});
 }

@@ -1,6 +1,8 @@
 #pragma once
 // MMST's two map encoders (DESIGN.md section 2): the local CapsNet over the per-step chunks D and
-// the global CapsNet over the chunk M.
+// the global CapsNet over the chunk M. With config.map_encoder "cnn" the same modules hold a plain
+// CNN of the same shapes instead (the capsule ablation): the two convolutions with LeakyReLU, and
+// fully connected layers where the capsule layers' transforms were, without squash or routing.
 
 #include <torch/torch.h>
 
@@ -16,6 +18,9 @@ class CapsuleBaseImpl : public torch::nn::Cloneable<CapsuleBaseImpl> {
   CapsuleBaseImpl(const CapsNetConfig& config, int64_t in_channels, double leaky_slope);
   void reset() override;
   torch::Tensor forward(const torch::Tensor& x);
+  /// The CNN ablation's view of the same convolutions: LeakyReLU after both, no capsules, flattened.
+  /// [N, C, H, W] -> [N, H' * W' * types * dim].
+  torch::Tensor PlainFeatures(const torch::Tensor& x);
 
   CapsNetConfig config;
   int64_t in_channels;
@@ -39,6 +44,9 @@ class LocalMapEncoderImpl : public torch::nn::Cloneable<LocalMapEncoderImpl> {
   CapsuleBase base{nullptr};
   CapsuleLayer per_layer{nullptr};  ///< L groups: one higher capsule layer per semantic layer
   CapsuleLayer final_caps{nullptr};
+  // map_encoder "cnn": per-layer FC [L, in, higher_caps * higher_dim] (+ bias), then one FC.
+  torch::Tensor per_layer_weight, per_layer_bias;
+  torch::nn::Linear final_fc{nullptr};
 };
 TORCH_MODULE(LocalMapEncoder);
 
@@ -52,6 +60,7 @@ class GlobalMapEncoderImpl : public torch::nn::Cloneable<GlobalMapEncoderImpl> {
   MmstConfig config;
   CapsuleBase base{nullptr};
   CapsuleLayer higher{nullptr};
+  torch::nn::Linear higher_fc{nullptr};  ///< map_encoder "cnn"
 };
 TORCH_MODULE(GlobalMapEncoder);
 

@@ -1,5 +1,7 @@
 #include "model/sampling.h"
 
+#include <cmath>
+
 #include <ATen/CPUGeneratorImpl.h>
 
 
@@ -31,6 +33,9 @@ std::vector<torch::Tensor> SampleTrajectories(Mmst& model, const AgentBatch& bat
     counts.push_back(spec.k);
   }
   auto z = torch::cat(latents, 0);  // [sum k, latent], agent-major
+  TORCH_CHECK(std::isfinite(options.latent_scale) && options.latent_scale >= 0, "latent_scale must be >= 0, got ",
+              options.latent_scale);
+  if (options.latent_scale != 1.0) z.mul_(options.latent_scale);
   auto repeated = encoding.Repeat(torch::tensor(counts, torch::kInt64));
 
   const int64_t rows = z.size(0);

@@ -24,6 +24,10 @@ struct SamplingOptions {
   /// Generator rows per forward call; bounds peak memory for large k (rows * generator_hidden
   /// floats per layer).
   int64_t max_decode_rows = 32768;
+  /// Latents are drawn from N(0, latent_scale^2 I): 1 is the model's prior; 0 fixes every z at
+  /// the prior's mean (one trajectory per agent, however many are asked for), which shows how
+  /// much of the samples' spread comes from z.
+  double latent_scale = 1.0;
 };
 
 /// Per agent i, trajectories [k_i, F, 2] in the agent frame at t. Runs under InferenceMode.

@@ -3,6 +3,7 @@
 # trains the `cpu` preset for the same budget (EPOCHS x STEPS steps of batch 64, Adam, seed 1, the
 # same data) and is scored on the same Berlin test windows, so each row differs from the faithful
 # one in the one thing its name says.
+# Every variant is also scored with z fixed at the prior's mean (`mmst eval --latent-scale 0`).
 # Usage: scripts/diagnose.sh BENCH_DIR OUT_DIR [VARIANT...]   (default: every variant)
 #   BENCH_DIR: scripts/make-sumo-benchmark.sh output (train/, val/, test/)
 #   Env: EPOCHS (2), STEPS (200), LR (5e-4), EVAL_SAMPLES (2000 test windows), JOBS (2 at a time,
@@ -26,22 +27,42 @@ declare -A flags=(
   [displacements-elbo]="--output-head displacements --elbo-weight 1"
   [no-map]="--map-input none"
   [displacements-elbo-offroad]="--output-head displacements --elbo-weight 1 --offroad-weight 5"
+  [displacements-elbo-offroad2]="--output-head displacements --elbo-weight 1 --offroad-weight 2"
+  [displacements-elbo-offroad1]="--output-head displacements --elbo-weight 1 --offroad-weight 1"
+  [cnn-encoder]="--map-encoder cnn"
+  [position-scale-1]="--position-scale 1"
+  [position-scale-30]="--position-scale 30"
+  [cosine]="--lr-schedule cosine"
+  [lr-2e-3]="--lr 2e-3"
+  # Batch size at the same number of windows seen (25,600 at the default budget).
+  [batch-128]="--batch 128 --max-steps 100"
+  [batch-16]="--batch 16 --max-steps 800"
+  [n-8]="--n 8"
+  [n-128]="--n 128"
 )
-order=(faithful sps no-map displacements elbo displacements-elbo displacements-elbo-offroad)
+order=(faithful sps no-map cnn-encoder position-scale-1 position-scale-30 cosine lr-2e-3 batch-16 batch-128 n-8
+       n-128 displacements elbo displacements-elbo displacements-elbo-offroad1 displacements-elbo-offroad2
+       displacements-elbo-offroad)
 variants=("$@")
 ((${#variants[@]})) || variants=("${order[@]}")
 
 run() {  # run VARIANT
   local v=$1
   local extra=${flags[$v]}
-  [[ "$extra" == *"--optimizer"* ]] || extra="--optimizer adam --lr $lr $extra"
+  # The defaults, unless the variant sets the flag itself.
+  [[ "$extra" == *"--optimizer"* ]] || extra="--optimizer adam $extra"
+  [[ "$extra" == *"--optimizer sps"* || "$extra" == *"--lr "* ]] || extra="--lr $lr $extra"
+  [[ "$extra" == *"--max-steps"* ]] || extra="--max-steps $steps $extra"
   # shellcheck disable=SC2086
-  "$mmst" train --data "$bench/train" --val "$bench/val" --preset cpu --epochs "$epochs" --max-steps "$steps" \
+  "$mmst" train --data "$bench/train" --val "$bench/val" --preset cpu --epochs "$epochs" \
     --seed 1 --threads 1 --loader-threads 1 --resume $extra --out "$out/$v.mmst" >"$out/$v.train.txt" 2>&1
   "$mmst" eval --model "$out/$v.mmst" --data "$bench/test" --k 1,5,10,20 --max-samples "$eval_n" --threads 1 \
     --json "$out/$v.eval.json" >"$out/$v.eval.txt" 2>&1
   "$mmst" eval --model "$out/$v.mmst" --data "$bench/test" --k 1,5,10 --modes 200 --max-samples "$eval_n" \
     --threads 1 --json "$out/$v.modes.json" >"$out/$v.modes.txt" 2>&1
+  # Is the latent used? The same model with z fixed at the prior's mean.
+  "$mmst" eval --model "$out/$v.mmst" --data "$bench/test" --k 1 --latent-scale 0 --max-samples "$eval_n" \
+    --threads 1 --json "$out/$v.zfixed.json" >"$out/$v.zfixed.txt" 2>&1
 }
 i=0
 for v in "${variants[@]}"; do
@@ -61,6 +82,8 @@ for ref in old-shipped:model/weights/mmst-cpu-faithful.mmst shipped:model/weight
     --json "$out/$name.eval.json" >/dev/null 2>&1
   "$mmst" eval --model "$file" --data "$bench/test" --k 1,5,10 --modes 200 --max-samples "$eval_n" --threads 1 \
     --json "$out/$name.modes.json" >/dev/null 2>&1
+  "$mmst" eval --model "$file" --data "$bench/test" --k 1 --latent-scale 0 --max-samples "$eval_n" --threads 1 \
+    --json "$out/$name.zfixed.json" >/dev/null 2>&1
   cp "$file.log.jsonl" "$out/$name.mmst.log.jsonl" 2>/dev/null || true
 done
 /usr/bin/python3 scripts/diagnose_report.py "$out" old-shipped "${order[@]}" shipped >"$out/table.md"

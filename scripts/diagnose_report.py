@@ -37,27 +37,30 @@ def main():
           f"OffRoadRate {fmt(cv['offRoadRate'] if cv else None, 3)}.")
     print()
     print("| variant | minADE_1 | minADE_5 | minADE_10 | minADE_20 | modes minADE_1 / _5 / _10 | OffRoadRate "
-          "(samples / modes) | val minADE_10 | KL (nats) | train s |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
+          "(samples / modes) | z fixed minADE_1 | val minADE_10 | KL (nats) | steps | train s |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for v in variants:
         e = load(os.path.join(out, f"{v}.eval.json"))
         if not e:
             continue
         m = load(os.path.join(out, f"{v}.modes.json")) or {}
+        z = (load(os.path.join(out, f"{v}.zfixed.json")) or {}).get("minADE", {}).get("1")
         log = last_log(os.path.join(out, f"{v}.mmst.log.jsonl")) or {}
         a = e["minADE"]
         ma = m.get("minADE", {})
         val = (log.get("val") or {}).get("minADE", {}).get("10")
-        seconds = None
+        seconds = steps = None
         try:
             with open(os.path.join(out, f"{v}.mmst.log.jsonl")) as f:
-                seconds = sum(json.loads(line).get("seconds", 0) for line in f if line.strip())
-        except OSError:
+                epochs = [json.loads(line) for line in f if line.strip()]
+            seconds = sum(e.get("seconds", 0) for e in epochs)
+            steps = sum(e.get("steps", 0) for e in epochs)
+        except (OSError, ValueError):
             pass
         print(f"| {v} | {fmt(a.get('1'))} | {fmt(a.get('5'))} | {fmt(a.get('10'))} | {fmt(a.get('20'))} | "
               f"{fmt(ma.get('1'))} / {fmt(ma.get('5'))} / {fmt(ma.get('10'))} | "
-              f"{fmt(e.get('offRoadRate'), 3)} / {fmt(m.get('offRoadRate'), 3)} | {fmt(val)} | "
-              f"{fmt(log.get('kl'), 3)} | {fmt(seconds, 0)} |")
+              f"{fmt(e.get('offRoadRate'), 3)} / {fmt(m.get('offRoadRate'), 3)} | {fmt(z)} | {fmt(val)} | "
+              f"{fmt(log.get('kl'), 3)} | {fmt(steps, 0)} | {fmt(seconds, 0)} |")
 
 
 if __name__ == "__main__":

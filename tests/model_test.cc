@@ -187,6 +187,44 @@ TEST(MapInput, NoneIgnoresTheMaps) {
   EXPECT_FALSE(torch::equal(SampleTrajectories(with_maps, s.batch, 3, 11), a));
 }
 
+// The capsule ablation: the CNN encoder holds the capsule layers' transforms as fully connected
+// weights of the same shapes, plus one bias per output (which capsule layers do not have).
+TEST(MapEncoder, CnnHasTheCapsulesShapesPlusBiases) {
+  auto c = PresetConfig("cpu");
+  Mmst capsules(c);
+  c.map_encoder = "cnn";
+  torch::manual_seed(4);
+  Mmst cnn(c);
+  const int64_t biases = c.raster.num_layers() * c.local_caps.higher_caps * c.local_caps.higher_dim +
+                         c.local_embedding() + c.global_embedding();
+  EXPECT_EQ(cnn->ParameterCount(), capsules->ParameterCount() + biases);
+  cnn->eval();
+  auto s = testing::MakeSyntheticBatch(c, 2, 4);
+  auto a = SampleTrajectories(cnn, s.batch, 3, 11);
+  EXPECT_EQ(a.sizes(), (Shape{2, 3, c.future_steps, 2}));
+  s.batch.global_map = torch::rand_like(s.batch.global_map);
+  EXPECT_FALSE(torch::equal(a, SampleTrajectories(cnn, s.batch, 3, 11)));  // it reads the map
+  c.map_encoder = "mlp";
+  EXPECT_THAT(std::string(Validate(c).message()), HasSubstr("map_encoder"));
+}
+
+// latent_scale 0 fixes z at the prior's mean: every sample is the generator's output at z = 0.
+TEST(Sampling, LatentScaleZeroFixesZ) {
+  const auto c = PresetConfig("cpu");
+  torch::manual_seed(2);
+  Mmst model(c);
+  model->eval();
+  auto s = testing::MakeSyntheticBatch(c, 2, 3);
+  SamplingOptions fixed;
+  fixed.latent_scale = 0;
+  auto y = SampleTrajectories(model, s.batch, 5, 1, fixed);
+  torch::NoGradGuard no_grad;
+  auto at_mean = model->Decode(torch::zeros({2, c.latent_dim}), model->Encode(s.batch));
+  for (int64_t j = 0; j < 5; ++j) EXPECT_TRUE(torch::allclose(y.select(1, j), at_mean, 1e-5, 1e-5)) << j;
+  fixed.latent_scale = -1;
+  EXPECT_THROW(SampleTrajectories(model, s.batch, 5, 1, fixed), c10::Error);
+}
+
 TEST(Checkpoint, MismatchedShapeIsRefusedNamingTheParameter) {
   const auto path = TempPath("cpu.mmst");
   Mmst cpu(PresetConfig("cpu"));

@@ -82,6 +82,12 @@ TEST(Trainer, ModelOptionsTrainAndRoundTrip) {
       {"elbo", [](TrainOptions& o) { o.train.loss.elbo_weight = 1.0; }},
       {"no-map", [](TrainOptions& o) { o.model.map_input = "none"; }},
       {"offroad", [](TrainOptions& o) { o.train.loss.offroad_weight = 1.0; }},
+      {"cnn-encoder", [](TrainOptions& o) { o.model.map_encoder = "cnn"; }},
+      {"position-scale", [](TrainOptions& o) { o.model.position_scale_m = 1.0; }},
+      {"cosine", [](TrainOptions& o) {
+         o.train.optimizer = "adam";
+         o.train.lr_schedule = "cosine";
+       }},
   };
   for (const auto& option : options) {
     const auto out = (Dir() / (std::string(option.name) + ".mmst")).string();
@@ -96,12 +102,82 @@ TEST(Trainer, ModelOptionsTrainAndRoundTrip) {
     ASSERT_TRUE(loaded.ok()) << option.name << ": " << loaded.status();
     EXPECT_EQ(loaded->config.output_head, o.model.output_head);
     EXPECT_EQ(loaded->config.map_input, o.model.map_input);
+    EXPECT_EQ(loaded->config.map_encoder, o.model.map_encoder);
+    EXPECT_EQ(loaded->config.position_scale_m, o.model.position_scale_m);
     auto state = LoadCheckpoint(out + ".state");
     ASSERT_TRUE(state.ok()) << option.name << ": " << state.status();
     EXPECT_EQ(state->metadata["train"]["loss"]["elbo_weight"].get<double>(), o.train.loss.elbo_weight);
     EXPECT_EQ(state->metadata["train"]["loss"]["offroad_weight"].get<double>(), o.train.loss.offroad_weight);
     EXPECT_EQ((*log)[0].contains("offroad"), o.train.loss.offroad_weight > 0) << option.name;
   }
+}
+
+// Cosine: lr * (1 + cos(pi * step / total)) / 2, logged at the end of each epoch. Two epochs of
+// two steps: after step 2 of 4 the rate is lr / 2, after step 4 it is 0.
+TEST(Trainer, CosineScheduleFollowsHalfACosine) {
+  const auto data = datasets::testing::WriteStraightRoadDataset((Dir() / "data_cos").string(), 32);
+  const auto out = (Dir() / "cosine.mmst").string();
+  fs::remove(out + ".state");
+  auto o = SmallRun(data, out, 2);
+  o.train.max_steps_per_epoch = 2;
+  o.train.optimizer = "adam";
+  o.train.adam_lr = 1e-3;
+  o.train.lr_schedule = "cosine";
+  auto log = Train(o);
+  ASSERT_TRUE(log.ok()) << log.status();
+  EXPECT_NEAR((*log)[0]["lr"].get<double>(), 5e-4, 1e-12);
+  EXPECT_NEAR((*log)[1]["lr"].get<double>(), 0.0, 1e-12);
+  o.train.optimizer = "sps";
+  EXPECT_THAT(std::string(Train(o).status().message()), HasSubstr("lr_schedule"));
+}
+
+// A spent wall-clock budget ends the epoch at the next step, checkpointed; --resume goes on.
+TEST(Trainer, TimeBudgetStopsAtAStepAndResumes) {
+  const auto data = datasets::testing::WriteStraightRoadDataset((Dir() / "data_budget").string(), 32);
+  const auto out = (Dir() / "budget.mmst").string();
+  fs::remove(out + ".state");
+  auto o = SmallRun(data, out, 2);
+  o.max_minutes = 1e-9;  // spent after the first step
+  auto log = Train(o);
+  ASSERT_TRUE(log.ok()) << log.status();
+  ASSERT_EQ(log->size(), 1u);
+  EXPECT_EQ((*log)[0]["steps"].get<long long>(), 1);
+  EXPECT_EQ((*log)[0]["stopped"].get<std::string>(), "time budget");
+  ASSERT_TRUE(fs::exists(out));
+  o.max_minutes = 0;
+  o.resume = true;
+  auto rest = Train(o);
+  ASSERT_TRUE(rest.ok()) << rest.status();
+  ASSERT_EQ(rest->size(), 2u);
+  EXPECT_EQ((*rest)[1]["steps"].get<long long>(), 3);
+}
+
+// Fine-tuning: a new run from a checkpoint's weights takes that checkpoint's model config, a fresh
+// optimiser and the new run's loss, and records where it started.
+TEST(Trainer, InitFromStartsFromTheCheckpointsWeights) {
+  const auto data = datasets::testing::WriteStraightRoadDataset((Dir() / "data_init").string(), 32);
+  const auto base = (Dir() / "base.mmst").string(), tuned = (Dir() / "tuned.mmst").string();
+  for (const auto& f : {base, tuned}) fs::remove(f + ".state");
+  auto a = SmallRun(data, base, 1);
+  a.model.output_head = "displacements";
+  ASSERT_TRUE(Train(a).ok());
+  auto b = SmallRun(data, tuned, 1);  // its own model config says "positions": the checkpoint's wins
+  b.init_from = base;
+  b.train.optimizer = "adam";
+  b.train.adam_lr = 1e-12;  // Adam moves every weight by about lr: the weights stay the base's
+  b.train.max_steps_per_epoch = 1;
+  b.train.loss.offroad_weight = 2.0;
+  auto log = Train(b);
+  ASSERT_TRUE(log.ok()) << log.status();
+  EXPECT_TRUE((*log)[0].contains("offroad"));
+  auto from = LoadCheckpoint(base), to = LoadCheckpoint(tuned);
+  ASSERT_TRUE(from.ok() && to.ok());
+  EXPECT_EQ(to->config.output_head, "displacements");
+  EXPECT_EQ(to->metadata["init_from"].get<std::string>(), base);
+  EXPECT_DOUBLE_EQ(to->metadata["train"]["loss"]["offroad_weight"].get<double>(), 2.0);
+  auto pa = from->model->parameters(), pb = to->model->parameters();
+  ASSERT_EQ(pa.size(), pb.size());
+  for (size_t i = 0; i < pa.size(); ++i) EXPECT_TRUE(torch::allclose(pa[i], pb[i], 0, 1e-9)) << i;
 }
 
 TEST(Trainer, CorruptStateIsRefusedClearly) {

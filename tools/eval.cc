@@ -20,6 +20,7 @@ struct EvalFlags {
   std::string model, baseline, data, json_out, preset = "cpu";
   std::vector<size_t> ks = {1, 5, 10, 20, 50, 100, 200};
   evaluation::EvalOptions options;
+  double latent_scale = 1.0;
   int threads = 0;
 };
 
@@ -59,6 +60,9 @@ void RegisterEval(CLI::App& app) {
   cmd->add_option("--seed", f->options.seed, "Sampling seed (same seed, same numbers)");
   cmd->add_option("--modes", f->options.mode_draws,
                   "Score k weighted modes clustered from this many draws (at least k) instead of the first k samples");
+  cmd->add_option("--latent-scale", f->latent_scale,
+                  "MMST: draw z from N(0, s^2 I); 1 is the prior, 0 fixes z at its mean (one trajectory per agent)")
+      ->check(CLI::NonNegativeNumber);
   cmd->add_option("--max-samples", f->options.max_samples, "Evaluate the first N samples only");
   cmd->add_option("--batch", f->options.batch_size, "Agents per forward pass");
   cmd->add_option("--preset", f->preset, "Raster geometry for baselines (default cpu)");
@@ -78,7 +82,7 @@ void RegisterEval(CLI::App& app) {
     std::unique_ptr<evaluation::Predictor> predictor;
     MmstConfig config;
     if (!f->model.empty()) {
-      auto loaded = evaluation::LoadPredictor(f->model);
+      auto loaded = evaluation::LoadPredictor(f->model, f->latent_scale);
       if (!loaded.ok()) {
         std::cerr << "mmst eval: " << loaded.status().message() << "\n";
         throw CLI::RuntimeError(1);

@@ -15,7 +15,8 @@ namespace {
 
 struct TrainFlags {
   training::TrainOptions options;
-  std::string preset = "cpu", model_config, train_config, distance, backbone = "resnet18", output_head, map_input;
+  std::string preset = "cpu", model_config, train_config, distance, backbone = "resnet18", output_head, map_input, map_encoder;
+  double position_scale = 0;
   int threads = 0;
 };
 
@@ -53,6 +54,18 @@ void RegisterTrain(CLI::App& app) {
       ->check(CLI::IsMember({"positions", "displacements"}));
   cmd->add_option("--map-input", f->map_input, "Ablation: rasters (default) or none (the encoders see blank maps)")
       ->check(CLI::IsMember({"rasters", "none"}));
+  cmd->add_option("--map-encoder", f->map_encoder, "Map encoders: capsules (the paper) or cnn (same shapes, no routing)")
+      ->check(CLI::IsMember({"capsules", "cnn"}));
+  cmd->add_option("--position-scale", f->position_scale, "Metres per unit of the networks' position inputs and outputs")
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--init-from", f->options.init_from,
+                  "Start a new run from this checkpoint's weights and model config (fine-tuning; fresh optimiser)")
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--max-minutes", f->options.max_minutes,
+                  "Wall-clock budget of this run: stop (validated and checkpointed) once it is spent")
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--lr-schedule", t.lr_schedule, "Adam learning rate: constant or cosine (to 0 over the epochs)")
+      ->check(CLI::IsMember({"constant", "cosine"}));
   cmd->add_option("--config", f->train_config, "Training config JSON (flags given too override it)")->check(CLI::ExistingFile);
   cmd->add_flag("--resume", f->options.resume, "Continue from FILE.state if it exists");
   cmd->add_option("--epochs", t.epochs, "Epochs in all (a resumed run goes on to this many)");
@@ -96,6 +109,7 @@ void RegisterTrain(CLI::App& app) {
         if (n == "--sps-c") merged.sps_c = o.train.sps_c;
         if (n == "--smooth") merged.sps_smooth = o.train.sps_smooth;
         if (n == "--lr") merged.adam_lr = o.train.adam_lr;
+        if (n == "--lr-schedule") merged.lr_schedule = o.train.lr_schedule;
         if (n == "--n") merged.loss.n_samples = o.train.loss.n_samples;
         if (n == "--alpha") merged.loss.alpha = o.train.loss.alpha;
         if (n == "--beta") merged.loss.beta = o.train.loss.beta;
@@ -109,6 +123,14 @@ void RegisterTrain(CLI::App& app) {
       o.train = merged;
     }
     if (!f->distance.empty()) o.train.loss.distance = *ParseDistance(f->distance);
+    if (!o.init_from.empty()) {
+      for (const char* flag : {"--preset", "--model-config", "--output-head", "--map-input", "--map-encoder",
+                               "--position-scale", "--kind"}) {
+        if (cmd->count(flag) > 0) {
+          throw CLI::ValidationError(flag, "the model comes from --init-from's checkpoint; drop one of the two");
+        }
+      }
+    }
     auto config = f->model_config.empty() ? Preset(f->preset) : LoadMmstConfig(f->model_config);
     if (!config.ok()) {
       std::cerr << "mmst train: " << config.status().message() << "\n";
@@ -117,6 +139,8 @@ void RegisterTrain(CLI::App& app) {
     o.model = *config;
     if (!f->output_head.empty()) o.model.output_head = f->output_head;
     if (!f->map_input.empty()) o.model.map_input = f->map_input;
+    if (!f->map_encoder.empty()) o.model.map_encoder = f->map_encoder;
+    if (f->position_scale > 0) o.model.position_scale_m = f->position_scale;
     o.baseline.backbone_depth = f->backbone == "resnet50" ? 50 : 18;
     ConfigureTorchThreads(f->threads);
     std::unique_ptr<ProgressBar> bar;

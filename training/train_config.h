@@ -18,6 +18,9 @@ struct TrainConfig {
   double sps_c = 0.5;
   bool sps_smooth = false;
   double adam_lr = 1e-3;
+  /// Adam's learning rate over the run: "constant", or "cosine" (from adam_lr down to 0 over
+  /// epochs x steps per epoch, half a cosine period).
+  std::string lr_schedule = "constant";
   LossConfig loss;                ///< alpha, beta, n, distance, lambda
   uint64_t seed = 0;              ///< epoch e draws with (seed, e): a resumed run equals an uninterrupted one
   int loader_threads = 2;

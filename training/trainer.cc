@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 
@@ -34,6 +35,13 @@ std::unique_ptr<torch::optim::Optimizer> MakeOptimizer(const TrainConfig& c, tor
                                                         .batches_per_epoch(std::max<long long>(1, steps_per_epoch)));
 }
 
+// Adam's learning rate at global step `step` of `total`.
+double LearningRate(const TrainConfig& c, long long step, long long total) {
+  if (c.lr_schedule != "cosine" || total <= 0) return c.adam_lr;
+  const double progress = std::min(1.0, static_cast<double>(step) / static_cast<double>(total));
+  return c.adam_lr * 0.5 * (1.0 + std::cos(M_PI * progress));
+}
+
 long long StepsPerEpoch(const TrainConfig& c, size_t samples, const datasets::LoaderOptions& lo) {
   const long long all = static_cast<long long>(datasets::BatchLoader::BatchesPerEpoch(samples, lo));
   return c.max_steps_per_epoch > 0 ? std::min(c.max_steps_per_epoch, all) : all;
@@ -45,10 +53,17 @@ absl::Status WriteLog(const std::string& path, const json& history) {
   return WriteFileAtomically(path, text);
 }
 
-// CoverNet's set: every training future in its agent frame, greedily covered at epsilon.
+// CoverNet's set: the training futures in their agent frames, greedily covered at epsilon. The
+// cover compares every pair of futures that end in neighbouring cells, so a large split (most of
+// whose futures end near the agent) is sampled: at most kMaxSetFutures futures, evenly spaced.
+constexpr size_t kMaxSetFutures = 50000;
+
 torch::Tensor BuildTrajectorySet(const datasets::Dataset& data, int future_steps, double epsilon_m) {
   std::vector<FlatTrajectory> futures;
-  for (const auto& s : data.samples()) {
+  const auto& samples = data.samples();
+  const size_t stride = (samples.size() + kMaxSetFutures - 1) / kMaxSetFutures;
+  for (size_t i = 0; i < samples.size(); i += std::max<size_t>(1, stride)) {
+    const auto& s = samples[i];
     if (static_cast<int>(s.window.future.size()) != future_steps) continue;
     const features::AgentFrame frame(s.window.history.back().pose);
     FlatTrajectory f;
@@ -81,8 +96,8 @@ absl::StatusOr<std::unique_ptr<Trainable>> NewModel(const TrainOptions& o, const
     const auto start = Clock::now();
     set = BuildTrajectorySet(data, c.features.future_steps, c.epsilon_m);
     if (set.size(0) == 0) return absl::InvalidArgumentError("no training future to build CoverNet's trajectory set from");
-    std::fprintf(stderr, "train: CoverNet trajectory set at eps %.3g m: %lld members from %zu futures (%.1f s)\n",
-                 c.epsilon_m, static_cast<long long>(set.size(0)), data.size(),
+    std::fprintf(stderr, "train: CoverNet trajectory set at eps %.3g m: %lld members from at most %zu of %zu futures (%.1f s)\n",
+                 c.epsilon_m, static_cast<long long>(set.size(0)), std::min(data.size(), kMaxSetFutures), data.size(),
                  std::chrono::duration<double>(Clock::now() - start).count());
   }
   BaselineNet model(c, set);
@@ -118,6 +133,7 @@ absl::StatusOr<json> Train(const TrainOptions& options, const std::function<void
   std::unique_ptr<Trainable> model;
   std::string kind = options.kind;
   int start_epoch = 0;
+  std::string init_from;  // the weights a fine-tuning run started from (kept across resumes)
   json history = json::array();
   std::unique_ptr<torch::optim::Optimizer> optimizer;
   datasets::LoaderOptions lo;
@@ -136,6 +152,7 @@ absl::StatusOr<json> Train(const TrainOptions& options, const std::function<void
     start_epoch = meta.at("epochs_done").get<int>();
     kind = meta.value("kind", std::string("mmst"));
     history = meta.at("history");
+    init_from = meta.value("init_from", std::string());
     auto stored = TrainConfigFromJson(meta.at("train"));
     if (!stored.ok()) return stored.status();
     const int epochs = tc.epochs;  // the one thing a resume may change: how far to go
@@ -156,9 +173,18 @@ absl::StatusOr<json> Train(const TrainOptions& options, const std::function<void
       std::fprintf(stderr, "train: no %s yet; starting a new run\n", state_path.c_str());
     }
     torch::manual_seed(tc.seed);
-    auto made = NewModel(options, **data);
-    if (!made.ok()) return made.status();
-    model = std::move(*made);
+    if (!options.init_from.empty()) {
+      auto loaded = LoadTrainable(options.init_from);
+      if (!loaded.ok()) return loaded.status();
+      model = std::move(loaded->model);
+      kind = loaded->metadata.value("kind", std::string("mmst"));
+      init_from = options.init_from;
+      std::fprintf(stderr, "train: starting from the weights of %s\n", options.init_from.c_str());
+    } else {
+      auto made = NewModel(options, **data);
+      if (!made.ok()) return made.status();
+      model = std::move(*made);
+    }
   }
 
   // Said before the first step, not from inside it.
@@ -170,8 +196,16 @@ absl::StatusOr<json> Train(const TrainOptions& options, const std::function<void
   datasets::BatchLoader loader(**data, builder, lo);
   const long long steps = StepsPerEpoch(tc, (*data)->size(), lo);
   if (!optimizer) optimizer = MakeOptimizer(tc, model->module(), steps);
+  json meta_base{{"train", json(tc)}, {"kind", kind}, {"data", options.data_dir}, {"val", options.val_dir}};
+  if (!init_from.empty()) meta_base["init_from"] = init_from;
+  const auto run_start = Clock::now();
+  const auto budget_spent = [&] {
+    return options.max_minutes > 0 &&
+           std::chrono::duration<double>(Clock::now() - run_start).count() >= options.max_minutes * 60.0;
+  };
+  bool stop = false;
 
-  for (int epoch = start_epoch; epoch < tc.epochs; ++epoch) {
+  for (int epoch = start_epoch; epoch < tc.epochs && !stop; ++epoch) {
     const auto epoch_start = Clock::now();
     torch::manual_seed(DeriveSeed(tc.seed, static_cast<uint64_t>(epoch)));
     model->module().train();
@@ -180,6 +214,14 @@ absl::StatusOr<json> Train(const TrainOptions& options, const std::function<void
     std::map<std::string, double> sum_terms;
     long long done = 0, samples = 0;
     for (; done < steps; ++done) {
+      if (done > 0 && budget_spent()) {
+        stop = true;
+        break;
+      }
+      const double lr = LearningRate(tc, epoch * steps + done, tc.epochs * steps);
+      if (auto* adam = dynamic_cast<torch::optim::Adam*>(optimizer.get())) {
+        for (auto& group : adam->param_groups()) static_cast<torch::optim::AdamOptions&>(group.options()).lr(lr);
+      }
       const auto wait = Clock::now();
       auto batch = loader.Next();
       load_seconds += std::chrono::duration<double>(Clock::now() - wait).count();
@@ -199,7 +241,7 @@ absl::StatusOr<json> Train(const TrainOptions& options, const std::function<void
         step_size = sps->last_step_size();
       } else {
         optimizer->step();
-        step_size = tc.adam_lr;
+        step_size = lr;
       }
       StepReport r{epoch, done + 1, steps, loss.total.item<double>(), step_size, loss.terms};
       if (!std::isfinite(r.loss)) {
@@ -219,6 +261,8 @@ absl::StatusOr<json> Train(const TrainOptions& options, const std::function<void
                {"samples_per_second", train_seconds > 0 ? samples / train_seconds : 0},
                {"loader_wait_share", train_seconds > 0 ? load_seconds / train_seconds : 0}};
     for (const auto& [name, sum] : sum_terms) entry[name] = done ? sum / done : 0;
+    if (tc.optimizer == "adam") entry["lr"] = LearningRate(tc, epoch * steps + done, tc.epochs * steps);
+    if (stop) entry["stopped"] = "time budget";
     if (auto* sps = dynamic_cast<SPS*>(optimizer.get())) entry["last_step_size"] = sps->last_step_size();
     if (val) {
       evaluation::EvalOptions eo;
@@ -233,8 +277,9 @@ absl::StatusOr<json> Train(const TrainOptions& options, const std::function<void
                       {"missRate", (*metrics)["missRate"]}, {"offRoadRate", (*metrics)["offRoadRate"]}};
     }
     history.push_back(entry);
-    const json meta{{"epochs_done", epoch + 1}, {"train", json(tc)}, {"history", history}, {"kind", kind},
-                    {"data", options.data_dir}, {"val", options.val_dir}};
+    json meta = meta_base;
+    meta["epochs_done"] = epoch + 1;
+    meta["history"] = history;
     // State first: a crash between the two writes leaves a state one epoch ahead, which resume uses.
     auto s = model->Save(state_path, meta, [&](torch::serialize::OutputArchive& archive) {
       torch::serialize::OutputArchive opt;
@@ -245,6 +290,11 @@ absl::StatusOr<json> Train(const TrainOptions& options, const std::function<void
     if (s = model->Save(options.out, meta, {}); !s.ok()) return s;
     if (s = WriteLog(log_path, history); !s.ok()) return s;
     if (on_epoch) on_epoch(entry);
+    if (budget_spent()) stop = true;
+  }
+  if (stop) {
+    std::fprintf(stderr, "train: the %.4g-minute budget is spent; stopped after epoch %d (--resume goes on)\n",
+                 options.max_minutes, static_cast<int>(history.size()));
   }
   return history;
 }

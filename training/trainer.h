@@ -32,6 +32,13 @@ struct TrainOptions {
   BaselineConfig baseline;
   TrainConfig train;
   bool resume = false;
+  /// A new run starts from this checkpoint's weights (and its model config, kind and feature
+  /// stats) with a fresh optimiser and `train`'s loss: fine-tuning. Ignored on resume.
+  std::string init_from;
+  /// Wall-clock budget of this invocation, minutes (0: none). When it is spent the current epoch
+  /// ends at the next step, is validated and checkpointed as usual, and training stops; a resume
+  /// goes on from the next epoch.
+  double max_minutes = 0;
 };
 
 /// Per step: epoch, step within the epoch, steps in the epoch, the step's loss terms.
