@@ -22,6 +22,9 @@ FULL=(
   libgtest-dev libgmock-dev googletest libbenchmark-dev
   # SUMO: the simulator, its tools and libsumo (benchmark data, real-output tests, mmst-sim)
   sumo sumo-tools python3 python3-matplotlib
+  # the Python client (client/python): gRPC and Protobuf runtimes, numpy; its stubs come from
+  # protoc's grpc_python_plugin (protobuf-compiler-grpc, above)
+  python3-grpcio python3-protobuf python3-numpy
   # deployment checks: Prometheus (promtool, a real server in a test), manifest linting (yamllint;
   # deploy/check_manifests.py does the schema checks), building the image without a Docker engine
   # (procps: pgrep finds the server inside the container)

@@ -39,6 +39,14 @@ add_test(NAME service.client_cli COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/client_cli_
   ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} ${PROJECT_SOURCE_DIR}/model/weights/mmst-cpu.mmst ${CMAKE_CURRENT_SOURCE_DIR}/data)
 set_tests_properties(service.client_cli PROPERTIES RUN_SERIAL TRUE)
 
+# The Python client package against a real server, and its examples (TraCI loop included).
+if(TARGET mmst_client_python)
+  add_test(NAME client.python COMMAND ${MMST_SYSTEM_PYTHON3} -m unittest discover -v
+           -s ${PROJECT_SOURCE_DIR}/client/python/tests -t ${PROJECT_SOURCE_DIR}/client/python/tests)
+  set_tests_properties(client.python PROPERTIES RUN_SERIAL TRUE ENVIRONMENT
+    "PYTHONPATH=${MMST_PYTHON_DIR};MMST_SERVER=$<TARGET_FILE:mmst-server>;MMST_CLIENT=$<TARGET_FILE:mmst-client>;MMST_MODEL=${PROJECT_SOURCE_DIR}/model/weights/mmst-cpu.mmst;MMST_EXAMPLES=${PROJECT_SOURCE_DIR}/client/python/examples;SUMO_HOME=/usr/share/sumo")
+endif()
+
 # The closed loop: SUMO in-process drives the real server through the client library.
 if(TARGET mmst-sim)
 add_test(NAME sim.closed_loop COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/sim_closed_loop_test.sh
