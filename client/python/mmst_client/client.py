@@ -2,6 +2,7 @@
 exponential backoff, TLS, and answers as numpy arrays. Mirrors the C++ client (client/client.h).
 """
 import time
+from concurrent.futures import Future
 from dataclasses import dataclass
 from typing import List, Optional, Sequence
 
@@ -182,6 +183,29 @@ class Client:
         """Sends a ready-made PredictRequest."""
         r = self.predict_raw(request)
         return Prediction.from_proto(r.prediction, r.model_name, r.model_version)
+
+    def predict_async(self, history, map_patch: MapLike, k: int = 10, seed: Optional[int] = None,
+                      modes: bool = False, draws: Optional[int] = None, agent_id: str = "agent") -> Future:
+        """As predict(), without waiting: a concurrent.futures.Future of the Prediction (one attempt,
+        no retry, as the C++ client's PredictAsync); its exception is a PredictionError."""
+        request = pb.PredictRequest()
+        request.history.CopyFrom(history if isinstance(history, pb.AgentHistory)
+                                 else history_from_array(history, agent_id=agent_id))
+        request.map.CopyFrom(map_to_proto(map_patch))
+        self._options(request, k, seed, modes, draws)
+        result: Future = Future()
+        call = self._stub.PredictTrajectories.future(request, timeout=self.deadline_s)
+
+        def done(c):
+            try:
+                r = c.result()
+                result.set_result(Prediction.from_proto(r.prediction, r.model_name, r.model_version))
+            except grpc.RpcError as e:
+                result.set_exception(PredictionError(e.code(), e.details() or "", "PredictTrajectories"))
+            except Exception as e:  # noqa: BLE001 - whatever went wrong belongs to the caller's future
+                result.set_exception(e)
+        call.add_done_callback(done)
+        return result
 
     def predict_raw(self, request: "pb.PredictRequest") -> "pb.PredictResponse":
         """Sends a ready-made PredictRequest; the PredictResponse message as it came."""

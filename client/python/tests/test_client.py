@@ -139,6 +139,17 @@ class AgainstTheServer(unittest.TestCase):
         self.assertTrue(np.all(np.diff(p.probabilities) <= 0))
         np.testing.assert_array_equal(p.world, again.world)
 
+    def test_async_prediction_equals_the_sync_one(self):
+        with self.client() as c:
+            futures = [c.predict_async(straight_track(), straight_road(), k=3, seed=s) for s in (1, 2)]
+            sync = c.predict(straight_track(), straight_road(), k=3, seed=2)
+            # The two calls may share a batch in the server, which changes float32 rounding only.
+            np.testing.assert_allclose(futures[1].result(30).world, sync.world, atol=1e-3)
+            self.assertFalse(np.array_equal(futures[0].result(30).world, sync.world))
+            bad = c.predict_async(straight_track(), straight_road(), k=3, modes=True, draws=0)
+            self.assertIsInstance(bad.exception(30), PredictionError)
+            self.assertEqual(bad.exception().code, grpc.StatusCode.INVALID_ARGUMENT)
+
     def test_scene_answers_in_request_order(self):
         other = straight_track() + [0.0, 0.0, 3.5, 0.0]
         with self.client() as c:
