@@ -22,7 +22,7 @@ fi
 # CI's runs per target (about 10 s each on one 2-core VM core; a slower machine takes longer but
 # replays the same inputs). A cap on time would only cut the sequence short, never change it.
 declare -A ci_runs=([request_fuzzer]=60000 [request_json_fuzzer]=20000 [sumo_fuzzer]=40000 [nuscenes_fuzzer]=3000
-  [checkpoint_fuzzer]=3000)
+  [checkpoint_fuzzer]=3000 [handler_fuzzer]=20000)
 seconds=30
 if ((!ci)) && [[ "${1:-}" =~ ^[0-9]+$ ]]; then
   seconds=$1
@@ -35,7 +35,7 @@ if ((ci)); then
   seconds=600  # a safety cap per target, far above the runs' need
 fi
 targets=("$@")
-((${#targets[@]})) || targets=(request_fuzzer request_json_fuzzer sumo_fuzzer nuscenes_fuzzer checkpoint_fuzzer)
+((${#targets[@]})) || targets=(request_fuzzer request_json_fuzzer sumo_fuzzer nuscenes_fuzzer checkpoint_fuzzer handler_fuzzer)
 if [[ ! -f "$build/CMakeCache.txt" ]]; then
   CC=clang-14 CXX=clang++-14 cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DMMST_FUZZ=ON \
     -DMMST_BUILD_TESTS=ON -DMMST_BUILD_BENCH=OFF >/dev/null
@@ -49,7 +49,7 @@ for t in "${targets[@]}"; do
   corpus="$out/corpus/$t"
   mkdir -p "$corpus" "$out/crashes/$t"
   cp -n fuzz/corpus/"$t"/* "$corpus"/ 2>/dev/null || true
-  [[ "$t" == request_fuzzer ]] && "$build/bin/make_fuzz_seeds" "$corpus"
+  [[ "$t" == request_fuzzer || "$t" == handler_fuzzer ]] && "$build/bin/make_fuzz_seeds" "$corpus"
   # No leak checks (LibTorch keeps statics). Every failure is a finding: the unpickler's huge
   # allocations are refused before LibTorch reads a checkpoint (model/archive_check.h).
   result=ok runs=0 start=$SECONDS

@@ -1,7 +1,7 @@
 # mmst_request_decoder: wire messages -> feature inputs (also used by the client to draw answers);
 # mmst_server_core: the batch scheduler, metrics, the service (no torch in the service or
 # scheduler); mmst_model_pool: the pinned workers (LibTorch); mmst-server: the binary.
-add_library(mmst_request_decoder STATIC request_decoder.cc)
+add_library(mmst_request_decoder STATIC request_decoder.cc status_text.cc)
 target_include_directories(mmst_request_decoder PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(mmst_request_decoder PUBLIC mmst::proto mmst::features absl::status absl::statusor
   PRIVATE mmst::warnings)

@@ -64,8 +64,17 @@ class BatchScheduler {
       }
       const auto now = options_.now();
       if (options_.deadline_aware && task->deadline() != Clock::time_point::max()) {
-        const size_t ahead = QueuedUnitsLocked() + running_units_ + task->size();
+        const size_t others = QueuedUnitsLocked() + running_units_;
+        const size_t ahead = others + task->size();
         const auto done_at = now + unit_time_ * static_cast<long>(ahead) / static_cast<long>(std::max<size_t>(1, options_.workers));
+        if (done_at > task->deadline() && others == 0) {
+          // Nothing else is waiting: no other server would be faster, so retrying cannot help.
+          return absl::DeadlineExceededError(absl::StrCat(
+              "the deadline (", std::chrono::duration_cast<std::chrono::milliseconds>(task->deadline() - now).count(),
+              " ms) is shorter than this request's work (about ",
+              std::chrono::duration_cast<std::chrono::milliseconds>(done_at - now).count(),
+              " ms on an idle server); give it a longer deadline or ask for less"));
+        }
         if (done_at > task->deadline()) {
           return absl::ResourceExhaustedError(absl::StrCat(
               "overloaded: the request would finish in about ",

@@ -13,6 +13,13 @@ struct ServerLimits {
   uint32_t max_history_poses = 64;        ///< poses per history (the model uses the last 5)
   uint64_t max_raster_pixels = 4096ull * 4096ull;  ///< per raster layer, sent or rendered
   uint64_t max_vector_points = 200000;    ///< vertices in a vector patch
+  /// Every coordinate of a pose, a vertex or a raster corner, metres from the world origin. Beyond
+  /// it the agent frame's float32 arithmetic loses the metre (2^24 m is 16,777 km).
+  double max_abs_coordinate_m = 1e7;
+  /// Between two of the poses the model reads (one step, 0.5 s): 100 m is 720 km/h.
+  double max_step_m = 100.0;
+  /// Finest raster patch accepted (a patch at 1 mm per pixel covers 4 m at the pixel limit).
+  double min_raster_resolution_m = 1e-3;
 };
 
 }  // namespace mmst::server

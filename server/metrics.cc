@@ -42,6 +42,9 @@ ServiceMetrics::ServiceMetrics(int workers, const std::string& model_name, const
     agents_.push_back(&agents.Add({{"worker", id}}));
     busy_.push_back(&busy.Add({{"worker", id}}));
   }
+  nonfinite_ = &prometheus::BuildCounter().Name("mmst_nonfinite_answers_total")
+                    .Help("Requests refused (INTERNAL) because the model produced a non-finite trajectory")
+                    .Register(*registry_).Add({});
   queue_wait_ = &prometheus::BuildHistogram().Name("mmst_queue_wait_seconds").Help("Time a request waited for a worker")
                      .Register(*registry_).Add({}, LatencyBuckets());
   inference_ = &prometheus::BuildHistogram().Name("mmst_inference_duration_seconds")

@@ -32,6 +32,8 @@ class ServiceMetrics {
   prometheus::Counter& Trajectories(int worker) { return *trajectories_[static_cast<size_t>(worker)]; }
   prometheus::Counter& Agents(int worker) { return *agents_[static_cast<size_t>(worker)]; }
   prometheus::Counter& BusySeconds(int worker) { return *busy_[static_cast<size_t>(worker)]; }
+  /// Tasks refused because the model's output held a non-finite number (a model fault).
+  prometheus::Counter& NonFiniteAnswers() { return *nonfinite_; }
   prometheus::Histogram& QueueWait() { return *queue_wait_; }
   prometheus::Histogram& Inference() { return *inference_; }
   /// Per stage of a batch: "features" (cutting rasters), "model" (encoder + sampling + decoder),
@@ -52,6 +54,7 @@ class ServiceMetrics {
   std::vector<prometheus::Counter*> requests_;              // [method * kCodes + code]
   std::vector<prometheus::Histogram*> request_seconds_;     // [method]
   std::vector<prometheus::Counter*> trajectories_, agents_, busy_;
+  prometheus::Counter* nonfinite_;
   prometheus::Histogram* queue_wait_;
   prometheus::Histogram* inference_;
   prometheus::Histogram* stage_features_;

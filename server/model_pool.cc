@@ -1,5 +1,8 @@
 #include "server/model_pool.h"
 
+#include <algorithm>
+#include <cmath>
+#include <limits>
 #include <stdexcept>
 
 #include <pthread.h>
@@ -12,6 +15,7 @@
 #include "absl/strings/str_cat.h"
 #include "features/feature_builder.h"
 #include "features/tensors.h"
+#include "server/status_text.h"
 #include "model/modes.h"
 #include "model/sampling.h"
 #include "model/seeds.h"
@@ -50,7 +54,7 @@ void WarmUp(Mmst& model, const features::FeatureBuilder& builder, int passes) {
 }
 
 void RunBatch(int worker, Mmst& model, const features::FeatureBuilder& builder,
-              std::vector<std::unique_ptr<PredictionTask>>& batch, ServiceMetrics* metrics, bool inject_fault) {
+              std::vector<std::unique_ptr<PredictionTask>>& batch, ServiceMetrics* metrics, const char* inject_fault) {
   const auto start = Clock::now();
   std::vector<features::FeatureSample> samples;
   std::vector<SampleSpec> specs;
@@ -63,7 +67,7 @@ void RunBatch(int worker, Mmst& model, const features::FeatureBuilder& builder,
     for (const auto& agent : batch[t]->agents) {
       auto s = builder.Build(agent.history, {}, *batch[t]->map);
       if (!s.ok()) {
-        status = absl::InvalidArgumentError(absl::StrCat("agent '", agent.agent_id, "': ", s.status().message()));
+        status = absl::InvalidArgumentError(absl::StrCat("agent ", QuoteClient(agent.agent_id), ": ", s.status().message()));
         break;
       }
       mine.push_back(std::move(*s));
@@ -88,8 +92,13 @@ void RunBatch(int worker, Mmst& model, const features::FeatureBuilder& builder,
   try {
     std::vector<const features::FeatureSample*> ptrs;
     for (const auto& s : samples) ptrs.push_back(&s);
-    if (inject_fault) throw std::runtime_error("injected fault (--inject-model-fault-every)");
+    const std::string fault = inject_fault ? inject_fault : "";
+    if (fault == "throw") throw std::runtime_error("injected fault (--inject-model-fault-every)");
     trajectories = SampleTrajectories(model, features::ToAgentBatch(ptrs, model->config), specs);
+    if (fault == "nonfinite") {
+      c10::InferenceMode inference;  // the samples are inference tensors
+      trajectories[0][0].fill_(std::numeric_limits<float>::quiet_NaN());
+    }
   } catch (...) {
     // A failure inside the model answers this batch with INTERNAL; the worker keeps serving.
     std::string what = "unknown exception";
@@ -114,7 +123,7 @@ void RunBatch(int worker, Mmst& model, const features::FeatureBuilder& builder,
     r.time_s = agent.history.back().time_s;
     auto c = trajectories[i].contiguous();
     sampled += c.size(0);
-    if (agent.draws) {
+    if (agent.draws && torch::isfinite(c).all().item<bool>()) {  // non-finite draws: refused below
       // The clustering is seeded from the request's seed, so a seeded request keeps its answer.
       const uint64_t seed = agent.seed ? DeriveSeed(*agent.seed, kModesSeedStream) : FreshSeed();
       for (const auto& m : ClusterModes(c.data_ptr<float>(), c.size(0), c.size(1), agent.k, seed)) {
@@ -133,6 +142,21 @@ void RunBatch(int worker, Mmst& model, const features::FeatureBuilder& builder,
     metrics->Trajectories(worker).Increment(static_cast<double>(sampled));
     metrics->Agents(worker).Increment(static_cast<double>(samples.size()));
     metrics->BusySeconds(worker).Increment(seconds);
+  }
+  // No answer may hold a non-finite number: a model that produced one fails that task (INTERNAL,
+  // counted), never the caller's arithmetic.
+  for (size_t t = 0; t < batch.size(); ++t) {
+    if (failed[t]) continue;
+    for (size_t a = 0; a < results[t].size(); ++a) {
+      const auto& v = results[t][a].agent_frame;
+      if (std::all_of(v.begin(), v.end(), [](auto x) { return std::isfinite(x); })) continue;
+      failed[t] = true;
+      if (metrics) metrics->NonFiniteAnswers().Increment();
+      batch[t]->Fail(absl::InternalError(absl::StrCat(
+          "the model produced a non-finite trajectory for agent ", QuoteClient(batch[t]->agents[a].agent_id),
+          "; refused rather than answered (a server fault, counted in mmst_nonfinite_answers_total)")));
+      break;
+    }
   }
   // Answer last, so a caller that reads /metrics after its answer sees its work counted.
   for (size_t t = 0; t < batch.size(); ++t)
@@ -169,7 +193,7 @@ absl::StatusOr<std::unique_ptr<ModelPool>> ModelPool::Start(const LoadedModel& l
     // `options` is read only before the worker reports ready (Start waits for that); the fault
     // setting, used for the worker's whole life, is copied.
     pool->threads_.emplace_back([&mu, &cv, &ready, &failure, &pool, &options, &scheduler, metrics, w, replica,
-                                  fault_every = options.inject_fault_every,
+                                  fault_every = options.inject_fault_every, fault_kind = options.inject_fault_kind,
                                   cpu = cpus[static_cast<size_t>(w) % cpus.size()]]() mutable {
       pthread_setname_np(pthread_self(), ("mmst-worker-" + std::to_string(w)).c_str());
       const int pinned = PinTo(cpu);
@@ -193,7 +217,7 @@ absl::StatusOr<std::unique_ptr<ModelPool>> ModelPool::Start(const LoadedModel& l
         auto batch = scheduler.NextBatch();
         if (batch.empty()) return;
         if (metrics) metrics->QueueDepth().Set(static_cast<double>(scheduler.queued_tasks()));
-        const bool fault = fault_every > 0 && batches % fault_every == 0;
+        const char* fault = fault_every > 0 && batches % fault_every == 0 ? fault_kind.c_str() : nullptr;
         size_t units = 0;
         for (const auto& task : batch) units += task->size();
         const auto t0 = Clock::now();

@@ -20,6 +20,9 @@ struct ModelPoolOptions {
   /// Fault injection (tests of the failure path): every N-th batch of each worker throws inside the
   /// model step, as a model failure would. 0: never.
   int inject_fault_every = 0;
+  /// What the injected fault is: "throw" (an exception in the model step) or "nonfinite" (the
+  /// batch's first trajectory comes out NaN, which the output check must catch).
+  std::string inject_fault_kind = "throw";
 };
 
 class ModelPool {

@@ -6,6 +6,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
 #include "features/feature_builder.h"
+#include "server/status_text.h"
 
 namespace mmst::server {
 namespace {
@@ -15,6 +16,16 @@ absl::Status Invalid(const std::string& field, const std::string& what) {
 }
 
 bool Finite(double v) { return std::isfinite(v); }
+
+// A finite coordinate within the limit, else the refusal naming the field and the limit.
+absl::Status CheckCoordinate(double v, const std::string& field, const ServerLimits& limits) {
+  if (!Finite(v)) return Invalid(field, "is not finite");
+  if (std::abs(v) > limits.max_abs_coordinate_m) {
+    return Invalid(field, absl::StrCat(v, " m is beyond the limit max_abs_coordinate_m = ", limits.max_abs_coordinate_m,
+                                       " (metres from the world origin)"));
+  }
+  return absl::OkStatus();
+}
 
 }  // namespace
 
@@ -67,8 +78,8 @@ absl::StatusOr<DecodedAgent> RequestDecoder::DecodeAgent(const v1::AgentHistory&
     const auto& p = h.poses(i);
     const std::string at = absl::StrCat(poses, "[", i, "]");
     if (!Finite(p.time_s())) return Invalid(at + ".time_s", "is not finite");
-    if (!Finite(p.x())) return Invalid(at + ".x", "is not finite");
-    if (!Finite(p.y())) return Invalid(at + ".y", "is not finite");
+    if (auto s = CheckCoordinate(p.x(), at + ".x", limits_); !s.ok()) return s;
+    if (auto s = CheckCoordinate(p.y(), at + ".y", limits_); !s.ok()) return s;
     if (!Finite(p.heading())) return Invalid(at + ".heading", "is not finite");
     if (p.has_speed() && !Finite(p.speed())) return Invalid(at + ".speed", "is not finite");
     if (i > 0 && !(p.time_s() > h.poses(i - 1).time_s())) return Invalid(at + ".time_s", "does not increase");
@@ -81,6 +92,12 @@ absl::StatusOr<DecodedAgent> RequestDecoder::DecodeAgent(const v1::AgentHistory&
       if (std::abs(dt - config_.step_seconds) > tolerance) {
         return Invalid(absl::StrCat(poses, "[", i, "].time_s"),
                        absl::StrCat("is ", dt, " s after the previous pose; the model needs ", config_.step_seconds, " s steps"));
+      }
+      const double step = std::hypot(p.x() - h.poses(i - 1).x(), p.y() - h.poses(i - 1).y());
+      if (step > limits_.max_step_m) {
+        return Invalid(absl::StrCat(poses, "[", i, "]"),
+                       absl::StrCat("is ", step, " m from the previous pose, above the limit max_step_m = ", limits_.max_step_m,
+                                    " (", limits_.max_step_m / config_.step_seconds, " m/s)"));
       }
     }
     out.history.push_back({p.time_s(), {p.x(), p.y(), p.heading()}});
@@ -95,18 +112,22 @@ absl::StatusOr<features::MapRaster> RequestDecoder::DecodeMap(const v1::MapPatch
   if (map.has_raster()) {
     const auto& r = map.raster();
     const std::string base = field + ".raster";
-    if (!(Finite(r.resolution_m()) && r.resolution_m() > 0)) return Invalid(base + ".resolution_m", "must be a finite number > 0");
-    if (!Finite(r.corner().x()) || !Finite(r.corner().y()) || !Finite(r.corner().heading()))
-      return Invalid(base + ".corner", "is not finite");
+    if (!(Finite(r.resolution_m()) && r.resolution_m() >= limits_.min_raster_resolution_m)) {
+      return Invalid(base + ".resolution_m", absl::StrCat("must be a finite number >= min_raster_resolution_m = ",
+                                                          limits_.min_raster_resolution_m, " m, got ", r.resolution_m()));
+    }
+    if (auto s = CheckCoordinate(r.corner().x(), base + ".corner.x", limits_); !s.ok()) return s;
+    if (auto s = CheckCoordinate(r.corner().y(), base + ".corner.y", limits_); !s.ok()) return s;
+    if (!Finite(r.corner().heading())) return Invalid(base + ".corner.heading", "is not finite");
     std::vector<cv::Mat> bitmaps;
     std::vector<std::string> names;
     for (int i = 0; i < r.layers_size(); ++i) {
       const auto& l = r.layers(i);
       const std::string at = absl::StrCat(base, ".layers[", i, "]");
       if (!known(l.name())) {
-        return Invalid(at + ".name", absl::StrCat("unknown layer '", l.name(), "' (the model uses: ", absl::StrJoin(wanted, ", "), ")"));
+        return Invalid(at + ".name", absl::StrCat("unknown layer ", QuoteClient(l.name()), " (the model uses: ", absl::StrJoin(wanted, ", "), ")"));
       }
-      if (std::find(names.begin(), names.end(), l.name()) != names.end()) return Invalid(at + ".name", "repeats layer '" + l.name() + "'");
+      if (std::find(names.begin(), names.end(), l.name()) != names.end()) return Invalid(at + ".name", "repeats layer " + QuoteClient(l.name()));
       if (l.rows() == 0 || l.cols() == 0) return Invalid(at, "rows and cols must be > 0");
       const uint64_t pixels = static_cast<uint64_t>(l.rows()) * l.cols();
       if (pixels > limits_.max_raster_pixels) {
@@ -138,7 +159,8 @@ absl::StatusOr<features::MapRaster> RequestDecoder::DecodeMap(const v1::MapPatch
     geometry.name = "request";
     uint64_t points = 0;
     auto point = [&](const v1::Point2& p, const std::string& at) -> absl::StatusOr<features::Vec2> {
-      if (!Finite(p.x()) || !Finite(p.y())) return Invalid(at, "is not finite");
+      if (auto s = CheckCoordinate(p.x(), at + ".x", limits_); !s.ok()) return s;
+      if (auto s = CheckCoordinate(p.y(), at + ".y", limits_); !s.ok()) return s;
       if (++points > limits_.max_vector_points) {
         return Invalid(base, absl::StrCat("has more than max_vector_points = ", limits_.max_vector_points, " points"));
       }
@@ -148,7 +170,7 @@ absl::StatusOr<features::MapRaster> RequestDecoder::DecodeMap(const v1::MapPatch
       const auto& l = map.vector().layers(i);
       const std::string at = absl::StrCat(base, ".layers[", i, "]");
       if (!features::IsKnownLayer(l.name())) {
-        return Invalid(at + ".name", absl::StrCat("unknown layer '", l.name(), "' (known: ", absl::StrJoin(features::KnownLayers(), ", "), ")"));
+        return Invalid(at + ".name", absl::StrCat("unknown layer ", QuoteClient(l.name()), " (known: ", absl::StrJoin(features::KnownLayers(), ", "), ")"));
       }
       auto& layer = geometry.layer(l.name());
       for (int j = 0; j < l.polygons_size(); ++j) {
@@ -162,6 +184,9 @@ absl::StatusOr<features::MapRaster> RequestDecoder::DecodeMap(const v1::MapPatch
           area.exterior.push_back(*p);
         }
         for (int hidx = 0; hidx < poly.holes_size(); ++hidx) {
+          if (poly.holes(hidx).points_size() < 3) {
+            return Invalid(absl::StrCat(pat, ".holes[", hidx, "]"), "needs at least 3 points");
+          }
           features::Polygon hole;
           for (int q = 0; q < poly.holes(hidx).points_size(); ++q) {
             auto p = point(poly.holes(hidx).points(q), absl::StrCat(pat, ".holes[", hidx, "].points[", q, "]"));

@@ -49,6 +49,8 @@ ABSL_FLAG(int, max_message_mb, 64, "Largest request message, MiB (beyond: RESOUR
 ABSL_FLAG(int, warmup_passes, 3, "Warm-up passes per worker before health says SERVING");
 ABSL_FLAG(int, inject_model_fault_every, 0,
           "Fault injection for tests: every N-th batch of a worker fails inside the model (0: never)");
+ABSL_FLAG(std::string, inject_model_fault, "throw",
+          "With --inject-model-fault-every: throw (an exception in the model) or nonfinite (a NaN trajectory)");
 ABSL_FLAG(double, grace_period_s, 10.0, "On SIGTERM: how long in-flight requests may take to finish");
 ABSL_FLAG(std::string, tls_cert, "", "PEM server certificate (with --tls_key: TLS)");
 ABSL_FLAG(std::string, tls_key, "", "PEM server private key");
@@ -192,6 +194,11 @@ int main(int argc, char** argv) {
   po.workers = workers;
   po.warmup_passes = std::max(0, absl::GetFlag(FLAGS_warmup_passes));
   po.inject_fault_every = std::max(0, absl::GetFlag(FLAGS_inject_model_fault_every));
+  po.inject_fault_kind = absl::GetFlag(FLAGS_inject_model_fault);
+  if (po.inject_fault_kind != "throw" && po.inject_fault_kind != "nonfinite") {
+    std::cerr << "mmst-server: --inject-model-fault must be throw or nonfinite, got '" << po.inject_fault_kind << "'\n";
+    return 2;
+  }
   auto pool = mmst::server::ModelPool::Start(*loaded, scheduler, &metrics, po);
   if (!pool.ok()) {
     std::cerr << "mmst-server: " << pool.status().message() << "\n";

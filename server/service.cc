@@ -1,15 +1,40 @@
 #include "server/service.h"
 
+#include <grpcpp/support/proto_buffer_reader.h>
+
 #include "absl/strings/str_cat.h"
 #include "features/geometry.h"
+#include "server/status_text.h"
 
 namespace mmst::server {
 
 grpc::Status ToGrpc(const absl::Status& s) {
-  return grpc::Status(static_cast<grpc::StatusCode>(s.code()), std::string(s.message()));
+  const auto message = s.message();  // absl::string_view, not std:: on every build of Abseil
+  return grpc::Status(static_cast<grpc::StatusCode>(s.code()), BoundDetails({message.data(), message.size()}));
 }
 
 namespace {
+
+// The request body as `Message`. The parser refuses truncated or malformed bytes, invalid UTF-8 in
+// a string field and nesting deeper than its recursion limit.
+template <class Message>
+absl::Status ParseBody(const grpc::ByteBuffer* body, Message* out) {
+  grpc::ByteBuffer copy(*body);  // the reader consumes its buffer; a copy shares the slices
+  grpc::ProtoBufferReader reader(&copy);
+  if (!out->ParseFromZeroCopyStream(&reader)) {
+    return absl::InvalidArgumentError(absl::StrCat("the request body (", body->Length(), " bytes) could not be parsed as ",
+                                                   out->GetTypeName(), ": truncated, malformed, invalid UTF-8 in a "
+                                                   "string field or nested too deeply"));
+  }
+  return absl::OkStatus();
+}
+
+absl::Status SerializeBody(const google::protobuf::Message& message, grpc::ByteBuffer* body) {
+  bool own = false;
+  const auto s = grpc::SerializationTraits<google::protobuf::Message>::Serialize(message, body, &own);
+  if (!s.ok()) return absl::InternalError(absl::StrCat("the answer could not be serialised: ", s.error_message()));
+  return absl::OkStatus();
+}
 
 Clock::time_point Deadline(grpc::CallbackServerContext* context) {
   const auto d = context->deadline();
@@ -58,7 +83,7 @@ void PredictorService::FillPrediction(const DecodedAgent& agent, const AgentResu
 grpc::ServerUnaryReactor* PredictorService::Run(grpc::CallbackServerContext* context, const char* method,
                                                 absl::StatusOr<std::vector<DecodedAgent>> agents,
                                                 absl::StatusOr<features::MapRaster> map,
-                                                std::function<void(std::vector<AgentResult>)> fill) {
+                                                std::function<absl::Status(std::vector<AgentResult>)> fill) {
   auto* reactor = context->DefaultReactor();
   const auto start = Clock::now();
   auto finish = [this, reactor, method, start](const absl::Status& status) {
@@ -82,12 +107,14 @@ grpc::ServerUnaryReactor* PredictorService::Run(grpc::CallbackServerContext* con
   task->deadline_at = Deadline(context);
   task->is_cancelled = [context] { return context->IsCancelled(); };
   task->done = [this, finish, fill = std::move(fill)](const absl::Status& status, std::vector<AgentResult> results) {
-    if (status.ok()) {
-      const auto t0 = Clock::now();
-      fill(std::move(results));
-      if (metrics_) metrics_->Stage("response").Observe(std::chrono::duration<double>(Clock::now() - t0).count());
+    if (!status.ok()) {
+      finish(status);
+      return;
     }
-    finish(status);
+    const auto t0 = Clock::now();
+    const auto filled = fill(std::move(results));
+    if (metrics_) metrics_->Stage("response").Observe(std::chrono::duration<double>(Clock::now() - t0).count());
+    finish(filled);
   };
   if (task->deadline_at <= Clock::now()) {
     finish(absl::DeadlineExceededError("the deadline had passed when the request arrived"));
@@ -98,9 +125,19 @@ grpc::ServerUnaryReactor* PredictorService::Run(grpc::CallbackServerContext* con
   return reactor;
 }
 
+grpc::ServerUnaryReactor* PredictorService::AnswerNow(grpc::CallbackServerContext* context, const char* method,
+                                                   const absl::Status& status) {
+  auto* reactor = context->DefaultReactor();
+  if (metrics_) metrics_->RecordRequest(method, static_cast<int>(status.code()), 0);
+  reactor->Finish(ToGrpc(status));
+  return reactor;
+}
+
 grpc::ServerUnaryReactor* PredictorService::PredictTrajectories(grpc::CallbackServerContext* context,
-                                                                const v1::PredictRequest* request,
-                                                                v1::PredictResponse* response) {
+                                                                const grpc::ByteBuffer* body,
+                                                                grpc::ByteBuffer* response_body) {
+  auto request = std::make_unique<v1::PredictRequest>();
+  if (auto s = ParseBody(body, request.get()); !s.ok()) return AnswerNow(context, "PredictTrajectories", s);
   std::optional<uint64_t> seed;
   if (request->has_seed()) seed = request->seed();
   auto draws = decoder_.DecodeDraws(*request);
@@ -113,16 +150,19 @@ grpc::ServerUnaryReactor* PredictorService::PredictTrajectories(grpc::CallbackSe
   if (agents.ok()) map = decoder_.DecodeMap(request->map(), "map", *agents);
   std::vector<DecodedAgent> copy = agents.ok() ? *agents : std::vector<DecodedAgent>{};
   return Run(context, "PredictTrajectories", std::move(agents), std::move(map),
-             [this, response, copy](std::vector<AgentResult> results) {
-               response->set_model_name(identity_.name);
-               response->set_model_version(identity_.version);
-               FillPrediction(copy[0], results[0], response->mutable_prediction());
+             [this, response_body, copy](std::vector<AgentResult> results) {
+               v1::PredictResponse response;
+               response.set_model_name(identity_.name);
+               response.set_model_version(identity_.version);
+               FillPrediction(copy[0], results[0], response.mutable_prediction());
+               return SerializeBody(response, response_body);
              });
 }
 
 grpc::ServerUnaryReactor* PredictorService::PredictScene(grpc::CallbackServerContext* context,
-                                                         const v1::PredictSceneRequest* request,
-                                                         v1::PredictSceneResponse* response) {
+                                                         const grpc::ByteBuffer* body, grpc::ByteBuffer* response_body) {
+  auto request = std::make_unique<v1::PredictSceneRequest>();
+  if (auto s = ParseBody(body, request.get()); !s.ok()) return AnswerNow(context, "PredictScene", s);
   std::optional<uint64_t> seed;
   if (request->has_seed()) seed = request->seed();
   absl::StatusOr<std::vector<DecodedAgent>> agents = std::vector<DecodedAgent>{};
@@ -150,15 +190,21 @@ grpc::ServerUnaryReactor* PredictorService::PredictScene(grpc::CallbackServerCon
   if (agents.ok()) map = decoder_.DecodeMap(request->map(), "map", *agents);
   std::vector<DecodedAgent> copy = agents.ok() ? *agents : std::vector<DecodedAgent>{};
   return Run(context, "PredictScene", std::move(agents), std::move(map),
-             [this, response, copy](std::vector<AgentResult> results) {
-               response->set_model_name(identity_.name);
-               response->set_model_version(identity_.version);
-               for (size_t i = 0; i < results.size(); ++i) FillPrediction(copy[i], results[i], response->add_predictions());
+             [this, response_body, copy](std::vector<AgentResult> results) {
+               v1::PredictSceneResponse response;
+               response.set_model_name(identity_.name);
+               response.set_model_version(identity_.version);
+               for (size_t i = 0; i < results.size(); ++i) FillPrediction(copy[i], results[i], response.add_predictions());
+               return SerializeBody(response, response_body);
              });
 }
 
-grpc::ServerUnaryReactor* PredictorService::GetModelInfo(grpc::CallbackServerContext* context, const v1::ModelInfoRequest*,
-                                                         v1::ModelInfo* info) {
+grpc::ServerUnaryReactor* PredictorService::GetModelInfo(grpc::CallbackServerContext* context, const grpc::ByteBuffer* body,
+                                                         grpc::ByteBuffer* response_body) {
+  v1::ModelInfoRequest request;
+  if (auto s = ParseBody(body, &request); !s.ok()) return AnswerNow(context, "GetModelInfo", s);
+  v1::ModelInfo response;
+  v1::ModelInfo* info = &response;
   const auto& c = decoder_.config();
   info->set_name(identity_.name);
   info->set_version(identity_.version);
@@ -180,10 +226,7 @@ grpc::ServerUnaryReactor* PredictorService::GetModelInfo(grpc::CallbackServerCon
   info->set_max_draws(decoder_.limits().max_draws);
   info->set_default_draws(decoder_.limits().default_draws);
   info->set_config_json(identity_.config_json);
-  auto* reactor = context->DefaultReactor();
-  if (metrics_) metrics_->RecordRequest("GetModelInfo", 0, 0);
-  reactor->Finish(grpc::Status::OK);
-  return reactor;
+  return AnswerNow(context, "GetModelInfo", SerializeBody(response, response_body));  // OK unless serialising failed
 }
 
 }  // namespace mmst::server

@@ -1,6 +1,10 @@
 #pragma once
 // The gRPC service (callback API): decodes a request, queues it as a task, answers when a worker
 // has run it. Knows nothing of tensors.
+//
+// The methods are registered raw (ByteBuffer in, ByteBuffer out) and parse their bodies here: with
+// generated message handlers gRPC answers a body that does not parse UNIMPLEMENTED with empty
+// details before any code of ours runs; this way it is INVALID_ARGUMENT saying so.
 
 #include <memory>
 #include <string>
@@ -21,24 +25,31 @@ struct ModelIdentity {
   std::string config_json;
 };
 
-class PredictorService final : public v1::TrajectoryPredictor::CallbackService {
+using RawPredictorService = v1::TrajectoryPredictor::WithRawCallbackMethod_PredictTrajectories<
+    v1::TrajectoryPredictor::WithRawCallbackMethod_PredictScene<
+        v1::TrajectoryPredictor::WithRawCallbackMethod_GetModelInfo<v1::TrajectoryPredictor::Service>>>;
+
+class PredictorService final : public RawPredictorService {
  public:
   PredictorService(const RequestDecoder& decoder, PredictionScheduler& scheduler, ServiceMetrics* metrics,
                    ModelIdentity identity);
 
-  grpc::ServerUnaryReactor* PredictTrajectories(grpc::CallbackServerContext* context, const v1::PredictRequest* request,
-                                                v1::PredictResponse* response) override;
-  grpc::ServerUnaryReactor* PredictScene(grpc::CallbackServerContext* context, const v1::PredictSceneRequest* request,
-                                         v1::PredictSceneResponse* response) override;
-  grpc::ServerUnaryReactor* GetModelInfo(grpc::CallbackServerContext* context, const v1::ModelInfoRequest* request,
-                                         v1::ModelInfo* response) override;
+  grpc::ServerUnaryReactor* PredictTrajectories(grpc::CallbackServerContext* context, const grpc::ByteBuffer* request,
+                                                grpc::ByteBuffer* response) override;
+  grpc::ServerUnaryReactor* PredictScene(grpc::CallbackServerContext* context, const grpc::ByteBuffer* request,
+                                         grpc::ByteBuffer* response) override;
+  grpc::ServerUnaryReactor* GetModelInfo(grpc::CallbackServerContext* context, const grpc::ByteBuffer* request,
+                                         grpc::ByteBuffer* response) override;
 
  private:
-  // Queues `agents` with `map`; `fill` writes the answer. Finishes the reactor on every path.
+  // Queues `agents` with `map`; `fill` writes the answer into the response body. Finishes the
+  // reactor on every path.
   grpc::ServerUnaryReactor* Run(grpc::CallbackServerContext* context, const char* method,
                                 absl::StatusOr<std::vector<DecodedAgent>> agents,
                                 absl::StatusOr<features::MapRaster> map,
-                                std::function<void(std::vector<AgentResult>)> fill);
+                                std::function<absl::Status(std::vector<AgentResult>)> fill);
+  // Answers `status` at once, without queueing (a refusal, or a reply that needs no model).
+  grpc::ServerUnaryReactor* AnswerNow(grpc::CallbackServerContext* context, const char* method, const absl::Status& status);
   void FillPrediction(const DecodedAgent& agent, const AgentResult& result, v1::AgentPrediction* out) const;
 
   const RequestDecoder& decoder_;
@@ -47,7 +58,7 @@ class PredictorService final : public v1::TrajectoryPredictor::CallbackService {
   ModelIdentity identity_;
 };
 
-/// absl::Status -> grpc::Status, once, at the edge.
+/// absl::Status -> grpc::Status, once, at the edge; the details bounded and escaped (status_text.h).
 grpc::Status ToGrpc(const absl::Status& status);
 
 }  // namespace mmst::server

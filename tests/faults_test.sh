@@ -45,6 +45,24 @@ grep -q 'mmst_requests_total{code="INTERNAL",method="PredictTrajectories"} 3$' m
   || fail "INTERNAL not counted: $(grep 'mmst_requests_total{.*PredictTrajectories' metrics.txt | grep -v ' 0$')"
 kill -TERM "$server"; wait "$server" || fail "exit code after faults"; server=""
 
+# 1b. A model whose output holds NaN: INTERNAL saying so and counted, never an answer with NaN.
+start --workers 1 --max-batch 1 --inject-model-fault-every 2 --inject-model-fault nonfinite
+ok=0; internal=0
+for i in 1 2 3 4; do
+  if "$bin/mmst-client" predict --target "127.0.0.1:$p" --request "$req" --k 3 --attempts 1 >out 2>err; then
+    grep -qi "nan" out && fail "an answer held NaN"
+    ok=$((ok + 1))
+  else
+    grep -q "^mmst-client: 13 the model produced a non-finite trajectory for agent 'car-42'" err \
+      || fail "non-finite answer: $(cat err)"
+    internal=$((internal + 1))
+  fi
+done
+[[ $ok -eq 2 && $internal -eq 2 ]] || fail "expected 2 OK and 2 INTERNAL, got $ok and $internal"
+curl -sf "http://127.0.0.1:$m/metrics" >metrics.txt || fail "scrape /metrics"
+grep -q '^mmst_nonfinite_answers_total 2$' metrics.txt || fail "non-finite answers not counted: $(grep nonfinite metrics.txt)"
+kill -TERM "$server"; wait "$server" || fail "exit code after non-finite faults"; server=""
+
 # 2. SIGTERM under load: no accepted request lost.
 start --workers 2 --grace-period-s 10
 "$bin/mmst-load" --target "127.0.0.1:$p" --concurrency 8 --duration 6 --k 50 --deadline-ms 8000 --json load.json \

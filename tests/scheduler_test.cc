@@ -169,6 +169,22 @@ TEST(Scheduler, RefusesWhatWouldMissItsDeadlineAndDropsWhatNoLongerCan) {
   }
 }
 
+// On an idle server a deadline shorter than the task's own work is DEADLINE_EXCEEDED saying so
+// (retrying elsewhere cannot help), not "overloaded": 4 units at 25 ms = 100 ms against 50 ms.
+TEST(Scheduler, DeadlineShorterThanTheWorkOnAnIdleServerSaysSo) {
+  TestClock clock;
+  BatchScheduler<FakeTask> s(Options(clock, 4, 100, std::chrono::microseconds(0)));
+  s.ReportBatch(4, 0.1);
+  auto t = std::make_unique<FakeTask>();
+  t->units = 4;
+  t->due = clock.now + std::chrono::milliseconds(50);
+  const absl::Status refused = s.Schedule(t);
+  EXPECT_EQ(refused.code(), absl::StatusCode::kDeadlineExceeded);
+  EXPECT_NE(refused.message().find("(50 ms) is shorter than this request's work (about 100 ms"), absl::string_view::npos)
+      << refused.message();
+  EXPECT_NE(t, nullptr);
+}
+
 // A task in a batch that would finish after its deadline is dropped from the batch, not computed.
 TEST(Scheduler, DropsFromTheBatchWhatTheBatchWouldMake) {
   TestClock clock;

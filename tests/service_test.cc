@@ -10,8 +10,11 @@
 
 #include <cmath>
 #include <fstream>
+#include <future>
 #include <sstream>
 #include <thread>
+
+#include <grpcpp/generic/generic_stub.h>
 
 #include "client/client.h"
 #include "grpc/health/v1/health.grpc.pb.h"
@@ -267,6 +270,116 @@ TEST_F(Server, InvalidRequestsNameTheFieldAndTheServerGoesOn) {
   EXPECT_THAT(status.error_message(), HasSubstr("max_agents_per_call"));
   v1::PredictResponse fine;
   EXPECT_TRUE(client_->Predict(Request(2, 1), &fine).ok());  // still serving
+}
+
+// Bytes that are not the method's message, sent through a generic stub to every method:
+// INVALID_ARGUMENT saying the body could not be parsed (not UNIMPLEMENTED with empty details).
+TEST_F(Server, UndecodableBodiesAreInvalidArgumentOnEveryMethod) {
+  auto channel = grpc::CreateChannel("127.0.0.1:" + std::to_string(port_), grpc::InsecureChannelCredentials());
+  grpc::GenericStub stub(channel);
+  auto call = [&](const std::string& method, const std::string& bytes) {
+    grpc::Slice slice(bytes);
+    grpc::ByteBuffer request(&slice, 1), response;
+    grpc::ClientContext context;
+    context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
+    std::promise<grpc::Status> done;
+    stub.UnaryCall(&context, "/mmst.v1.TrajectoryPredictor/" + method, grpc::StubOptions(), &request, &response,
+                   [&done](grpc::Status s) { done.set_value(std::move(s)); });
+    return done.get_future().get();
+  };
+  std::string valid;
+  ASSERT_TRUE(Request(3, 1).SerializeToString(&valid));
+  std::string nested;
+  for (int i = 0; i < 5000; ++i) nested += "\xa3\x06";  // start group, field 100: deeper than the parser allows
+  const std::vector<std::pair<const char*, std::string>> bodies = {
+      {"random bytes", std::string("\xff\xff\xff\xff\x07garbage", 12)},
+      {"a truncated message", valid.substr(0, valid.size() - 7)},
+      {"invalid UTF-8 in a string field", std::string("\x0a\x04\x0a\x02\xc3\x28", 6)},  // history.agent_id
+      {"a huge length prefix", std::string("\x0a\xff\xff\xff\xff\x0f", 6)},
+      {"deeply nested unknown groups", nested},
+  };
+  for (const char* method : {"PredictTrajectories", "PredictScene", "GetModelInfo"}) {
+    for (const auto& [what, bytes] : bodies) {
+      // ModelInfoRequest has no fields: those bytes are a well-formed unknown field to it.
+      if (std::string(method) == "GetModelInfo" && std::string(what).find("UTF-8") != std::string::npos) continue;
+      const auto status = call(method, bytes);
+      EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << method << ", " << what << ": "
+                                                                         << status.error_message();
+      EXPECT_THAT(status.error_message(), HasSubstr("could not be parsed")) << method << ", " << what;
+    }
+  }
+  EXPECT_TRUE(call("PredictTrajectories", valid).ok());  // the same generic path answers a sound body
+  v1::PredictResponse fine;
+  EXPECT_TRUE(client_->Predict(Request(2, 1), &fine).ok());
+}
+
+// A refusal that quotes a client string keeps its code and stays small and printable, whatever the
+// string: a 20 KB layer name (above the client's 8 KB metadata limit) and one of control bytes.
+TEST_F(Server, RefusalsQuotingClientStringsReachTheCaller) {
+  for (const std::string& name : {std::string(20000, 'x'), std::string("lane\n\x01\x7f\"end", 10)}) {
+    auto r = Request(3, 1);
+    r.mutable_map()->mutable_vector()->mutable_layers(0)->set_name(name);
+    v1::PredictResponse out;
+    const auto status = client_->Predict(r, &out);
+    EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << status.error_message().substr(0, 200);
+    EXPECT_THAT(status.error_message(), HasSubstr("map.vector.layers[0].name"));
+    EXPECT_LE(status.error_message().size(), 1100u);
+    for (char c : status.error_message()) EXPECT_TRUE(c >= 0x20 && c < 0x7f) << static_cast<int>(c);
+  }
+  v1::PredictResponse out;
+  auto r = Request(3, 1);
+  r.mutable_map()->mutable_vector()->mutable_layers(0)->set_name(std::string(20000, 'x'));
+  client_->Predict(r, &out);
+  EXPECT_TRUE(client_->Predict(Request(2, 1), &out).ok());
+}
+
+// Finite inputs whose arithmetic would overflow, and geometry the proto forbids: refused naming
+// the field and the rule, never answered with NaN.
+TEST_F(Server, ExtremeInputsAndForbiddenGeometryAreRefusedNamingTheRule) {
+  struct Case {
+    const char* field;
+    const char* rule;
+    std::function<void(v1::PredictRequest&)> spoil;
+  };
+  const std::vector<Case> cases = {
+      {"history.poses[0].x", "max_abs_coordinate_m", [](v1::PredictRequest& r) {
+         for (int i = 0; i < r.history().poses_size(); ++i) r.mutable_history()->mutable_poses(i)->set_x(i % 2 ? 1.7e308 : -1.7e308);
+       }},
+      {"history.poses[1].x", "max_abs_coordinate_m", [](v1::PredictRequest& r) {
+         for (int i = 0; i < r.history().poses_size(); ++i) r.mutable_history()->mutable_poses(i)->set_x(1e200 * i);
+       }},
+      {"history.poses[5]", "max_step_m", [](v1::PredictRequest& r) { r.mutable_history()->mutable_poses(5)->set_x(400); }},
+      {"history.poses[0].y", "max_abs_coordinate_m", [](v1::PredictRequest& r) {
+         for (auto& p : *r.mutable_history()->mutable_poses()) p.set_y(1e300);
+       }},
+      {"map.vector.layers[0].polygons[0].holes[0]", "at least 3 points", [](v1::PredictRequest& r) {
+         auto* poly = r.mutable_map()->mutable_vector()->mutable_layers(0)->add_polygons();
+         for (auto [x, y] : {std::pair{0.0, -5.0}, {50.0, -5.0}, {50.0, 5.0}}) {
+           auto* p = poly->mutable_exterior()->add_points();
+           p->set_x(x);
+           p->set_y(y);
+         }
+         for (int i = 0; i < 2; ++i) poly->add_holes()->add_points()->set_x(i);
+       }},
+      {"map.raster.resolution_m", "min_raster_resolution_m", [](v1::PredictRequest& r) {
+         OneRasterLayer(r, 100);
+         r.mutable_map()->mutable_raster()->set_resolution_m(5e-324);
+       }},
+      {"map.vector.layers[0].polylines[0].points[1].x", "max_abs_coordinate_m", [](v1::PredictRequest& r) {
+         r.mutable_map()->mutable_vector()->mutable_layers(0)->mutable_polylines(0)->mutable_points(1)->set_x(3e7);
+       }},
+  };
+  for (const auto& c : cases) {
+    auto r = Request(3, 1);
+    c.spoil(r);
+    v1::PredictResponse out;
+    const auto status = client_->Predict(r, &out);
+    EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << c.field << ": " << status.error_message();
+    EXPECT_THAT(status.error_message(), HasSubstr(c.field));
+    EXPECT_THAT(status.error_message(), HasSubstr(c.rule));
+    v1::PredictResponse fine;
+    EXPECT_TRUE(client_->Predict(Request(2, 1), &fine).ok()) << "after " << c.field;
+  }
 }
 
 TEST_F(Server, EveryLimitIsRefusedNamingIt) {
