@@ -1,13 +1,16 @@
-// Data benchmarks: writing a dataset, cutting one sample's model inputs (FeatureBuilder), and the
-// batch loader with 1 and 2 threads. Uses the dataset in MMST_BENCH_DATA when set, else a
+// Data benchmarks: writing a dataset, cutting one sample's model inputs (FeatureBuilder), the
+// batch loader with 1 and 2 threads, and drawing vector maps of each kind of shape against
+// MapRaster::FillCost (its prices should give about the same cost per second for every kind). Uses the dataset in MMST_BENCH_DATA when set, else a
 // synthetic city-block map with 2000 windows written to a temporary directory.
 #include <benchmark/benchmark.h>
 
 #include <cstdlib>
 #include <filesystem>
 #include <memory>
+#include <random>
 
 #include "datasets/dataset.h"
+#include "features/raster.h"
 #include "datasets/loader.h"
 #include "model/config.h"
 
@@ -87,8 +90,61 @@ void BM_LoaderEpoch(benchmark::State& state, const std::string& preset) {
   state.counters["samples/s"] = benchmark::Counter(static_cast<double>(data.size()), benchmark::Counter::kIsIterationInvariantRate);
 }
 
+// 400 m x 400 m at 0.25 m/px (1600^2 px), shapes of one kind, seeded.
+features::MapGeometry Shapes(const std::string& kind) {
+  std::mt19937 rng(1);
+  std::uniform_real_distribution<double> u(-250, 250);
+  features::MapGeometry g;
+  g.name = kind;
+  auto& area = g.layer("drivable_area");
+  auto& lane = g.layer("lane");
+  if (kind == "squares") {  // each covers the whole area: the plain fill
+    for (int i = 0; i < 400; ++i) area.polygons.push_back({{-200.0 + 0.01 * i, -200}, {200, -200}, {200, 200}, {-200, 200}});
+  } else if (kind == "triangles") {
+    for (int i = 0; i < 4000; ++i) area.polygons.push_back({{u(rng), u(rng)}, {u(rng), u(rng)}, {u(rng), u(rng)}});
+  } else if (kind == "holed") {
+    for (int i = 0; i < 400; ++i) {
+      features::Area a{{-200, -200}, {200, -200}, {200, 200}, {-200, 200}};
+      a.holes.push_back({{-10, -10}, {10, -10}, {0, 10}});
+      area.polygons.push_back(a);
+    }
+  } else if (kind == "crossing") {  // 200-gons that cross themselves: edge-bound
+    for (int i = 0; i < 200; ++i) {
+      features::Polygon p;
+      for (int j = 0; j < 200; ++j) p.push_back({u(rng), u(rng)});
+      area.polygons.push_back(features::Area(p));
+    }
+  } else if (kind == "wide_lines") {
+    for (int i = 0; i < 4000; ++i) lane.strips.push_back({{{u(rng), u(rng)}, {u(rng), u(rng)}}, 8});
+  } else {  // thin polylines: segment-bound
+    for (int i = 0; i < 20000; ++i) {
+      features::Polyline p;
+      for (int j = 0; j < 10; ++j) p.push_back({u(rng) / 5, u(rng) / 5});
+      lane.strips.push_back({p, 0.5});
+    }
+  }
+  return g;
+}
+
+void BM_RenderShapes(benchmark::State& state, const std::string& kind) {
+  const auto g = Shapes(kind);
+  features::Bounds b;
+  b.Extend({-200, -200});
+  b.Extend({200, 200});
+  const std::vector<std::string> layers = {"drivable_area", "lane"};
+  const double cost = features::MapRaster::FillCost(g, layers, 0.25, b);
+  for (auto _ : state) benchmark::DoNotOptimize(features::MapRaster::RenderArea(g, layers, 0.25, b));
+  state.counters["cost/s"] = benchmark::Counter(cost, benchmark::Counter::kIsIterationInvariantRate);
+}
+
 }  // namespace
 
+BENCHMARK_CAPTURE(BM_RenderShapes, squares, std::string("squares"))->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_CAPTURE(BM_RenderShapes, triangles, std::string("triangles"))->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_CAPTURE(BM_RenderShapes, holed, std::string("holed"))->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_CAPTURE(BM_RenderShapes, crossing, std::string("crossing"))->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_CAPTURE(BM_RenderShapes, wide_lines, std::string("wide_lines"))->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_CAPTURE(BM_RenderShapes, thin_lines, std::string("thin_lines"))->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_WriteDataset)->Arg(2000)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK_CAPTURE(BM_BuildFeatures, cpu, std::string("cpu"))->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_BuildFeatures, paper, std::string("paper"))->Unit(benchmark::kMicrosecond);

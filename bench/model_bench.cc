@@ -1,4 +1,4 @@
-// Model benchmarks (DESIGN.md section 2 sizes): one training step (batch 64, n = 32, SPS) and
+// Model benchmarks (docs/DESIGN.md section 2 sizes): one training step (batch 64, n = 32, SPS) and
 // inference (encode once + decode k) for every preset. Synthetic inputs of the real shapes.
 #include <benchmark/benchmark.h>
 

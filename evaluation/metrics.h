@@ -1,5 +1,5 @@
 #pragma once
-// Prediction metrics with the standard definitions (nuScenes devkit; DESIGN.md section 2). The
+// Prediction metrics with the standard definitions (nuScenes devkit; docs/DESIGN.md section 2). The
 // paper prints minADE with an unusual square-root formula; these are the standard ones.
 //   minADE_k: min over the first k samples of the mean L2 displacement over the F steps
 //   minFDE_k: min over the first k samples of the L2 displacement at the last step

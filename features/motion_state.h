@@ -1,5 +1,5 @@
 #pragma once
-// Motion state s = [v, a, dtheta] per observed step by finite differences (DESIGN.md section 2),
+// Motion state s = [v, a, dtheta] per observed step by finite differences (docs/DESIGN.md section 2),
 // and its standardisation statistics over a training split.
 
 #include <array>

@@ -38,6 +38,14 @@ absl::Status TooFar(const std::string& map, const std::string& layer, const Vec2
 
 constexpr double kMaxPixels = 2.0e9;  // refuse absurd maps before allocating
 
+// FillCost's prices, in pixels of a plain polygon fill (the unit), measured with OpenCV 4.6 on an
+// AMD EPYC core (bench/README.md): a plain fill writes about 2e10 pixels/s; a polygon edge costs
+// about 10 ns per canvas row it crosses; a thick line segment about 1.4 us to set up (its round
+// caps), and its pixels about 4x a polygon's.
+constexpr double kFillCostPerEdgeRow = 200;
+constexpr double kFillCostPerSegment = 30000;
+constexpr double kFillCostPerLinePixel = 4;
+
 }  // namespace
 
 absl::StatusOr<MapRaster> MapRaster::Render(const MapGeometry& geometry,
@@ -48,8 +56,82 @@ absl::StatusOr<MapRaster> MapRaster::Render(const MapGeometry& geometry,
   return RenderArea(geometry, layers, resolution_m, b.Grown(margin_m));
 }
 
+namespace {
+
+Bounds BoundsOf(const Polygon& ring) {
+  Bounds b;
+  for (const auto& p : ring) b.Extend(p);
+  return b;
+}
+
+// Pixels of `b` at `resolution_m` (at least one row and column).
+double BoxPixels(const Bounds& b, double resolution_m) {
+  return (std::floor((b.max_x - b.min_x) / resolution_m) + 2) * (std::floor((b.max_y - b.min_y) / resolution_m) + 2);
+}
+
+}  // namespace
+
+double MapRaster::FillCost(const MapGeometry& geometry, const std::vector<std::string>& layers, double resolution_m,
+                           const Bounds& area) {
+  if (!(resolution_m > 0) || area.empty) return 0;
+  const double r = resolution_m;
+  // Rows of the canvas a ring's edges cross: the scanline fill's per-row work (an edge list sorted
+  // per row), which dominates for rings with many vertices or that cross themselves.
+  auto edge_rows = [&](const Polygon& ring) {
+    double rows = 0;
+    for (size_t i = 0, j = ring.size() - 1; i < ring.size(); j = i++) {
+      const double lo = std::max(std::min(ring[i].y, ring[j].y), area.min_y);
+      const double hi = std::min(std::max(ring[i].y, ring[j].y), area.max_y);
+      rows += hi >= lo ? (hi - lo) / r + 1 : 0;
+    }
+    return rows;
+  };
+  double cost = 0;
+  for (const auto& name : layers) {
+    cost += BoxPixels(area, r);  // the canvas, zeroed
+    auto it = geometry.layers.find(name);
+    if (it == geometry.layers.end()) continue;
+    for (const auto& a : it->second.polygons) {
+      cost += static_cast<double>(a.exterior.size());  // every vertex is transformed
+      const Bounds clipped = BoundsOf(a.exterior).Intersect(area);
+      if (clipped.empty) continue;
+      const double box = BoxPixels(clipped, r);
+      double rows = edge_rows(a.exterior);
+      for (const auto& hole : a.holes) rows += edge_rows(hole);
+      if (!a.holes.empty()) {
+        cost += 3 * box + kFillCostPerEdgeRow * rows;  // the mask zeroed, filled and merged
+        continue;
+      }
+      // Shoelace area plus a pixel per boundary step: the pixels the fill writes, never more than
+      // the clipped box (OpenCV clips the fill to the canvas).
+      double twice_area = 0, perimeter = 0;
+      for (size_t i = 0, j = a.exterior.size() - 1; i < a.exterior.size(); j = i++) {
+        const auto& p = a.exterior[i];
+        const auto& q = a.exterior[j];
+        twice_area += q.x * p.y - p.x * q.y;
+        perimeter += std::hypot(p.x - q.x, p.y - q.y);
+      }
+      cost += std::min(box, std::abs(twice_area) / 2 / (r * r) + perimeter / r) + kFillCostPerEdgeRow * rows;
+    }
+    for (const auto& strip : it->second.strips) {
+      const double thickness = std::max(1.0, strip.width_m / r);
+      cost += static_cast<double>(strip.line.size());
+      for (size_t i = 1; i < strip.line.size(); ++i) {
+        Bounds segment;
+        segment.Extend(strip.line[i - 1]);
+        segment.Extend(strip.line[i]);
+        if (segment.Grown(strip.width_m / 2).Intersect(area).empty) continue;  // clipped away at once
+        const double length = std::hypot(strip.line[i].x - strip.line[i - 1].x, strip.line[i].y - strip.line[i - 1].y);
+        cost += kFillCostPerSegment + kFillCostPerLinePixel * (length / r + thickness) * thickness;
+      }
+    }
+  }
+  return cost;
+}
+
 absl::StatusOr<MapRaster> MapRaster::RenderArea(const MapGeometry& geometry, const std::vector<std::string>& layers,
-                                                double resolution_m, const Bounds& b) {
+                                                double resolution_m, const Bounds& b,
+                                                const std::function<absl::Status()>& check) {
   if (!(resolution_m > 0)) return absl::InvalidArgumentError("raster resolution must be > 0");
   for (const auto& name : layers) {
     if (!IsKnownLayer(name)) {
@@ -91,6 +173,8 @@ absl::StatusOr<MapRaster> MapRaster::RenderArea(const MapGeometry& geometry, con
         return points;
       };
       for (const auto& area : it->second.polygons) {
+        if (check)
+          if (auto s = check(); !s.ok()) return s;
         if (area.exterior.size() < 3) continue;
         std::vector<std::vector<cv::Point>> contours{fixed_points(area.exterior)};
         for (const auto& hole : area.holes)
@@ -114,6 +198,8 @@ absl::StatusOr<MapRaster> MapRaster::RenderArea(const MapGeometry& geometry, con
         target |= mask;
       }
       for (const auto& strip : it->second.strips) {
+        if (check)
+          if (auto s = check(); !s.ok()) return s;
         const double width_px = strip.width_m / resolution_m;
         if (!std::isfinite(width_px) || width_px > kMaxThicknessPx) {
           return absl::InvalidArgumentError(absl::StrCat("map '", geometry.name, "' layer '", name, "': line width ",

@@ -1,5 +1,5 @@
 #pragma once
-// Rasterisation (DESIGN.md section 3): a map's layers are rendered once into bitmaps at a fixed
+// Rasterisation (docs/DESIGN.md section 3): a map's layers are rendered once into bitmaps at a fixed
 // resolution; every global chunk M and local chunk D is cut out of them with one affine warp per
 // layer (nearest neighbour, outside the map = 0). Crops past the edge are safe by construction.
 // OpenCV's polygon fill includes boundary pixels, so a rendered edge is accurate to about one map
@@ -7,6 +7,7 @@
 // resolution or better).
 
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -33,8 +34,18 @@ class MapRaster {
                                           const std::vector<std::string>& layers,
                                           double resolution_m, double margin_m = 30.0);
   /// Renders only `area` (world frame; shapes beyond it are clipped), on the same world grid.
+  /// `check`, when given, is called before every shape; a non-OK status stops the fill and is
+  /// returned (a caller that gave up, a deadline that passed).
   static absl::StatusOr<MapRaster> RenderArea(const MapGeometry& geometry, const std::vector<std::string>& layers,
-                                              double resolution_m, const Bounds& area);
+                                              double resolution_m, const Bounds& area,
+                                              const std::function<absl::Status()>& check = {});
+  /// About how many pixels RenderArea(geometry, layers, resolution_m, area) writes: each layer's
+  /// canvas, each polygon's filled area clipped to `area` (its clipped bounding box, three times,
+  /// for a polygon with holes, which is filled through a mask), each line's length times its
+  /// width. Linear in the vertices, computed without drawing: the cost of a request's map known at
+  /// admission.
+  static double FillCost(const MapGeometry& geometry, const std::vector<std::string>& layers, double resolution_m,
+                         const Bounds& area);
 
   /// Wraps existing bitmaps (CV_8U, non-zero = present), all the same size, whose pixel (col 0,
   /// row 0) centre is at world `corner` pose: +col runs along the pose's heading, +row to its right

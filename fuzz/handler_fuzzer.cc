@@ -1,6 +1,6 @@
 // libFuzzer target: raw bytes as the body of a call to one of the service's methods (the first byte
 // picks which), through the real PredictorService's raw handlers on an in-process gRPC server:
-// parsing, validation, map rendering, scheduling and the answer. A stand-in worker answers each
+// parsing, validation, map rendering (in the map stage), scheduling and the answer. A stand-in worker answers each
 // scheduled task with zero trajectories, so no model is needed. Every call must end with a status
 // (never a crash or a hang); a refusal of a body must be INVALID_ARGUMENT or a limit's code.
 #include <cstddef>
@@ -26,8 +26,9 @@ using namespace mmst;
 struct Harness {
   MmstConfig config = *Preset("cpu");
   server::RequestDecoder decoder{config, server::ServerLimits{}};
+  server::RenderStage render{decoder, server::RenderStageOptions{}, nullptr};
   server::PredictionScheduler scheduler{server::BatchSchedulerOptions{}};
-  server::PredictorService service{decoder, scheduler, nullptr, server::ModelIdentity{}};
+  server::PredictorService service{decoder, render, scheduler, nullptr, server::ModelIdentity{}};
   std::unique_ptr<grpc::Server> server;
   std::unique_ptr<grpc::GenericStub> stub;
   std::thread worker;

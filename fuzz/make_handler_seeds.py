@@ -2,7 +2,8 @@
 """Writes the hostile bodies of fuzz/corpus/handler_fuzzer: first byte the method (0 predict, 1
 scene, 2 model info), then the body. Bytes that do not parse, and messages that parse but break a
 rule: a long layer name, control bytes, coordinates that overflow float32 in the agent frame, a
-two-point hole, a denormal resolution, a step of 1e200 m.
+two-point hole, a denormal resolution, a step of 1e200 m, a small scene whose squares would fill
+far more pixels than max_render_pixels where its agents read, and one that the map stage draws.
 
 Usage: PYTHONPATH=build/python make_handler_seeds.py OUT_DIR
 """
@@ -20,6 +21,23 @@ def request():
     line = layer.polylines.add(width_m=7.0)
     line.points.add(x=-20.0, y=0.0)
     line.points.add(x=120.0, y=0.0)
+    return r
+
+
+def heavy_scene(squares):
+    """Two agents 800 m apart under `squares` squares of 1.1 km: every square fills all the area
+    where the agents read (about 1.3e7 pixels)."""
+    r = pb.PredictSceneRequest(k=1, seed=1)
+    for a in range(2):
+        agent = r.agents.add(agent_id=f"heavy{a}")
+        for i in range(5):
+            agent.poses.add(time_s=0.5 * i, x=800.0 * a + 4.0 * i, y=800.0 * a, heading=0.0)
+    layer = r.map.vector.layers.add(name="drivable_area")
+    for i in range(squares):
+        poly = layer.polygons.add()
+        d = 0.01 * i
+        for x, y in ((-100 + d, -100), (1000, -100 + d), (1000, 1000), (-100, 1000)):
+            poly.exterior.points.add(x=x, y=y)
     return r
 
 
@@ -57,6 +75,8 @@ def main():
     for name, message in (("long-layer-name", long_name), ("control-bytes", control), ("float32-overflow", overflow),
                           ("huge-step", step), ("two-point-hole", hole), ("denormal-resolution", denormal)):
         seeds[name] = b"\x00" + message.SerializeToString()
+    seeds["render-above-limit"] = b"\x01" + heavy_scene(1000).SerializeToString()
+    seeds["render-drawn"] = b"\x01" + heavy_scene(10).SerializeToString()
     for name, body in seeds.items():
         with open(os.path.join(out, name), "wb") as f:
             f.write(body)

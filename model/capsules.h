@@ -62,7 +62,7 @@ struct CapsuleLayerOptions {
 ///
 /// Layout: predictions are one bmm over the G * N_in input capsules, each a
 /// [B, D_in] x [D_in, N_out * D_out] product, so the batch and all output capsules sit inside the
-/// matrix product (LibTorch's CPU bmm loops over its batch dimension; DESIGN.md section 5).
+/// matrix product (LibTorch's CPU bmm loops over its batch dimension; docs/DESIGN.md section 5).
 class CapsuleLayerImpl : public torch::nn::Cloneable<CapsuleLayerImpl> {
  public:
   explicit CapsuleLayerImpl(CapsuleLayerOptions options);

@@ -163,7 +163,7 @@ absl::Status ValidateCaps(const std::string& name, const CapsNetConfig& c, int r
 }
 
 MmstConfig PaperPreset() {
-  // DESIGN.md section 2: the sizes a LibTorch prototype measured at 7.41 M parameters, with one
+  // docs/DESIGN.md section 2: the sizes a LibTorch prototype measured at 7.41 M parameters, with one
   // change to land within 2 % of the paper's 7.4 M in this implementation: the generator's hidden
   // width is 256 (the listed 512 gives 7.97 M here; see model/README.md for the tally).
   MmstConfig c;

@@ -1,5 +1,5 @@
 #pragma once
-// MMST architecture configuration (DESIGN.md section 2). Plain C++: no torch here, so anything that
+// MMST architecture configuration (docs/DESIGN.md section 2). Plain C++: no torch here, so anything that
 // only needs sizes (the feature library, the server's request checks, tools) can include it cheaply.
 //
 // Frames and raster conventions, used everywhere in this project:

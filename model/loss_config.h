@@ -1,5 +1,5 @@
 #pragma once
-// Training objective of MMST (DESIGN.md section 2): J = alpha * KL(Q || N(0, I)) + beta * MoN.
+// Training objective of MMST (docs/DESIGN.md section 2): J = alpha * KL(Q || N(0, I)) + beta * MoN.
 // Plain C++; saved in training checkpoints next to the model config.
 
 #include <string>

@@ -1,5 +1,5 @@
 #pragma once
-// MMST's training objective (DESIGN.md section 2): J = alpha * KL(Q || N(0, I)) + beta * MoN.
+// MMST's training objective (docs/DESIGN.md section 2): J = alpha * KL(Q || N(0, I)) + beta * MoN.
 
 #include <torch/torch.h>
 

@@ -1,5 +1,5 @@
 #pragma once
-// MMST's two map encoders (DESIGN.md section 2): the local CapsNet over the per-step chunks D and
+// MMST's two map encoders (docs/DESIGN.md section 2): the local CapsNet over the per-step chunks D and
 // the global CapsNet over the chunk M. With config.map_encoder "cnn" the same modules hold a plain
 // CNN of the same shapes instead (the capsule ablation): the two convolutions with LeakyReLU, and
 // fully connected layers where the capsule layers' transforms were, without squash or routing.

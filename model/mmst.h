@@ -1,5 +1,5 @@
 #pragma once
-// The MMST network (Dulian & Murray; DESIGN.md section 2): a conditional VAE whose condition comes
+// The MMST network (Dulian & Murray; docs/DESIGN.md section 2): a conditional VAE whose condition comes
 // from capsule-network map encoders, the motion state and the observed past.
 //
 // All positions are in the agent frame at t (model/config.h). T = history_steps, F = future_steps,

@@ -1,6 +1,6 @@
 #pragma once
 // Thread count for LibTorch. at::get_num_threads() returns 1 on these VMs (cpuinfo sees one
-// physical core), so every binary sets it explicitly (DESIGN.md section 5).
+// physical core), so every binary sets it explicitly (docs/DESIGN.md section 5).
 
 namespace mmst {
 

@@ -8,7 +8,7 @@ set -euo pipefail
 BUILD=(
   # toolchain
   build-essential cmake ninja-build ccache pkg-config git openssl curl
-  # model: LibTorch (CPU), a fast BLAS for it, tcmalloc (DESIGN.md section 5)
+  # model: LibTorch (CPU), a fast BLAS for it, tcmalloc (docs/DESIGN.md section 5)
   libtorch-dev libopenblas0-openmp libgoogle-perftools-dev
   # config and CLI
   libabsl-dev nlohmann-json3-dev libcli11-dev zlib1g-dev

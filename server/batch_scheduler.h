@@ -11,7 +11,7 @@
 // queued task that can no longer finish in time is dropped (DEADLINE_EXCEEDED) instead of being
 // computed for nobody. Without this a FIFO queue longer than the deadline collapses: every task
 // waits past its deadline and the workers compute answers no caller receives.
-// Knows nothing of gRPC or the model.
+// Callbacks (a dropped task's Fail) run outside the lock. Knows nothing of gRPC or the model.
 //
 // Task needs: size_t size() const; Clock::time_point deadline() const; bool cancelled() const;
 //             void Fail(const absl::Status&).
@@ -88,44 +88,33 @@ class BatchScheduler {
     return absl::OkStatus();
   }
 
-  /// Blocks for the next batch; empty once stopped and drained.
+  /// Blocks for the next batch; empty once stopped and drained. Tasks dropped on the way (expired,
+  /// cancelled, unable to finish in time) are failed outside the lock: their callbacks answer the
+  /// caller and record metrics, and must not hold up Schedule or the other workers.
   std::vector<std::unique_ptr<Task>> NextBatch() {
-    std::unique_lock<std::mutex> lock(mu_);
     for (;;) {
-      DropDeadLocked();
-      if (queue_.empty()) {
-        if (stopped_) return {};
-        cv_.wait_for(lock, std::chrono::milliseconds(50));
-        continue;
-      }
-      const auto ready_at = queue_.front().enqueued + options_.max_queue_delay;
-      if (QueuedUnitsLocked() >= options_.max_batch_size || options_.now() >= ready_at || stopped_) break;
-      cv_.wait_for(lock, std::min<Clock::duration>(ready_at - options_.now(), std::chrono::milliseconds(5)));
-    }
-    std::vector<std::unique_ptr<Task>> batch;
-    size_t units = 0;
-    while (!queue_.empty()) {
-      const size_t next = queue_.front().task->size();
-      if (!batch.empty() && units + next > options_.max_batch_size) break;
-      units += next;
-      batch.push_back(std::move(queue_.front().task));
-      queue_.pop_front();
-    }
-    if (options_.deadline_aware && unit_time_ > Clock::duration::zero()) {
-      // A task due before the whole batch is done would be computed for nobody.
-      const auto done_at = options_.now() + unit_time_ * static_cast<long>(units);
-      for (auto it = batch.begin(); it != batch.end();) {
-        if ((*it)->deadline() < done_at && batch.size() > 1) {
-          units -= (*it)->size();
-          (*it)->Fail(absl::DeadlineExceededError("the request could not finish before its deadline"));
-          it = batch.erase(it);
-        } else {
-          ++it;
+      std::vector<Dropped> dropped;
+      std::vector<std::unique_ptr<Task>> batch;
+      {
+        std::unique_lock<std::mutex> lock(mu_);
+        DropDeadLocked(dropped);
+        if (dropped.empty()) {
+          if (queue_.empty()) {
+            if (stopped_) return {};
+            cv_.wait_for(lock, std::chrono::milliseconds(50));
+            continue;
+          }
+          const auto ready_at = queue_.front().enqueued + options_.max_queue_delay;
+          if (QueuedUnitsLocked() < options_.max_batch_size && options_.now() < ready_at && !stopped_) {
+            cv_.wait_for(lock, std::min<Clock::duration>(ready_at - options_.now(), std::chrono::milliseconds(5)));
+            continue;
+          }
+          batch = TakeBatchLocked(dropped);
         }
       }
+      for (auto& d : dropped) d.task->Fail(d.why);
+      if (!batch.empty()) return batch;
     }
-    running_units_ += units;
-    return batch;
   }
 
   /// A worker finished a batch (one NextBatch) of `units` in `seconds`: the time per unit follows
@@ -162,23 +151,57 @@ class BatchScheduler {
     std::unique_ptr<Task> task;
     Clock::time_point enqueued;
   };
+  struct Dropped {  // taken out under the lock, failed after it
+    std::unique_ptr<Task> task;
+    absl::Status why;
+  };
 
-  void DropDeadLocked() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
+  void DropDeadLocked(std::vector<Dropped>& dropped) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
     const auto now = options_.now();
     for (auto it = queue_.begin(); it != queue_.end();) {
+      absl::Status why;
       if (it->task->cancelled()) {
-        it->task->Fail(absl::CancelledError("the caller cancelled the request"));
-        it = queue_.erase(it);
+        why = absl::CancelledError("the caller cancelled the request");
       } else if (it->task->deadline() <= now) {
-        it->task->Fail(absl::DeadlineExceededError("the deadline passed while the request was queued"));
-        it = queue_.erase(it);
+        why = absl::DeadlineExceededError("the deadline passed while the request was queued");
       } else if (options_.deadline_aware && it->task->deadline() - now < unit_time_ * static_cast<long>(it->task->size())) {
-        it->task->Fail(absl::DeadlineExceededError("the request could not finish before its deadline"));
-        it = queue_.erase(it);
-      } else {
+        why = absl::DeadlineExceededError("the request could not finish before its deadline");
+      }
+      if (why.ok()) {
         ++it;
+        continue;
+      }
+      dropped.push_back({std::move(it->task), std::move(why)});
+      it = queue_.erase(it);
+    }
+  }
+
+  // Up to max_batch_size units from the front (one larger task alone); a task due before the
+  // whole batch is done goes to `dropped` (it would be computed for nobody).
+  std::vector<std::unique_ptr<Task>> TakeBatchLocked(std::vector<Dropped>& dropped) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
+    std::vector<std::unique_ptr<Task>> batch;
+    size_t units = 0;
+    while (!queue_.empty()) {
+      const size_t next = queue_.front().task->size();
+      if (!batch.empty() && units + next > options_.max_batch_size) break;
+      units += next;
+      batch.push_back(std::move(queue_.front().task));
+      queue_.pop_front();
+    }
+    if (options_.deadline_aware && unit_time_ > Clock::duration::zero()) {
+      const auto done_at = options_.now() + unit_time_ * static_cast<long>(units);
+      for (auto it = batch.begin(); it != batch.end();) {
+        if ((*it)->deadline() < done_at && batch.size() > 1) {
+          units -= (*it)->size();
+          dropped.push_back({std::move(*it), absl::DeadlineExceededError("the request could not finish before its deadline")});
+          it = batch.erase(it);
+        } else {
+          ++it;
+        }
       }
     }
+    running_units_ += units;
+    return batch;
   }
 
   size_t QueuedUnitsLocked() const ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {

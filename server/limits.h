@@ -13,6 +13,11 @@ struct ServerLimits {
   uint32_t max_history_poses = 64;        ///< poses per history (the model uses the last 5)
   uint64_t max_raster_pixels = 4096ull * 4096ull;  ///< per raster layer, sent or rendered
   uint64_t max_vector_points = 200000;    ///< vertices in a vector patch
+  /// The work drawing a vector patch where the agents read may take, in pixels of a plain fill
+  /// (features::MapRaster::FillCost: every layer's canvas, every shape's pixels, overlaps counted,
+  /// edges and line segments priced in pixels): what one request may cost, not only what it
+  /// sends. About a tenth of a second of drawing on one core (2e10 pixels/s).
+  uint64_t max_render_pixels = 2'000'000'000;
   /// Every coordinate of a pose, a vertex or a raster corner, metres from the world origin. Beyond
   /// it the agent frame's float32 arithmetic loses the metre (2^24 m is 16,777 km).
   double max_abs_coordinate_m = 1e7;

@@ -52,8 +52,9 @@ ServiceMetrics::ServiceMetrics(int workers, const std::string& model_name, const
                     .Add({}, LatencyBuckets());
   auto& stages = prometheus::BuildHistogram()
                      .Name("mmst_stage_duration_seconds")
-                     .Help("Time per stage of a batch: features, model, response")
+                     .Help("Time per stage: render (a request's vector map), and per batch: features, model, response")
                      .Register(*registry_);
+  stage_render_ = &stages.Add({{"stage", "render"}}, LatencyBuckets());
   stage_features_ = &stages.Add({{"stage", "features"}}, LatencyBuckets());
   stage_model_ = &stages.Add({{"stage", "model"}}, LatencyBuckets());
   stage_response_ = &stages.Add({{"stage", "response"}}, LatencyBuckets());
@@ -94,6 +95,7 @@ void ServiceMetrics::RecordRequest(const std::string& method, int code, double s
 }
 
 prometheus::Histogram& ServiceMetrics::Stage(const std::string& stage) {
+  if (stage == "render") return *stage_render_;
   if (stage == "features") return *stage_features_;
   if (stage == "model") return *stage_model_;
   return *stage_response_;

@@ -36,8 +36,9 @@ class ServiceMetrics {
   prometheus::Counter& NonFiniteAnswers() { return *nonfinite_; }
   prometheus::Histogram& QueueWait() { return *queue_wait_; }
   prometheus::Histogram& Inference() { return *inference_; }
-  /// Per stage of a batch: "features" (cutting rasters), "model" (encoder + sampling + decoder),
-  /// "response" (building the answer messages).
+  /// Per stage: "render" (drawing a request's vector map, in the map stage), and of a batch:
+  /// "features" (cutting rasters), "model" (encoder + sampling + decoder), "response" (building
+  /// the answer messages).
   prometheus::Histogram& Stage(const std::string& stage);
   prometheus::Histogram& BatchSize() { return *batch_size_; }
   prometheus::Gauge& QueueDepth() { return *queue_depth_; }
@@ -57,6 +58,7 @@ class ServiceMetrics {
   prometheus::Counter* nonfinite_;
   prometheus::Histogram* queue_wait_;
   prometheus::Histogram* inference_;
+  prometheus::Histogram* stage_render_;
   prometheus::Histogram* stage_features_;
   prometheus::Histogram* stage_model_;
   prometheus::Histogram* stage_response_;

@@ -107,6 +107,24 @@ absl::StatusOr<DecodedAgent> RequestDecoder::DecodeAgent(const v1::AgentHistory&
 
 absl::StatusOr<features::MapRaster> RequestDecoder::DecodeMap(const v1::MapPatch& map, const std::string& field,
                                                              const std::vector<DecodedAgent>& agents) const {
+  auto decoded = DecodeMapPatch(map, field, agents);
+  if (!decoded.ok()) return decoded.status();
+  if (auto* raster = std::get_if<features::MapRaster>(&*decoded)) return std::move(*raster);
+  return RenderMap(std::get<VectorMapRender>(*decoded));
+}
+
+absl::StatusOr<features::MapRaster> RequestDecoder::RenderMap(const VectorMapRender& patch,
+                                                             const std::function<absl::Status()>& check) const {
+  auto raster = features::MapRaster::RenderArea(patch.geometry, config_.raster.layers, vector_resolution_m_, patch.area, check);
+  const auto code = raster.status().code();
+  if (!raster.ok() && code != absl::StatusCode::kCancelled && code != absl::StatusCode::kDeadlineExceeded) {
+    return Invalid("map.vector", std::string(raster.status().message()));
+  }
+  return raster;  // drawn, or stopped by `check`
+}
+
+absl::StatusOr<DecodedMap> RequestDecoder::DecodeMapPatch(const v1::MapPatch& map, const std::string& field,
+                                                          const std::vector<DecodedAgent>& agents) const {
   const auto& wanted = config_.raster.layers;
   auto known = [&](const std::string& name) { return std::find(wanted.begin(), wanted.end(), name) != wanted.end(); };
   if (map.has_raster()) {
@@ -151,7 +169,7 @@ absl::StatusOr<features::MapRaster> RequestDecoder::DecodeMap(const v1::MapPatch
     auto raster = features::MapRaster::FromBitmaps(std::move(bitmaps), std::move(names), r.resolution_m(),
                                                    {r.corner().x(), r.corner().y(), r.corner().heading()});
     if (!raster.ok()) return Invalid(base, std::string(raster.status().message()));
-    return raster;
+    return DecodedMap(std::move(*raster));
   }
   if (map.has_vector()) {
     const std::string base = field + ".vector";
@@ -226,9 +244,16 @@ absl::StatusOr<features::MapRaster> RequestDecoder::DecodeMap(const v1::MapPatch
       return Invalid(base, absl::StrCat("spans ", b.max_x - b.min_x, " x ", b.max_y - b.min_y, " m where the agents read: at ", vector_resolution_m_,
                                         " m/px that is above the limit max_raster_pixels = ", limits_.max_raster_pixels));
     }
-    auto raster = features::MapRaster::RenderArea(geometry, wanted, vector_resolution_m_, b);
-    if (!raster.ok()) return Invalid(base, std::string(raster.status().message()));
-    return raster;
+    VectorMapRender patch{std::move(geometry), b, 0};
+    patch.cost_px = features::MapRaster::FillCost(patch.geometry, wanted, vector_resolution_m_, b);
+    if (!(patch.cost_px <= static_cast<double>(limits_.max_render_pixels))) {  // NaN refused too
+      // The cost as a double: it may exceed any integer type (found by handler_fuzzer).
+      return Invalid(base, absl::StrCat("would fill about ", patch.cost_px, " pixels where the agents read (",
+                                        vector_resolution_m_, " m/px, every layer, overlaps counted), above the limit "
+                                        "max_render_pixels = ", limits_.max_render_pixels,
+                                        "; send fewer or smaller shapes, or a raster patch"));
+    }
+    return DecodedMap(std::move(patch));
   }
   return Invalid(field, "needs a raster or a vector patch");
 }

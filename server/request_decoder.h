@@ -2,8 +2,10 @@
 // Wire messages -> the feature library's inputs. Every error is INVALID_ARGUMENT naming the field
 // (e.g. "history.poses[3].time_s"). No torch; the model sees only what FeatureBuilder makes of this.
 
+#include <functional>
 #include <optional>
 #include <string>
+#include <variant>
 #include <vector>
 
 #include "absl/status/statusor.h"
@@ -24,6 +26,16 @@ struct DecodedAgent {
   uint32_t draws = 0;
 };
 
+/// A vector patch, checked, with the area it is to be drawn over and what drawing it costs.
+struct VectorMapRender {
+  features::MapGeometry geometry;
+  features::Bounds area;
+  double cost_px = 0;  ///< features::MapRaster::FillCost: pixels the fill writes
+};
+
+/// A request's map: a raster patch, ready, or a vector patch still to be drawn (RenderMap).
+using DecodedMap = std::variant<features::MapRaster, VectorMapRender>;
+
 class RequestDecoder {
  public:
   RequestDecoder(MmstConfig config, ServerLimits limits);
@@ -38,9 +50,16 @@ class RequestDecoder {
   absl::StatusOr<uint32_t> DecodeDraws(const Request& r) const {
     return DecodeDraws(r.output(), r.k(), r.has_draws() ? std::optional<uint32_t>(r.draws()) : std::nullopt);
   }
-  /// A vector patch is rendered only where `agents` read (features::ReadArea, 2 m margin), so a
-  /// caller may send more geometry than needed (a whole district) without it being rasterised;
-  /// with no agents, all of it.
+  /// Checks a map patch without drawing it. A vector patch is to be rendered only where `agents`
+  /// read (features::ReadArea, 2 m margin), so a caller may send more geometry than needed (a whole
+  /// district) without it being rasterised; with no agents, all of it. Its fill cost there is
+  /// bounded by max_render_pixels (a limit on the work, beside max_vector_points on the size).
+  absl::StatusOr<DecodedMap> DecodeMapPatch(const v1::MapPatch& map, const std::string& field,
+                                            const std::vector<DecodedAgent>& agents = {}) const;
+  /// Draws a checked vector patch; `check` as in features::MapRaster::RenderArea.
+  absl::StatusOr<features::MapRaster> RenderMap(const VectorMapRender& patch,
+                                                const std::function<absl::Status()>& check = {}) const;
+  /// DecodeMapPatch, then RenderMap (for tools and tests; the server draws in its map stage).
   absl::StatusOr<features::MapRaster> DecodeMap(const v1::MapPatch& map, const std::string& field,
                                                 const std::vector<DecodedAgent>& agents = {}) const;
 

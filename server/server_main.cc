@@ -45,6 +45,10 @@ ABSL_FLAG(int, max_k, 8192, "Most trajectories per agent");
 ABSL_FLAG(int, max_draws, 8192, "OUTPUT_MODES: most samples drawn per agent to find its modes");
 ABSL_FLAG(int, default_draws, 200, "OUTPUT_MODES: samples drawn when a request names none (at least k)");
 ABSL_FLAG(int, max_agents, 256, "Most agents per PredictScene call");
+ABSL_FLAG(int, render_threads, 1, "Threads drawing vector map patches (the map stage, beside the model workers)");
+ABSL_FLAG(int, max_render_queue, 64, "Most vector maps waiting to be drawn; beyond it RESOURCE_EXHAUSTED");
+ABSL_FLAG(int64_t, max_render_pixels, 2'000'000'000,
+          "Most work one vector map may cause where its agents read, in pixels of a plain fill (beyond: INVALID_ARGUMENT)");
 ABSL_FLAG(int, max_message_mb, 64, "Largest request message, MiB (beyond: RESOURCE_EXHAUSTED)");
 ABSL_FLAG(int, warmup_passes, 3, "Warm-up passes per worker before health says SERVING");
 ABSL_FLAG(int, inject_model_fault_every, 0,
@@ -138,6 +142,7 @@ int main(int argc, char** argv) {
   limits.max_draws = static_cast<uint32_t>(std::max(1, absl::GetFlag(FLAGS_max_draws)));
   limits.default_draws = static_cast<uint32_t>(std::clamp(absl::GetFlag(FLAGS_default_draws), 1, absl::GetFlag(FLAGS_max_draws)));
   limits.max_agents_per_call = static_cast<uint32_t>(std::max(1, absl::GetFlag(FLAGS_max_agents)));
+  limits.max_render_pixels = static_cast<uint64_t>(std::max<int64_t>(1, absl::GetFlag(FLAGS_max_render_pixels)));
   mmst::server::RequestDecoder decoder(loaded->config, limits);
   mmst::server::BatchSchedulerOptions so;
   so.max_batch_size = static_cast<size_t>(std::max(1, absl::GetFlag(FLAGS_max_batch)));
@@ -164,7 +169,12 @@ int main(int argc, char** argv) {
 
   mmst::server::ModelIdentity identity{"MMST", version.str(), loaded->model->ParameterCount(),
                                        mmst::ToJsonString(loaded->config, -1)};
-  mmst::server::PredictorService service(decoder, scheduler, &metrics, identity);
+  mmst::server::RenderStageOptions ro;
+  ro.threads = std::max(1, absl::GetFlag(FLAGS_render_threads));
+  ro.max_queue_tasks = static_cast<size_t>(std::max(1, absl::GetFlag(FLAGS_max_render_queue)));
+  ro.deadline_aware = so.deadline_aware;
+  mmst::server::RenderStage render(decoder, ro, &metrics);
+  mmst::server::PredictorService service(decoder, render, scheduler, &metrics, identity);
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
   grpc::ServerBuilder builder;
@@ -219,6 +229,8 @@ int main(int argc, char** argv) {
   // Stop accepting; in-flight RPCs (queued or running) finish within the grace period.
   std::thread shutdown([&] { server->Shutdown(std::chrono::system_clock::now() + grace); });
   shutdown.join();
+  render.Stop();  // what it still holds is drawn and queued before the model's queue closes
+  render.Join();
   scheduler.Stop();
   (*pool)->Join();
   std::cout << "mmst-server: stopped; requests answered: " << metrics.AnsweredSummary() << std::endl;

@@ -47,9 +47,9 @@ Clock::time_point Deadline(grpc::CallbackServerContext* context) {
 
 }  // namespace
 
-PredictorService::PredictorService(const RequestDecoder& decoder, PredictionScheduler& scheduler, ServiceMetrics* metrics,
-                                   ModelIdentity identity)
-    : decoder_(decoder), scheduler_(scheduler), metrics_(metrics), identity_(std::move(identity)) {}
+PredictorService::PredictorService(const RequestDecoder& decoder, RenderStage& render, PredictionScheduler& scheduler,
+                                   ServiceMetrics* metrics, ModelIdentity identity)
+    : decoder_(decoder), render_(render), scheduler_(scheduler), metrics_(metrics), identity_(std::move(identity)) {}
 
 void PredictorService::FillPrediction(const DecodedAgent& agent, const AgentResult& r, v1::AgentPrediction* out) const {
   const auto& c = decoder_.config();
@@ -82,7 +82,7 @@ void PredictorService::FillPrediction(const DecodedAgent& agent, const AgentResu
 
 grpc::ServerUnaryReactor* PredictorService::Run(grpc::CallbackServerContext* context, const char* method,
                                                 absl::StatusOr<std::vector<DecodedAgent>> agents,
-                                                absl::StatusOr<features::MapRaster> map,
+                                                absl::StatusOr<DecodedMap> map,
                                                 std::function<absl::Status(std::vector<AgentResult>)> fill) {
   auto* reactor = context->DefaultReactor();
   const auto start = Clock::now();
@@ -103,7 +103,6 @@ grpc::ServerUnaryReactor* PredictorService::Run(grpc::CallbackServerContext* con
   }
   auto task = std::make_unique<PredictionTask>();
   task->agents = std::move(*agents);
-  task->map = std::make_shared<features::MapRaster>(std::move(*map));
   task->deadline_at = Deadline(context);
   task->is_cancelled = [context] { return context->IsCancelled(); };
   task->done = [this, finish, fill = std::move(fill)](const absl::Status& status, std::vector<AgentResult> results) {
@@ -120,9 +119,37 @@ grpc::ServerUnaryReactor* PredictorService::Run(grpc::CallbackServerContext* con
     finish(absl::DeadlineExceededError("the deadline had passed when the request arrived"));
     return reactor;
   }
+  if (auto* raster = std::get_if<features::MapRaster>(&*map)) {
+    task->map = std::make_shared<features::MapRaster>(std::move(*raster));
+    Enqueue(task, finish);
+    return reactor;
+  }
+  // A vector map: drawn in the map stage (deadline, cancellation, cost known), then queued.
+  auto render = std::make_unique<RenderTask>();
+  render->job = std::move(std::get<VectorMapRender>(*map));
+  render->deadline_at = task->deadline_at;
+  render->is_cancelled = task->is_cancelled;
+  auto pending = std::make_shared<std::unique_ptr<PredictionTask>>(std::move(task));
+  render->done = [this, pending, finish](absl::StatusOr<features::MapRaster> drawn) {
+    if (!drawn.ok()) {
+      finish(drawn.status());
+      return;
+    }
+    if ((*pending)->deadline_at <= Clock::now()) {
+      finish(absl::DeadlineExceededError("the deadline passed while the request's map was drawn"));
+      return;
+    }
+    (*pending)->map = std::make_shared<features::MapRaster>(std::move(*drawn));
+    Enqueue(*pending, finish);
+  };
+  if (auto s = render_.Schedule(render); !s.ok()) finish(s);  // not drawn, not queued
+  return reactor;
+}
+
+void PredictorService::Enqueue(std::unique_ptr<PredictionTask>& task,
+                               const std::function<void(const absl::Status&)>& finish) {
   if (auto s = scheduler_.Schedule(task); !s.ok()) finish(s);  // task still ours: not run
   if (metrics_) metrics_->QueueDepth().Set(static_cast<double>(scheduler_.queued_tasks()));
-  return reactor;
 }
 
 grpc::ServerUnaryReactor* PredictorService::AnswerNow(grpc::CallbackServerContext* context, const char* method,
@@ -146,8 +173,8 @@ grpc::ServerUnaryReactor* PredictorService::PredictTrajectories(grpc::CallbackSe
   if (agent.ok()) agent->draws = *draws;
   absl::StatusOr<std::vector<DecodedAgent>> agents =
       agent.ok() ? absl::StatusOr<std::vector<DecodedAgent>>(std::vector<DecodedAgent>{*agent}) : agent.status();
-  absl::StatusOr<features::MapRaster> map = absl::InvalidArgumentError("map: not decoded");
-  if (agents.ok()) map = decoder_.DecodeMap(request->map(), "map", *agents);
+  absl::StatusOr<DecodedMap> map = absl::InvalidArgumentError("map: not decoded");
+  if (agents.ok()) map = decoder_.DecodeMapPatch(request->map(), "map", *agents);
   std::vector<DecodedAgent> copy = agents.ok() ? *agents : std::vector<DecodedAgent>{};
   return Run(context, "PredictTrajectories", std::move(agents), std::move(map),
              [this, response_body, copy](std::vector<AgentResult> results) {
@@ -186,8 +213,8 @@ grpc::ServerUnaryReactor* PredictorService::PredictScene(grpc::CallbackServerCon
       }
     }
   }
-  absl::StatusOr<features::MapRaster> map = absl::InvalidArgumentError("map: not decoded");
-  if (agents.ok()) map = decoder_.DecodeMap(request->map(), "map", *agents);
+  absl::StatusOr<DecodedMap> map = absl::InvalidArgumentError("map: not decoded");
+  if (agents.ok()) map = decoder_.DecodeMapPatch(request->map(), "map", *agents);
   std::vector<DecodedAgent> copy = agents.ok() ? *agents : std::vector<DecodedAgent>{};
   return Run(context, "PredictScene", std::move(agents), std::move(map),
              [this, response_body, copy](std::vector<AgentResult> results) {

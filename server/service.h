@@ -1,6 +1,7 @@
 #pragma once
-// The gRPC service (callback API): decodes a request, queues it as a task, answers when a worker
-// has run it. Knows nothing of tensors.
+// The gRPC service (callback API): decodes and checks a request on the handler thread (work
+// linear in its size), has its vector map drawn in the map stage (render_stage.h), queues it for
+// the model, answers when a worker has run it. Knows nothing of tensors.
 //
 // The methods are registered raw (ByteBuffer in, ByteBuffer out) and parse their bodies here: with
 // generated message handlers gRPC answers a body that does not parse UNIMPLEMENTED with empty
@@ -14,6 +15,7 @@
 #include "mmst/v1/predictor.grpc.pb.h"
 #include "server/metrics.h"
 #include "server/prediction_task.h"
+#include "server/render_stage.h"
 #include "server/request_decoder.h"
 
 namespace mmst::server {
@@ -31,8 +33,8 @@ using RawPredictorService = v1::TrajectoryPredictor::WithRawCallbackMethod_Predi
 
 class PredictorService final : public RawPredictorService {
  public:
-  PredictorService(const RequestDecoder& decoder, PredictionScheduler& scheduler, ServiceMetrics* metrics,
-                   ModelIdentity identity);
+  PredictorService(const RequestDecoder& decoder, RenderStage& render, PredictionScheduler& scheduler,
+                   ServiceMetrics* metrics, ModelIdentity identity);
 
   grpc::ServerUnaryReactor* PredictTrajectories(grpc::CallbackServerContext* context, const grpc::ByteBuffer* request,
                                                 grpc::ByteBuffer* response) override;
@@ -42,17 +44,19 @@ class PredictorService final : public RawPredictorService {
                                          grpc::ByteBuffer* response) override;
 
  private:
-  // Queues `agents` with `map`; `fill` writes the answer into the response body. Finishes the
-  // reactor on every path.
+  // Queues `agents` with `map` (a vector map through the map stage first); `fill` writes the
+  // answer into the response body. Finishes the reactor on every path.
   grpc::ServerUnaryReactor* Run(grpc::CallbackServerContext* context, const char* method,
-                                absl::StatusOr<std::vector<DecodedAgent>> agents,
-                                absl::StatusOr<features::MapRaster> map,
+                                absl::StatusOr<std::vector<DecodedAgent>> agents, absl::StatusOr<DecodedMap> map,
                                 std::function<absl::Status(std::vector<AgentResult>)> fill);
+  // Queues a task whose map is ready; `finish` answers a refusal.
+  void Enqueue(std::unique_ptr<PredictionTask>& task, const std::function<void(const absl::Status&)>& finish);
   // Answers `status` at once, without queueing (a refusal, or a reply that needs no model).
   grpc::ServerUnaryReactor* AnswerNow(grpc::CallbackServerContext* context, const char* method, const absl::Status& status);
   void FillPrediction(const DecodedAgent& agent, const AgentResult& result, v1::AgentPrediction* out) const;
 
   const RequestDecoder& decoder_;
+  RenderStage& render_;
   PredictionScheduler& scheduler_;
   ServiceMetrics* metrics_;
   ModelIdentity identity_;

@@ -1,5 +1,5 @@
 #pragma once
-// nuScenes (devkit v1.0 schema) as agent windows and map geometry (DESIGN.md section 3).
+// nuScenes (devkit v1.0 schema) as agent windows and map geometry (docs/DESIGN.md section 3).
 //
 // Tables read from DATAROOT/VERSION/: scene, sample, sample_annotation, instance, category, log.
 // Prediction keys are "{instance_token}_{sample_token}" as the devkit writes them, listed per scene

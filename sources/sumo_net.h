@@ -1,5 +1,5 @@
 #pragma once
-// SUMO road networks (.net.xml) as semantic map layers (DESIGN.md section 3):
+// SUMO road networks (.net.xml) as semantic map layers (docs/DESIGN.md section 3):
 //   lane          vehicle lanes of normal and internal (junction) edges, drawn with their width
 //   road_segment  vehicle lanes of normal edges + junction polygons
 //   drivable_area every vehicle lane + junction polygons

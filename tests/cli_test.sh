@@ -8,14 +8,14 @@ work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 fail() { echo "FAIL: $*" >&2; exit 1; }
 
-"$mmst" info --preset paper | grep -q '^parameters: 7483192$' || fail "paper preset count"
+"$mmst" info --preset paper | grep -q '^parameters: 7483192 (29231 KiB as float32)$' || fail "paper preset count"
 "$mmst" info --preset cpu --json | grep -q '"parameters"' || fail "info --json"
 if "$mmst" info --preset nope 2>"$work/err"; then fail "unknown preset accepted"; fi
 grep -q "unknown model preset 'nope'" "$work/err" || fail "unknown preset message"
 
 # The shipped default model loads and is the cpu preset.
 "$mmst" info --model "$data/../../model/weights/mmst-cpu.mmst" >"$work/info" || fail "shipped model"
-grep -q '^parameters: 1013512$' "$work/info" && grep -q '"preset": "cpu"' "$work/info" || fail "shipped model info"
+grep -q '^parameters: 1013512 ' "$work/info" && grep -q '^file: [0-9]* bytes$' "$work/info" && grep -q '"preset": "cpu"' "$work/info" || fail "shipped model info"
 
 root="$data/nuscenes_tiny"
 "$mmst" data nuscenes --dataroot "$root" --version v1.0-tiny --split val --out "$work/nu" >"$work/out" 2>/dev/null

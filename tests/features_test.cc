@@ -234,6 +234,43 @@ TEST(Raster, RefusesGeometryItCannotDraw) {
   EXPECT_TRUE(MapRaster::RenderArea(outside, {"lane"}, 0.5, area).ok());
 }
 
+// The cost of drawing, known before drawing: hand-computed at 1 m/px over a 20 m x 20 m area
+// (canvas (20 + 2)^2 = 484 px per layer).
+TEST(Raster, FillCostPricesCanvasPixelsEdgesAndSegments) {
+  Bounds area;
+  area.Extend({0, 0});
+  area.Extend({20, 20});
+  MapGeometry empty;
+  EXPECT_DOUBLE_EQ(MapRaster::FillCost(empty, {"drivable_area", "lane"}, 1.0, area), 2 * 484.0);
+  // A 10 m square: 4 vertices; pixels min((10 + 2)^2 box, 100 area + 40 perimeter) = 140; edge
+  // rows 11 + 11 (the vertical edges) + 1 + 1 (the horizontal ones), 200 each.
+  MapGeometry square = Square(5, 15, 5, 15);
+  EXPECT_DOUBLE_EQ(MapRaster::FillCost(square, {"drivable_area"}, 1.0, area), 484 + 4 + 140 + 200 * 24.0);
+  // With a hole: 3 x the box instead of the fill, the hole's edges priced too (rows 3 + 3 + 1 + 1).
+  square.layer("drivable_area").polygons[0].holes.push_back({{8, 8}, {10, 8}, {10, 10}, {8, 10}});
+  EXPECT_DOUBLE_EQ(MapRaster::FillCost(square, {"drivable_area"}, 1.0, area), 484 + 4 + 3 * 144 + 200 * (24 + 8.0));
+  // Wholly outside the area: only its vertices are touched.
+  EXPECT_DOUBLE_EQ(MapRaster::FillCost(Square(100, 110, 100, 110), {"drivable_area"}, 1.0, area), 484 + 4.0);
+  // A 10 m line 2 m wide: 2 points; one segment: 30000 + 4 x (10 + 2) x 2.
+  MapGeometry line;
+  line.layer("lane").strips.push_back({{{0, 5}, {10, 5}}, 2});
+  EXPECT_DOUBLE_EQ(MapRaster::FillCost(line, {"lane"}, 1.0, area), 484 + 2 + 30000 + 96.0);
+  // Only the layers asked for are priced (and drawn).
+  EXPECT_DOUBLE_EQ(MapRaster::FillCost(line, {"drivable_area"}, 1.0, area), 484.0);
+}
+
+TEST(Raster, RenderingStopsWhenTheCheckSaysSo) {
+  MapGeometry many;
+  for (int i = 0; i < 100; ++i) many.layer("drivable_area").polygons.push_back({{0, 0}, {10, 0}, {10, 10}});
+  int calls = 0;
+  auto r = MapRaster::RenderArea(many, {"drivable_area"}, 0.5, many.bounds(), [&calls]() -> absl::Status {
+    return ++calls > 3 ? absl::DeadlineExceededError("deadline passed") : absl::OkStatus();
+  });
+  EXPECT_EQ(r.status().code(), absl::StatusCode::kDeadlineExceeded);
+  EXPECT_EQ(calls, 4);  // stopped at the fourth shape, not after the hundredth
+  EXPECT_TRUE(MapRaster::RenderArea(many, {"drivable_area"}, 0.5, many.bounds(), [] { return absl::OkStatus(); }).ok());
+}
+
 // Found by request_fuzzer: a raster patch 32,767 px or more on a side made cv::warpAffine throw
 // (its remap limit). Cuts now warp from the part of the map they reach: a wide map gives exactly
 // the cut a small map of the same place gives.

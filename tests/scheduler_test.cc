@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <functional>
 #include <thread>
 
 #include "server/batch_scheduler.h"
@@ -14,11 +15,13 @@ struct FakeTask {
   Clock::time_point due = Clock::time_point::max();
   bool gone = false;
   absl::Status* failed = nullptr;
+  std::function<void()> on_fail;
   size_t size() const { return units; }
   Clock::time_point deadline() const { return due; }
   bool cancelled() const { return gone; }
   void Fail(const absl::Status& s) {
     if (failed) *failed = s;
+    if (on_fail) on_fail();
   }
 };
 
@@ -50,6 +53,30 @@ TEST(Scheduler, BatchesUpToMaxUnitsInArrivalOrder) {
   EXPECT_EQ(s.NextBatch().size(), 1u);  // 2 (+3 would be 5)
   EXPECT_EQ(s.NextBatch().size(), 1u);
   EXPECT_EQ(s.queued_tasks(), 0u);
+}
+
+// A dropped task's callback answers its caller and records metrics; it runs outside the
+// scheduler's lock, so it may call the scheduler (here: schedule again, as a retry would) without
+// deadlocking, and it holds up no other caller.
+TEST(Scheduler, DroppedTasksAreFailedOutsideTheLock) {
+  TestClock clock;
+  BatchScheduler<FakeTask> s(Options(clock, 4, 10, std::chrono::microseconds(0)));
+  absl::Status why;
+  bool rescheduled = false;
+  auto late = std::make_unique<FakeTask>();
+  late->due = clock.now + std::chrono::milliseconds(10);
+  late->failed = &why;
+  late->on_fail = [&] {
+    auto again = std::make_unique<FakeTask>();
+    rescheduled = s.Schedule(again).ok() && s.queued_tasks() == 1;
+  };
+  ASSERT_TRUE(s.Schedule(late).ok());
+  clock.now += std::chrono::milliseconds(20);  // its deadline passes in the queue
+  auto batch = s.NextBatch();
+  EXPECT_EQ(why.code(), absl::StatusCode::kDeadlineExceeded);
+  EXPECT_TRUE(rescheduled);
+  ASSERT_EQ(batch.size(), 1u);  // the task its callback scheduled
+  EXPECT_EQ(batch[0]->failed, nullptr);
 }
 
 TEST(Scheduler, WaitsForTheDelayUnlessTheBatchIsFull) {

@@ -8,6 +8,8 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <fstream>
 #include <future>
@@ -22,6 +24,7 @@
 namespace mmst {
 namespace {
 
+using ::testing::AllOf;
 using ::testing::HasSubstr;
 
 int FreePort() {
@@ -60,27 +63,91 @@ double MetricValue(const std::string& text, const std::string& series) {
   return 0;
 }
 
+// Starts the real server on loopback with the test model and `flags`.
+pid_t StartServer(int port, int metrics_port, std::vector<std::string> flags) {
+  std::vector<std::string> args = {MMST_SERVER_BINARY, "--model", MMST_TEST_MODEL, "--host", "127.0.0.1", "--port",
+                                   std::to_string(port), "--metrics-port", std::to_string(metrics_port)};
+  args.insert(args.end(), flags.begin(), flags.end());
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    std::vector<char*> argv;
+    for (auto& a : args) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    ::execv(MMST_SERVER_BINARY, argv.data());
+    std::_Exit(127);
+  }
+  return pid;
+}
+
+bool Serving(grpc::health::v1::Health::Stub& health) {
+  grpc::ClientContext c;
+  c.set_deadline(std::chrono::system_clock::now() + std::chrono::milliseconds(200));
+  grpc::health::v1::HealthCheckRequest req;
+  grpc::health::v1::HealthCheckResponse resp;
+  return health.Check(&c, req, &resp).ok() && resp.status() == grpc::health::v1::HealthCheckResponse::SERVING;
+}
+
+// Health turns SERVING once the model is loaded and warm.
+std::unique_ptr<grpc::health::v1::Health::Stub> WaitServing(int port) {
+  auto health = grpc::health::v1::Health::NewStub(
+      grpc::CreateChannel("127.0.0.1:" + std::to_string(port), grpc::InsecureChannelCredentials()));
+  for (int i = 0; i < 600 && !Serving(*health); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  return health;
+}
+
+std::unique_ptr<client::PredictorClient> Client(int port, std::chrono::milliseconds deadline, int attempts = 3) {
+  client::ClientOptions options;
+  options.target = "127.0.0.1:" + std::to_string(port);
+  options.deadline = deadline;
+  options.max_attempts = attempts;
+  return std::move(*client::PredictorClient::Create(options));
+}
+
+// Two agents 800 m apart and `squares` squares of 1.1 km over both: legal in every size limit
+// (4 points a square), but every square fills the whole 3,300 x 3,300 px area where the agents
+// read, about 1.3e7 pixels each.
+v1::PredictSceneRequest HeavyScene(int squares) {
+  features::MapGeometry map;
+  map.name = "heavy";
+  for (int i = 0; i < squares; ++i) {
+    const double d = 0.01 * i;
+    map.layer("drivable_area").polygons.push_back({{-100 + d, -100}, {1000, -100 + d}, {1000, 1000}, {-100, 1000}});
+  }
+  v1::PredictSceneRequest r;
+  for (int a = 0; a < 2; ++a) {
+    std::vector<features::TrackPoint> track;
+    for (int i = 0; i < 5; ++i) track.push_back({0.5 * i, {800.0 * a + 4.0 * i, 800.0 * a, 0}});
+    *r.add_agents() = client::MakeHistory("heavy" + std::to_string(a), track, 5);
+  }
+  *r.mutable_map() = client::MakeVectorPatch(map);
+  r.set_k(1);
+  return r;
+}
+
+// A valid request whose vector map is three 7 m strips along y: cheap to draw.
+v1::PredictRequest SmallRequest(uint32_t k, std::optional<uint64_t> seed, double y = 0) {
+  features::MapGeometry map;
+  map.name = "road";
+  for (const char* layer : {"drivable_area", "road_segment", "lane"}) map.layer(layer).strips.push_back({{{-30, y}, {150, y}}, 7});
+  std::vector<features::TrackPoint> track;
+  for (int i = 0; i < 6; ++i) track.push_back({10 + 0.5 * i, {4.0 * i, y, 0.05}});
+  v1::PredictRequest r;
+  *r.mutable_history() = client::MakeHistory("a" + std::to_string(static_cast<int>(y)), track, 6);  // 6 poses: uses the last 5
+  *r.mutable_map() = client::MakeVectorPatch(map);
+  r.set_k(k);
+  if (seed) r.set_seed(*seed);
+  return r;
+}
+
 class Server : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     port_ = FreePort();
     metrics_port_ = FreePort();
-    pid_ = ::fork();
-    if (pid_ == 0) {
-      const std::string p = std::to_string(port_), m = std::to_string(metrics_port_);
-      ::execl(MMST_SERVER_BINARY, MMST_SERVER_BINARY, "--model", MMST_TEST_MODEL, "--host", "127.0.0.1", "--port",
-              p.c_str(), "--metrics-port", m.c_str(), "--workers", "2", "--max-k", "1000", "--max-agents", "8", "--max-message-mb", "4",
-              static_cast<char*>(nullptr));
-      std::_Exit(127);
-    }
-    client::ClientOptions options;
-    options.target = "127.0.0.1:" + std::to_string(port_);
-    options.deadline = std::chrono::milliseconds(10000);
-    client_ = std::move(*client::PredictorClient::Create(options));
-    auto channel = grpc::CreateChannel(options.target, grpc::InsecureChannelCredentials());
-    health_ = grpc::health::v1::Health::NewStub(channel);
-    // Health turns SERVING once the model is loaded and warm.
-    for (int i = 0; i < 600 && !Serving(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    pid_ = StartServer(port_, metrics_port_,
+                       {"--workers", "2", "--max-k", "1000", "--max-agents", "8", "--max-message-mb", "4"});
+    client_ = Client(port_, std::chrono::milliseconds(10000));
+    health_ = WaitServing(port_);
   }
   static void TearDownTestSuite() {
     if (pid_ > 0) {
@@ -90,26 +157,10 @@ class Server : public ::testing::Test {
       exit_status_ = status;
     }
   }
-  static bool Serving() {
-    grpc::ClientContext c;
-    c.set_deadline(std::chrono::system_clock::now() + std::chrono::milliseconds(200));
-    grpc::health::v1::HealthCheckRequest req;
-    grpc::health::v1::HealthCheckResponse resp;
-    return health_->Check(&c, req, &resp).ok() && resp.status() == grpc::health::v1::HealthCheckResponse::SERVING;
-  }
+  static bool Serving() { return ::mmst::Serving(*health_); }
 
   static v1::PredictRequest Request(uint32_t k, std::optional<uint64_t> seed, double y = 0) {
-    features::MapGeometry map;
-    map.name = "road";
-    for (const char* layer : {"drivable_area", "road_segment", "lane"}) map.layer(layer).strips.push_back({{{-30, y}, {150, y}}, 7});
-    std::vector<features::TrackPoint> track;
-    for (int i = 0; i < 6; ++i) track.push_back({10 + 0.5 * i, {4.0 * i, y, 0.05}});
-    v1::PredictRequest r;
-    *r.mutable_history() = client::MakeHistory("a" + std::to_string(static_cast<int>(y)), track, 6);  // 6 poses: uses the last 5
-    *r.mutable_map() = client::MakeVectorPatch(map);
-    r.set_k(k);
-    if (seed) r.set_seed(*seed);
-    return r;
+    return SmallRequest(k, seed, y);
   }
 
   static int port_, metrics_port_;
@@ -424,6 +475,24 @@ TEST_F(Server, EveryLimitIsRefusedNamingIt) {
   status = client_->Predict(heavy, &out);
   EXPECT_EQ(status.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED) << status.error_message();
   EXPECT_TRUE(client_->Predict(Request(2, 1), &out).ok());  // still serving
+
+  // A small message whose shapes would fill far more than max_render_pixels where the agents read
+  // (1,000 squares of 1.3e7 px: 1.3e10 against 2e9): refused before any drawing, naming the limit.
+  v1::PredictSceneResponse scene;
+  const auto t0 = std::chrono::steady_clock::now();
+  status = client_->PredictScene(HeavyScene(1000), &scene);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(status.error_message(), AllOf(HasSubstr("map.vector"), HasSubstr("max_render_pixels")));
+  std::cout << "refusing 1,000 heavy squares took "
+            << std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count() << " ms\n";
+  EXPECT_TRUE(client_->Predict(Request(2, 1), &out).ok());
+  // A cost beyond any integer (one line 1e9 m wide: about 6e19 pixels) is refused the same way
+  // (found by handler_fuzzer: converting it to an integer for the message was undefined).
+  auto wide = Request(2, 1);
+  wide.mutable_map()->mutable_vector()->mutable_layers(0)->mutable_polylines(0)->set_width_m(1e9);
+  status = client_->Predict(wide, &out);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(status.error_message(), AllOf(HasSubstr("e+19 pixels"), HasSubstr("max_render_pixels")));
 }
 
 TEST_F(Server, RasterPatchWorks) {
@@ -501,6 +570,74 @@ TEST_F(Server, ZzSigtermDrainsAndExitsZero) {
   // Accepted before the signal: answered OK; none lost with another code.
   EXPECT_EQ(ok.load() + other.load(), 4);
   EXPECT_EQ(other.load(), 0);
+}
+
+// A server whose map stage accepts maps far above the default max_render_pixels, one drawing
+// thread: callers can flood it with heavy legal maps, and the map stage (not the limit) must keep
+// a small request served.
+class HeavyMaps : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    port_ = FreePort();
+    pid_ = StartServer(port_, FreePort(),
+                       {"--workers", "1", "--render-threads", "1", "--max-render-pixels", "100000000000"});
+    health_ = WaitServing(port_);
+  }
+  static void TearDownTestSuite() {
+    ::kill(pid_, SIGTERM);
+    int status = 0;
+    ::waitpid(pid_, &status, 0);
+  }
+  static int port_;
+  static pid_t pid_;
+  static std::unique_ptr<grpc::health::v1::Health::Stub> health_;
+};
+
+int HeavyMaps::port_ = 0;
+pid_t HeavyMaps::pid_ = -1;
+std::unique_ptr<grpc::health::v1::Health::Stub> HeavyMaps::health_;
+
+TEST_F(HeavyMaps, AFloodOfHeavyMapsLeavesASmallRequestServed) {
+  ASSERT_TRUE(Serving(*health_));
+  // Three callers send maps of about a second of drawing each and give up after 300 ms, again and
+  // again: drawn on the handler threads, such work piled up for tens of seconds after its callers
+  // had gone. Meanwhile a small valid request is sent every 100 ms with a 10 s deadline.
+  const auto heavy = HeavyScene(1000);
+  std::atomic<bool> stop{false};
+  std::atomic<int> heavy_calls{0};
+  std::vector<std::thread> flood;
+  for (int i = 0; i < 3; ++i) {
+    flood.emplace_back([&] {
+      auto impatient = Client(port_, std::chrono::milliseconds(300), 1);
+      while (!stop) {
+        v1::PredictSceneResponse r;
+        (void)impatient->PredictScene(heavy, &r);
+        ++heavy_calls;
+      }
+    });
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  auto patient = Client(port_, std::chrono::milliseconds(10000), 1);
+  std::vector<double> took_ms;
+  int ok = 0;
+  for (int i = 0; i < 30; ++i) {
+    v1::PredictResponse r;
+    const auto t0 = std::chrono::steady_clock::now();
+    const auto s = patient->Predict(SmallRequest(5, i), &r);
+    took_ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+    // Answered within its deadline, or refused at once as overloaded: never left to time out.
+    EXPECT_TRUE(s.ok() || s.error_code() == grpc::StatusCode::RESOURCE_EXHAUSTED)
+        << s.error_code() << " " << s.error_message() << " after " << took_ms.back() << " ms";
+    ok += s.ok();
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  stop = true;
+  for (auto& t : flood) t.join();
+  std::sort(took_ms.begin(), took_ms.end());
+  std::cout << "small requests during the flood: " << ok << " of 30 OK; took median " << took_ms[15] << " ms, max "
+            << took_ms.back() << " ms; heavy calls " << heavy_calls.load() << "\n";
+  EXPECT_GT(ok, 0);
+  ASSERT_TRUE(Serving(*health_));
 }
 
 }  // namespace

@@ -1,3 +1,4 @@
+#include <filesystem>
 #include <iostream>
 #include <memory>
 
@@ -54,12 +55,19 @@ int RunInfo(const InfoOptions& options) {
     model = Mmst(config);
   }
   const int64_t parameters = model->ParameterCount();
+  const int64_t file_bytes = options.model_path.empty()
+                                 ? -1
+                                 : static_cast<int64_t>(std::filesystem::file_size(options.model_path));
   if (options.json) {
     nlohmann::json out{{"config", nlohmann::json(config)},
                        {"parameters", parameters},
+                       {"weights_bytes", parameters * 4},
                        {"parameters_by_part", PartCounts(model)},
                        {"feature_stats", nlohmann::json(model->GetFeatureStats())}};
-    if (!options.model_path.empty()) out["metadata"] = metadata;
+    if (!options.model_path.empty()) {
+      out["metadata"] = metadata;
+      out["file_bytes"] = file_bytes;
+    }
     std::cout << out.dump(2) << "\n";
     return 0;
   }
@@ -74,7 +82,8 @@ int RunInfo(const InfoOptions& options) {
     if (brief.contains("history")) brief["history"] = std::to_string(brief["history"].size()) + " epochs (see --json)";
     std::cout << "metadata: " << brief.dump() << "\n";
   }
-  std::cout << "parameters: " << parameters << "\n";
+  std::cout << "parameters: " << parameters << " (" << parameters * 4 / 1024 << " KiB as float32)\n";
+  if (file_bytes >= 0) std::cout << "file: " << file_bytes << " bytes\n";
   return 0;
 }
 
