@@ -54,6 +54,10 @@ std::vector<std::vector<Trajectory>> PhysicsBaseline::Predict(const std::vector<
       continue;
     }
     const auto truth = FutureOf(*s);
+    if (kind_ == Kind::kTruth) {
+      out.push_back({truth});
+      continue;
+    }
     Trajectory best;
     double best_ade = std::numeric_limits<double>::infinity();
     for (auto model : {PhysicsModel::kConstantVelocity, PhysicsModel::kConstantAcceleration,

@@ -19,19 +19,22 @@ enum class PhysicsModel { kConstantVelocity, kConstantAcceleration, kConstantYaw
 Trajectory PhysicsTrajectory(PhysicsModel model, double speed, double acceleration, double yaw_rate, int steps,
                              double dt);
 
-/// A one-mode physics baseline: constant velocity and heading, or the oracle (per agent the one of
+/// A one-mode baseline: constant velocity and heading; the physics oracle (per agent the one of
 /// the four models closest to the ground truth: an upper bound on physics models, not a predictor
-/// one could deploy).
+/// one could deploy); or the ground truth itself (errors 0 by construction: its OffRoadRate is how
+/// often real futures leave the drawn drivable area, the floor that metric can reach on a map).
 class PhysicsBaseline final : public Predictor {
  public:
-  enum class Kind { kConstantVelocity, kOracle };
+  enum class Kind { kConstantVelocity, kOracle, kTruth };
   PhysicsBaseline(Kind kind, int future_steps, double step_s) : kind_(kind), steps_(future_steps), dt_(step_s) {}
-  /// "cv" or "oracle", the names the tools take.
+  /// "cv", "oracle" or "truth", the names the tools take.
   static std::unique_ptr<PhysicsBaseline> FromName(const std::string& name, int future_steps, double step_s) {
-    return std::make_unique<PhysicsBaseline>(name == "oracle" ? Kind::kOracle : Kind::kConstantVelocity,
-                                             future_steps, step_s);
+    const Kind kind = name == "oracle" ? Kind::kOracle : name == "truth" ? Kind::kTruth : Kind::kConstantVelocity;
+    return std::make_unique<PhysicsBaseline>(kind, future_steps, step_s);
   }
-  std::string name() const override { return kind_ == Kind::kOracle ? "physics oracle" : "constant velocity"; }
+  std::string name() const override {
+    return kind_ == Kind::kOracle ? "physics oracle" : kind_ == Kind::kTruth ? "ground truth" : "constant velocity";
+  }
   size_t modes() const override { return 1; }
   std::vector<std::vector<Trajectory>> Predict(const std::vector<const features::FeatureSample*>& samples, size_t k,
                                                const std::vector<uint64_t>& seeds) override;

@@ -51,7 +51,12 @@ run() {  # run MODEL: train on to the budget, then score
   if [[ $m == mmst ]]; then
     "$mmst" eval --model "$out/$m.mmst" --data "$bench/test" --k 1,5,10 --modes 200 --max-samples "$eval_n" \
       --threads "$threads" --json "$out/$m.modes.json" >"$out/$m.modes.txt" 2>&1
+    zfixed "$out/$m.mmst" "$out/$m"
   fi
+}
+zfixed() {  # zfixed MODEL OUT_PREFIX: the single trajectory with z at the prior's mean
+  "$mmst" eval --model "$1" --data "$bench/test" --k 1 --latent-scale 0 --max-samples "$eval_n" --threads "$threads" \
+    --json "$2.zfixed.json" >/dev/null 2>&1
 }
 i=0
 for m in "${models[@]}"; do
@@ -60,12 +65,23 @@ for m in "${models[@]}"; do
   if ((++i % jobs == 0)); then wait; fi
 done
 wait
+# Reference: the shipped model (its own, longer budget: docs/DIAGNOSIS.md) on the same windows.
+shipped=${SHIPPED:-model/weights/mmst-cpu.mmst}
+if [[ ! -f "$out/shipped.eval.json" || "$out/shipped.eval.json" -ot "$shipped" ]]; then
+  "$mmst" eval --model "$shipped" --data "$bench/test" --k 1,5,10,20 --max-samples "$eval_n" --threads "$threads" \
+    --json "$out/shipped.eval.json" >/dev/null 2>&1
+  "$mmst" eval --model "$shipped" --data "$bench/test" --k 1,5,10 --modes 200 --max-samples "$eval_n" \
+    --threads "$threads" --json "$out/shipped.modes.json" >/dev/null 2>&1
+  zfixed "$shipped" "$out/shipped"
+  # Its whole training: a pretraining log beside it (a fine-tuned model) comes first.
+  cat "${shipped%.mmst}.pretrain.log.jsonl" "$shipped.log.jsonl" >"$out/shipped.mmst.log.jsonl" 2>/dev/null || true
+fi
 [[ -f "$out/cv.eval.json" ]] || "$mmst" eval --baseline cv --data "$bench/test" --k 1 --max-samples "$eval_n" \
   --json "$out/cv.eval.json" >/dev/null 2>&1
 {
   echo "Budget: $minutes training minutes per model, $threads LibTorch thread(s), $jobs run(s) at a time;"
   echo "machine: $(nproc) cores, $(lscpu | sed -n 's/^Model name: *//p' | head -1); $(date -u +%Y-%m-%d)."
   echo
-  /usr/bin/python3 scripts/diagnose_report.py "$out" "${order[@]}"
+  /usr/bin/python3 scripts/diagnose_report.py "$out" "${order[@]}" shipped
 } >"$out/table.md"
 cat "$out/table.md"

@@ -30,6 +30,8 @@ declare -A flags=(
   [displacements-elbo-offroad2]="--output-head displacements --elbo-weight 1 --offroad-weight 2"
   [displacements-elbo-offroad1]="--output-head displacements --elbo-weight 1 --offroad-weight 1"
   [cnn-encoder]="--map-encoder cnn"
+  # The CNN encoder at the capsules' wall-clock: its steps are about 4x cheaper on this machine.
+  [cnn-encoder-4x]="--map-encoder cnn --max-steps 800"
   [position-scale-1]="--position-scale 1"
   [position-scale-30]="--position-scale 30"
   [cosine]="--lr-schedule cosine"
@@ -40,7 +42,7 @@ declare -A flags=(
   [n-8]="--n 8"
   [n-128]="--n 128"
 )
-order=(faithful sps no-map cnn-encoder position-scale-1 position-scale-30 cosine lr-2e-3 batch-16 batch-128 n-8
+order=(faithful sps no-map cnn-encoder cnn-encoder-4x position-scale-1 position-scale-30 cosine lr-2e-3 batch-16 batch-128 n-8
        n-128 displacements elbo displacements-elbo displacements-elbo-offroad1 displacements-elbo-offroad2
        displacements-elbo-offroad)
 variants=("$@")
@@ -84,7 +86,8 @@ for ref in old-shipped:model/weights/mmst-cpu-faithful.mmst shipped:model/weight
     --json "$out/$name.modes.json" >/dev/null 2>&1
   "$mmst" eval --model "$file" --data "$bench/test" --k 1 --latent-scale 0 --max-samples "$eval_n" --threads 1 \
     --json "$out/$name.zfixed.json" >/dev/null 2>&1
-  cp "$file.log.jsonl" "$out/$name.mmst.log.jsonl" 2>/dev/null || true
+  # Its whole training: a pretraining log beside it (a fine-tuned model) comes first.
+  cat "${file%.mmst}.pretrain.log.jsonl" "$file.log.jsonl" >"$out/$name.mmst.log.jsonl" 2>/dev/null || true
 done
 /usr/bin/python3 scripts/diagnose_report.py "$out" old-shipped "${order[@]}" shipped >"$out/table.md"
 cat "$out/table.md"

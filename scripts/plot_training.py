@@ -2,7 +2,8 @@
 """Training curves from `mmst train` logs (FILE.log.jsonl): validation minADE_10 (and minADE_1,
 OffRoadRate) by epoch, one line per log, to a PNG.
 
-Usage: plot_training.py OUT.png LABEL=LOG.jsonl [LABEL=LOG.jsonl ...]
+Usage: plot_training.py OUT.png LABEL=LOG.jsonl[+LOG.jsonl...] [LABEL=...]
+(LOG+LOG: one run continued by another, e.g. a fine-tuning run after its pretraining.)
 """
 import json
 import sys
@@ -29,7 +30,7 @@ def main():
     fig, axes = plt.subplots(1, 3, figsize=(13, 3.6))
     for arg in sys.argv[2:]:
         label, path = arg.split("=", 1)
-        rows = [r for r in read(path) if r.get("val")]
+        rows = [r for part in path.split("+") for r in read(part) if r.get("val")]
         steps, total = [], 0
         for r in rows:
             total += r.get("steps", 0)

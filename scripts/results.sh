@@ -90,5 +90,10 @@ cat >"$work/timing.json" <<JSON
  "ablation_epochs": $ab_epochs, "ablation_steps": $ab_steps, "baseline_epochs": $bl_epochs,
  "baseline_steps": $bl_steps, "backbone": "$backbone", "backbone_width": $width}
 JSON
+# The shipped model's section (scripts/results_shipped.py) is kept across a rewrite.
+previous=$(mktemp)
+cp docs/RESULTS.md "$previous" 2>/dev/null || true
 /usr/bin/python3 scripts/results_report.py "$work" docs >docs/RESULTS.md
+/usr/bin/python3 scripts/results_shipped.py --carry "$previous" docs/RESULTS.md
+rm -f "$previous"
 echo "wrote docs/RESULTS.md and docs/figures/ ($((t5 - t0)) s)"

@@ -1,12 +1,14 @@
 #!/usr/bin/env bash
 # The closed-loop figures of docs/SIM.md: SUMO's Berlin network (sumo-tools, the benchmark's held-out
 # test city) with random trips, simulated for 10 minutes at 2 Hz by mmst-sim against a local
-# mmst-server serving the shipped default model (or MODEL=...), k = 10.
+# mmst-server serving the shipped default model (or MODEL=...), k = 10: once with k samples, once
+# with k weighted modes of MODES draws (default 200; MODES=0: samples only).
 # Usage: scripts/sim-berlin.sh [WORK_DIR] [SIM_SECONDS]   Needs a built build/bin.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 work=${1:-/tmp/mmst-sim-berlin}
 seconds=${2:-600}
+modes=${MODES:-200}
 model=${MODEL:-model/weights/mmst-cpu.mmst}
 export SUMO_HOME=${SUMO_HOME:-/usr/share/sumo}
 net=$SUMO_HOME/tools/game/DRT/osm.net.xml
@@ -23,5 +25,11 @@ cmd=(build/bin/mmst-sim --net "$net" --routes "$work/berlin.trips.xml" --sumo-se
      --png-dir "$work/png")
 echo "${cmd[*]}" >"$work/command.txt"
 "${cmd[@]}" >/dev/null
-/usr/bin/python3 scripts/sim_report.py "$work/berlin-sim.json" "$0 $*" >docs/SIM.md
+report=("$work/berlin-sim.json" "$0 $*")
+if ((modes > 0)); then
+  build/bin/mmst-sim --net "$net" --routes "$work/berlin.trips.xml" --sumo-seed 301 --target "127.0.0.1:$port" \
+    --seconds "$seconds" --k 10 --modes "$modes" --seed 1 --deadline-ms 5000 --json "$work/berlin-sim-modes.json" >/dev/null
+  report+=("$work/berlin-sim-modes.json")
+fi
+/usr/bin/python3 scripts/sim_report.py "${report[@]}" >docs/SIM.md
 echo "wrote docs/SIM.md (pictures in $work/png)"

@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""docs/SIM.md from an mmst-sim summary JSON: python3 sim_report.py SUMMARY.json COMMAND."""
+"""docs/SIM.md from an mmst-sim summary JSON: python3 sim_report.py SUMMARY.json COMMAND [MODES.json]
+(MODES.json: the same run asking for weighted modes, a row of its own)."""
 import json
 import os
 import platform
@@ -7,6 +8,7 @@ import sys
 
 s = json.load(open(sys.argv[1]))
 command = sys.argv[2] if len(sys.argv) > 2 else ""
+modes = json.load(open(sys.argv[3])) if len(sys.argv) > 3 else None
 
 
 def cpu():
@@ -30,7 +32,13 @@ print(f"- Command: `{command}`")
 print(f"- Network: `{s['network']}` (SUMO's Berlin network, the benchmark's held-out test city), random trips "
       "every 1.5 s, seed 301")
 print(f"- Model: {s['model']['name']} `{s['model']['preset']}` preset, version {s['model']['version']}, k = {s['k']}")
-print(f"- Machine: {os.cpu_count()} CPUs ({cpu()}); the server (one worker per CPU) and the simulator share them")
+try:
+    load = open("/proc/loadavg").read().split()[1]  # 5-minute average as the run ended
+except OSError:
+    load = "?"
+print(f"- Machine: {os.cpu_count()} CPUs ({cpu()}); the server (one worker per CPU) and the simulator share them; "
+      f"load average {load} as the run ended (above {os.cpu_count()}: other jobs shared the machine, "
+      "so latencies and the real-time factor are worse than the service's own)")
 print(f"- {s['simulated_seconds']:.0f} simulated seconds ({s['steps']} steps) in {s['wall_seconds']:.1f} s wall: "
       f"{s['realtime_factor']:.2f} x real time\n")
 print("| count | value |\n|---|---|")
@@ -46,8 +54,11 @@ print("\nOnline scores (metres; miss = max error >= 2 m), scored vehicle-steps o
 print("| model | " + " | ".join(f"minADE_{k}" for k in ks) + " | " + " | ".join(f"minFDE_{k}" for k in ks) + " | "
       + " | ".join(f"MissRate_{k}" for k in ks) + " |")
 print("|---" * (1 + 3 * len(ks)) + "|")
-for name, key in (("MMST", "mmst"), ("constant velocity", "constant_velocity")):
-    m = s[key]
+rows = [("MMST, samples", s["mmst"])]
+if modes:
+    rows.append((f"MMST, modes ({modes.get('mode_draws', 'N')} draws)", modes["mmst"]))
+rows.append(("constant velocity", s["constant_velocity"]))
+for name, m in rows:
     cells = [fmt(m["minADE"][str(k)]) for k in ks] + [fmt(m["minFDE"][str(k)]) for k in ks] + \
         [fmt(m["missRate"][str(k)], 3) for k in ks]
     print(f"| {name} | " + " | ".join(cells) + " |")

@@ -276,6 +276,7 @@ int Run(const SimOptions& o) {
       {"target", o.target},
       {"model", {{"name", info.name()}, {"version", info.version()}, {"preset", info.preset()}}},
       {"k", o.k},
+      {"mode_draws", o.mode_draws},  // 0: k samples; else k weighted modes of this many draws
       {"steps", steps},
       {"simulated_seconds", steps * 0.5},
       {"wall_seconds", wall},

@@ -88,6 +88,10 @@ TEST(Physics, OracleNeverWorseThanConstantVelocity) {
   const double oracle_ade = AverageDisplacement(oracle.Predict({&s}, 1, {0})[0][0], truth);
   EXPECT_GT(cv_ade, 1.0);
   EXPECT_LT(oracle_ade, 1e-3);  // constant acceleration is exact here
+  // The truth baseline answers the future itself: the floor of every metric.
+  auto truth_baseline = PhysicsBaseline::FromName("truth", 12, 0.5);
+  EXPECT_EQ(truth_baseline->name(), "ground truth");
+  EXPECT_EQ(truth_baseline->Predict({&s}, 1, {0})[0][0], truth);
 }
 
 TEST(OffRoad, KnownMask) {

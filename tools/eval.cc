@@ -1,4 +1,4 @@
-// `mmst eval (--model FILE | --baseline cv|oracle) --data DIR [--k 1,5,10] [--json OUT]`.
+// `mmst eval (--model FILE | --baseline cv|oracle|truth) --data DIR [--k 1,5,10] [--json OUT]`.
 #include <fstream>
 #include <iomanip>
 #include <iostream>
@@ -51,8 +51,8 @@ void RegisterEval(CLI::App& app) {
   auto f = std::make_shared<EvalFlags>();
   auto* cmd = app.add_subcommand("eval", "minADE_k / minFDE_k / MissRate_k / OffRoadRate of a model or baseline");
   auto* model = cmd->add_option("--model", f->model, "Checkpoint: MMST, MTP or CoverNet")->check(CLI::ExistingFile);
-  auto* baseline = cmd->add_option("--baseline", f->baseline, "cv (constant velocity) or oracle (physics oracle)")
-                       ->check(CLI::IsMember({"cv", "oracle"}));
+  auto* baseline = cmd->add_option("--baseline", f->baseline, "cv (constant velocity), oracle (physics oracle) or truth (the ground truth: the floor of OffRoadRate)")
+                       ->check(CLI::IsMember({"cv", "oracle", "truth"}));
   model->excludes(baseline);
   cmd->add_option("--data", f->data, "Dataset directory")->required()->check(CLI::ExistingDirectory);
   cmd->add_option("--k", f->ks, "k values, comma separated (up to 65536)")->delimiter(',');
