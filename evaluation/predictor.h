@@ -1,5 +1,5 @@
 #pragma once
-// One interface for everything that predicts: MMST, the physics baselines, later MTP and CoverNet.
+// One interface for everything that predicts: MMST, the physics baselines, MTP and CoverNet.
 
 #include <cstdint>
 #include <string>
