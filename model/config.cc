@@ -165,7 +165,7 @@ absl::Status ValidateCaps(const std::string& name, const CapsNetConfig& c, int r
 MmstConfig PaperPreset() {
   // docs/DESIGN.md section 2: the sizes a LibTorch prototype measured at 7.41 M parameters, with one
   // change to land within 2 % of the paper's 7.4 M in this implementation: the generator's hidden
-  // width is 256 (the listed 512 gives 7.97 M here; see model/README.md for the tally).
+  // width is 256 (the listed 512 gives 7.97 M here; see docs/MODEL.md for the tally).
   MmstConfig c;
   c.preset = "paper";
   c.raster.local_size_px = 40;  // 0.5 m/px
