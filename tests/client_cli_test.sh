@@ -26,17 +26,23 @@ server=$!
 t="127.0.0.1:$p"
 seen_not_serving=0
 for _ in $(seq 1 600); do
+  # The server logs "serving" just after it sets health SERVING: a log line read before the call
+  # means the call must see SERVING (read after it, the line may have come in between).
+  logged=0
+  grep -q "serving" server.log && logged=1
   status=$("$bin/mmst-client" health --target "$t" --deadline-ms 500 2>/dev/null || true)
   if [[ "$status" == NOT_SERVING ]]; then
     seen_not_serving=1
-    grep -q "serving" server.log && fail "the server said serving while health said NOT_SERVING"
+    ((logged)) && fail "the server said serving before health said NOT_SERVING"
   fi
   [[ "$status" == SERVING ]] && break
   sleep 0.05
 done
 [[ "$status" == SERVING ]] || { cat server.log; fail "never SERVING"; }
 [[ $seen_not_serving == 1 ]] || fail "health was never NOT_SERVING during warm-up"
-grep -q "serving" server.log || fail "SERVING before the pool was warm"
+# ... and logs it once the pool is warm (a moment after health turned SERVING).
+for _ in $(seq 1 100); do grep -q "serving" server.log && break; sleep 0.05; done
+grep -q "serving" server.log || fail "health SERVING but the server never said it was serving"
 
 # A dataset (the nuScenes fixture through the real tool) and a request from one of its samples.
 "$bin/mmst" data nuscenes --dataroot "$data/nuscenes_tiny" --version v1.0-tiny --split all --out ds >/dev/null 2>&1 \
