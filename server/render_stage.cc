@@ -55,6 +55,9 @@ void RenderStage::Work() {
       const bool teaches = map.ok() || seconds > per_unit * static_cast<double>(task->size());
       scheduler_.ReportBatch(task->size(), teaches ? seconds : std::nan(""));
       if (metrics_ && map.ok()) metrics_->Stage("render").Observe(seconds);
+      // Drawn, but the deadline may have passed (or the caller left) after the last shape.
+      if (map.ok())
+        if (auto s = check(); !s.ok()) map = s;
       task->done(std::move(map));
     }
   }

@@ -22,7 +22,7 @@
 
 namespace mmst::server {
 
-/// One unit of the map stage's queue: this many filled pixels (about 1 ms of filling here).
+/// One unit of the map stage's queue: this much fill cost (about 50 us of drawing here, at 2e10/s).
 inline constexpr uint64_t kRenderUnitPx = 1u << 20;
 
 struct RenderTask {
@@ -59,7 +59,6 @@ class RenderStage {
   /// No new patches; queued ones are still rendered.
   void Stop() { scheduler_.Stop(); }
   void Join();
-  size_t queued_tasks() const { return scheduler_.queued_tasks(); }
 
  private:
   void Work();

@@ -118,7 +118,7 @@ absl::StatusOr<features::MapRaster> RequestDecoder::RenderMap(const VectorMapRen
   auto raster = features::MapRaster::RenderArea(patch.geometry, config_.raster.layers, vector_resolution_m_, patch.area, check);
   const auto code = raster.status().code();
   if (!raster.ok() && code != absl::StatusCode::kCancelled && code != absl::StatusCode::kDeadlineExceeded) {
-    return Invalid("map.vector", std::string(raster.status().message()));
+    return Invalid(patch.field, std::string(raster.status().message()));
   }
   return raster;  // drawn, or stopped by `check`
 }
@@ -244,7 +244,7 @@ absl::StatusOr<DecodedMap> RequestDecoder::DecodeMapPatch(const v1::MapPatch& ma
       return Invalid(base, absl::StrCat("spans ", b.max_x - b.min_x, " x ", b.max_y - b.min_y, " m where the agents read: at ", vector_resolution_m_,
                                         " m/px that is above the limit max_raster_pixels = ", limits_.max_raster_pixels));
     }
-    VectorMapRender patch{std::move(geometry), b, 0};
+    VectorMapRender patch{base, std::move(geometry), b, 0};
     patch.cost_px = features::MapRaster::FillCost(patch.geometry, wanted, vector_resolution_m_, b);
     if (!(patch.cost_px <= static_cast<double>(limits_.max_render_pixels))) {  // NaN refused too
       // The cost as a double: it may exceed any integer type (found by handler_fuzzer).

@@ -28,6 +28,7 @@ struct DecodedAgent {
 
 /// A vector patch, checked, with the area it is to be drawn over and what drawing it costs.
 struct VectorMapRender {
+  std::string field;  ///< the request's field, e.g. "map.vector", for refusals while drawing
   features::MapGeometry geometry;
   features::Bounds area;
   double cost_px = 0;  ///< features::MapRaster::FillCost: pixels the fill writes

@@ -131,12 +131,8 @@ grpc::ServerUnaryReactor* PredictorService::Run(grpc::CallbackServerContext* con
   render->is_cancelled = task->is_cancelled;
   auto pending = std::make_shared<std::unique_ptr<PredictionTask>>(std::move(task));
   render->done = [this, pending, finish](absl::StatusOr<features::MapRaster> drawn) {
-    if (!drawn.ok()) {
+    if (!drawn.ok()) {  // refused, cut short, or past its deadline when drawn (render_stage.cc)
       finish(drawn.status());
-      return;
-    }
-    if ((*pending)->deadline_at <= Clock::now()) {
-      finish(absl::DeadlineExceededError("the deadline passed while the request's map was drawn"));
       return;
     }
     (*pending)->map = std::make_shared<features::MapRaster>(std::move(*drawn));
