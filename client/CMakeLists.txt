@@ -6,7 +6,7 @@ target_link_libraries(mmst_client PUBLIC mmst::proto mmst::features PRIVATE mmst
 add_library(mmst::client ALIAS mmst_client)
 
 add_library(mmst_client_inputs STATIC inputs.cc render.cc)
-target_link_libraries(mmst_client_inputs PUBLIC mmst::client mmst::datasets mmst::sources mmst::request_decoder PRIVATE mmst::warnings)
+target_link_libraries(mmst_client_inputs PUBLIC mmst::client mmst::datasets mmst::sources mmst::wire PRIVATE mmst::warnings)
 add_library(mmst::client_inputs ALIAS mmst_client_inputs)
 
 add_executable(mmst-client client_main.cc)

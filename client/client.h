@@ -56,13 +56,4 @@ class PredictorClient {
   std::unique_ptr<v1::TrajectoryPredictor::Stub> stub_;
 };
 
-/// The history message of a track's last `steps` points.
-v1::AgentHistory MakeHistory(const std::string& agent_id, const std::vector<features::TrackPoint>& points, size_t steps = 5);
-/// A vector map patch from map geometry (the layers a map source produced).
-v1::MapPatch MakeVectorPatch(const features::MapGeometry& map);
-/// Only the geometry within `radius_m` of `centre` (a patch around one agent from a whole city map).
-features::MapGeometry CropGeometry(const features::MapGeometry& map, const features::Vec2& centre, double radius_m);
-/// Only the shapes whose bounding box meets `bounds`.
-features::MapGeometry CropGeometry(const features::MapGeometry& map, const features::Bounds& bounds);
-
 }  // namespace mmst::client

@@ -16,7 +16,9 @@
 #include "client/render.h"
 #include "grpc/health/v1/health.grpc.pb.h"
 #include "model/config.h"
-#include "server/request_decoder.h"
+#include "wire/request_decoder.h"
+#include "wire/response.h"
+#include "wire/status_text.h"
 
 namespace {
 
@@ -67,16 +69,13 @@ int Draw(const mmst::v1::ModelInfo& info, const mmst::v1::MapPatch& patch,
          const std::vector<mmst::features::TrackPoint>& truth, const std::string& png) {
   auto config = mmst::MmstConfigFromJsonString(info.config_json());
   if (!config.ok()) return Fail("the server's model config: " + std::string(config.status().message()));
-  mmst::server::RequestDecoder decoder(*config, mmst::server::ServerLimits{});
+  mmst::wire::RequestDecoder decoder(*config, mmst::wire::ServerLimits{});
   auto map = decoder.DecodeMap(patch, "map");
   if (!map.ok()) return Fail(std::string(map.status().message()));
   std::vector<mmst::client::DrawnAgent> agents(predictions.size());
   for (size_t a = 0; a < predictions.size(); ++a) {
     for (const auto& p : histories[a]->poses()) agents[a].past.push_back({p.x(), p.y()});
-    for (const auto& t : predictions[a]->trajectories()) {
-      auto& line = agents[a].futures.emplace_back();
-      for (const auto& p : t.world()) line.push_back({p.x(), p.y()});
-    }
+    agents[a].futures = mmst::wire::WorldTrajectories(*predictions[a]);
   }
   if (agents.size() == 1)
     for (const auto& p : truth) agents[0].truth.push_back({p.pose.x, p.pose.y});
@@ -102,7 +101,7 @@ int RunPredict(mmst::client::PredictorClient& client, const PredictOptions& o) {
     SetOutput(o, request);
     mmst::v1::PredictSceneResponse response;
     if (auto s = client.PredictScene(request, &response); !s.ok())
-      return Fail(std::to_string(s.error_code()) + " " + s.error_message(), 1);
+      return Fail(mmst::wire::CodeName(s.error_code()) + " " + s.error_message(), 1);
     std::cout << ToJson(response);
     if (o.png.empty()) return 0;
     std::vector<const mmst::v1::AgentHistory*> histories;
@@ -144,7 +143,7 @@ int RunPredict(mmst::client::PredictorClient& client, const PredictOptions& o) {
   }
   mmst::v1::PredictResponse response;
   if (auto s = client.Predict(built.request, &response); !s.ok())
-    return Fail(std::to_string(s.error_code()) + " " + s.error_message(), 1);
+    return Fail(mmst::wire::CodeName(s.error_code()) + " " + s.error_message(), 1);
   std::cout << ToJson(response);
   if (o.png.empty()) return 0;
   return Draw(info, built.request.map(), {&built.request.history()}, {&response.prediction()}, built.future, o.png);
@@ -216,17 +215,17 @@ int main(int argc, char** argv) {
     auto stub = grpc::health::v1::Health::NewStub((*client)->channel());
     grpc::ClientContext context;
     context.set_deadline(std::chrono::system_clock::now() + options.deadline);
-    grpc::health::v1::HealthCheckRequest request;
+    grpc::health::v1::HealthCheckRequest check;
     grpc::health::v1::HealthCheckResponse response;
-    const auto s = stub->Check(&context, request, &response);
-    if (!s.ok()) return Fail(std::to_string(s.error_code()) + " " + s.error_message(), 1);
+    const auto s = stub->Check(&context, check, &response);
+    if (!s.ok()) return Fail(mmst::wire::CodeName(s.error_code()) + " " + s.error_message(), 1);
     std::cout << grpc::health::v1::HealthCheckResponse::ServingStatus_Name(response.status()) << "\n";
     return response.status() == grpc::health::v1::HealthCheckResponse::SERVING ? 0 : 1;
   }
   if (*info) {
     mmst::v1::ModelInfo response;
     if (auto s = (*client)->GetModelInfo(&response); !s.ok())
-      return Fail(std::to_string(s.error_code()) + " " + s.error_message(), 1);
+      return Fail(mmst::wire::CodeName(s.error_code()) + " " + s.error_message(), 1);
     std::cout << ToJson(response);
     return 0;
   }

@@ -10,6 +10,7 @@
 #include "sources/nuscenes.h"
 #include "sources/sumo_fcd.h"
 #include "sources/sumo_net.h"
+#include "wire/request_encoder.h"
 
 namespace mmst::client {
 
@@ -86,7 +87,7 @@ absl::StatusOr<std::vector<SceneRequest>> RequestsFromDataset(const std::string&
                                 extent.layers);
     if (!patch.ok()) return patch.status();
     SceneRequest r;
-    *r.request.mutable_history() = MakeHistory(s.key, s.window.history, s.window.history.size());
+    *r.request.mutable_history() = wire::MakeHistory(s.key, s.window.history, s.window.history.size());
     *r.request.mutable_map()->mutable_raster() = *std::move(patch);
     r.request.set_k(k);
     r.future = s.window.future;
@@ -100,8 +101,8 @@ namespace {
 SceneRequest WithVectorPatch(const std::string& id, const features::TrackWindow& window,
                              const features::MapGeometry& map, const PatchExtent& extent, uint32_t k) {
   SceneRequest r;
-  *r.request.mutable_history() = MakeHistory(id, window.history, window.history.size());
-  *r.request.mutable_map() = MakeVectorPatch(CropGeometry(map, PatchBounds(window.history, extent)));
+  *r.request.mutable_history() = wire::MakeHistory(id, window.history, window.history.size());
+  *r.request.mutable_map() = wire::MakeVectorPatch(features::CropGeometry(map, PatchBounds(window.history, extent)));
   r.request.set_k(k);
   r.future = window.future;
   return r;

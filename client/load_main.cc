@@ -19,6 +19,8 @@
 
 #include "client/client.h"
 #include "client/inputs.h"
+#include "wire/request_encoder.h"
+#include "wire/status_text.h"
 
 namespace {
 
@@ -32,8 +34,8 @@ mmst::v1::PredictRequest BuiltInRequest(uint32_t k) {
   std::vector<mmst::features::TrackPoint> track;
   for (int i = 0; i < 5; ++i) track.push_back({0.5 * i, {10.0 * 0.5 * i, 0, 0}});
   mmst::v1::PredictRequest r;
-  *r.mutable_history() = mmst::client::MakeHistory("load", track);
-  *r.mutable_map() = mmst::client::MakeVectorPatch(map);
+  *r.mutable_history() = mmst::wire::MakeHistory("load", track);
+  *r.mutable_map() = mmst::wire::MakeVectorPatch(map);
   r.set_k(k);
   return r;
 }
@@ -135,12 +137,7 @@ int main(int argc, char** argv) {
           trajectories += response.prediction().trajectories_size();
           ++my_codes["OK"];
         } else {
-          static const char* kNames[] = {"OK", "CANCELLED", "UNKNOWN", "INVALID_ARGUMENT", "DEADLINE_EXCEEDED", "NOT_FOUND",
-                                         "ALREADY_EXISTS", "PERMISSION_DENIED", "RESOURCE_EXHAUSTED", "FAILED_PRECONDITION",
-                                         "ABORTED", "OUT_OF_RANGE", "UNIMPLEMENTED", "INTERNAL", "UNAVAILABLE", "DATA_LOSS",
-                                         "UNAUTHENTICATED"};
-          const int code = static_cast<int>(status.error_code());
-          ++my_codes[code >= 0 && code <= 16 ? kNames[code] : "UNKNOWN"];
+          ++my_codes[mmst::wire::CodeName(status.error_code())];
         }
       }
       std::lock_guard<std::mutex> lock(mu);

@@ -1,5 +1,6 @@
 #include "evaluation/baseline_predictor.h"
 
+#include "evaluation/trajectory_tensor.h"
 #include "features/tensors.h"
 
 namespace mmst::evaluation {
@@ -21,14 +22,8 @@ std::vector<std::vector<Trajectory>> BaselinePredictor::Predict(const std::vecto
   const auto order = std::get<1>(logits.topk(keep, 1));  // most probable first
   const auto chosen = trajectories.gather(
       1, order.view({order.size(0), keep, 1, 1}).expand({order.size(0), keep, trajectories.size(2), 2}));
-  const auto c = chosen.to(torch::kFloat64).contiguous();
-  const double* p = c.data_ptr<double>();
-  std::vector<std::vector<Trajectory>> out(samples.size());
-  for (auto& agent : out) {
-    agent.resize(static_cast<size_t>(keep));
-    for (auto& t : agent)
-      for (int64_t f = 0; f < c.size(2); ++f, p += 2) t.push_back({p[0], p[1]});
-  }
+  std::vector<std::vector<Trajectory>> out;
+  for (int64_t i = 0; i < chosen.size(0); ++i) out.push_back(ToTrajectories(chosen[i]));
   return out;
 }
 

@@ -8,10 +8,24 @@
 #include "absl/strings/str_cat.h"
 #include "datasets/loader.h"
 #include "evaluation/physics.h"
+#include "features/onroad.h"
 #include "model/modes.h"
 #include "model/seeds.h"
 
 namespace mmst::evaluation {
+
+namespace {
+
+// [draws, points, 2] floats, as the plain-C++ helpers of model/ and features/ take them.
+std::vector<float> Flatten(const std::vector<Trajectory>& draws) {
+  std::vector<float> flat;
+  flat.reserve(draws.size() * (draws.empty() ? 0 : draws[0].size()) * 2);
+  for (const auto& t : draws)
+    for (const auto& p : t) flat.insert(flat.end(), {static_cast<float>(p[0]), static_cast<float>(p[1])});
+  return flat;
+}
+
+}  // namespace
 
 bool LeavesLayer(const Trajectory& t, const features::Pose2& origin, const features::MapRaster& map, size_t layer) {
   const features::AgentFrame frame(origin);
@@ -30,10 +44,7 @@ bool LeavesLayer(const Trajectory& t, const features::Pose2& origin, const featu
 std::vector<Trajectory> RankedModes(const std::vector<Trajectory>& draws, size_t k, uint64_t seed) {
   if (draws.empty()) return {};
   const size_t points = draws[0].size();
-  std::vector<float> flat;
-  flat.reserve(draws.size() * points * 2);
-  for (const auto& t : draws)
-    for (const auto& p : t) flat.insert(flat.end(), {static_cast<float>(p[0]), static_cast<float>(p[1])});
+  const std::vector<float> flat = Flatten(draws);
   std::vector<Trajectory> out;
   for (const auto& m : ClusterModes(flat.data(), static_cast<int64_t>(draws.size()), static_cast<int64_t>(points),
                                     static_cast<int64_t>(k), DeriveSeed(seed, kModesSeedStream))) {
@@ -42,6 +53,18 @@ std::vector<Trajectory> RankedModes(const std::vector<Trajectory>& draws, size_t
   }
   // Fewer distinct draws than k: min over k is the min over what there is.
   while (out.size() < k) out.push_back(out.back());
+  return out;
+}
+
+std::vector<Trajectory> PreferOnRoad(const std::vector<Trajectory>& draws, size_t needed,
+                                     const features::FeatureSample& sample, const RasterConfig& raster) {
+  if (draws.empty()) return {};
+  const size_t points = draws[0].size();
+  const std::vector<float> flat = Flatten(draws);
+  std::vector<Trajectory> out;
+  for (int64_t i : features::PreferOnRoad(flat.data(), static_cast<int64_t>(draws.size()), static_cast<int64_t>(points),
+                                          static_cast<int64_t>(needed), features::DrivableLayer(sample, raster), raster))
+    out.push_back(draws[static_cast<size_t>(i)]);
   return out;
 }
 
@@ -57,6 +80,10 @@ absl::StatusOr<nlohmann::json> Evaluate(Predictor& predictor, const datasets::Da
   const bool modes = options.mode_draws > 0 && predictor.modes() == 0;
   const size_t draw = predictor.modes() ? std::min(max_k, predictor.modes())
                                         : (modes ? std::max(options.mode_draws, max_k) : max_k);
+  const bool onroad = predictor.modes() == 0 && options.onroad_candidates > 1;
+  const size_t candidates = onroad ? static_cast<size_t>(features::CandidateDraws(
+                                         static_cast<int64_t>(draw), options.onroad_candidates, kMaxSamplesPerAgent))
+                                   : draw;
   MetricsAccumulator metrics(options.ks);
   std::map<size_t, MetricsAccumulator> per_k;  // modes: one per k, each fed its own clustering
   if (modes)
@@ -81,7 +108,10 @@ absl::StatusOr<nlohmann::json> Evaluate(Predictor& predictor, const datasets::Da
       samples.push_back(&(*batch)[i]);
       seeds.push_back(DeriveSeed(options.seed, indices[i]));
     }
-    auto predictions = predictor.Predict(samples, draw, seeds);
+    auto predictions = predictor.Predict(samples, candidates, seeds);
+    if (onroad) {
+      for (size_t i = 0; i < samples.size(); ++i) predictions[i] = PreferOnRoad(predictions[i], draw, *samples[i], builder.config().raster);
+    }
     for (size_t i = 0; i < samples.size(); ++i) {
       const auto& s = dataset.samples()[indices[i]];
       const auto& map = dataset.maps()[static_cast<size_t>(s.map)];
@@ -118,6 +148,7 @@ absl::StatusOr<nlohmann::json> Evaluate(Predictor& predictor, const datasets::Da
     out["output"] = "modes";
     out["draws"] = draw;
   }
+  if (onroad) out["onroadCandidates"] = options.onroad_candidates;
   out["model"] = predictor.name();
   out["parameters"] = predictor.parameters();
   out["seed"] = options.seed;

@@ -23,6 +23,10 @@ struct EvalOptions {
   /// Samplers only: 0 scores the first k samples; else k weighted modes for each k, clustered from
   /// max(mode_draws, k_max) draws (model/modes.h, as the server answers OUTPUT_MODES), ranked.
   size_t mode_draws = 0;
+  /// Samplers only: on-road preference (features/onroad.h). 1: off; c > 1: draw c times the draws
+  /// an answer is built from (k_max samples, or the mode draws) and build it from the first ones
+  /// that stay on the global chunk's drivable layer.
+  int onroad_candidates = 1;
 };
 
 /// Whether each point of `t` (agent frame of `origin`) lies on the map layer `layer` of `map`.
@@ -34,6 +38,11 @@ bool LeavesLayer(const Trajectory& t, const features::Pose2& origin, const featu
 /// derived from `seed` as the server derives it; repeated to k when the draws hold fewer distinct
 /// trajectories.
 std::vector<Trajectory> RankedModes(const std::vector<Trajectory>& draws, size_t k, uint64_t seed);
+
+/// The `needed` draws of one agent an answer is built from under the on-road preference
+/// (features::PreferOnRoad on `sample`'s global chunk), in draw order.
+std::vector<Trajectory> PreferOnRoad(const std::vector<Trajectory>& draws, size_t needed,
+                                     const features::FeatureSample& sample, const RasterConfig& raster);
 
 /// {"model", "parameters", "samples", "minADE", "minFDE", "missRate", "offRoadRate", "seed", "ks", "seconds"}
 absl::StatusOr<nlohmann::json> Evaluate(Predictor& predictor, const datasets::Dataset& dataset,

@@ -1,5 +1,6 @@
 #include "evaluation/mmst_predictor.h"
 
+#include "evaluation/trajectory_tensor.h"
 #include "features/tensors.h"
 #include "model/sampling.h"
 
@@ -17,15 +18,7 @@ std::vector<std::vector<Trajectory>> MmstPredictor::Predict(const std::vector<co
   for (size_t i = 0; i < samples.size(); ++i) specs.push_back({static_cast<int64_t>(k), seeds.at(i)});
   auto per_agent = SampleTrajectories(model_, batch, specs, sampling_);
   std::vector<std::vector<Trajectory>> out;
-  for (const auto& t : per_agent) {
-    auto c = t.to(torch::kFloat64).contiguous();  // [k, F, 2]
-    const double* p = c.data_ptr<double>();
-    std::vector<Trajectory> trajectories(static_cast<size_t>(c.size(0)));
-    for (int64_t j = 0; j < c.size(0); ++j) {
-      for (int64_t f = 0; f < c.size(1); ++f, p += 2) trajectories[static_cast<size_t>(j)].push_back({p[0], p[1]});
-    }
-    out.push_back(std::move(trajectories));
-  }
+  for (const auto& t : per_agent) out.push_back(ToTrajectories(t));
   return out;
 }
 

@@ -65,4 +65,31 @@ Bounds MapGeometry::bounds() const {
   return b;
 }
 
+MapGeometry CropGeometry(const MapGeometry& map, const Vec2& c, double r) {
+  Bounds square;
+  square.Extend({c.x - r, c.y - r});
+  square.Extend({c.x + r, c.y + r});
+  return CropGeometry(map, square);
+}
+
+MapGeometry CropGeometry(const MapGeometry& map, const Bounds& box) {
+  // Keeps every shape whose bounding box meets the box.
+  auto near = [&](const std::vector<Vec2>& points, double pad) {
+    Bounds b;
+    for (const auto& p : points) b.Extend(p);
+    return !b.empty && b.min_x - pad <= box.max_x && b.max_x + pad >= box.min_x && b.min_y - pad <= box.max_y &&
+           b.max_y + pad >= box.min_y;
+  };
+  MapGeometry out;
+  out.name = map.name;
+  for (const auto& [name, layer] : map.layers) {
+    auto& dst = out.layer(name);
+    for (const auto& a : layer.polygons)
+      if (near(a.exterior, 0)) dst.polygons.push_back(a);
+    for (const auto& s : layer.strips)
+      if (near(s.line, s.width_m / 2)) dst.strips.push_back(s);
+  }
+  return out;
+}
+
 }  // namespace mmst::features

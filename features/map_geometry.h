@@ -56,4 +56,9 @@ struct MapGeometry {
   Bounds bounds() const;  ///< of every vertex, strips widened by half their width
 };
 
+/// Only the geometry within `radius_m` of `centre` (a patch around one agent from a whole city map).
+MapGeometry CropGeometry(const MapGeometry& map, const Vec2& centre, double radius_m);
+/// Only the shapes whose bounding box meets `bounds`.
+MapGeometry CropGeometry(const MapGeometry& map, const Bounds& bounds);
+
 }  // namespace mmst::features

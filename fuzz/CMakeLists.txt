@@ -2,7 +2,7 @@
 # AddressSanitizer + UBSan; the targets link the fuzzer's main). fuzz/run.sh builds and runs them.
 set(MMST_FUZZ_TARGETS request_fuzzer request_json_fuzzer sumo_fuzzer nuscenes_fuzzer checkpoint_fuzzer handler_fuzzer)
 add_library(mmst_fuzz_support STATIC fuzz_support.cc)
-target_link_libraries(mmst_fuzz_support PUBLIC mmst::request_decoder mmst::features)
+target_link_libraries(mmst_fuzz_support PUBLIC mmst::wire mmst::features)
 foreach(t ${MMST_FUZZ_TARGETS})
   add_executable(${t} ${t}.cc)
   target_link_options(${t} PRIVATE -fsanitize=fuzzer)
@@ -17,4 +17,4 @@ target_link_libraries(handler_fuzzer PRIVATE mmst::server_core)
 
 # Writes the binary seed requests of fuzz/corpus/request_fuzzer (fuzz/run.sh --seeds).
 add_executable(make_fuzz_seeds make_seeds.cc)
-target_link_libraries(make_fuzz_seeds PRIVATE mmst::client)
+target_link_libraries(make_fuzz_seeds PRIVATE mmst::wire)

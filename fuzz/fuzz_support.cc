@@ -3,17 +3,17 @@
 #include <optional>
 
 #include "features/feature_builder.h"
-#include "server/request_decoder.h"
+#include "wire/request_decoder.h"
 
 namespace mmst::fuzz {
 namespace {
 
-const server::RequestDecoder& Decoder() {
-  static const server::RequestDecoder decoder(*Preset("cpu"), server::ServerLimits{});
+const wire::RequestDecoder& Decoder() {
+  static const wire::RequestDecoder decoder(*Preset("cpu"), wire::ServerLimits{});
   return decoder;
 }
 
-void Build(const std::vector<server::DecodedAgent>& agents, const v1::MapPatch& map) {
+void Build(const std::vector<wire::DecodedAgent>& agents, const v1::MapPatch& map) {
   auto raster = Decoder().DecodeMap(map, "map", agents);
   if (!raster.ok()) return;
   static const features::FeatureBuilder builder(*Preset("cpu"));
@@ -33,7 +33,7 @@ void DecodeAndBuild(const v1::PredictRequest& r) {
 void DecodeAndBuild(const v1::PredictSceneRequest& r) {
   if (r.agents_size() == 0 || static_cast<uint32_t>(r.agents_size()) > Decoder().limits().max_agents_per_call) return;
   if (!Decoder().DecodeDraws(r).ok()) return;
-  std::vector<server::DecodedAgent> agents;
+  std::vector<wire::DecodedAgent> agents;
   for (int i = 0; i < r.agents_size(); ++i) {
     auto a = Decoder().DecodeAgent(r.agents(i), r.k(), std::nullopt, "agents");
     if (!a.ok()) return;

@@ -25,7 +25,7 @@ using namespace mmst;
 
 struct Harness {
   MmstConfig config = *Preset("cpu");
-  server::RequestDecoder decoder{config, server::ServerLimits{}};
+  wire::RequestDecoder decoder{config, wire::ServerLimits{}};
   server::RenderStage render{decoder, server::RenderStageOptions{}, nullptr};
   server::PredictionScheduler scheduler{server::BatchSchedulerOptions{}};
   server::PredictorService service{decoder, render, scheduler, nullptr, server::ModelIdentity{}};
@@ -43,9 +43,9 @@ struct Harness {
         auto batch = scheduler.NextBatch();
         if (batch.empty()) return;
         for (auto& task : batch) {
-          std::vector<server::AgentResult> results;
+          std::vector<wire::AgentAnswer> results;
           for (const auto& agent : task->agents) {
-            server::AgentResult r;
+            wire::AgentAnswer r;
             r.origin = agent.history.back().pose;
             r.time_s = agent.history.back().time_s;
             r.agent_frame.assign(static_cast<size_t>(agent.k) * config.future_steps * 2, 0.0f);

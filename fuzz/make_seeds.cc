@@ -4,7 +4,7 @@
 #include <iostream>
 #include <string>
 
-#include "client/client.h"
+#include "wire/request_encoder.h"
 
 int main(int argc, char** argv) {
   if (argc != 2) {
@@ -24,8 +24,8 @@ int main(int argc, char** argv) {
     std::ofstream(dir + "/" + name, std::ios::binary) << kind << m.SerializeAsString();
   };
   mmst::v1::PredictRequest vector;
-  *vector.mutable_history() = mmst::client::MakeHistory("a", track);
-  *vector.mutable_map() = mmst::client::MakeVectorPatch(map);
+  *vector.mutable_history() = mmst::wire::MakeHistory("a", track);
+  *vector.mutable_map() = mmst::wire::MakeVectorPatch(map);
   vector.set_k(4);
   vector.set_seed(1);
   write("vector", 0, vector);
@@ -49,7 +49,7 @@ int main(int argc, char** argv) {
   mmst::v1::PredictSceneRequest scene;
   *scene.mutable_map() = vector.map();
   *scene.add_agents() = vector.history();
-  *scene.add_agents() = mmst::client::MakeHistory("b", track);
+  *scene.add_agents() = mmst::wire::MakeHistory("b", track);
   scene.set_k(2);
   write("scene", 1, scene);
   return 0;

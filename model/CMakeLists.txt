@@ -1,11 +1,11 @@
 # mmst_model: MMST, its losses, the SPS optimiser, checkpoints and the inference API (LibTorch).
 # mmst_model_config: the plain-C++ configs (no torch), for parts that only need sizes.
 add_library(mmst_model_config STATIC config.cc loss_config.cc feature_stats.cc atomic_file.cc baseline_config.cc
-  trajectory_set.cc archive_check.cc modes.cc)
+  trajectory_set.cc archive_check.cc modes.cc digest.cc)
 target_include_directories(mmst_model_config PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(mmst_model_config
   PUBLIC absl::status absl::statusor absl::strings nlohmann_json::nlohmann_json
-  PRIVATE ZLIB::ZLIB mmst::warnings)
+  PRIVATE ZLIB::ZLIB OpenSSL::Crypto mmst::warnings)
 add_library(mmst::model_config ALIAS mmst_model_config)
 
 add_library(mmst_model STATIC

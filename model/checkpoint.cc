@@ -3,6 +3,7 @@
 #include "model/archive_check.h"
 #include "model/atomic_file.h"
 #include "model/checkpoint_io.h"
+#include "model/digest.h"
 
 #include <cstdio>
 #include <filesystem>
@@ -38,7 +39,8 @@ std::string ErrorText(const std::exception& e) {
 }
 }  // namespace
 
-absl::Status ReadArchive(const std::string& path, const char* expected_format, torch::serialize::InputArchive& archive) {
+absl::Status ReadArchive(const std::string& path, const char* expected_format, torch::serialize::InputArchive& archive,
+                         std::string* sha256) {
   std::error_code ec;
   if (!std::filesystem::is_regular_file(path, ec)) {
     return absl::NotFoundError(absl::StrCat("checkpoint '", path, "' does not exist or is not a file"));
@@ -47,6 +49,7 @@ absl::Status ReadArchive(const std::string& path, const char* expected_format, t
   // and hand LibTorch the bytes that were checked.
   auto bytes = archive_check::ReadCheckedArchive(path);
   if (!bytes.ok()) return absl::Status(bytes.status().code(), absl::StrCat("checkpoint ", bytes.status().message()));
+  if (sha256) *sha256 = Sha256Hex(*bytes);
   try {
     archive.load_from(bytes->data(), bytes->size());
   } catch (const std::exception& e) {  // c10::Error, and the std:: errors LibTorch's unpickler throws
@@ -185,12 +188,14 @@ absl::StatusOr<MmstConfig> ReadCheckpointConfig(const std::string& path) {
 
 absl::StatusOr<LoadedModel> LoadCheckpoint(const std::string& path) {
   torch::serialize::InputArchive archive;
-  if (auto s = ReadArchive(path, kCheckpointFormat, archive); !s.ok()) return s;
+  std::string sha256;
+  if (auto s = ReadArchive(path, kCheckpointFormat, archive, &sha256); !s.ok()) return s;
   auto config = ConfigFromArchive(archive, path);
   if (!config.ok()) return config.status();
   auto metadata = ReadJson(archive, path, "metadata");
   if (!metadata.ok()) return metadata.status();
   LoadedModel loaded;
+  loaded.sha256 = std::move(sha256);
   loaded.config = *config;
   loaded.metadata = *metadata;
   loaded.model = Mmst(loaded.config);

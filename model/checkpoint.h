@@ -19,6 +19,7 @@ struct LoadedModel {
   FeatureStats feature_stats;
   nlohmann::json metadata;  ///< whatever the writer stored; an empty object if nothing
   Mmst model{nullptr};
+  std::string sha256;  ///< of the checkpoint file, lowercase hex (as `sha256sum` prints it)
 };
 
 /// Writes `model` (its config, weights, buffers and feature stats) to `path` via a temporary file

@@ -13,8 +13,9 @@
 namespace mmst::checkpoint_io {
 
 /// Opens `path`; with `expected_format`, refuses an archive whose format record differs. Errors
-/// name the file.
-absl::Status ReadArchive(const std::string& path, const char* expected_format, torch::serialize::InputArchive& archive);
+/// name the file. With `sha256`, also gives the SHA-256 (hex) of the bytes read.
+absl::Status ReadArchive(const std::string& path, const char* expected_format, torch::serialize::InputArchive& archive,
+                         std::string* sha256 = nullptr);
 /// The format record of a checkpoint ("mmst-checkpoint-v1", "mmst-baseline-v1").
 absl::StatusOr<std::string> ReadFormat(const std::string& path);
 absl::StatusOr<nlohmann::json> ReadJson(torch::serialize::InputArchive& archive, const std::string& path,

@@ -6,13 +6,19 @@
 
 namespace mmst {
 
-int AllowedCpuCount() {
+std::vector<int> AllowedCpus() {
   cpu_set_t set;
   CPU_ZERO(&set);
-  if (sched_getaffinity(0, sizeof(set), &set) != 0) return 1;
-  const int count = CPU_COUNT(&set);
-  return count > 0 ? count : 1;
+  std::vector<int> cpus;
+  if (sched_getaffinity(0, sizeof(set), &set) == 0) {
+    for (int c = 0; c < CPU_SETSIZE; ++c)
+      if (CPU_ISSET(c, &set)) cpus.push_back(c);
+  }
+  if (cpus.empty()) cpus.push_back(0);
+  return cpus;
 }
+
+int AllowedCpuCount() { return static_cast<int>(AllowedCpus().size()); }
 
 int ConfigureTorchThreads(int threads) {
   const int n = threads > 0 ? threads : AllowedCpuCount();

@@ -2,9 +2,14 @@
 // Thread count for LibTorch. at::get_num_threads() returns 1 on these VMs (cpuinfo sees one
 // physical core), so every binary sets it explicitly (docs/DESIGN.md section 5).
 
+#include <vector>
+
 namespace mmst {
 
-/// CPUs in this process's affinity mask (the container's cpuset), at least 1.
+/// The CPUs of this process's affinity mask (the container's cpuset); {0} if it cannot be read.
+std::vector<int> AllowedCpus();
+
+/// How many: AllowedCpus().size(), at least 1.
 int AllowedCpuCount();
 
 /// Sets LibTorch's intra-op threads (and OpenMP's, which OpenBLAS uses) to `threads`, or to

@@ -46,17 +46,12 @@ run() {  # run MODEL: train on to the budget, then score
       ${flags[$m]} --out "$out/$m.mmst" >>"$out/$m.train.txt" 2>&1
   fi
   [[ -f "$out/$m.eval.json" && "$out/$m.eval.json" -nt "$out/$m.mmst" ]] && return
-  "$mmst" eval --model "$out/$m.mmst" --data "$bench/test" --k 1,5,10,20 --max-samples "$eval_n" --threads "$threads" \
-    --json "$out/$m.eval.json" >"$out/$m.eval.txt" 2>&1
   if [[ $m == mmst ]]; then
-    "$mmst" eval --model "$out/$m.mmst" --data "$bench/test" --k 1,5,10 --modes 200 --max-samples "$eval_n" \
-      --threads "$threads" --json "$out/$m.modes.json" >"$out/$m.modes.txt" 2>&1
-    zfixed "$out/$m.mmst" "$out/$m"
+    MMST=$mmst EVAL_SAMPLES=$eval_n THREADS=$threads scripts/score.sh "$out/$m.mmst" "$bench/test" "$out/$m"
+  else  # the baselines' own modes, ranked
+    "$mmst" eval --model "$out/$m.mmst" --data "$bench/test" --k 1,5,10,20 --max-samples "$eval_n" --threads "$threads" \
+      --json "$out/$m.eval.json" >"$out/$m.eval.txt" 2>&1
   fi
-}
-zfixed() {  # zfixed MODEL OUT_PREFIX: the single trajectory with z at the prior's mean
-  "$mmst" eval --model "$1" --data "$bench/test" --k 1 --latent-scale 0 --max-samples "$eval_n" --threads "$threads" \
-    --json "$2.zfixed.json" >/dev/null 2>&1
 }
 i=0
 for m in "${models[@]}"; do
@@ -68,11 +63,7 @@ wait
 # Reference: the shipped model (its own, longer budget: docs/DIAGNOSIS.md) on the same windows.
 shipped=${SHIPPED:-model/weights/mmst-cpu.mmst}
 if [[ ! -f "$out/shipped.eval.json" || "$out/shipped.eval.json" -ot "$shipped" ]]; then
-  "$mmst" eval --model "$shipped" --data "$bench/test" --k 1,5,10,20 --max-samples "$eval_n" --threads "$threads" \
-    --json "$out/shipped.eval.json" >/dev/null 2>&1
-  "$mmst" eval --model "$shipped" --data "$bench/test" --k 1,5,10 --modes 200 --max-samples "$eval_n" \
-    --threads "$threads" --json "$out/shipped.modes.json" >/dev/null 2>&1
-  zfixed "$shipped" "$out/shipped"
+  MMST=$mmst EVAL_SAMPLES=$eval_n THREADS=$threads scripts/score.sh "$shipped" "$bench/test" "$out/shipped"
   # Its whole training: a pretraining log beside it (a fine-tuned model) comes first.
   cat "${shipped%.mmst}.pretrain.log.jsonl" "$shipped.log.jsonl" >"$out/shipped.mmst.log.jsonl" 2>/dev/null || true
 fi

@@ -8,10 +8,16 @@
 #      waits for health SERVING, calls PredictTrajectories with the image's own mmst-client,
 #      scrapes /metrics, stops it with SIGTERM and checks it drained and exited 0.
 # Prints the time of each step and the image size; with JSON=FILE also writes them there.
-# Usage: scripts/container.sh   Needs root (or a user namespace set up for buildah), buildah,
+# Usage: scripts/container.sh [--recipe-digest]   Needs root (or a user namespace set up for buildah), buildah,
 # debootstrap, curl (scripts/install-deps.sh). Env: MIRROR (default http://deb.debian.org/debian).
 set -euo pipefail
 cd "$(dirname "$0")/.."
+# --recipe-digest: the SHA-256 of what the image is made from besides the project's code (the
+# recipe), which scripts/test.sh compares with deploy/container.sha256.
+if [[ "${1:-}" == "--recipe-digest" ]]; then
+  cat Dockerfile .dockerignore scripts/install-deps.sh scripts/container.sh | sha256sum | cut -d' ' -f1
+  exit 0
+fi
 mirror=${MIRROR:-http://deb.debian.org/debian}
 base=docker.io/library/debian:bookworm-slim
 image=localhost/mmst:latest

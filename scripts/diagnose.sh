@@ -58,13 +58,8 @@ run() {  # run VARIANT
   # shellcheck disable=SC2086
   "$mmst" train --data "$bench/train" --val "$bench/val" --preset cpu --epochs "$epochs" \
     --seed 1 --threads 1 --loader-threads 1 --resume $extra --out "$out/$v.mmst" >"$out/$v.train.txt" 2>&1
-  "$mmst" eval --model "$out/$v.mmst" --data "$bench/test" --k 1,5,10,20 --max-samples "$eval_n" --threads 1 \
-    --json "$out/$v.eval.json" >"$out/$v.eval.txt" 2>&1
-  "$mmst" eval --model "$out/$v.mmst" --data "$bench/test" --k 1,5,10 --modes 200 --max-samples "$eval_n" \
-    --threads 1 --json "$out/$v.modes.json" >"$out/$v.modes.txt" 2>&1
-  # Is the latent used? The same model with z fixed at the prior's mean.
-  "$mmst" eval --model "$out/$v.mmst" --data "$bench/test" --k 1 --latent-scale 0 --max-samples "$eval_n" \
-    --threads 1 --json "$out/$v.zfixed.json" >"$out/$v.zfixed.txt" 2>&1
+  # Samples, modes, and (is the latent used?) the same model with z fixed at the prior's mean.
+  MMST=$mmst EVAL_SAMPLES=$eval_n THREADS=1 scripts/score.sh "$out/$v.mmst" "$bench/test" "$out/$v"
 }
 i=0
 for v in "${variants[@]}"; do
@@ -80,12 +75,7 @@ wait
 for ref in old-shipped:model/weights/mmst-cpu-faithful.mmst shipped:model/weights/mmst-cpu.mmst; do
   name=${ref%%:*} file=${ref#*:}
   [[ -f "$out/$name.eval.json" ]] && continue
-  "$mmst" eval --model "$file" --data "$bench/test" --k 1,5,10,20 --max-samples "$eval_n" --threads 1 \
-    --json "$out/$name.eval.json" >/dev/null 2>&1
-  "$mmst" eval --model "$file" --data "$bench/test" --k 1,5,10 --modes 200 --max-samples "$eval_n" --threads 1 \
-    --json "$out/$name.modes.json" >/dev/null 2>&1
-  "$mmst" eval --model "$file" --data "$bench/test" --k 1 --latent-scale 0 --max-samples "$eval_n" --threads 1 \
-    --json "$out/$name.zfixed.json" >/dev/null 2>&1
+  MMST=$mmst EVAL_SAMPLES=$eval_n THREADS=1 scripts/score.sh "$file" "$bench/test" "$out/$name"
   # Its whole training: a pretraining log beside it (a fine-tuned model) comes first.
   cat "${file%.mmst}.pretrain.log.jsonl" "$file.log.jsonl" >"$out/$name.mmst.log.jsonl" 2>/dev/null || true
 done

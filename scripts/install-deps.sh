@@ -12,6 +12,8 @@ BUILD=(
   libtorch-dev libopenblas0-openmp libgoogle-perftools-dev
   # config and CLI
   libabsl-dev nlohmann-json3-dev libcli11-dev zlib1g-dev
+  # checkpoint identity: SHA-256
+  libssl-dev
   # features and map sources: rasteriser, XML
   libopencv-imgproc-dev libopencv-imgcodecs-dev libpugixml-dev
   # the service: gRPC, Protobuf, Prometheus client

@@ -79,13 +79,19 @@ def main():
                     " (the model shipped then, the faithful `cpu` preset, is now `model/weights/mmst-cpu-faithful.mmst`)"
                     if dated.group(1) < FAITHFUL_RETIRED else "") + "." if dated else ""), "",
              "![training curve](figures/training-curve.png)", "",
-             read(os.path.join(shipped, "report.md")), ""]
+             read(os.path.join(shipped, "report.md")), "",
+             "The rows \"as served\" are what `mmst-server` answers by default: the on-road preference",
+             "(`--onroad-candidates 4`) builds each answer from the model's draws that stay on the map's",
+             "drivable layer (docs/DIAGNOSIS.md, \"On-road preference\"); \"the model's own draws\" is the same",
+             "checkpoint with it off (`--onroad-candidates 1`, the paper's iid samples).", ""]
     table = os.path.join(budget, "table.md")
     if os.path.exists(table):
         block += ["### At an equal training budget", "",
                   "Each model trained from scratch on the same data for the same minutes (two runs at a time, one "
                   "LibTorch thread each), scored on the same first Berlin test windows; \"shipped\" is the shipped "
-                  "model on those windows, with its own, longer budget (the `steps` and `train s` columns).", "",
+                  "model on those windows, with its own, longer budget (the `steps` and `train s` columns). Every row "
+                  "is of the models' own draws or modes (no on-road preference), so the comparison is of the models "
+                  "alone.", "",
                   read(table), ""]
         goals = budget_goals(budget)
         if goals:

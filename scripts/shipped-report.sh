@@ -5,7 +5,7 @@
 # OffRoadRate: how often real futures leave the drawn drivable area) on the same windows.
 # (The learned baselines at an equal training budget, on shared windows: scripts/budget-compare.sh.)
 # Usage: scripts/shipped-report.sh BENCH_DIR OUT_DIR [MODEL]   (default model/weights/mmst-cpu.mmst)
-#   Env: THREADS (2), MMST (build/bin/mmst).
+#   Env: THREADS (2), MMST (build/bin/mmst), ONROAD (4: the server's default on-road preference).
 # Writes OUT_DIR/*.json and OUT_DIR/report.md.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -20,6 +20,12 @@ fresh "$out/samples.json" || "$mmst" eval --model "$model" --data "$bench/test" 
   --threads "$threads" --json "$out/samples.json" >/dev/null
 fresh "$out/modes.json" || "$mmst" eval --model "$model" --data "$bench/test" --k 1,5,10 --modes 200 --seed 7 \
   --threads "$threads" --json "$out/modes.json" >/dev/null
+# As the server answers by default (--onroad-candidates 4, docs/DIAGNOSIS.md "On-road preference").
+onroad=${ONROAD:-4}
+fresh "$out/samples-onroad.json" || "$mmst" eval --model "$model" --data "$bench/test" --k 1,5,10,20,50,100,200 \
+  --seed 7 --onroad "$onroad" --threads "$threads" --json "$out/samples-onroad.json" >/dev/null
+fresh "$out/modes-onroad.json" || "$mmst" eval --model "$model" --data "$bench/test" --k 1,5,10 --modes 200 --seed 7 \
+  --onroad "$onroad" --threads "$threads" --json "$out/modes-onroad.json" >/dev/null
 fresh "$out/large-k.json" || "$mmst" eval --model "$model" --data "$bench/test" --max-samples 500 --seed 7 \
   --k 1,16,64,256,1024,4096,8192 --threads "$threads" --json "$out/large-k.json" >/dev/null
 for b in cv oracle truth; do

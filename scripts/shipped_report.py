@@ -21,6 +21,9 @@ def cell(e, k):
 def main():
     out, model, machine = sys.argv[1:4]
     samples, modes = load(os.path.join(out, "samples.json")), load(os.path.join(out, "modes.json"))
+    served_samples = load(os.path.join(out, "samples-onroad.json"))
+    served_modes = load(os.path.join(out, "modes-onroad.json"))
+    c = served_samples.get("onroadCandidates", 1)
     large, cv, oracle = load(os.path.join(out, "large-k.json")), load(os.path.join(out, "cv.json")), load(
         os.path.join(out, "oracle.json"))
     cv500 = load(os.path.join(out, "cv-500.json"))
@@ -30,7 +33,10 @@ def main():
     print()
     print("| model | " + " | ".join(f"k={k}" for k in ks) + " | OffRoadRate |")
     print("|---|" + "---|" * (len(ks) + 1))
-    rows = [("MMST, samples", samples), ("MMST, modes (200 draws)", modes)]
+    rows = [(f"MMST, samples (as served: on-road {c})", served_samples),
+            (f"MMST, modes of 200 draws (as served: on-road {c})", served_modes),
+            ("MMST, samples (the model's own draws)", samples),
+            ("MMST, modes of 200 draws (the model's own draws)", modes)]
     rows += [("constant velocity", cv), ("physics oracle", oracle)]
     truth = os.path.join(out, "truth.json")
     if os.path.exists(truth):
@@ -49,16 +55,21 @@ def main():
     print()
     cv1 = cv["minADE"]["1"]
     falls = all(large["minADE"][str(a)] > large["minADE"][str(b)] for a, b in zip(lk, lk[1:]))
+    s, m = served_samples, served_modes
     goals = [
-        ("minADE_10 <= 0.5 x constant velocity's minADE_1", samples["minADE"]["10"] <= 0.5 * cv1,
-         f"{samples['minADE']['10']:.2f} = {samples['minADE']['10'] / cv1:.2f} x {cv1:.2f}"),
-        ("modes' minADE_1 <= 0.9 x constant velocity's", modes["minADE"]["1"] <= 0.9 * cv1,
-         f"{modes['minADE']['1']:.2f} = {modes['minADE']['1'] / cv1:.2f} x"),
-        ("OffRoadRate <= 0.15 (samples)", samples["offRoadRate"] <= 0.15, f"{samples['offRoadRate']:.3f}"),
-        ("OffRoadRate <= 0.15 (modes)", modes["offRoadRate"] <= 0.15, f"{modes['offRoadRate']:.3f}"),
-        ("minADE_k falls monotonically with k to 8192 (samples)", falls,
+        ("minADE_10 <= 0.5 x constant velocity's minADE_1", s["minADE"]["10"] <= 0.5 * cv1,
+         f"{s['minADE']['10']:.2f} = {s['minADE']['10'] / cv1:.2f} x {cv1:.2f}"),
+        ("modes' minADE_1 <= 0.9 x constant velocity's", m["minADE"]["1"] <= 0.9 * cv1,
+         f"{m['minADE']['1']:.2f} = {m['minADE']['1'] / cv1:.2f} x"),
+        ("OffRoadRate <= 0.15 (samples)", s["offRoadRate"] <= 0.15,
+         f"{s['offRoadRate']:.3f} (the model's own draws: {samples['offRoadRate']:.3f})"),
+        ("OffRoadRate <= 0.15 (modes)", m["offRoadRate"] <= 0.15,
+         f"{m['offRoadRate']:.3f} (the model's own draws: {modes['offRoadRate']:.3f})"),
+        ("minADE_k falls monotonically with k to 8192 (samples; the model's own draws)", falls,
          " > ".join(f"{large['minADE'][str(k)]:.3f}" for k in lk)),
     ]
+    print(f"Goals on the answers as served (on-road preference {c}; the large-k run is of the model's own draws):")
+    print()
     print("| goal | met | measured |")
     print("|---|---|---|")
     for name, met, what in goals:

@@ -1,14 +1,7 @@
-# mmst_request_decoder: wire messages -> feature inputs (also used by the client to draw answers);
 # mmst_server_core: the batch scheduler, the map stage, metrics, the service (no torch in the
 # service or scheduler); mmst_model_pool: the pinned workers (LibTorch); mmst-server: the binary.
-add_library(mmst_request_decoder STATIC request_decoder.cc status_text.cc)
-target_include_directories(mmst_request_decoder PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(mmst_request_decoder PUBLIC mmst::proto mmst::features absl::status absl::statusor
-  PRIVATE mmst::warnings)
-add_library(mmst::request_decoder ALIAS mmst_request_decoder)
-
 add_library(mmst_server_core STATIC metrics.cc metrics_http.cc render_stage.cc service.cc)
-target_link_libraries(mmst_server_core PUBLIC mmst::request_decoder prometheus-cpp::core PRIVATE mmst::warnings)
+target_link_libraries(mmst_server_core PUBLIC mmst::wire prometheus-cpp::core PRIVATE mmst::warnings)
 add_library(mmst::server_core ALIAS mmst_server_core)
 
 add_library(mmst_model_pool STATIC model_pool.cc)

@@ -36,8 +36,9 @@ using Clock = std::chrono::steady_clock;
 struct BatchSchedulerOptions {
   /// Most units (agents) in one batch; a single larger task still runs, alone.
   size_t max_batch_size = 32;
-  /// Longest a task waits for others to join its batch. 0 disables batching across requests.
-  std::chrono::microseconds max_queue_delay{2000};
+  /// Longest a task waits for others to join its batch. 0: no waiting; whatever is queued when a
+  /// worker is free still joins the batch (measured best on 2 CPUs, bench/README.md).
+  std::chrono::microseconds max_queue_delay{0};
   /// Most tasks waiting; beyond it Schedule answers RESOURCE_EXHAUSTED.
   size_t max_queue_tasks = 256;
   /// Workers taking batches in parallel (the estimate of when a new task would finish).

@@ -5,13 +5,10 @@
 #include <prometheus/text_serializer.h>
 
 #include "absl/strings/str_cat.h"
+#include "wire/status_text.h"
 
 namespace mmst::server {
 namespace {
-constexpr const char* kCodeNames[] = {
-    "OK",        "CANCELLED",         "UNKNOWN",     "INVALID_ARGUMENT", "DEADLINE_EXCEEDED", "NOT_FOUND",
-    "ALREADY_EXISTS", "PERMISSION_DENIED", "RESOURCE_EXHAUSTED", "FAILED_PRECONDITION", "ABORTED", "OUT_OF_RANGE",
-    "UNIMPLEMENTED", "INTERNAL",     "UNAVAILABLE", "DATA_LOSS",        "UNAUTHENTICATED"};
 
 const prometheus::Histogram::BucketBoundaries& LatencyBuckets() {
   static const prometheus::Histogram::BucketBoundaries kBuckets = {0.0005, 0.001, 0.002, 0.005, 0.01, 0.02, 0.05,
@@ -30,10 +27,11 @@ ServiceMetrics::ServiceMetrics(int workers, const std::string& model_name, const
                               .Help("Time from receiving an RPC to answering it, by method")
                               .Register(*registry_);
   for (const auto& method : Methods()) {
-    for (const char* code : kCodeNames) requests_.push_back(&requests.Add({{"method", method}, {"code", code}}));
+    for (int code = 0; code < kCodes; ++code)
+      requests_.push_back(&requests.Add({{"method", method}, {"code", wire::CodeName(code)}}));
     request_seconds_.push_back(&request_seconds.Add({{"method", method}}, LatencyBuckets()));
   }
-  auto& trajectories = prometheus::BuildCounter().Name("mmst_trajectories_sampled_total").Help("Trajectories sampled").Register(*registry_);
+  auto& trajectories = prometheus::BuildCounter().Name("mmst_trajectories_sampled_total").Help("Trajectories the model drew: k per agent, or the modes' draws, times the on-road candidates").Register(*registry_);
   auto& agents = prometheus::BuildCounter().Name("mmst_agents_predicted_total").Help("Agents predicted").Register(*registry_);
   auto& busy = prometheus::BuildCounter().Name("mmst_worker_busy_seconds_total").Help("Seconds each worker spent computing").Register(*registry_);
   for (int w = 0; w < workers; ++w) {
@@ -83,7 +81,7 @@ std::string ServiceMetrics::AnsweredSummary() const {
   for (int code = 0; code < kCodes; ++code) {
     double n = 0;
     for (size_t m = 0; m < Methods().size(); ++m) n += requests_[m * kCodes + static_cast<size_t>(code)]->Value();
-    if (n > 0) out += (out.empty() ? "" : " ") + std::string(kCodeNames[code]) + " " + std::to_string(static_cast<long long>(n));
+    if (n > 0) out += (out.empty() ? "" : " ") + wire::CodeName(code) + " " + std::to_string(static_cast<long long>(n));
   }
   return out.empty() ? "none" : out;
 }

@@ -1,10 +1,11 @@
 #pragma once
 // A minimal HTTP/1.0 server for GET /metrics (Prometheus text format) on its own thread.
 //
-// Why not prometheus-cpp's Exposer (civetweb): in this binary, linked with LibTorch, civetweb's
-// mg_start fails right after binding ("null context when constructing CivetServer") although a
-// small program with the same libraries starts it; the metrics themselves are still
-// prometheus-cpp's (registry, families, text serializer).
+// Why not prometheus-cpp's Exposer (civetweb): Debian's civetweb creates its threads with a fixed
+// 100 KiB stack, and glibc refuses (EINVAL) a stack that cannot hold the process's static TLS,
+// which LibTorch's dependencies make 106 KiB; so the Exposer throws right after binding
+// (server/README.md has the measurement). The metrics themselves are still prometheus-cpp's
+// (registry, families, text serializer).
 
 #include <atomic>
 #include <functional>

@@ -14,11 +14,13 @@
 
 #include "absl/strings/str_cat.h"
 #include "features/feature_builder.h"
+#include "features/onroad.h"
 #include "features/tensors.h"
-#include "server/status_text.h"
+#include "wire/status_text.h"
 #include "model/modes.h"
 #include "model/sampling.h"
 #include "model/seeds.h"
+#include "model/threads.h"
 
 namespace mmst::server {
 namespace {
@@ -53,129 +55,167 @@ void WarmUp(Mmst& model, const features::FeatureBuilder& builder, int passes) {
   }
 }
 
-void RunBatch(int worker, Mmst& model, const features::FeatureBuilder& builder,
-              std::vector<std::unique_ptr<PredictionTask>>& batch, ServiceMetrics* metrics, const char* inject_fault) {
-  const auto start = Clock::now();
-  std::vector<features::FeatureSample> samples;
-  std::vector<SampleSpec> specs;
-  std::vector<size_t> owner;  // task index of each agent
-  std::vector<bool> failed(batch.size(), false);
+bool AllFinite(const std::vector<float>& v) {
+  return std::all_of(v.begin(), v.end(), [](float x) { return std::isfinite(x); });
+}
+
+// One agent of a batch: where its answer goes and the features the model reads.
+struct BatchAgent {
+  size_t task = 0;  ///< index in the batch
+  const wire::DecodedAgent* request = nullptr;
+  features::FeatureSample sample;
+  int64_t needed = 0;  ///< draws the answer is built from: k samples, or the modes' draws
+};
+
+// Features of every agent; a task with an agent whose features cannot be built fails alone.
+std::vector<BatchAgent> BuildFeatures(const features::FeatureBuilder& builder,
+                                      std::vector<std::unique_ptr<PredictionTask>>& batch, std::vector<bool>& failed) {
+  std::vector<BatchAgent> agents;
   for (size_t t = 0; t < batch.size(); ++t) {
-    if (metrics) metrics->QueueWait().Observe(Seconds(start - batch[t]->enqueued).count());
-    std::vector<features::FeatureSample> mine;
+    std::vector<BatchAgent> mine;
     absl::Status status;
     for (const auto& agent : batch[t]->agents) {
       auto s = builder.Build(agent.history, {}, *batch[t]->map);
       if (!s.ok()) {
-        status = absl::InvalidArgumentError(absl::StrCat("agent ", QuoteClient(agent.agent_id), ": ", s.status().message()));
+        status = absl::InvalidArgumentError(absl::StrCat("agent ", wire::QuoteClient(agent.agent_id), ": ", s.status().message()));
         break;
       }
-      mine.push_back(std::move(*s));
+      mine.push_back({t, &agent, std::move(*s), static_cast<int64_t>(agent.draws ? agent.draws : agent.k)});
     }
     if (!status.ok()) {
       failed[t] = true;
       batch[t]->Fail(status);
       continue;
     }
-    for (size_t a = 0; a < mine.size(); ++a) {
-      const auto& agent = batch[t]->agents[a];
-      // Modes draw `draws` samples and cluster them below; samples draw k.
-      specs.push_back({static_cast<int64_t>(agent.draws ? agent.draws : agent.k), agent.seed});
-      samples.push_back(std::move(mine[a]));
-      owner.push_back(t);
+    for (auto& a : mine) agents.push_back(std::move(a));
+  }
+  return agents;
+}
+
+// The model's draws for every agent (candidates for the on-road preference included). Throws
+// what the model throws.
+std::vector<torch::Tensor> Draw(Mmst& model, const std::vector<BatchAgent>& agents, const ModelPoolOptions& options,
+                                const char* inject_fault) {
+  std::vector<const features::FeatureSample*> ptrs;
+  std::vector<SampleSpec> specs;
+  for (const auto& a : agents) {
+    ptrs.push_back(&a.sample);
+    specs.push_back({features::CandidateDraws(a.needed, options.onroad_candidates, kMaxSamplesPerAgent), a.request->seed});
+  }
+  const std::string fault = inject_fault ? inject_fault : "";
+  if (fault == "throw") throw std::runtime_error("injected fault (--inject-model-fault-every)");
+  auto draws = SampleTrajectories(model, features::ToAgentBatch(ptrs, model->config), specs);
+  if (fault == "nonfinite") {
+    c10::InferenceMode inference;  // the samples are inference tensors
+    draws[0][0].fill_(std::numeric_limits<float>::quiet_NaN());
+  }
+  return draws;
+}
+
+// One agent's answer from its draws: the on-road preference picks the draws it is built from,
+// then they are the k samples, or are clustered into k weighted modes.
+wire::AgentAnswer Answer(const BatchAgent& agent, const torch::Tensor& draws, const RasterConfig& raster) {
+  wire::AgentAnswer r;
+  r.origin = agent.sample.origin;
+  r.time_s = agent.request->history.back().time_s;
+  auto c = draws.contiguous();
+  const int64_t points = c.size(1);
+  const float* data = c.data_ptr<float>();
+  std::vector<float> chosen;
+  if (c.size(0) > agent.needed) {
+    for (int64_t i : features::PreferOnRoad(data, c.size(0), points, agent.needed,
+                                            features::DrivableLayer(agent.sample, raster), raster))
+      chosen.insert(chosen.end(), data + i * points * 2, data + (i + 1) * points * 2);
+  } else {
+    chosen.assign(data, data + c.numel());
+  }
+  const int64_t n = static_cast<int64_t>(chosen.size()) / (points * 2);
+  const auto& request = *agent.request;
+  if (request.draws && AllFinite(chosen)) {
+    // The clustering is seeded from the request's seed, so a seeded request keeps its answer.
+    // Non-finite draws are not clustered: the output check refuses them.
+    const uint64_t seed = request.seed ? DeriveSeed(*request.seed, kModesSeedStream) : FreshSeed();
+    for (const auto& m : ClusterModes(chosen.data(), n, points, request.k, seed)) {
+      r.agent_frame.insert(r.agent_frame.end(), m.trajectory.begin(), m.trajectory.end());
+      r.probabilities.push_back(m.probability);
+    }
+  } else {
+    r.agent_frame = std::move(chosen);
+  }
+  return r;
+}
+
+// No answer may hold a non-finite number: a model that produced one fails that task (INTERNAL,
+// counted), never the caller's arithmetic.
+void RefuseNonFinite(std::vector<std::unique_ptr<PredictionTask>>& batch, const std::vector<std::vector<wire::AgentAnswer>>& results,
+                     std::vector<bool>& failed, ServiceMetrics* metrics) {
+  for (size_t t = 0; t < batch.size(); ++t) {
+    if (failed[t]) continue;
+    for (size_t a = 0; a < results[t].size(); ++a) {
+      if (AllFinite(results[t][a].agent_frame)) continue;
+      failed[t] = true;
+      if (metrics) metrics->NonFiniteAnswers().Increment();
+      batch[t]->Fail(absl::InternalError(absl::StrCat(
+          "the model produced a non-finite trajectory for agent ", wire::QuoteClient(batch[t]->agents[a].agent_id),
+          "; refused rather than answered (a server fault, counted in mmst_nonfinite_answers_total)")));
+      break;
     }
   }
-  if (samples.empty()) return;
+}
+
+std::string Describe(std::exception_ptr e) {
+  try {
+    std::rethrow_exception(e);
+  } catch (const std::exception& x) {
+    return x.what();
+  } catch (...) {
+    return "unknown exception";
+  }
+}
+
+void RunBatch(int worker, Mmst& model, const features::FeatureBuilder& builder,
+              std::vector<std::unique_ptr<PredictionTask>>& batch, ServiceMetrics* metrics,
+              const ModelPoolOptions& options, const char* inject_fault) {
+  const auto start = Clock::now();
+  if (metrics)
+    for (const auto& task : batch) metrics->QueueWait().Observe(Seconds(start - task->enqueued).count());
+  std::vector<bool> failed(batch.size(), false);
+  const auto agents = BuildFeatures(builder, batch, failed);
+  if (agents.empty()) return;
   const auto features_done = Clock::now();
   if (metrics) metrics->Stage("features").Observe(Seconds(features_done - start).count());
-  std::vector<torch::Tensor> trajectories;
+  std::vector<torch::Tensor> draws;
   try {
-    std::vector<const features::FeatureSample*> ptrs;
-    for (const auto& s : samples) ptrs.push_back(&s);
-    const std::string fault = inject_fault ? inject_fault : "";
-    if (fault == "throw") throw std::runtime_error("injected fault (--inject-model-fault-every)");
-    trajectories = SampleTrajectories(model, features::ToAgentBatch(ptrs, model->config), specs);
-    if (fault == "nonfinite") {
-      c10::InferenceMode inference;  // the samples are inference tensors
-      trajectories[0][0].fill_(std::numeric_limits<float>::quiet_NaN());
-    }
+    draws = Draw(model, agents, options, inject_fault);
   } catch (...) {
     // A failure inside the model answers this batch with INTERNAL; the worker keeps serving.
-    std::string what = "unknown exception";
-    try {
-      throw;
-    } catch (const std::exception& e) {
-      what = e.what();
-    } catch (...) {
-    }
-    const auto status = absl::InternalError(absl::StrCat("model failure: ", what));
+    const auto status = absl::InternalError(absl::StrCat("model failure: ", Describe(std::current_exception())));
     for (size_t t = 0; t < batch.size(); ++t)
       if (!failed[t]) batch[t]->Fail(status);
     return;
   }
   if (metrics) metrics->Stage("model").Observe(Seconds(Clock::now() - features_done).count());
-  std::vector<std::vector<AgentResult>> results(batch.size());
+  std::vector<std::vector<wire::AgentAnswer>> results(batch.size());
   long long sampled = 0;
-  for (size_t i = 0; i < samples.size(); ++i) {
-    AgentResult r;
-    r.origin = samples[i].origin;
-    const auto& agent = batch[owner[i]]->agents[results[owner[i]].size()];
-    r.time_s = agent.history.back().time_s;
-    auto c = trajectories[i].contiguous();
-    sampled += c.size(0);
-    if (agent.draws && torch::isfinite(c).all().item<bool>()) {  // non-finite draws: refused below
-      // The clustering is seeded from the request's seed, so a seeded request keeps its answer.
-      const uint64_t seed = agent.seed ? DeriveSeed(*agent.seed, kModesSeedStream) : FreshSeed();
-      for (const auto& m : ClusterModes(c.data_ptr<float>(), c.size(0), c.size(1), agent.k, seed)) {
-        r.agent_frame.insert(r.agent_frame.end(), m.trajectory.begin(), m.trajectory.end());
-        r.probabilities.push_back(m.probability);
-      }
-    } else {
-      r.agent_frame.assign(c.data_ptr<float>(), c.data_ptr<float>() + c.numel());
-    }
-    results[owner[i]].push_back(std::move(r));
+  for (size_t i = 0; i < agents.size(); ++i) {
+    sampled += draws[i].size(0);
+    results[agents[i].task].push_back(Answer(agents[i], draws[i], model->config.raster));
   }
   if (metrics) {
     const double seconds = Seconds(Clock::now() - start).count();
     metrics->Inference().Observe(seconds);
-    metrics->BatchSize().Observe(static_cast<double>(samples.size()));
+    metrics->BatchSize().Observe(static_cast<double>(agents.size()));
     metrics->Trajectories(worker).Increment(static_cast<double>(sampled));
-    metrics->Agents(worker).Increment(static_cast<double>(samples.size()));
+    metrics->Agents(worker).Increment(static_cast<double>(agents.size()));
     metrics->BusySeconds(worker).Increment(seconds);
   }
-  // No answer may hold a non-finite number: a model that produced one fails that task (INTERNAL,
-  // counted), never the caller's arithmetic.
-  for (size_t t = 0; t < batch.size(); ++t) {
-    if (failed[t]) continue;
-    for (size_t a = 0; a < results[t].size(); ++a) {
-      const auto& v = results[t][a].agent_frame;
-      if (std::all_of(v.begin(), v.end(), [](auto x) { return std::isfinite(x); })) continue;
-      failed[t] = true;
-      if (metrics) metrics->NonFiniteAnswers().Increment();
-      batch[t]->Fail(absl::InternalError(absl::StrCat(
-          "the model produced a non-finite trajectory for agent ", QuoteClient(batch[t]->agents[a].agent_id),
-          "; refused rather than answered (a server fault, counted in mmst_nonfinite_answers_total)")));
-      break;
-    }
-  }
+  RefuseNonFinite(batch, results, failed, metrics);
   // Answer last, so a caller that reads /metrics after its answer sees its work counted.
   for (size_t t = 0; t < batch.size(); ++t)
     if (!failed[t]) batch[t]->done(absl::OkStatus(), std::move(results[t]));
 }
 
 }  // namespace
-
-std::vector<int> AllowedCpus() {
-  cpu_set_t set;
-  CPU_ZERO(&set);
-  std::vector<int> cpus;
-  if (sched_getaffinity(0, sizeof(set), &set) == 0) {
-    for (int c = 0; c < CPU_SETSIZE; ++c)
-      if (CPU_ISSET(c, &set)) cpus.push_back(c);
-  }
-  if (cpus.empty()) cpus.push_back(0);
-  return cpus;
-}
 
 absl::StatusOr<std::unique_ptr<ModelPool>> ModelPool::Start(const LoadedModel& loaded, PredictionScheduler& scheduler,
                                                             ServiceMetrics* metrics, ModelPoolOptions options) {
@@ -190,10 +230,8 @@ absl::StatusOr<std::unique_ptr<ModelPool>> ModelPool::Start(const LoadedModel& l
   for (int w = 0; w < n; ++w) {
     Mmst replica = std::dynamic_pointer_cast<MmstImpl>(loaded.model->clone());
     replica->eval();
-    // `options` is read only before the worker reports ready (Start waits for that); the fault
-    // setting, used for the worker's whole life, is copied.
-    pool->threads_.emplace_back([&mu, &cv, &ready, &failure, &pool, &options, &scheduler, metrics, w, replica,
-                                  fault_every = options.inject_fault_every, fault_kind = options.inject_fault_kind,
+    // Each worker keeps its own copy of the options: Start's copy ends when the pool is ready.
+    pool->threads_.emplace_back([&mu, &cv, &ready, &failure, &pool, &scheduler, metrics, w, replica, options,
                                   cpu = cpus[static_cast<size_t>(w) % cpus.size()]]() mutable {
       pthread_setname_np(pthread_self(), ("mmst-worker-" + std::to_string(w)).c_str());
       const int pinned = PinTo(cpu);
@@ -217,11 +255,13 @@ absl::StatusOr<std::unique_ptr<ModelPool>> ModelPool::Start(const LoadedModel& l
         auto batch = scheduler.NextBatch();
         if (batch.empty()) return;
         if (metrics) metrics->QueueDepth().Set(static_cast<double>(scheduler.queued_tasks()));
-        const char* fault = fault_every > 0 && batches % fault_every == 0 ? fault_kind.c_str() : nullptr;
+        const char* fault = options.inject_fault_every > 0 && batches % options.inject_fault_every == 0
+                                ? options.inject_fault_kind.c_str()
+                                : nullptr;
         size_t units = 0;
         for (const auto& task : batch) units += task->size();
         const auto t0 = Clock::now();
-        RunBatch(w, replica, builder, batch, metrics, fault);
+        RunBatch(w, replica, builder, batch, metrics, options, fault);
         scheduler.ReportBatch(units, std::chrono::duration<double>(Clock::now() - t0).count());
       }
     });

@@ -23,6 +23,9 @@ struct ModelPoolOptions {
   /// What the injected fault is: "throw" (an exception in the model step) or "nonfinite" (the
   /// batch's first trajectory comes out NaN, which the output check must catch).
   std::string inject_fault_kind = "throw";
+  /// On-road preference (features/onroad.h): each answer is built from the first on-road draws
+  /// among this many times the draws it needs (k samples, or the modes' draws). 1: off.
+  int onroad_candidates = 1;
 };
 
 class ModelPool {
@@ -43,8 +46,5 @@ class ModelPool {
   std::vector<std::thread> threads_;
   std::vector<int> pinned_;
 };
-
-/// The CPUs this process may run on (its affinity mask: the container's cpuset).
-std::vector<int> AllowedCpus();
 
 }  // namespace mmst::server

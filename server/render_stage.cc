@@ -18,7 +18,7 @@ BatchSchedulerOptions QueueOptions(const RenderStageOptions& o) {
 
 }  // namespace
 
-RenderStage::RenderStage(const RequestDecoder& decoder, RenderStageOptions options, ServiceMetrics* metrics)
+RenderStage::RenderStage(const wire::RequestDecoder& decoder, RenderStageOptions options, ServiceMetrics* metrics)
     : decoder_(decoder), metrics_(metrics), scheduler_(QueueOptions(options)) {
   for (int i = 0; i < std::max(1, options.threads); ++i) threads_.emplace_back([this] { Work(); });
 }

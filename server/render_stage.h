@@ -1,7 +1,7 @@
 #pragma once
 // The map stage: vector patches are rasterised here, on its own threads, as scheduled and bounded
 // work, never on a gRPC handler thread. A patch's cost (the pixels its polygons and lines fill where
-// the agents read, RequestDecoder::DecodeMapPatch) is known at admission: beyond
+// the agents read, wire::RequestDecoder::DecodeMapPatch) is known at admission: beyond
 // max_render_pixels it is refused there; here it is queued in a BatchScheduler whose unit is
 // kRenderUnitPx filled pixels, so the same rules as the model's queue hold: a full queue refuses at
 // once, a task that would finish after its deadline is refused at once or dropped when met, and a
@@ -18,7 +18,7 @@
 #include "features/raster.h"
 #include "server/batch_scheduler.h"
 #include "server/metrics.h"
-#include "server/request_decoder.h"
+#include "wire/request_decoder.h"
 
 namespace mmst::server {
 
@@ -26,7 +26,7 @@ namespace mmst::server {
 inline constexpr uint64_t kRenderUnitPx = 1u << 20;
 
 struct RenderTask {
-  VectorMapRender job;
+  wire::VectorMapRender job;
   Clock::time_point deadline_at = Clock::time_point::max();
   std::function<bool()> is_cancelled;
   /// Called exactly once: with the rendered map or the error.
@@ -49,7 +49,7 @@ struct RenderStageOptions {
 class RenderStage {
  public:
   /// Starts the threads. `decoder` and `metrics` (may be null) outlive the stage.
-  RenderStage(const RequestDecoder& decoder, RenderStageOptions options, ServiceMetrics* metrics);
+  RenderStage(const wire::RequestDecoder& decoder, RenderStageOptions options, ServiceMetrics* metrics);
   ~RenderStage();  // Stop() and Join()
   RenderStage(const RenderStage&) = delete;
   RenderStage& operator=(const RenderStage&) = delete;
@@ -63,7 +63,7 @@ class RenderStage {
  private:
   void Work();
 
-  const RequestDecoder& decoder_;
+  const wire::RequestDecoder& decoder_;
   ServiceMetrics* metrics_;
   BatchScheduler<RenderTask> scheduler_;
   std::vector<std::thread> threads_;

@@ -21,6 +21,7 @@
 #include "absl/flags/usage_config.h"
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
+#include "features/onroad.h"
 #include "model/checkpoint.h"
 #include "model/threads.h"
 #include "server/metrics.h"
@@ -44,6 +45,9 @@ ABSL_FLAG(int, max_queue, 256, "Most requests waiting; beyond it RESOURCE_EXHAUS
 ABSL_FLAG(int, max_k, 8192, "Most trajectories per agent");
 ABSL_FLAG(int, max_draws, 8192, "OUTPUT_MODES: most samples drawn per agent to find its modes");
 ABSL_FLAG(int, default_draws, 200, "OUTPUT_MODES: samples drawn when a request names none (at least k)");
+ABSL_FLAG(int, onroad_candidates, 4,
+          "On-road preference: build each answer from the first draws that stay on the map's drivable layer among "
+          "this many times the draws it needs (1: off: the model's own draws; docs/DIAGNOSIS.md)");
 ABSL_FLAG(int, max_agents, 256, "Most agents per PredictScene call");
 ABSL_FLAG(int, render_threads, 1, "Threads drawing vector map patches (the map stage, beside the model workers)");
 ABSL_FLAG(int, max_render_queue, 64, "Most vector maps waiting to be drawn; beyond it RESOURCE_EXHAUSTED");
@@ -93,23 +97,14 @@ std::vector<std::string> EnvArgs() {
   return out;
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
-  // SIGTERM / SIGINT are taken by sigwait in main once serving. Blocked here, before any thread
-  // exists, so every thread (gRPC's, the workers, the metrics server) inherits the mask: otherwise
-  // the signal may land on one of them and kill the process without a drain.
-  sigset_t signals;
-  sigemptyset(&signals);
-  sigaddset(&signals, SIGTERM);
-  sigaddset(&signals, SIGINT);
-  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+// The command line with the environment's overrides before it (the command line wins); dashes in
+// flag names become underscores. Parses it into the flags.
+void ParseFlags(int argc, char** argv) {
   absl::SetProgramUsageMessage("MMST trajectory prediction server (gRPC mmst.v1.TrajectoryPredictor)");
   absl::FlagsUsageConfig usage;
   usage.contains_help_flags = [](absl::string_view file) { return absl::StrContains(file, "server_main"); };
   usage.contains_helpshort_flags = usage.contains_help_flags;
   absl::SetFlagsUsageConfig(usage);
-  // Environment first, then the command line (which wins); dashes in flag names become underscores.
   std::vector<std::string> args{argv[0]};
   for (auto& e : EnvArgs()) args.push_back(e);
   for (int i = 1; i < argc; ++i) {
@@ -124,99 +119,139 @@ int main(int argc, char** argv) {
   std::vector<char*> cargs;
   for (auto& a : args) cargs.push_back(a.data());
   absl::ParseCommandLine(static_cast<int>(cargs.size()), cargs.data());
+}
 
-  // One intra-op thread per worker: parallelism comes from the workers.
-  mmst::ConfigureTorchThreads(1);
-  const std::string model_path = absl::GetFlag(FLAGS_model).empty() ? DefaultModel() : absl::GetFlag(FLAGS_model);
-  auto loaded = mmst::LoadCheckpoint(model_path);
-  if (!loaded.ok()) {
-    std::cerr << "mmst-server: cannot load the model: " << loaded.status().message() << "\n";
-    return 1;
-  }
-  const std::string bytes = ReadFile(model_path);
-  std::ostringstream version;
-  version << loaded->config.preset << "-" << std::hex << std::hash<std::string>{}(bytes);
-
-  mmst::server::ServerLimits limits;
+mmst::wire::ServerLimits LimitsFromFlags() {
+  mmst::wire::ServerLimits limits;
   limits.max_k = static_cast<uint32_t>(std::max(1, absl::GetFlag(FLAGS_max_k)));
   limits.max_draws = static_cast<uint32_t>(std::max(1, absl::GetFlag(FLAGS_max_draws)));
   limits.default_draws = static_cast<uint32_t>(std::clamp(absl::GetFlag(FLAGS_default_draws), 1, absl::GetFlag(FLAGS_max_draws)));
   limits.max_agents_per_call = static_cast<uint32_t>(std::max(1, absl::GetFlag(FLAGS_max_agents)));
   limits.max_render_pixels = static_cast<uint64_t>(std::max<int64_t>(1, absl::GetFlag(FLAGS_max_render_pixels)));
-  mmst::server::RequestDecoder decoder(loaded->config, limits);
+  return limits;
+}
+
+mmst::server::BatchSchedulerOptions SchedulerOptionsFromFlags(int workers) {
   mmst::server::BatchSchedulerOptions so;
   so.max_batch_size = static_cast<size_t>(std::max(1, absl::GetFlag(FLAGS_max_batch)));
   so.max_queue_delay = std::chrono::microseconds(std::max(0, absl::GetFlag(FLAGS_max_queue_delay_us)));
   so.max_queue_tasks = static_cast<size_t>(std::max(1, absl::GetFlag(FLAGS_max_queue)));
-  const int workers = absl::GetFlag(FLAGS_workers) > 0 ? absl::GetFlag(FLAGS_workers)
-                                                       : static_cast<int>(mmst::server::AllowedCpus().size());
   so.workers = static_cast<size_t>(workers);
   so.deadline_aware = absl::GetFlag(FLAGS_deadline_aware_queue);
-  mmst::server::PredictionScheduler scheduler(so);
+  return so;
+}
 
-  mmst::server::ServiceMetrics metrics(workers, "MMST", version.str(), loaded->config.preset);
-  metrics.SetQueueCapacity(static_cast<double>(so.max_queue_tasks));
-  std::unique_ptr<mmst::server::MetricsHttpServer> metrics_http;
-  if (absl::GetFlag(FLAGS_metrics_port) > 0) {
-    auto m = mmst::server::MetricsHttpServer::Start(absl::GetFlag(FLAGS_host), absl::GetFlag(FLAGS_metrics_port),
-                                                    [&metrics] { return metrics.Serialize(); });
-    if (!m.ok()) {
-      std::cerr << "mmst-server: " << m.status().message() << "\n";
-      return 1;
-    }
-    metrics_http = std::move(*m);
-  }
-
-  mmst::server::ModelIdentity identity{"MMST", version.str(), loaded->model->ParameterCount(),
-                                       mmst::ToJsonString(loaded->config, -1)};
+mmst::server::RenderStageOptions RenderOptionsFromFlags() {
   mmst::server::RenderStageOptions ro;
   ro.threads = std::max(1, absl::GetFlag(FLAGS_render_threads));
   ro.max_queue_tasks = static_cast<size_t>(std::max(1, absl::GetFlag(FLAGS_max_render_queue)));
-  ro.deadline_aware = so.deadline_aware;
-  mmst::server::RenderStage render(decoder, ro, &metrics);
-  mmst::server::PredictorService service(decoder, render, scheduler, &metrics, identity);
-  grpc::EnableDefaultHealthCheckService(true);
-  grpc::reflection::InitProtoReflectionServerBuilderPlugin();
-  grpc::ServerBuilder builder;
-  std::shared_ptr<grpc::ServerCredentials> credentials = grpc::InsecureServerCredentials();
-  if (!absl::GetFlag(FLAGS_tls_cert).empty()) {
-    grpc::SslServerCredentialsOptions tls(absl::GetFlag(FLAGS_tls_client_ca).empty()
-                                              ? GRPC_SSL_DONT_REQUEST_CLIENT_CERTIFICATE
-                                              : GRPC_SSL_REQUEST_AND_REQUIRE_CLIENT_CERTIFICATE_AND_VERIFY);
-    tls.pem_key_cert_pairs.push_back({ReadFile(absl::GetFlag(FLAGS_tls_key)), ReadFile(absl::GetFlag(FLAGS_tls_cert))});
-    if (!absl::GetFlag(FLAGS_tls_client_ca).empty()) tls.pem_root_certs = ReadFile(absl::GetFlag(FLAGS_tls_client_ca));
-    credentials = grpc::SslServerCredentials(tls);
-  }
-  const std::string address = absl::StrCat(absl::GetFlag(FLAGS_host), ":", absl::GetFlag(FLAGS_port));
-  int bound_port = 0;
-  builder.AddListeningPort(address, credentials, &bound_port);
-  builder.SetMaxReceiveMessageSize(absl::GetFlag(FLAGS_max_message_mb) * 1024 * 1024);
-  builder.RegisterService(&service);
-  std::unique_ptr<grpc::Server> server = builder.BuildAndStart();
-  if (!server || bound_port == 0) {
-    std::cerr << "mmst-server: cannot listen on " << address << " (port taken?)\n";
-    return 1;
-  }
-  auto* health = server->GetHealthCheckService();
-  health->SetServingStatus(false);  // not ready until the model is warm
+  ro.deadline_aware = absl::GetFlag(FLAGS_deadline_aware_queue);
+  return ro;
+}
 
+// The model pool's options; a flag out of its range is refused, naming it.
+absl::StatusOr<mmst::server::ModelPoolOptions> PoolOptionsFromFlags(int workers) {
   mmst::server::ModelPoolOptions po;
   po.workers = workers;
   po.warmup_passes = std::max(0, absl::GetFlag(FLAGS_warmup_passes));
   po.inject_fault_every = std::max(0, absl::GetFlag(FLAGS_inject_model_fault_every));
   po.inject_fault_kind = absl::GetFlag(FLAGS_inject_model_fault);
   if (po.inject_fault_kind != "throw" && po.inject_fault_kind != "nonfinite") {
-    std::cerr << "mmst-server: --inject-model-fault must be throw or nonfinite, got '" << po.inject_fault_kind << "'\n";
-    return 2;
+    return absl::InvalidArgumentError(
+        absl::StrCat("--inject-model-fault must be throw or nonfinite, got '", po.inject_fault_kind, "'"));
   }
-  auto pool = mmst::server::ModelPool::Start(*loaded, scheduler, &metrics, po);
+  po.onroad_candidates = absl::GetFlag(FLAGS_onroad_candidates);
+  if (po.onroad_candidates < 1 || po.onroad_candidates > mmst::features::kMaxOnRoadCandidates) {
+    return absl::InvalidArgumentError(absl::StrCat("--onroad-candidates must be in [1, ",
+                                                   mmst::features::kMaxOnRoadCandidates, "], got ", po.onroad_candidates));
+  }
+  return po;
+}
+
+// Plain TCP, TLS with --tls-cert/--tls-key, mutual TLS with --tls-client-ca too.
+std::shared_ptr<grpc::ServerCredentials> CredentialsFromFlags() {
+  if (absl::GetFlag(FLAGS_tls_cert).empty()) return grpc::InsecureServerCredentials();
+  grpc::SslServerCredentialsOptions tls(absl::GetFlag(FLAGS_tls_client_ca).empty()
+                                            ? GRPC_SSL_DONT_REQUEST_CLIENT_CERTIFICATE
+                                            : GRPC_SSL_REQUEST_AND_REQUIRE_CLIENT_CERTIFICATE_AND_VERIFY);
+  tls.pem_key_cert_pairs.push_back({ReadFile(absl::GetFlag(FLAGS_tls_key)), ReadFile(absl::GetFlag(FLAGS_tls_cert))});
+  if (!absl::GetFlag(FLAGS_tls_client_ca).empty()) tls.pem_root_certs = ReadFile(absl::GetFlag(FLAGS_tls_client_ca));
+  return grpc::SslServerCredentials(tls);
+}
+
+// Opens the gRPC port with the service, health and reflection; nullptr when it cannot listen.
+std::unique_ptr<grpc::Server> Listen(mmst::server::PredictorService& service, const std::string& address) {
+  grpc::EnableDefaultHealthCheckService(true);
+  grpc::reflection::InitProtoReflectionServerBuilderPlugin();
+  grpc::ServerBuilder builder;
+  int bound_port = 0;
+  builder.AddListeningPort(address, CredentialsFromFlags(), &bound_port);
+  builder.SetMaxReceiveMessageSize(absl::GetFlag(FLAGS_max_message_mb) * 1024 * 1024);
+  builder.RegisterService(&service);
+  std::unique_ptr<grpc::Server> server = builder.BuildAndStart();
+  if (bound_port == 0) return nullptr;
+  return server;
+}
+
+int Fail(const std::string& what, int code) {
+  std::cerr << "mmst-server: " << what << "\n";
+  return code;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  // SIGTERM / SIGINT are taken by sigwait in main once serving. Blocked here, before any thread
+  // exists, so every thread (gRPC's, the workers, the metrics server) inherits the mask: otherwise
+  // the signal may land on one of them and kill the process without a drain.
+  sigset_t signals;
+  sigemptyset(&signals);
+  sigaddset(&signals, SIGTERM);
+  sigaddset(&signals, SIGINT);
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+  ParseFlags(argc, argv);
+
+  // One intra-op thread per worker: parallelism comes from the workers.
+  mmst::ConfigureTorchThreads(1);
+  const std::string model_path = absl::GetFlag(FLAGS_model).empty() ? DefaultModel() : absl::GetFlag(FLAGS_model);
+  auto loaded = mmst::LoadCheckpoint(model_path);
+  if (!loaded.ok()) return Fail(absl::StrCat("cannot load the model: ", loaded.status().message()), 1);
+  // The checkpoint's identity: its preset and the first 64 bits of its file's SHA-256.
+  const std::string version = absl::StrCat(loaded->config.preset, "-", loaded->sha256.substr(0, 16));
+  const int workers = absl::GetFlag(FLAGS_workers) > 0 ? absl::GetFlag(FLAGS_workers)
+                                                       : static_cast<int>(mmst::AllowedCpus().size());
+  auto po = PoolOptionsFromFlags(workers);
+  if (!po.ok()) return Fail(std::string(po.status().message()), 2);
+
+  const mmst::wire::RequestDecoder decoder(loaded->config, LimitsFromFlags());
+  const auto so = SchedulerOptionsFromFlags(workers);
+  mmst::server::PredictionScheduler scheduler(so);
+  mmst::server::ServiceMetrics metrics(workers, "MMST", version, loaded->config.preset);
+  metrics.SetQueueCapacity(static_cast<double>(so.max_queue_tasks));
+  std::unique_ptr<mmst::server::MetricsHttpServer> metrics_http;
+  if (absl::GetFlag(FLAGS_metrics_port) > 0) {
+    auto m = mmst::server::MetricsHttpServer::Start(absl::GetFlag(FLAGS_host), absl::GetFlag(FLAGS_metrics_port),
+                                                    [&metrics] { return metrics.Serialize(); });
+    if (!m.ok()) return Fail(std::string(m.status().message()), 1);
+    metrics_http = std::move(*m);
+  }
+
+  const mmst::server::ModelIdentity identity{"MMST", version, loaded->model->ParameterCount(),
+                                             mmst::ToJsonString(loaded->config, -1), po->onroad_candidates};
+  mmst::server::RenderStage render(decoder, RenderOptionsFromFlags(), &metrics);
+  mmst::server::PredictorService service(decoder, render, scheduler, &metrics, identity);
+  const std::string address = absl::StrCat(absl::GetFlag(FLAGS_host), ":", absl::GetFlag(FLAGS_port));
+  auto server = Listen(service, address);
+  if (!server) return Fail(absl::StrCat("cannot listen on ", address, " (port taken?)"), 1);
+  auto* health = server->GetHealthCheckService();
+  health->SetServingStatus(false);  // not ready until the model is warm
+  auto pool = mmst::server::ModelPool::Start(*loaded, scheduler, &metrics, *po);
   if (!pool.ok()) {
-    std::cerr << "mmst-server: " << pool.status().message() << "\n";
     server->Shutdown();
-    return 1;
+    return Fail(std::string(pool.status().message()), 1);
   }
   health->SetServingStatus(true);
-  std::cout << "mmst-server: serving " << model_path << " (" << version.str() << ") on " << address << ", "
+  std::cout << "mmst-server: serving " << model_path << " (" << version << ") on " << address << ", "
             << workers << " workers on CPUs";
   for (int c : (*pool)->pinned_cpus()) std::cout << " " << c;
   std::cout << "; metrics on port " << absl::GetFlag(FLAGS_metrics_port) << std::endl;

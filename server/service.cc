@@ -4,13 +4,13 @@
 
 #include "absl/strings/str_cat.h"
 #include "features/geometry.h"
-#include "server/status_text.h"
+#include "wire/status_text.h"
 
 namespace mmst::server {
 
 grpc::Status ToGrpc(const absl::Status& s) {
   const auto message = s.message();  // absl::string_view, not std:: on every build of Abseil
-  return grpc::Status(static_cast<grpc::StatusCode>(s.code()), BoundDetails({message.data(), message.size()}));
+  return grpc::Status(static_cast<grpc::StatusCode>(s.code()), wire::BoundDetails({message.data(), message.size()}));
 }
 
 namespace {
@@ -47,43 +47,14 @@ Clock::time_point Deadline(grpc::CallbackServerContext* context) {
 
 }  // namespace
 
-PredictorService::PredictorService(const RequestDecoder& decoder, RenderStage& render, PredictionScheduler& scheduler,
+PredictorService::PredictorService(const wire::RequestDecoder& decoder, RenderStage& render, PredictionScheduler& scheduler,
                                    ServiceMetrics* metrics, ModelIdentity identity)
     : decoder_(decoder), render_(render), scheduler_(scheduler), metrics_(metrics), identity_(std::move(identity)) {}
 
-void PredictorService::FillPrediction(const DecodedAgent& agent, const AgentResult& r, v1::AgentPrediction* out) const {
-  const auto& c = decoder_.config();
-  out->set_agent_id(agent.agent_id);
-  out->mutable_agent_pose()->set_x(r.origin.x);
-  out->mutable_agent_pose()->set_y(r.origin.y);
-  out->mutable_agent_pose()->set_heading(r.origin.heading);
-  const features::AgentFrame frame(r.origin);
-  const size_t per = static_cast<size_t>(c.future_steps) * 2;
-  const size_t k = per ? r.agent_frame.size() / per : 0;
-  for (size_t j = 0; j < k; ++j) {
-    auto* t = out->add_trajectories();
-    t->set_probability(r.probabilities.empty() ? 1.0 / static_cast<double>(k) : r.probabilities[j]);
-    for (int s = 0; s < c.future_steps; ++s) {
-      const double x = r.agent_frame[j * per + static_cast<size_t>(s) * 2];
-      const double y = r.agent_frame[j * per + static_cast<size_t>(s) * 2 + 1];
-      const double time = r.time_s + (s + 1) * c.step_seconds;
-      auto* a = t->add_agent();
-      a->set_time_s(time);
-      a->set_x(x);
-      a->set_y(y);
-      const auto w = frame.ToWorld({x, y});
-      auto* p = t->add_world();
-      p->set_time_s(time);
-      p->set_x(w.x);
-      p->set_y(w.y);
-    }
-  }
-}
-
 grpc::ServerUnaryReactor* PredictorService::Run(grpc::CallbackServerContext* context, const char* method,
-                                                absl::StatusOr<std::vector<DecodedAgent>> agents,
-                                                absl::StatusOr<DecodedMap> map,
-                                                std::function<absl::Status(std::vector<AgentResult>)> fill) {
+                                                absl::StatusOr<std::vector<wire::DecodedAgent>> agents,
+                                                absl::StatusOr<wire::DecodedMap> map,
+                                                std::function<absl::Status(std::vector<wire::AgentAnswer>)> fill) {
   auto* reactor = context->DefaultReactor();
   const auto start = Clock::now();
   auto finish = [this, reactor, method, start](const absl::Status& status) {
@@ -105,7 +76,7 @@ grpc::ServerUnaryReactor* PredictorService::Run(grpc::CallbackServerContext* con
   task->agents = std::move(*agents);
   task->deadline_at = Deadline(context);
   task->is_cancelled = [context] { return context->IsCancelled(); };
-  task->done = [this, finish, fill = std::move(fill)](const absl::Status& status, std::vector<AgentResult> results) {
+  task->done = [this, finish, fill = std::move(fill)](const absl::Status& status, std::vector<wire::AgentAnswer> results) {
     if (!status.ok()) {
       finish(status);
       return;
@@ -126,7 +97,7 @@ grpc::ServerUnaryReactor* PredictorService::Run(grpc::CallbackServerContext* con
   }
   // A vector map: drawn in the map stage (deadline, cancellation, cost known), then queued.
   auto render = std::make_unique<RenderTask>();
-  render->job = std::move(std::get<VectorMapRender>(*map));
+  render->job = std::move(std::get<wire::VectorMapRender>(*map));
   render->deadline_at = task->deadline_at;
   render->is_cancelled = task->is_cancelled;
   auto pending = std::make_shared<std::unique_ptr<PredictionTask>>(std::move(task));
@@ -165,19 +136,19 @@ grpc::ServerUnaryReactor* PredictorService::PredictTrajectories(grpc::CallbackSe
   if (request->has_seed()) seed = request->seed();
   auto draws = decoder_.DecodeDraws(*request);
   auto agent = draws.ok() ? decoder_.DecodeAgent(request->history(), request->k(), seed, "history")
-                          : absl::StatusOr<DecodedAgent>(draws.status());
+                          : absl::StatusOr<wire::DecodedAgent>(draws.status());
   if (agent.ok()) agent->draws = *draws;
-  absl::StatusOr<std::vector<DecodedAgent>> agents =
-      agent.ok() ? absl::StatusOr<std::vector<DecodedAgent>>(std::vector<DecodedAgent>{*agent}) : agent.status();
-  absl::StatusOr<DecodedMap> map = absl::InvalidArgumentError("map: not decoded");
+  absl::StatusOr<std::vector<wire::DecodedAgent>> agents =
+      agent.ok() ? absl::StatusOr<std::vector<wire::DecodedAgent>>(std::vector<wire::DecodedAgent>{*agent}) : agent.status();
+  absl::StatusOr<wire::DecodedMap> map = absl::InvalidArgumentError("map: not decoded");
   if (agents.ok()) map = decoder_.DecodeMapPatch(request->map(), "map", *agents);
-  std::vector<DecodedAgent> copy = agents.ok() ? *agents : std::vector<DecodedAgent>{};
+  std::vector<wire::DecodedAgent> copy = agents.ok() ? *agents : std::vector<wire::DecodedAgent>{};
   return Run(context, "PredictTrajectories", std::move(agents), std::move(map),
-             [this, response_body, copy](std::vector<AgentResult> results) {
+             [this, response_body, copy](std::vector<wire::AgentAnswer> results) {
                v1::PredictResponse response;
                response.set_model_name(identity_.name);
                response.set_model_version(identity_.version);
-               FillPrediction(copy[0], results[0], response.mutable_prediction());
+               Encode(copy[0], results[0], response.mutable_prediction());
                return SerializeBody(response, response_body);
              });
 }
@@ -188,7 +159,7 @@ grpc::ServerUnaryReactor* PredictorService::PredictScene(grpc::CallbackServerCon
   if (auto s = ParseBody(body, request.get()); !s.ok()) return AnswerNow(context, "PredictScene", s);
   std::optional<uint64_t> seed;
   if (request->has_seed()) seed = request->seed();
-  absl::StatusOr<std::vector<DecodedAgent>> agents = std::vector<DecodedAgent>{};
+  absl::StatusOr<std::vector<wire::DecodedAgent>> agents = std::vector<wire::DecodedAgent>{};
   auto draws = decoder_.DecodeDraws(*request);
   if (!draws.ok()) {
     agents = draws.status();
@@ -209,15 +180,15 @@ grpc::ServerUnaryReactor* PredictorService::PredictScene(grpc::CallbackServerCon
       }
     }
   }
-  absl::StatusOr<DecodedMap> map = absl::InvalidArgumentError("map: not decoded");
+  absl::StatusOr<wire::DecodedMap> map = absl::InvalidArgumentError("map: not decoded");
   if (agents.ok()) map = decoder_.DecodeMapPatch(request->map(), "map", *agents);
-  std::vector<DecodedAgent> copy = agents.ok() ? *agents : std::vector<DecodedAgent>{};
+  std::vector<wire::DecodedAgent> copy = agents.ok() ? *agents : std::vector<wire::DecodedAgent>{};
   return Run(context, "PredictScene", std::move(agents), std::move(map),
-             [this, response_body, copy](std::vector<AgentResult> results) {
+             [this, response_body, copy](std::vector<wire::AgentAnswer> results) {
                v1::PredictSceneResponse response;
                response.set_model_name(identity_.name);
                response.set_model_version(identity_.version);
-               for (size_t i = 0; i < results.size(); ++i) FillPrediction(copy[i], results[i], response.add_predictions());
+               for (size_t i = 0; i < results.size(); ++i) Encode(copy[i], results[i], response.add_predictions());
                return SerializeBody(response, response_body);
              });
 }
@@ -249,6 +220,7 @@ grpc::ServerUnaryReactor* PredictorService::GetModelInfo(grpc::CallbackServerCon
   info->set_max_draws(decoder_.limits().max_draws);
   info->set_default_draws(decoder_.limits().default_draws);
   info->set_config_json(identity_.config_json);
+  info->set_onroad_candidates(static_cast<uint32_t>(identity_.onroad_candidates));
   return AnswerNow(context, "GetModelInfo", SerializeBody(response, response_body));  // OK unless serialising failed
 }
 

@@ -16,7 +16,7 @@
 #include "server/metrics.h"
 #include "server/prediction_task.h"
 #include "server/render_stage.h"
-#include "server/request_decoder.h"
+#include "wire/request_decoder.h"
 
 namespace mmst::server {
 
@@ -25,6 +25,7 @@ struct ModelIdentity {
   std::string version;
   long long parameters = 0;
   std::string config_json;
+  int onroad_candidates = 1;  ///< the model pool's on-road preference (features/onroad.h), reported in ModelInfo
 };
 
 using RawPredictorService = v1::TrajectoryPredictor::WithRawCallbackMethod_PredictTrajectories<
@@ -33,7 +34,7 @@ using RawPredictorService = v1::TrajectoryPredictor::WithRawCallbackMethod_Predi
 
 class PredictorService final : public RawPredictorService {
  public:
-  PredictorService(const RequestDecoder& decoder, RenderStage& render, PredictionScheduler& scheduler,
+  PredictorService(const wire::RequestDecoder& decoder, RenderStage& render, PredictionScheduler& scheduler,
                    ServiceMetrics* metrics, ModelIdentity identity);
 
   grpc::ServerUnaryReactor* PredictTrajectories(grpc::CallbackServerContext* context, const grpc::ByteBuffer* request,
@@ -47,15 +48,17 @@ class PredictorService final : public RawPredictorService {
   // Queues `agents` with `map` (a vector map through the map stage first); `fill` writes the
   // answer into the response body. Finishes the reactor on every path.
   grpc::ServerUnaryReactor* Run(grpc::CallbackServerContext* context, const char* method,
-                                absl::StatusOr<std::vector<DecodedAgent>> agents, absl::StatusOr<DecodedMap> map,
-                                std::function<absl::Status(std::vector<AgentResult>)> fill);
+                                absl::StatusOr<std::vector<wire::DecodedAgent>> agents, absl::StatusOr<wire::DecodedMap> map,
+                                std::function<absl::Status(std::vector<wire::AgentAnswer>)> fill);
   // Queues a task whose map is ready; `finish` answers a refusal.
   void Enqueue(std::unique_ptr<PredictionTask>& task, const std::function<void(const absl::Status&)>& finish);
   // Answers `status` at once, without queueing (a refusal, or a reply that needs no model).
   grpc::ServerUnaryReactor* AnswerNow(grpc::CallbackServerContext* context, const char* method, const absl::Status& status);
-  void FillPrediction(const DecodedAgent& agent, const AgentResult& result, v1::AgentPrediction* out) const;
+  void Encode(const wire::DecodedAgent& agent, const wire::AgentAnswer& answer, v1::AgentPrediction* out) const {
+    wire::EncodePrediction(agent.agent_id, answer, decoder_.config().future_steps, decoder_.config().step_seconds, out);
+  }
 
-  const RequestDecoder& decoder_;
+  const wire::RequestDecoder& decoder_;
   RenderStage& render_;
   PredictionScheduler& scheduler_;
   ServiceMetrics* metrics_;

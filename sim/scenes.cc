@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "client/client.h"
+#include "wire/request_encoder.h"
 
 namespace mmst::sim {
 
@@ -35,10 +35,10 @@ v1::PredictSceneRequest BuildSceneRequest(const std::vector<std::string>& ids,
   features::Bounds all;
   for (const auto& id : ids) {
     const auto& h = histories.at(id);
-    *request.add_agents() = client::MakeHistory(id, h, h.size());
+    *request.add_agents() = wire::MakeHistory(id, h, h.size());
     all.Include(client::PatchBounds(h, extent));
   }
-  *request.mutable_map() = client::MakeVectorPatch(client::CropGeometry(network, all));
+  *request.mutable_map() = wire::MakeVectorPatch(features::CropGeometry(network, all));
   request.set_k(k);
   request.set_seed(seed);
   if (mode_draws) {

@@ -18,6 +18,7 @@
 #include <libsumo/libsumo.h>
 #include <nlohmann/json.hpp>
 
+#include "absl/status/statusor.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
 #include "client/client.h"
@@ -32,6 +33,8 @@
 #include "sources/sumo_fcd.h"
 #include "sources/sumo_net.h"
 #include "tools/progress.h"
+#include "wire/response.h"
+#include "wire/status_text.h"
 
 namespace {
 
@@ -50,15 +53,6 @@ struct SimOptions {
   uint32_t mode_draws = 0;  ///< > 0: OUTPUT_MODES from this many draws
   mmst::sim::SceneOptions scenes;
 };
-
-const char* CodeName(grpc::StatusCode code) {
-  static const char* kNames[] = {"OK", "CANCELLED", "UNKNOWN", "INVALID_ARGUMENT", "DEADLINE_EXCEEDED", "NOT_FOUND",
-                                 "ALREADY_EXISTS", "PERMISSION_DENIED", "RESOURCE_EXHAUSTED", "FAILED_PRECONDITION",
-                                 "ABORTED", "OUT_OF_RANGE", "UNIMPLEMENTED", "INTERNAL", "UNAVAILABLE", "DATA_LOSS",
-                                 "UNAUTHENTICATED"};
-  const int c = static_cast<int>(code);
-  return c >= 0 && c <= 16 ? kNames[c] : "UNKNOWN";
-}
 
 nlohmann::json Percentiles(std::vector<double> v) {
   if (v.empty()) return nullptr;
@@ -82,44 +76,27 @@ mmst::evaluation::Trajectory ConstantVelocity(const std::vector<mmst::features::
   return world;
 }
 
-int Run(const SimOptions& o) {
-  mmst::client::ClientOptions co;
-  co.target = o.target;
-  co.deadline = std::chrono::milliseconds(o.deadline_ms);
-  co.max_attempts = 1;  // a failed call is counted, not retried into the next step
-  auto client = mmst::client::PredictorClient::Create(co);
-  if (!client.ok()) {
-    std::cerr << "mmst-sim: " << client.status().message() << "\n";
-    return 2;
-  }
-  v1::ModelInfo info;
-  if (auto s = (*client)->GetModelInfo(&info); !s.ok()) {
-    std::cerr << "mmst-sim: cannot reach the prediction service at " << o.target << ": " << CodeName(s.error_code())
-              << " " << s.error_message() << "\n";
-    return 2;
-  }
-  if (info.step_seconds() != 0.5) {
-    std::cerr << "mmst-sim: the served model steps " << info.step_seconds() << " s; the bridge runs SUMO at 0.5 s\n";
-    return 2;
-  }
-  auto network = mmst::sources::LoadSumoNet(o.net);
-  if (!network.ok()) {
-    std::cerr << "mmst-sim: " << network.status().message() << "\n";
-    return 2;
-  }
-  const int history_steps = static_cast<int>(info.history_steps()), future_steps = static_cast<int>(info.future_steps());
-  const auto extent = mmst::client::PatchExtent::FromModelInfo(info);
+// What the run counted, for the report.
+struct Tally {
+  std::map<std::string, long long> failed_calls;
+  std::map<std::string, std::string> first_errors;  // code -> the first message seen
+  long long calls = 0, ok_calls = 0, agent_steps = 0, agents_predicted = 0, agents_failed = 0, steps = 0;
+  std::vector<double> call_ms, step_ms;
+};
+
+// The k values scored: --ks, or the usual ones up to --k; --k itself always.
+absl::StatusOr<std::vector<size_t>> ScoredKs(const SimOptions& o) {
   std::vector<size_t> ks = o.ks;
   if (ks.empty())
     for (size_t k : {1, 5, 10, 20, 50, 100, 200})
       if (k <= o.k) ks.push_back(k);
   if (std::find(ks.begin(), ks.end(), o.k) == ks.end()) ks.push_back(o.k);
   for (size_t k : ks)
-    if (k > o.k) {
-      std::cerr << "mmst-sim: --ks has " << k << " > --k " << o.k << "\n";
-      return 2;
-    }
+    if (k > o.k) return absl::InvalidArgumentError(absl::StrCat("--ks has ", k, " > --k ", o.k));
+  return ks;
+}
 
+absl::Status StartSumo(const SimOptions& o) {
   std::vector<std::string> args = {"-n", o.net, "--step-length", "0.5", "--begin", absl::StrCat(o.begin_s),
                                    "--seed", std::to_string(o.sumo_seed), "--no-step-log", "--no-warnings",
                                    "--ignore-route-errors", "--time-to-teleport", "120"};
@@ -131,18 +108,137 @@ int Run(const SimOptions& o) {
   try {
     libsumo::Simulation::load(args);
   } catch (const std::exception& e) {
-    std::cerr << "mmst-sim: SUMO did not start (" << absl::StrJoin(args, " ") << "): " << e.what() << "\n";
-    return 2;
+    return absl::UnavailableError(absl::StrCat("SUMO did not start (", absl::StrJoin(args, " "), "): ", e.what()));
   }
+  return absl::OkStatus();
+}
+
+// One SUMO step: the time after it and every vehicle's centre pose.
+absl::Status StepSumo(double& time_s, std::map<std::string, mmst::features::Pose2>& now) {
+  try {
+    libsumo::Simulation::step();
+    time_s = libsumo::Simulation::getTime();
+    for (const auto& id : libsumo::Vehicle::getIDList()) {
+      const auto p = libsumo::Vehicle::getPosition(id);
+      now[id] = mmst::sources::SumoVehicleCentre(p.x, p.y, libsumo::Vehicle::getAngle(id), libsumo::Vehicle::getLength(id));
+    }
+  } catch (const std::exception& e) {
+    return absl::InternalError(e.what());
+  }
+  return absl::OkStatus();
+}
+
+// A step's calls and their answers.
+struct Calls {
+  std::vector<v1::PredictSceneResponse> responses;
+  std::vector<grpc::Status> statuses;
+  std::vector<double> latency_ms;
+};
+
+// Sends every request, `parallel` at a time.
+Calls CallService(mmst::client::PredictorClient& client, const std::vector<v1::PredictSceneRequest>& requests, int parallel) {
+  Calls c{std::vector<v1::PredictSceneResponse>(requests.size()), std::vector<grpc::Status>(requests.size()),
+          std::vector<double>(requests.size())};
+  std::atomic<size_t> next{0};
+  auto work = [&] {
+    for (size_t i; (i = next++) < requests.size();) {
+      const auto t0 = Clock::now();
+      c.statuses[i] = client.PredictScene(requests[i], &c.responses[i]);
+      c.latency_ms[i] = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int t = 1; t < std::min<int>(parallel, static_cast<int>(requests.size())); ++t) pool.emplace_back(work);
+  work();
+  for (auto& t : pool) t.join();
+  return c;
+}
+
+// Writes the step's picture: every predicted vehicle's past and futures on the network.
+void DrawStep(const SimOptions& o, const v1::ModelInfo& info, const mmst::features::MapGeometry& network, double time_s,
+              long long step, const std::vector<mmst::client::DrawnAgent>& drawn,
+              std::unique_ptr<mmst::features::MapRaster>& picture_map) {
+  if (!picture_map) {
+    auto raster = mmst::features::MapRaster::Render(network, info.layers().empty()
+                                                                 ? std::vector<std::string>{"drivable_area"}
+                                                                 : std::vector<std::string>(info.layers().begin(), info.layers().end()),
+                                                   o.png_resolution_m);
+    if (!raster.ok()) {
+      std::cerr << "mmst-sim: cannot draw the network: " << raster.status().message() << "\n";
+      return;
+    }
+    picture_map = std::make_unique<mmst::features::MapRaster>(*std::move(raster));
+  }
+  mmst::client::DrawOptions d;
+  d.resolution_m = o.png_resolution_m;
+  d.caption = absl::StrCat("t = ", time_s, " s, ", drawn.size(), " vehicles; past blue, predictions red");
+  const auto path = absl::StrCat(o.png_dir, "/step-", step, ".png");
+  if (auto s = mmst::client::DrawScene(*picture_map, drawn, path, d); !s.ok()) std::cerr << "mmst-sim: " << s.message() << "\n";
+}
+
+nlohmann::json Summary(const SimOptions& o, const v1::ModelInfo& info, const Tally& t,
+                       const mmst::sim::VehicleTracker& tracker, const mmst::sim::OnlineScorer& scorer, double wall) {
+  return {
+      {"network", o.net},
+      {"target", o.target},
+      {"model", {{"name", info.name()}, {"version", info.version()}, {"preset", info.preset()}}},
+      {"k", o.k},
+      {"mode_draws", o.mode_draws},  // 0: k samples; else k weighted modes of this many draws
+      {"steps", t.steps},
+      {"simulated_seconds", t.steps * 0.5},
+      {"wall_seconds", wall},
+      {"realtime_factor", wall > 0 ? t.steps * 0.5 / wall : 0.0},
+      {"vehicles_seen", tracker.vehicles_seen()},
+      // agent_steps = agents_predicted + agents_failed; agents_predicted = scored + unscored + pending.
+      {"agent_steps_with_full_history", t.agent_steps},
+      {"agents_predicted", t.agents_predicted},
+      {"agents_failed", t.agents_failed},
+      {"calls",
+       {{"total", t.calls}, {"ok", t.ok_calls}, {"failed", nlohmann::json(t.failed_calls)},
+        {"first_errors", nlohmann::json(t.first_errors)}}},
+      {"scored", scorer.scored()},
+      {"unscored", nlohmann::json(scorer.unscored())},
+      {"pending_at_end", scorer.pending()},
+      {"mmst", scorer.model().ToJson()},
+      {"constant_velocity", scorer.baseline().ToJson()},
+      {"call_latency_ms", Percentiles(t.call_ms)},
+      {"step_latency_ms", Percentiles(t.step_ms)},
+  };
+}
+
+int Fail(const std::string& what, int rc) {
+  std::cerr << "mmst-sim: " << what << "\n";
+  return rc;
+}
+
+int Run(const SimOptions& o) {
+  mmst::client::ClientOptions co;
+  co.target = o.target;
+  co.deadline = std::chrono::milliseconds(o.deadline_ms);
+  co.max_attempts = 1;  // a failed call is counted, not retried into the next step
+  auto client = mmst::client::PredictorClient::Create(co);
+  if (!client.ok()) return Fail(std::string(client.status().message()), 2);
+  v1::ModelInfo info;
+  if (auto s = (*client)->GetModelInfo(&info); !s.ok()) {
+    return Fail(absl::StrCat("cannot reach the prediction service at ", o.target, ": ", mmst::wire::CodeName(s.error_code()),
+                             " ", s.error_message()),
+                2);
+  }
+  if (info.step_seconds() != 0.5)
+    return Fail(absl::StrCat("the served model steps ", info.step_seconds(), " s; the bridge runs SUMO at 0.5 s"), 2);
+  auto network = mmst::sources::LoadSumoNet(o.net);
+  if (!network.ok()) return Fail(std::string(network.status().message()), 2);
+  const int future_steps = static_cast<int>(info.future_steps());
+  const auto extent = mmst::client::PatchExtent::FromModelInfo(info);
+  const auto ks = ScoredKs(o);
+  if (!ks.ok()) return Fail(std::string(ks.status().message()), 2);
+  if (auto s = StartSumo(o); !s.ok()) return Fail(std::string(s.message()), 2);
 
   mmst::features::WindowOptions window;
-  window.history_steps = history_steps;
+  window.history_steps = static_cast<int>(info.history_steps());
   mmst::sim::VehicleTracker tracker(window);
-  mmst::sim::OnlineScorer scorer(ks, future_steps);
-  std::map<std::string, long long> failed_calls;
-  std::map<std::string, std::string> first_errors;  // code -> the first message seen
-  long long calls = 0, ok_calls = 0, agent_steps = 0, agents_predicted = 0, agents_failed = 0, steps = 0;
-  std::vector<double> call_ms, step_ms;
+  mmst::sim::OnlineScorer scorer(*ks, future_steps);
+  Tally t;
   std::unique_ptr<mmst::features::MapRaster> picture_map;
   if (o.png_every > 0) std::filesystem::create_directories(o.png_dir);
   const long long planned = static_cast<long long>(std::llround(o.sim_seconds / 0.5));
@@ -151,115 +247,79 @@ int Run(const SimOptions& o) {
   bool stop = false;
   int rc = 0;
 
-  while (steps < planned && !stop) {
+  while (t.steps < planned && !stop) {
+    // Step SUMO, and follow its vehicles.
     double time_s = 0;
     std::map<std::string, mmst::features::Pose2> now;
-    try {
-      libsumo::Simulation::step();
-      time_s = libsumo::Simulation::getTime();
-      for (const auto& id : libsumo::Vehicle::getIDList()) {
-        const auto p = libsumo::Vehicle::getPosition(id);
-        now[id] = mmst::sources::SumoVehicleCentre(p.x, p.y, libsumo::Vehicle::getAngle(id), libsumo::Vehicle::getLength(id));
-      }
-    } catch (const std::exception& e) {
-      std::cerr << "mmst-sim: SUMO failed at step " << steps << ": " << e.what() << "\n";
+    if (auto s = StepSumo(time_s, now); !s.ok()) {
+      std::cerr << "mmst-sim: SUMO failed at step " << t.steps << ": " << s.message() << "\n";
       rc = 2;
       break;
     }
-    ++steps;
+    ++t.steps;
     const auto changes = tracker.Step(time_s, now);
     for (const auto& id : changes.left) scorer.Drop(id, "left");
     for (const auto& id : changes.jumped) scorer.Drop(id, "jumped");
     for (const auto& [id, pose] : now) scorer.Observe(id, pose);
 
+    // Ask the service about every vehicle with a full history, one call per scene.
     const auto ready = tracker.Ready();
-    agent_steps += static_cast<long long>(ready.size());
+    t.agent_steps += static_cast<long long>(ready.size());
     std::map<std::string, std::vector<mmst::features::TrackPoint>> histories;
     for (const auto& id : ready) histories[id] = tracker.History(id);
     const auto scenes = mmst::sim::GroupIntoScenes(ready, histories, o.scenes);
     std::vector<v1::PredictSceneRequest> requests;
     for (size_t s = 0; s < scenes.size(); ++s) {
       requests.push_back(mmst::sim::BuildSceneRequest(scenes[s], histories, *network, extent, o.k,
-                                                      mmst::DeriveSeed(o.seed, static_cast<uint64_t>(steps) * 4096 + s),
+                                                      mmst::DeriveSeed(o.seed, static_cast<uint64_t>(t.steps) * 4096 + s),
                                                       o.mode_draws));
     }
-    std::vector<v1::PredictSceneResponse> responses(requests.size());
-    std::vector<grpc::Status> statuses(requests.size());
-    std::vector<double> latencies(requests.size());
     const auto step_start = Clock::now();
-    std::atomic<size_t> next{0};
-    auto work = [&] {
-      for (size_t i; (i = next++) < requests.size();) {
-        const auto t0 = Clock::now();
-        statuses[i] = (*client)->PredictScene(requests[i], &responses[i]);
-        latencies[i] = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-      }
-    };
-    std::vector<std::thread> pool;
-    for (int t = 1; t < std::min<int>(o.parallel, static_cast<int>(requests.size())); ++t) pool.emplace_back(work);
-    work();
-    for (auto& t : pool) t.join();
-    if (!requests.empty()) step_ms.push_back(std::chrono::duration<double, std::milli>(Clock::now() - step_start).count());
+    const Calls calls = CallService(**client, requests, o.parallel);
+    if (!requests.empty()) t.step_ms.push_back(std::chrono::duration<double, std::milli>(Clock::now() - step_start).count());
 
+    // Count failures; score the answers once their futures have happened.
     std::vector<mmst::client::DrawnAgent> drawn;
     for (size_t i = 0; i < requests.size(); ++i) {
-      ++calls;
-      call_ms.push_back(latencies[i]);
+      ++t.calls;
+      t.call_ms.push_back(calls.latency_ms[i]);
       const auto n = static_cast<long long>(scenes[i].size());
-      if (!statuses[i].ok() || responses[i].predictions_size() != static_cast<int>(n)) {
-        const std::string code = statuses[i].ok() ? "WRONG_ANSWER" : CodeName(statuses[i].error_code());
-        ++failed_calls[code];
-        first_errors.emplace(code, statuses[i].ok() ? "answer has the wrong number of agents" : statuses[i].error_message());
-        agents_failed += n;
+      const auto& status = calls.statuses[i];
+      if (!status.ok() || calls.responses[i].predictions_size() != static_cast<int>(n)) {
+        const std::string code = status.ok() ? "WRONG_ANSWER" : mmst::wire::CodeName(status.error_code());
+        ++t.failed_calls[code];
+        t.first_errors.emplace(code, status.ok() ? "answer has the wrong number of agents" : status.error_message());
+        t.agents_failed += n;
         if (o.on_failure == "stop") {
-          std::cerr << "mmst-sim: call failed at t = " << time_s << " s: " << statuses[i].error_message() << "\n";
+          std::cerr << "mmst-sim: call failed at t = " << time_s << " s: " << status.error_message() << "\n";
           stop = true;
           rc = 1;
         }
         continue;
       }
-      ++ok_calls;
-      agents_predicted += n;
-      for (const auto& prediction : responses[i].predictions()) {
+      ++t.ok_calls;
+      t.agents_predicted += n;
+      for (const auto& prediction : calls.responses[i].predictions()) {
+        const auto world = mmst::wire::WorldTrajectories(prediction);
         std::vector<mmst::evaluation::Trajectory> model;
-        for (const auto& t : prediction.trajectories()) {
-          auto& line = model.emplace_back();
-          for (const auto& p : t.world()) line.push_back({p.x(), p.y()});
+        for (const auto& line : world) {
+          auto& trajectory = model.emplace_back();
+          for (const auto& p : line) trajectory.push_back({p.x, p.y});
         }
         const auto& history = histories.at(prediction.agent_id());
-        if (o.png_every > 0 && steps % o.png_every == 0) {
+        if (o.png_every > 0 && t.steps % o.png_every == 0) {
           auto& d = drawn.emplace_back();
           for (const auto& p : history) d.past.push_back({p.pose.x, p.pose.y});
-          for (const auto& t : model) {
-            auto& line = d.futures.emplace_back();
-            for (const auto& p : t) line.push_back({p[0], p[1]});
-          }
+          d.futures = world;
         }
         scorer.Add(prediction.agent_id(), time_s, std::move(model), ConstantVelocity(history, future_steps, 0.5));
       }
     }
-    if (!drawn.empty()) {
-      if (!picture_map) {
-        auto raster = mmst::features::MapRaster::Render(*network, info.layers().empty()
-                                                                      ? std::vector<std::string>{"drivable_area"}
-                                                                      : std::vector<std::string>(info.layers().begin(), info.layers().end()),
-                                                        o.png_resolution_m);
-        if (raster.ok()) picture_map = std::make_unique<mmst::features::MapRaster>(*std::move(raster));
-        else std::cerr << "mmst-sim: cannot draw the network: " << raster.status().message() << "\n";
-      }
-      if (picture_map) {
-        mmst::client::DrawOptions d;
-        d.resolution_m = o.png_resolution_m;
-        d.caption = absl::StrCat("t = ", time_s, " s, ", drawn.size(), " vehicles; past blue, predictions red");
-        const auto path = absl::StrCat(o.png_dir, "/step-", steps, ".png");
-        if (auto s = mmst::client::DrawScene(*picture_map, drawn, path, d); !s.ok())
-          std::cerr << "mmst-sim: " << s.message() << "\n";
-      }
-    }
+    if (!drawn.empty()) DrawStep(o, info, *network, time_s, t.steps, drawn, picture_map);
     const auto ade = scorer.model().MinAde(o.k);
     const auto cv = scorer.baseline().MinAde(1);
-    progress.Update(steps, planned,
-                    absl::StrCat("t=", time_s, "s vehicles ", now.size(), " predicted ", agents_predicted, " scored ",
+    progress.Update(t.steps, planned,
+                    absl::StrCat("t=", time_s, "s vehicles ", now.size(), " predicted ", t.agents_predicted, " scored ",
                                  scorer.scored(), ade ? absl::StrCat(" minADE_", o.k, " ", *ade) : "",
                                  cv ? absl::StrCat(" (cv ", *cv, ")") : ""));
     if (libsumo::Simulation::getMinExpectedNumber() == 0 && now.empty()) break;  // the demand is over
@@ -268,41 +328,12 @@ int Run(const SimOptions& o) {
     libsumo::Simulation::close();
   } catch (const std::exception&) {
   }
-  const double wall = std::chrono::duration<double>(Clock::now() - wall_start).count();
-  nlohmann::json unscored = scorer.unscored();
-  nlohmann::json failed = failed_calls;
-  nlohmann::json summary{
-      {"network", o.net},
-      {"target", o.target},
-      {"model", {{"name", info.name()}, {"version", info.version()}, {"preset", info.preset()}}},
-      {"k", o.k},
-      {"mode_draws", o.mode_draws},  // 0: k samples; else k weighted modes of this many draws
-      {"steps", steps},
-      {"simulated_seconds", steps * 0.5},
-      {"wall_seconds", wall},
-      {"realtime_factor", wall > 0 ? steps * 0.5 / wall : 0.0},
-      {"vehicles_seen", tracker.vehicles_seen()},
-      // agent_steps = agents_predicted + agents_failed; agents_predicted = scored + unscored + pending.
-      {"agent_steps_with_full_history", agent_steps},
-      {"agents_predicted", agents_predicted},
-      {"agents_failed", agents_failed},
-      {"calls", {{"total", calls}, {"ok", ok_calls}, {"failed", failed}, {"first_errors", first_errors}}},
-      {"scored", scorer.scored()},
-      {"unscored", unscored},
-      {"pending_at_end", scorer.pending()},
-      {"mmst", scorer.model().ToJson()},
-      {"constant_velocity", scorer.baseline().ToJson()},
-      {"call_latency_ms", Percentiles(call_ms)},
-      {"step_latency_ms", Percentiles(step_ms)},
-  };
+  const auto summary = Summary(o, info, t, tracker, scorer, std::chrono::duration<double>(Clock::now() - wall_start).count());
   std::cout << summary.dump(2) << "\n";
   if (!o.json.empty()) {
     std::ofstream out(o.json);
     out << summary.dump(2) << "\n";
-    if (!out) {
-      std::cerr << "mmst-sim: cannot write '" << o.json << "'\n";
-      return 2;
-    }
+    if (!out) return Fail(absl::StrCat("cannot write '", o.json, "'"), 2);
   }
   return rc;
 }

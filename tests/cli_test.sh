@@ -15,7 +15,9 @@ grep -q "unknown model preset 'nope'" "$work/err" || fail "unknown preset messag
 
 # The shipped default model loads and is the cpu preset.
 "$mmst" info --model "$data/../../model/weights/mmst-cpu.mmst" >"$work/info" || fail "shipped model"
-grep -q '^parameters: 1013512 ' "$work/info" && grep -q '^file: [0-9]* bytes$' "$work/info" && grep -q '"preset": "cpu"' "$work/info" || fail "shipped model info"
+sum=$(sha256sum "$data/../../model/weights/mmst-cpu.mmst" | cut -d' ' -f1)
+grep -q '^parameters: 1013512 ' "$work/info" && grep -q "^file: [0-9]* bytes, sha256 $sum\$" "$work/info" &&
+  grep -q '"preset": "cpu"' "$work/info" || fail "shipped model info"
 
 root="$data/nuscenes_tiny"
 "$mmst" data nuscenes --dataroot "$root" --version v1.0-tiny --split val --out "$work/nu" >"$work/out" 2>/dev/null

@@ -34,7 +34,7 @@ for i in 1 2 3 4 5 6; do
   if "$bin/mmst-client" predict --target "127.0.0.1:$p" --request "$req" --k 3 --attempts 1 >out 2>err; then
     ok=$((ok + 1))
   else
-    grep -q "^mmst-client: 13 model failure: injected fault" err || fail "fault answer: $(cat err)"
+    grep -q "^mmst-client: INTERNAL model failure: injected fault" err || fail "fault answer: $(cat err)"
     internal=$((internal + 1))
   fi
 done
@@ -53,7 +53,7 @@ for i in 1 2 3 4; do
     grep -qi "nan" out && fail "an answer held NaN"
     ok=$((ok + 1))
   else
-    grep -q "^mmst-client: 13 the model produced a non-finite trajectory for agent 'car-42'" err \
+    grep -q "^mmst-client: INTERNAL the model produced a non-finite trajectory for agent 'car-42'" err \
       || fail "non-finite answer: $(cat err)"
     internal=$((internal + 1))
   fi

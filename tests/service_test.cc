@@ -20,6 +20,7 @@
 
 #include "client/client.h"
 #include "grpc/health/v1/health.grpc.pb.h"
+#include "wire/request_encoder.h"
 
 namespace mmst {
 namespace {
@@ -117,9 +118,9 @@ v1::PredictSceneRequest HeavyScene(int squares) {
   for (int a = 0; a < 2; ++a) {
     std::vector<features::TrackPoint> track;
     for (int i = 0; i < 5; ++i) track.push_back({0.5 * i, {800.0 * a + 4.0 * i, 800.0 * a, 0}});
-    *r.add_agents() = client::MakeHistory("heavy" + std::to_string(a), track, 5);
+    *r.add_agents() = wire::MakeHistory("heavy" + std::to_string(a), track, 5);
   }
-  *r.mutable_map() = client::MakeVectorPatch(map);
+  *r.mutable_map() = wire::MakeVectorPatch(map);
   r.set_k(1);
   return r;
 }
@@ -132,8 +133,8 @@ v1::PredictRequest SmallRequest(uint32_t k, std::optional<uint64_t> seed, double
   std::vector<features::TrackPoint> track;
   for (int i = 0; i < 6; ++i) track.push_back({10 + 0.5 * i, {4.0 * i, y, 0.05}});
   v1::PredictRequest r;
-  *r.mutable_history() = client::MakeHistory("a" + std::to_string(static_cast<int>(y)), track, 6);  // 6 poses: uses the last 5
-  *r.mutable_map() = client::MakeVectorPatch(map);
+  *r.mutable_history() = wire::MakeHistory("a" + std::to_string(static_cast<int>(y)), track, 6);  // 6 poses: uses the last 5
+  *r.mutable_map() = wire::MakeVectorPatch(map);
   r.set_k(k);
   if (seed) r.set_seed(*seed);
   return r;
@@ -183,7 +184,13 @@ TEST_F(Server, PredictionHasKTimestampedTrajectoriesInBothFrames) {
   ASSERT_TRUE(client_->Predict(Request(7, 1), &r).ok());
   ASSERT_EQ(r.prediction().trajectories_size(), 7);
   EXPECT_EQ(r.model_name(), "MMST");
-  EXPECT_FALSE(r.model_version().empty());
+  // The version names the checkpoint: its preset and its file's SHA-256, as sha256sum reads it.
+  std::string digest(64, '\0');
+  FILE* sum = popen("sha256sum " MMST_TEST_MODEL, "r");
+  ASSERT_NE(sum, nullptr);
+  ASSERT_EQ(fread(digest.data(), 1, digest.size(), sum), digest.size());
+  pclose(sum);
+  EXPECT_EQ(r.model_version(), "cpu-" + digest.substr(0, 16));
   const auto& pose = r.prediction().agent_pose();
   EXPECT_DOUBLE_EQ(pose.x(), 20.0);  // the last of the history poses
   double probability = 0;
@@ -226,6 +233,73 @@ TEST_F(Server, SameSeedSameAnswerAndSceneEqualsSingleCalls) {
   }
 }
 
+// A road that turns: 7 m wide along y = 0 up to x = 20, then to the left (+y). The agent drives
+// along it at 4 m/s, so in 6 s it passes the corner: a future that goes straight on leaves the road.
+v1::PredictRequest CornerRequest(uint32_t k, uint64_t seed) {
+  features::MapGeometry map;
+  map.name = "corner";
+  for (const char* layer : {"drivable_area", "road_segment", "lane"})
+    map.layer(layer).strips.push_back({{{-30, 0}, {20, 0}, {20, 150}}, 7});
+  std::vector<features::TrackPoint> track;
+  for (int i = 0; i < 5; ++i) track.push_back({0.5 * i, {2.0 * i - 8, 0, 0}});
+  v1::PredictRequest r;
+  *r.mutable_history() = wire::MakeHistory("corner", track, 5);
+  *r.mutable_map() = wire::MakeVectorPatch(map);
+  r.set_k(k);
+  r.set_seed(seed);
+  return r;
+}
+
+// How many of `p`'s trajectories leave CornerRequest's road (half a metre of slack: a raster pixel).
+int OffTheCorner(const v1::AgentPrediction& p) {
+  auto on = [](double x, double y) {
+    return (x >= -30 && x <= 23.5 + 0.5 && std::abs(y) <= 3.5 + 0.5) || (std::abs(x - 20) <= 3.5 + 0.5 && y >= -4);
+  };
+  int off = 0;
+  for (const auto& t : p.trajectories()) {
+    bool leaves = false;
+    for (const auto& point : t.world()) leaves = leaves || !on(point.x(), point.y());
+    off += leaves;
+  }
+  return off;
+}
+
+// The on-road preference (on by default, 4 candidates per trajectory) answers from draws that stay
+// on the road; with it off (1), from the model's own first draws. Both seeded: the same seed, the
+// same answer.
+TEST_F(Server, OnRoadPreferenceAnswersFromDrawsOnTheRoad) {
+  const int port = FreePort();
+  const pid_t off = StartServer(port, 0, {"--workers", "1", "--onroad-candidates", "1"});
+  auto health = WaitServing(port);
+  auto raw = Client(port, std::chrono::milliseconds(10000));
+  int raw_off = 0, preferred_off = 0;
+  for (uint64_t seed : {1, 2, 3}) {
+    v1::PredictResponse a, b, c;
+    ASSERT_TRUE(client_->Predict(CornerRequest(20, seed), &a).ok());
+    ASSERT_TRUE(client_->Predict(CornerRequest(20, seed), &b).ok());
+    ASSERT_TRUE(raw->Predict(CornerRequest(20, seed), &c).ok());
+    EXPECT_EQ(a.prediction().SerializeAsString(), b.prediction().SerializeAsString());
+    ASSERT_EQ(a.prediction().trajectories_size(), 20);
+    preferred_off += OffTheCorner(a.prediction());
+    raw_off += OffTheCorner(c.prediction());
+  }
+  std::cout << "trajectories leaving the road, of 60: " << raw_off << " as drawn, " << preferred_off
+            << " with the on-road preference\n";
+  EXPECT_GT(raw_off, 0);
+  EXPECT_LT(preferred_off, raw_off);
+  ::kill(off, SIGTERM);
+  ::waitpid(off, nullptr, 0);
+}
+
+TEST(ServerFlags, OnRoadCandidatesOutOfRangeIsRefusedAtStart) {
+  for (const char* bad : {"0", "65"}) {
+    const pid_t pid = StartServer(FreePort(), 0, {"--onroad-candidates", bad});
+    int status = 0;
+    ::waitpid(pid, &status, 0);
+    EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 2) << bad;
+  }
+}
+
 // Replaces the request's map with a raster patch of one 10 x 10 drivable_area layer of `bytes` bytes.
 void OneRasterLayer(v1::PredictRequest& r, size_t bytes) {
   auto* raster = r.mutable_map()->mutable_raster();
@@ -253,7 +327,9 @@ TEST_F(Server, ModesAreRankedWithProbabilitiesThatSumToOne) {
   for (int j = 0; j < p.trajectories_size(); ++j) {
     EXPECT_EQ(p.trajectories(j).world_size(), 12);
     EXPECT_GT(p.trajectories(j).probability(), 0);
-    if (j) EXPECT_GE(p.trajectories(j - 1).probability(), p.trajectories(j).probability());
+    if (j) {
+      EXPECT_GE(p.trajectories(j - 1).probability(), p.trajectories(j).probability());
+    }
     total += p.trajectories(j).probability();
   }
   EXPECT_NEAR(total, 1.0, 1e-9);
@@ -278,6 +354,7 @@ TEST_F(Server, ModesAreRankedWithProbabilitiesThatSumToOne) {
   ASSERT_TRUE(client_->GetModelInfo(&info).ok());
   EXPECT_EQ(info.default_draws(), 200u);
   EXPECT_GE(info.max_draws(), 300u);
+  EXPECT_EQ(info.onroad_candidates(), 4u);  // the on-road preference, on by default
 }
 
 TEST_F(Server, InvalidRequestsNameTheFieldAndTheServerGoesOn) {
@@ -534,7 +611,8 @@ TEST_F(Server, MetricsCountTheCalls) {
   EXPECT_DOUBLE_EQ(MetricValue(after, series), ok_before + 3);
   const double trajectories_after = MetricValue(after, "mmst_trajectories_sampled_total{worker=\"0\"}") +
                                     MetricValue(after, "mmst_trajectories_sampled_total{worker=\"1\"}");
-  EXPECT_DOUBLE_EQ(trajectories_after, trajectories_before + 12);
+  // 3 calls of k = 4, each drawn from 4 on-road candidates per trajectory (the default).
+  EXPECT_DOUBLE_EQ(trajectories_after, trajectories_before + 3 * 4 * 4);
   EXPECT_THAT(after, HasSubstr("# TYPE mmst_request_duration_seconds histogram"));
   EXPECT_THAT(after, HasSubstr("mmst_model_info{"));
   for (const char* stage : {"features", "model", "response"}) {

@@ -9,7 +9,8 @@
 #include "client/inputs.h"
 #include "datasets/dataset.h"
 #include "features/feature_builder.h"
-#include "server/request_decoder.h"
+#include "wire/request_decoder.h"
+#include "wire/request_encoder.h"
 
 namespace mmst {
 namespace {
@@ -51,10 +52,10 @@ TEST(TrainServe, DatasetPathAndRequestPathGiveIdenticalInputs) {
   ASSERT_TRUE(trained.ok()) << trained.status();
 
   // Serving: the same geometry and track as a request, decoded by the server's decoder.
-  server::RequestDecoder decoder(config, {});
-  auto agent = decoder.DecodeAgent(client::MakeHistory("car", track), 4, 1, "history");
+  wire::RequestDecoder decoder(config, {});
+  auto agent = decoder.DecodeAgent(wire::MakeHistory("car", track), 4, 1, "history");
   ASSERT_TRUE(agent.ok()) << agent.status();
-  auto raster = decoder.DecodeMap(client::MakeVectorPatch(map), "map");
+  auto raster = decoder.DecodeMap(wire::MakeVectorPatch(map), "map");
   ASSERT_TRUE(raster.ok()) << raster.status();
   auto served = builder.Build(agent->history, {}, *raster);
   ASSERT_TRUE(served.ok()) << served.status();
@@ -97,7 +98,7 @@ namespace {
 
 TEST(TrainServe, VectorPatchIsRenderedOnlyWhereTheAgentsRead) {
   const auto config = *Preset("cpu");
-  server::RequestDecoder decoder(config, {});
+  wire::RequestDecoder decoder(config, {});
   // A 5 km x 5 km patch: rendered whole at 0.25 m it would be 400 M pixels, far above the limit.
   features::MapGeometry near, city;
   near.layer("drivable_area").strips.push_back({{{0, 0}, {5000, 0}}, 8});
@@ -106,16 +107,16 @@ TEST(TrainServe, VectorPatchIsRenderedOnlyWhereTheAgentsRead) {
   city.layer("drivable_area").strips.push_back({{{5000, 0}, {5000, 5000}}, 8});
   std::vector<features::TrackPoint> track;
   for (int i = 0; i < 5; ++i) track.push_back({0.5 * i, {100.0 + 5 * i, 0.5, 0.01}});
-  auto agent = decoder.DecodeAgent(client::MakeHistory("car", track), 4, 1, "history");
+  auto agent = decoder.DecodeAgent(wire::MakeHistory("car", track), 4, 1, "history");
   ASSERT_TRUE(agent.ok()) << agent.status();
 
-  auto whole = decoder.DecodeMap(client::MakeVectorPatch(city), "map");  // no agents: all of it
+  auto whole = decoder.DecodeMap(wire::MakeVectorPatch(city), "map");  // no agents: all of it
   ASSERT_FALSE(whole.ok());
   EXPECT_THAT(std::string(whole.status().message()), ::testing::HasSubstr("max_raster_pixels"));
 
-  auto clipped = decoder.DecodeMap(client::MakeVectorPatch(city), "map", {*agent});
+  auto clipped = decoder.DecodeMap(wire::MakeVectorPatch(city), "map", {*agent});
   ASSERT_TRUE(clipped.ok()) << clipped.status();
-  auto reference = decoder.DecodeMap(client::MakeVectorPatch(near), "map");  // 5 km x 8 m: fits
+  auto reference = decoder.DecodeMap(wire::MakeVectorPatch(near), "map");  // 5 km x 8 m: fits
   ASSERT_TRUE(reference.ok()) << reference.status();
   const features::FeatureBuilder builder(config);
   auto a = builder.Build(agent->history, {}, *clipped);

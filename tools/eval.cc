@@ -9,6 +9,7 @@
 #include "evaluation/evaluator.h"
 #include "evaluation/load_predictor.h"
 #include "evaluation/physics.h"
+#include "features/onroad.h"
 #include "model/threads.h"
 #include "tools/commands.h"
 #include "tools/progress.h"
@@ -60,6 +61,10 @@ void RegisterEval(CLI::App& app) {
   cmd->add_option("--seed", f->options.seed, "Sampling seed (same seed, same numbers)");
   cmd->add_option("--modes", f->options.mode_draws,
                   "Score k weighted modes clustered from this many draws (at least k) instead of the first k samples");
+  cmd->add_option("--onroad", f->options.onroad_candidates,
+                  "MMST: draw this many candidates per draw an answer needs and build it from the first that stay on "
+                  "the drivable layer (1: off)")
+      ->check(CLI::Range(1, features::kMaxOnRoadCandidates));
   cmd->add_option("--latent-scale", f->latent_scale,
                   "MMST: draw z from N(0, s^2 I); 1 is the prior, 0 fixes z at its mean (one trajectory per agent)")
       ->check(CLI::NonNegativeNumber);

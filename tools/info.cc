@@ -36,6 +36,7 @@ int RunInfo(const InfoOptions& options) {
   MmstConfig config;
   Mmst model{nullptr};
   nlohmann::json metadata = nlohmann::json::object();
+  std::string sha256;
   if (!options.model_path.empty()) {
     auto loaded = LoadCheckpoint(options.model_path);
     if (!loaded.ok()) {
@@ -45,6 +46,7 @@ int RunInfo(const InfoOptions& options) {
     config = loaded->config;
     model = loaded->model;
     metadata = loaded->metadata;
+    sha256 = loaded->sha256;
   } else {
     auto c = !options.config_path.empty() ? LoadMmstConfig(options.config_path) : Preset(options.preset);
     if (!c.ok()) {
@@ -67,6 +69,7 @@ int RunInfo(const InfoOptions& options) {
     if (!options.model_path.empty()) {
       out["metadata"] = metadata;
       out["file_bytes"] = file_bytes;
+      out["sha256"] = sha256;
     }
     std::cout << out.dump(2) << "\n";
     return 0;
@@ -83,7 +86,7 @@ int RunInfo(const InfoOptions& options) {
     std::cout << "metadata: " << brief.dump() << "\n";
   }
   std::cout << "parameters: " << parameters << " (" << parameters * 4 / 1024 << " KiB as float32)\n";
-  if (file_bytes >= 0) std::cout << "file: " << file_bytes << " bytes\n";
+  if (file_bytes >= 0) std::cout << "file: " << file_bytes << " bytes, sha256 " << sha256 << "\n";
   return 0;
 }
 

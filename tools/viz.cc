@@ -1,4 +1,4 @@
-// `mmst viz --data DIR --index I --out FILE.png [--model FILE --k N] [--baseline cv] [--modes FILE]`:
+// `mmst viz --data DIR --index I --out FILE.png [--model FILE --k N [--draws D] [--onroad C]] [--baseline cv] [--modes FILE]`:
 // one sample as the model sees it: the global chunk's layers in colour (agent frame, driving up),
 // the past, the ground-truth future, a model's k samples (MMST, or an MTP / CoverNet checkpoint's
 // top-k modes), physics baselines and learned baselines' modes, and the local chunks below it.
@@ -14,6 +14,7 @@
 #include "evaluation/load_predictor.h"
 #include "evaluation/physics.h"
 #include "features/layer_style.h"
+#include "features/onroad.h"
 #include "model/seeds.h"
 #include "model/config.h"
 #include "tools/commands.h"
@@ -26,6 +27,7 @@ struct VizOptions {
   std::vector<std::string> baselines, mode_models;
   size_t index = 0, k = 20;
   size_t draws = 0;  ///< MMST: draw k weighted modes of this many samples instead of k samples
+  int onroad = 1;    ///< MMST: on-road preference, candidates per needed draw (1: off)
   uint64_t seed = 0;
   int scale = 8;  // output pixels per global-chunk pixel
 };
@@ -89,7 +91,12 @@ int RunViz(const VizOptions& o) {
   if (model) {
     const uint64_t seed = DeriveSeed(o.seed, o.index);
     const bool modes = o.draws > 0 && model->modes() == 0;
-    auto predicted = model->Predict({&*sample}, modes ? std::max(o.draws, o.k) : o.k, {seed});
+    const size_t needed = modes ? std::max(o.draws, o.k) : o.k;
+    const bool onroad = o.onroad > 1 && model->modes() == 0;
+    auto predicted = model->Predict(
+        {&*sample}, onroad ? static_cast<size_t>(features::CandidateDraws(static_cast<int64_t>(needed), o.onroad, kMaxSamplesPerAgent)) : needed,
+        {seed});
+    if (onroad) predicted[0] = evaluation::PreferOnRoad(predicted[0], needed, *sample, config->raster);
     if (modes) predicted[0] = evaluation::RankedModes(predicted[0], o.k, seed);
     for (const auto& t : predicted[0]) draw_thin(t, {40, 40, 230});
   }
@@ -153,6 +160,9 @@ void RegisterViz(CLI::App& app) {
   viz->add_option("--seed", o->seed, "Sampling seed");
   viz->add_option("--draws", o->draws, "MMST: draw the k weighted modes of this many samples instead of k samples")
       ->check(CLI::Range(1, 1 << 16));
+  viz->add_option("--onroad", o->onroad,
+                  "MMST: draw this many candidates per draw needed and keep the first on the drivable layer (1: off)")
+      ->check(CLI::Range(1, features::kMaxOnRoadCandidates));
   viz->add_option("--modes", o->mode_models, "Also draw the top-k modes of this checkpoint (MTP, CoverNet; repeatable)")
       ->check(CLI::ExistingFile);
   viz->add_option("--baseline", o->baselines, "Also draw a baseline: cv, oracle (repeatable)")

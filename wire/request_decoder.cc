@@ -1,4 +1,4 @@
-#include "server/request_decoder.h"
+#include "wire/request_decoder.h"
 
 #include <algorithm>
 #include <cmath>
@@ -6,9 +6,9 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
 #include "features/feature_builder.h"
-#include "server/status_text.h"
+#include "wire/status_text.h"
 
-namespace mmst::server {
+namespace mmst::wire {
 namespace {
 
 absl::Status Invalid(const std::string& field, const std::string& what) {
@@ -258,4 +258,4 @@ absl::StatusOr<DecodedMap> RequestDecoder::DecodeMapPatch(const v1::MapPatch& ma
   return Invalid(field, "needs a raster or a vector patch");
 }
 
-}  // namespace mmst::server
+}  // namespace mmst::wire

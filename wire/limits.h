@@ -3,7 +3,7 @@
 
 #include <cstdint>
 
-namespace mmst::server {
+namespace mmst::wire {
 
 struct ServerLimits {
   uint32_t max_k = 8192;                  ///< trajectories per agent
@@ -27,4 +27,4 @@ struct ServerLimits {
   double min_raster_resolution_m = 1e-3;
 };
 
-}  // namespace mmst::server
+}  // namespace mmst::wire

@@ -9,7 +9,7 @@
 #include <string>
 #include <string_view>
 
-namespace mmst::server {
+namespace mmst::wire {
 
 /// Most bytes of one client string quoted in a details text, and of a whole details text.
 inline constexpr size_t kMaxQuotedBytes = 64;
@@ -20,7 +20,11 @@ inline constexpr size_t kMaxDetailsBytes = 1024;
 /// 'abc...' (9000 bytes).
 std::string QuoteClient(std::string_view s, size_t max_bytes = kMaxQuotedBytes);
 
+/// The canonical name of a status code ("RESOURCE_EXHAUSTED"; "UNKNOWN" outside the 17 defined):
+/// gRPC's codes and absl's are the same numbers with the same names. For reports and metric labels.
+std::string CodeName(int code);
+
 /// Details as sent: non-printable bytes escaped \xNN, cut to `max_bytes` with "... (N bytes)".
 std::string BoundDetails(std::string_view details, size_t max_bytes = kMaxDetailsBytes);
 
-}  // namespace mmst::server
+}  // namespace mmst::wire

@@ -13,9 +13,9 @@
 #include "features/track.h"
 #include "mmst/v1/predictor.pb.h"
 #include "model/config.h"
-#include "server/limits.h"
+#include "wire/limits.h"
 
-namespace mmst::server {
+namespace mmst::wire {
 
 struct DecodedAgent {
   std::string agent_id;
@@ -76,4 +76,4 @@ class RequestDecoder {
   double vector_resolution_m_;
 };
 
-}  // namespace mmst::server
+}  // namespace mmst::wire

@@ -1,8 +1,10 @@
-#include "server/status_text.h"
+#include "wire/status_text.h"
 
 #include <cstdio>
 
-namespace mmst::server {
+#include "absl/status/status.h"
+
+namespace mmst::wire {
 namespace {
 
 // Appends `c` as it may appear in a details text; `quoted` also escapes the quote itself.
@@ -39,4 +41,9 @@ std::string BoundDetails(std::string_view details, size_t max_bytes) {
   return out;
 }
 
-}  // namespace mmst::server
+std::string CodeName(int code) {
+  const std::string name = absl::StatusCodeToString(static_cast<absl::StatusCode>(code));
+  return name.empty() ? "UNKNOWN" : name;
+}
+
+}  // namespace mmst::wire
