@@ -25,8 +25,6 @@ class AgentFrame {
   explicit AgentFrame(const Pose2& origin);
   Vec2 ToAgent(const Vec2& world) const;
   Vec2 ToWorld(const Vec2& agent) const;
-  double HeadingToAgent(double world_heading) const { return WrapAngle(world_heading - origin_.heading); }
-  double HeadingToWorld(double agent_heading) const { return WrapAngle(agent_heading + origin_.heading); }
   const Pose2& origin() const { return origin_; }
 
  private:

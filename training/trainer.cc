@@ -105,12 +105,141 @@ absl::StatusOr<std::unique_ptr<Trainable>> NewModel(const TrainOptions& o, const
   return MakeTrainable(model);
 }
 
+// A run's state: the model, its optimiser and where the run stands. Made fresh or read back from
+// the training state of an earlier, stopped run.
+struct Run {
+  std::unique_ptr<Trainable> model;
+  std::unique_ptr<torch::optim::Optimizer> optimizer;
+  TrainConfig tc;
+  datasets::LoaderOptions lo;
+  std::string kind;
+  std::string init_from;  ///< the weights a fine-tuning run started from (kept across resumes)
+  int start_epoch = 0;
+  json history = json::array();
+};
+
+datasets::LoaderOptions LoaderOptionsFor(const TrainConfig& tc, size_t samples) {
+  datasets::LoaderOptions lo;
+  lo.batch_size = tc.batch_size;
+  lo.seed = tc.seed;
+  lo.threads = tc.loader_threads;
+  lo.drop_last = samples >= static_cast<size_t>(tc.batch_size);  // batch norm needs > 1 sample
+  return lo;
+}
+
+// Reads the run back from its training state: the model, the optimiser, the epochs done and the
+// stored training config (of which only `epochs`, how far to go, may change).
+absl::Status Resume(const std::string& state_path, size_t samples, Run& run) {
+  auto loaded = LoadTrainable(state_path);
+  if (!loaded.ok()) return loaded.status();
+  run.model = std::move(loaded->model);
+  const auto& meta = loaded->metadata;
+  if (!meta.contains("epochs_done") || !meta.contains("train") || !meta.contains("history")) {
+    return absl::DataLossError(absl::StrCat(state_path, " is not a training state (no epochs_done / train / history)"));
+  }
+  run.start_epoch = meta.at("epochs_done").get<int>();
+  run.kind = meta.value("kind", std::string("mmst"));
+  run.history = meta.at("history");
+  run.init_from = meta.value("init_from", std::string());
+  auto stored = TrainConfigFromJson(meta.at("train"));
+  if (!stored.ok()) return stored.status();
+  const int epochs = run.tc.epochs;
+  run.tc = *stored;
+  run.tc.epochs = epochs;
+  run.lo.batch_size = run.tc.batch_size;
+  run.lo.seed = run.tc.seed;
+  run.optimizer = MakeOptimizer(run.tc, run.model->module(), StepsPerEpoch(run.tc, samples, run.lo));
+  return ReadCheckpointArchive(state_path, [&](torch::serialize::InputArchive& archive) {
+    torch::serialize::InputArchive opt;
+    if (!archive.try_read("optimizer", opt)) return absl::DataLossError(absl::StrCat(state_path, " has no optimizer state"));
+    run.optimizer->load(opt);
+    return absl::OkStatus();
+  });
+}
+
+// A new run: a new model, or a checkpoint's weights to fine-tune.
+absl::Status Start(const TrainOptions& options, const datasets::Dataset& data, Run& run) {
+  torch::manual_seed(run.tc.seed);
+  if (options.init_from.empty()) {
+    auto made = NewModel(options, data);
+    if (!made.ok()) return made.status();
+    run.model = std::move(*made);
+    return absl::OkStatus();
+  }
+  auto loaded = LoadTrainable(options.init_from);
+  if (!loaded.ok()) return loaded.status();
+  run.model = std::move(loaded->model);
+  run.kind = loaded->metadata.value("kind", std::string("mmst"));
+  run.init_from = options.init_from;
+  std::fprintf(stderr, "train: starting from the weights of %s\n", options.init_from.c_str());
+  return absl::OkStatus();
+}
+
+// One optimiser step on one batch; the step's report.
+absl::StatusOr<StepReport> Step(Run& run, const std::vector<const features::FeatureSample*>& batch, int epoch,
+                                long long step, long long steps) {
+  const double lr = LearningRate(run.tc, epoch * steps + step, run.tc.epochs * steps);
+  if (auto* adam = dynamic_cast<torch::optim::Adam*>(run.optimizer.get())) {
+    for (auto& group : adam->param_groups()) static_cast<torch::optim::AdamOptions&>(group.options()).lr(lr);
+  }
+  auto inputs = features::ToAgentBatch(batch, run.model->features());
+  auto future = features::ToFutureTensor(batch, run.model->features());
+  run.optimizer->zero_grad();
+  auto loss = run.model->Loss(inputs, future, run.tc);
+  loss.total.backward();
+  double step_size = lr;
+  if (auto* sps = dynamic_cast<SPS*>(run.optimizer.get())) {
+    sps->StepWithLoss(loss.total);
+    step_size = sps->last_step_size();
+  } else {
+    run.optimizer->step();
+  }
+  StepReport r{epoch, step + 1, steps, loss.total.item<double>(), step_size, loss.terms};
+  if (!std::isfinite(r.loss)) {
+    return absl::InternalError(absl::StrCat("the loss became ", r.loss, " at epoch ", epoch + 1, " step ", step + 1,
+                                            "; lower sps_gamma_b / adam_lr"));
+  }
+  return r;
+}
+
+// The validation split's metrics for the epoch's log.
+absl::StatusOr<json> Validation(Run& run, const datasets::Dataset& val, const features::FeatureBuilder& builder) {
+  evaluation::EvalOptions eo;
+  eo.ks = {1, static_cast<size_t>(run.tc.val_k)};
+  eo.seed = run.tc.seed;
+  eo.max_samples = run.tc.val_max_samples;
+  eo.threads = run.tc.loader_threads;
+  auto predictor = run.model->Replica();
+  auto metrics = evaluation::Evaluate(*predictor, val, builder, eo);
+  if (!metrics.ok()) return metrics.status();
+  return json{{"samples", (*metrics)["samples"]}, {"minADE", (*metrics)["minADE"]}, {"minFDE", (*metrics)["minFDE"]},
+              {"missRate", (*metrics)["missRate"]}, {"offRoadRate", (*metrics)["offRoadRate"]}};
+}
+
+// The epoch's checkpoints: the training state first (a crash between the two writes leaves a state
+// one epoch ahead, which resume uses), then the model, then the log.
+absl::Status SaveEpoch(Run& run, const TrainOptions& options, const std::string& state_path, int epochs_done,
+                       json meta) {
+  meta["epochs_done"] = epochs_done;
+  meta["history"] = run.history;
+  auto s = run.model->Save(state_path, meta, [&](torch::serialize::OutputArchive& archive) {
+    torch::serialize::OutputArchive opt;
+    run.optimizer->save(opt);
+    archive.write("optimizer", opt);
+  });
+  if (!s.ok()) return s;
+  if (s = run.model->Save(options.out, meta, {}); !s.ok()) return s;
+  return WriteLog(options.out + ".log.jsonl", run.history);
+}
+
 }  // namespace
 
 absl::StatusOr<json> Train(const TrainOptions& options, const std::function<void(const StepReport&)>& on_step,
                            const std::function<void(const json&)>& on_epoch) {
-  TrainConfig tc = options.train;
-  if (auto s = Validate(tc); !s.ok()) return s;
+  Run run;
+  run.tc = options.train;
+  run.kind = options.kind;
+  if (auto s = Validate(run.tc); !s.ok()) return s;
   auto data = datasets::Dataset::Open(options.data_dir);
   if (!data.ok()) return data.status();
   if ((*data)->size() < 2) {
@@ -128,76 +257,26 @@ absl::StatusOr<json> Train(const TrainOptions& options, const std::function<void
   // under their final names are always whole; the temporaries are garbage.
   if (const int stale = RemoveStaleTemporaries(options.out); stale > 0)
     std::fprintf(stderr, "train: removed %d temporary file(s) a killed run left beside %s\n", stale, options.out.c_str());
-  const std::string log_path = options.out + ".log.jsonl";
 
-  std::unique_ptr<Trainable> model;
-  std::string kind = options.kind;
-  int start_epoch = 0;
-  std::string init_from;  // the weights a fine-tuning run started from (kept across resumes)
-  json history = json::array();
-  std::unique_ptr<torch::optim::Optimizer> optimizer;
-  datasets::LoaderOptions lo;
-  lo.batch_size = tc.batch_size;
-  lo.seed = tc.seed;
-  lo.threads = tc.loader_threads;
-  lo.drop_last = (*data)->size() >= static_cast<size_t>(tc.batch_size);  // batch norm needs > 1 sample
+  run.lo = LoaderOptionsFor(run.tc, (*data)->size());
   if (options.resume && std::filesystem::exists(state_path)) {
-    auto loaded = LoadTrainable(state_path);
-    if (!loaded.ok()) return loaded.status();
-    model = std::move(loaded->model);
-    const auto& meta = loaded->metadata;
-    if (!meta.contains("epochs_done") || !meta.contains("train") || !meta.contains("history")) {
-      return absl::DataLossError(absl::StrCat(state_path, " is not a training state (no epochs_done / train / history)"));
-    }
-    start_epoch = meta.at("epochs_done").get<int>();
-    kind = meta.value("kind", std::string("mmst"));
-    history = meta.at("history");
-    init_from = meta.value("init_from", std::string());
-    auto stored = TrainConfigFromJson(meta.at("train"));
-    if (!stored.ok()) return stored.status();
-    const int epochs = tc.epochs;  // the one thing a resume may change: how far to go
-    tc = *stored;
-    tc.epochs = epochs;
-    lo.batch_size = tc.batch_size;
-    lo.seed = tc.seed;
-    optimizer = MakeOptimizer(tc, model->module(), StepsPerEpoch(tc, (*data)->size(), lo));
-    auto s = ReadCheckpointArchive(state_path, [&](torch::serialize::InputArchive& archive) {
-      torch::serialize::InputArchive opt;
-      if (!archive.try_read("optimizer", opt)) return absl::DataLossError(absl::StrCat(state_path, " has no optimizer state"));
-      optimizer->load(opt);
-      return absl::OkStatus();
-    });
-    if (!s.ok()) return s;
+    if (auto s = Resume(state_path, (*data)->size(), run); !s.ok()) return s;
   } else {
-    if (options.resume) {
-      std::fprintf(stderr, "train: no %s yet; starting a new run\n", state_path.c_str());
-    }
-    torch::manual_seed(tc.seed);
-    if (!options.init_from.empty()) {
-      auto loaded = LoadTrainable(options.init_from);
-      if (!loaded.ok()) return loaded.status();
-      model = std::move(loaded->model);
-      kind = loaded->metadata.value("kind", std::string("mmst"));
-      init_from = options.init_from;
-      std::fprintf(stderr, "train: starting from the weights of %s\n", options.init_from.c_str());
-    } else {
-      auto made = NewModel(options, **data);
-      if (!made.ok()) return made.status();
-      model = std::move(*made);
-    }
+    if (options.resume) std::fprintf(stderr, "train: no %s yet; starting a new run\n", state_path.c_str());
+    if (auto s = Start(options, **data, run); !s.ok()) return s;
   }
 
   // Said before the first step, not from inside it.
-  if (const auto& layers = model->features().raster.layers;
-      tc.loss.offroad_weight > 0 && std::find(layers.begin(), layers.end(), "drivable_area") == layers.end()) {
+  if (const auto& layers = run.model->features().raster.layers;
+      run.tc.loss.offroad_weight > 0 && std::find(layers.begin(), layers.end(), "drivable_area") == layers.end()) {
     return absl::InvalidArgumentError("loss field 'offroad_weight' needs a drivable_area layer in the model's raster");
   }
-  const features::FeatureBuilder builder(model->features());
-  datasets::BatchLoader loader(**data, builder, lo);
-  const long long steps = StepsPerEpoch(tc, (*data)->size(), lo);
-  if (!optimizer) optimizer = MakeOptimizer(tc, model->module(), steps);
-  json meta_base{{"train", json(tc)}, {"kind", kind}, {"data", options.data_dir}, {"val", options.val_dir}};
-  if (!init_from.empty()) meta_base["init_from"] = init_from;
+  const features::FeatureBuilder builder(run.model->features());
+  datasets::BatchLoader loader(**data, builder, run.lo);
+  const long long steps = StepsPerEpoch(run.tc, (*data)->size(), run.lo);
+  if (!run.optimizer) run.optimizer = MakeOptimizer(run.tc, run.model->module(), steps);
+  json meta_base{{"train", json(run.tc)}, {"kind", run.kind}, {"data", options.data_dir}, {"val", options.val_dir}};
+  if (!run.init_from.empty()) meta_base["init_from"] = run.init_from;
   const auto run_start = Clock::now();
   const auto budget_spent = [&] {
     return options.max_minutes > 0 &&
@@ -205,10 +284,10 @@ absl::StatusOr<json> Train(const TrainOptions& options, const std::function<void
   };
   bool stop = false;
 
-  for (int epoch = start_epoch; epoch < tc.epochs && !stop; ++epoch) {
+  for (int epoch = run.start_epoch; epoch < run.tc.epochs && !stop; ++epoch) {
     const auto epoch_start = Clock::now();
-    torch::manual_seed(DeriveSeed(tc.seed, static_cast<uint64_t>(epoch)));
-    model->module().train();
+    torch::manual_seed(DeriveSeed(run.tc.seed, static_cast<uint64_t>(epoch)));
+    run.model->module().train();
     loader.StartEpoch(epoch);
     double sum_loss = 0, load_seconds = 0;
     std::map<std::string, double> sum_terms;
@@ -218,10 +297,6 @@ absl::StatusOr<json> Train(const TrainOptions& options, const std::function<void
         stop = true;
         break;
       }
-      const double lr = LearningRate(tc, epoch * steps + done, tc.epochs * steps);
-      if (auto* adam = dynamic_cast<torch::optim::Adam*>(optimizer.get())) {
-        for (auto& group : adam->param_groups()) static_cast<torch::optim::AdamOptions&>(group.options()).lr(lr);
-      }
       const auto wait = Clock::now();
       auto batch = loader.Next();
       load_seconds += std::chrono::duration<double>(Clock::now() - wait).count();
@@ -230,28 +305,12 @@ absl::StatusOr<json> Train(const TrainOptions& options, const std::function<void
       if (batch->size() < 2) continue;  // a trailing batch of one: batch norm cannot train on it
       std::vector<const features::FeatureSample*> ptrs;
       for (const auto& s : *batch) ptrs.push_back(&s);
-      auto inputs = features::ToAgentBatch(ptrs, model->features());
-      auto future = features::ToFutureTensor(ptrs, model->features());
-      optimizer->zero_grad();
-      auto loss = model->Loss(inputs, future, tc);
-      loss.total.backward();
-      double step_size = 0;
-      if (auto* sps = dynamic_cast<SPS*>(optimizer.get())) {
-        sps->StepWithLoss(loss.total);
-        step_size = sps->last_step_size();
-      } else {
-        optimizer->step();
-        step_size = lr;
-      }
-      StepReport r{epoch, done + 1, steps, loss.total.item<double>(), step_size, loss.terms};
-      if (!std::isfinite(r.loss)) {
-        return absl::InternalError(absl::StrCat("the loss became ", r.loss, " at epoch ", epoch + 1, " step ", done + 1,
-                                                "; lower sps_gamma_b / adam_lr"));
-      }
-      sum_loss += r.loss;
-      for (const auto& [name, value] : r.terms) sum_terms[name] += value;
+      auto r = Step(run, ptrs, epoch, done, steps);
+      if (!r.ok()) return r.status();
+      sum_loss += r->loss;
+      for (const auto& [name, value] : r->terms) sum_terms[name] += value;
       samples += static_cast<long long>(ptrs.size());
-      if (on_step) on_step(r);
+      if (on_step) on_step(*r);
     }
     const double train_seconds = std::chrono::duration<double>(Clock::now() - epoch_start).count();
     json entry{{"epoch", epoch + 1},
@@ -261,42 +320,24 @@ absl::StatusOr<json> Train(const TrainOptions& options, const std::function<void
                {"samples_per_second", train_seconds > 0 ? samples / train_seconds : 0},
                {"loader_wait_share", train_seconds > 0 ? load_seconds / train_seconds : 0}};
     for (const auto& [name, sum] : sum_terms) entry[name] = done ? sum / done : 0;
-    if (tc.optimizer == "adam") entry["lr"] = LearningRate(tc, epoch * steps + done, tc.epochs * steps);
+    if (run.tc.optimizer == "adam") entry["lr"] = LearningRate(run.tc, epoch * steps + done, run.tc.epochs * steps);
     if (stop) entry["stopped"] = "time budget";
-    if (auto* sps = dynamic_cast<SPS*>(optimizer.get())) entry["last_step_size"] = sps->last_step_size();
+    if (auto* sps = dynamic_cast<SPS*>(run.optimizer.get())) entry["last_step_size"] = sps->last_step_size();
     if (val) {
-      evaluation::EvalOptions eo;
-      eo.ks = {1, static_cast<size_t>(tc.val_k)};
-      eo.seed = tc.seed;
-      eo.max_samples = tc.val_max_samples;
-      eo.threads = tc.loader_threads;
-      auto predictor = model->Replica();
-      auto metrics = evaluation::Evaluate(*predictor, *val, builder, eo);
-      if (!metrics.ok()) return metrics.status();
-      entry["val"] = {{"samples", (*metrics)["samples"]}, {"minADE", (*metrics)["minADE"]}, {"minFDE", (*metrics)["minFDE"]},
-                      {"missRate", (*metrics)["missRate"]}, {"offRoadRate", (*metrics)["offRoadRate"]}};
+      auto v = Validation(run, *val, builder);
+      if (!v.ok()) return v.status();
+      entry["val"] = *v;
     }
-    history.push_back(entry);
-    json meta = meta_base;
-    meta["epochs_done"] = epoch + 1;
-    meta["history"] = history;
-    // State first: a crash between the two writes leaves a state one epoch ahead, which resume uses.
-    auto s = model->Save(state_path, meta, [&](torch::serialize::OutputArchive& archive) {
-      torch::serialize::OutputArchive opt;
-      optimizer->save(opt);
-      archive.write("optimizer", opt);
-    });
-    if (!s.ok()) return s;
-    if (s = model->Save(options.out, meta, {}); !s.ok()) return s;
-    if (s = WriteLog(log_path, history); !s.ok()) return s;
+    run.history.push_back(entry);
+    if (auto s = SaveEpoch(run, options, state_path, epoch + 1, meta_base); !s.ok()) return s;
     if (on_epoch) on_epoch(entry);
     if (budget_spent()) stop = true;
   }
   if (stop) {
     std::fprintf(stderr, "train: the %.4g-minute budget is spent; stopped after epoch %d (--resume goes on)\n",
-                 options.max_minutes, static_cast<int>(history.size()));
+                 options.max_minutes, static_cast<int>(run.history.size()));
   }
-  return history;
+  return run.history;
 }
 
 }  // namespace mmst::training
