@@ -57,8 +57,10 @@ std::vector<Mode> ClusterModes(const float* x, int64_t n, int64_t points, int64_
   auto centres = SeedCentres(x, n, dims, std::min(k, n), rng);
   const int64_t c = static_cast<int64_t>(centres.size());
   std::vector<int64_t> label(n, -1);
+  std::vector<double> distance(n, 0.0);  // of each sample to its cluster's centre
   for (int iteration = 0; iteration < std::max(1, options.max_iterations); ++iteration) {
     bool changed = false;
+    std::vector<int64_t> count(c, 0);
     for (int64_t i = 0; i < n; ++i) {
       int64_t best = 0;
       double best_d = std::numeric_limits<double>::infinity();
@@ -67,12 +69,28 @@ std::vector<Mode> ClusterModes(const float* x, int64_t n, int64_t points, int64_
         if (d < best_d) best_d = d, best = j;
       }
       if (label[i] != best) label[i] = best, changed = true;
+      distance[i] = best_d;
+      ++count[best];
     }
-    // Means of the clusters; an emptied cluster keeps its centre (it drops out below).
+    // A cluster the means moved away from everything would drop out, leaving fewer than k modes
+    // among more than k distinct samples: it takes the sample farthest from its own centre (of a
+    // cluster that keeps others), as k-means implementations commonly do.
+    for (int64_t j = 0; j < c; ++j) {
+      if (count[j]) continue;
+      int64_t far = -1;
+      for (int64_t i = 0; i < n; ++i)
+        if (count[label[i]] > 1 && distance[i] > 0 && (far < 0 || distance[i] > distance[far])) far = i;
+      if (far < 0) break;  // every sample sits on its centre: no more distinct ones
+      --count[label[far]];
+      label[far] = j;
+      count[j] = 1;
+      distance[far] = 0;
+      centres[j].assign(x + far * dims, x + (far + 1) * dims);
+      changed = true;
+    }
+    // Means of the clusters.
     std::vector<std::vector<double>> sum(c, std::vector<double>(dims, 0.0));
-    std::vector<int64_t> count(c, 0);
     for (int64_t i = 0; i < n; ++i) {
-      ++count[label[i]];
       for (int64_t d = 0; d < dims; ++d) sum[label[i]][d] += x[i * dims + d];
     }
     for (int64_t j = 0; j < c; ++j) {

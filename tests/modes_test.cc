@@ -66,10 +66,44 @@ TEST(Modes, SameSeedSameModesAndProbabilitiesSumToOne) {
   for (size_t i = 0; i < a.size(); ++i) {
     EXPECT_EQ(a[i].trajectory, b[i].trajectory) << i;
     EXPECT_EQ(a[i].members, b[i].members) << i;
-    if (i) EXPECT_GE(a[i - 1].probability, a[i].probability) << i;
+    if (i) {
+      EXPECT_GE(a[i - 1].probability, a[i].probability) << i;
+    }
     total += a[i].probability;
   }
   EXPECT_NEAR(total, 1.0, 1e-12);
+}
+
+// With more than k distinct draws an answer has k modes: a cluster that Lloyd's iterations empty
+// takes the draw farthest from its centre instead of dropping out. Random mixtures of one to four
+// bunches of varied spread and 10 % strays; before that rule about 1 in 700 lost a mode at k = 10.
+TEST(Modes, MoreThanKDistinctDrawsAlwaysGiveKModes) {
+  int short_answers = 0;
+  for (unsigned trial = 0; trial < 2100; ++trial) {
+    std::mt19937 rng(trial);
+    std::uniform_real_distribution<float> ahead(0.f, 5.f), side(-2.f, 2.f);
+    std::vector<std::pair<float, float>> bunches(1 + rng() % 4);
+    for (auto& b : bunches) b = {ahead(rng), side(rng)};
+    const float spread = std::uniform_real_distribution<float>(0.001f, 0.5f)(rng);
+    std::vector<float> x;
+    for (int i = 0; i < 200; ++i) {
+      auto [dx, dy] = bunches[rng() % bunches.size()];
+      if (rng() % 10 == 0) dx = ahead(rng), dy = side(rng);
+      std::normal_distribution<float> noise(0.f, spread);
+      for (int64_t p = 1; p <= kPoints; ++p) {
+        x.push_back(dx * p + noise(rng));
+        x.push_back(dy * p + noise(rng));
+      }
+    }
+    for (int64_t k : {5, 10}) {
+      const auto modes = ClusterModes(x.data(), 200, kPoints, k, trial);
+      short_answers += modes.size() != static_cast<size_t>(k);
+      double total = 0;
+      for (const auto& m : modes) total += m.probability;
+      EXPECT_NEAR(total, 1.0, 1e-9);
+    }
+  }
+  EXPECT_EQ(short_answers, 0);
 }
 
 }  // namespace
