@@ -2,7 +2,7 @@
 # mmst-client (CLI) and mmst-load (load tester).
 add_library(mmst_client STATIC client.cc)
 target_include_directories(mmst_client PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(mmst_client PUBLIC mmst::proto mmst::features PRIVATE mmst::warnings)
+target_link_libraries(mmst_client PUBLIC mmst::proto absl::statusor PRIVATE absl::strings mmst::warnings)
 add_library(mmst::client ALIAS mmst_client)
 
 add_library(mmst_client_inputs STATIC inputs.cc render.cc)

@@ -1,7 +1,7 @@
 #pragma once
 // C++ client of mmst.v1.TrajectoryPredictor: sync and async calls, a deadline per call, retry on
-// UNAVAILABLE with exponential backoff, round-robin balancing over several servers, TLS, and
-// helpers that build requests from a track and a map with the service's conventions.
+// UNAVAILABLE with exponential backoff, round-robin balancing over several servers, TLS. Requests
+// are built, and answers read, with wire/ (request_encoder.h, response.h).
 
 #include <chrono>
 #include <functional>
@@ -13,8 +13,6 @@
 #include <grpcpp/grpcpp.h>
 
 #include "absl/status/statusor.h"
-#include "features/map_geometry.h"
-#include "features/track.h"
 #include "mmst/v1/predictor.grpc.pb.h"
 
 namespace mmst::client {

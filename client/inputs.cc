@@ -4,7 +4,6 @@
 #include <cmath>
 
 #include "absl/strings/str_cat.h"
-#include "client/client.h"
 #include "datasets/dataset.h"
 #include "features/feature_builder.h"
 #include "sources/nuscenes.h"

@@ -56,16 +56,23 @@ std::vector<Trajectory> RankedModes(const std::vector<Trajectory>& draws, size_t
   return out;
 }
 
-std::vector<Trajectory> PreferOnRoad(const std::vector<Trajectory>& draws, size_t needed,
-                                     const features::FeatureSample& sample, const RasterConfig& raster) {
-  if (draws.empty()) return {};
-  const size_t points = draws[0].size();
-  const std::vector<float> flat = Flatten(draws);
-  std::vector<Trajectory> out;
-  for (int64_t i : features::PreferOnRoad(flat.data(), static_cast<int64_t>(draws.size()), static_cast<int64_t>(points),
-                                          static_cast<int64_t>(needed), features::DrivableLayer(sample, raster), raster))
-    out.push_back(draws[static_cast<size_t>(i)]);
-  return out;
+std::vector<std::vector<Trajectory>> DrawFor(Predictor& predictor, const std::vector<const features::FeatureSample*>& samples,
+                                             size_t needed, const std::vector<uint64_t>& seeds, int onroad_candidates,
+                                             const RasterConfig& raster) {
+  if (predictor.modes() != 0 || onroad_candidates <= 1) return predictor.Predict(samples, needed, seeds);
+  const auto candidates = features::CandidateDraws(static_cast<int64_t>(needed), onroad_candidates, kMaxSamplesPerAgent);
+  auto draws = predictor.Predict(samples, static_cast<size_t>(candidates), seeds);
+  for (size_t i = 0; i < samples.size(); ++i) {
+    if (draws[i].empty()) continue;
+    const std::vector<float> flat = Flatten(draws[i]);
+    std::vector<Trajectory> chosen;
+    for (int64_t j : features::PreferOnRoad(flat.data(), static_cast<int64_t>(draws[i].size()),
+                                            static_cast<int64_t>(draws[i][0].size()), static_cast<int64_t>(needed),
+                                            features::DrivableLayer(*samples[i], raster), raster))
+      chosen.push_back(std::move(draws[i][static_cast<size_t>(j)]));
+    draws[i] = std::move(chosen);
+  }
+  return draws;
 }
 
 absl::StatusOr<nlohmann::json> Evaluate(Predictor& predictor, const datasets::Dataset& dataset,
@@ -81,9 +88,6 @@ absl::StatusOr<nlohmann::json> Evaluate(Predictor& predictor, const datasets::Da
   const size_t draw = predictor.modes() ? std::min(max_k, predictor.modes())
                                         : (modes ? std::max(options.mode_draws, max_k) : max_k);
   const bool onroad = predictor.modes() == 0 && options.onroad_candidates > 1;
-  const size_t candidates = onroad ? static_cast<size_t>(features::CandidateDraws(
-                                         static_cast<int64_t>(draw), options.onroad_candidates, kMaxSamplesPerAgent))
-                                   : draw;
   MetricsAccumulator metrics(options.ks);
   std::map<size_t, MetricsAccumulator> per_k;  // modes: one per k, each fed its own clustering
   if (modes)
@@ -108,10 +112,7 @@ absl::StatusOr<nlohmann::json> Evaluate(Predictor& predictor, const datasets::Da
       samples.push_back(&(*batch)[i]);
       seeds.push_back(DeriveSeed(options.seed, indices[i]));
     }
-    auto predictions = predictor.Predict(samples, candidates, seeds);
-    if (onroad) {
-      for (size_t i = 0; i < samples.size(); ++i) predictions[i] = PreferOnRoad(predictions[i], draw, *samples[i], builder.config().raster);
-    }
+    auto predictions = DrawFor(predictor, samples, draw, seeds, options.onroad_candidates, builder.config().raster);
     for (size_t i = 0; i < samples.size(); ++i) {
       const auto& s = dataset.samples()[indices[i]];
       const auto& map = dataset.maps()[static_cast<size_t>(s.map)];

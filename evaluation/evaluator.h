@@ -39,10 +39,13 @@ bool LeavesLayer(const Trajectory& t, const features::Pose2& origin, const featu
 /// trajectories.
 std::vector<Trajectory> RankedModes(const std::vector<Trajectory>& draws, size_t k, uint64_t seed);
 
-/// The `needed` draws of one agent an answer is built from under the on-road preference
-/// (features::PreferOnRoad on `sample`'s global chunk), in draw order.
-std::vector<Trajectory> PreferOnRoad(const std::vector<Trajectory>& draws, size_t needed,
-                                     const features::FeatureSample& sample, const RasterConfig& raster);
+/// For each sample, the draws its answer is built from: `needed` of `predictor`'s draws, or, with
+/// the on-road preference (a sampler and onroad_candidates > 1), the first `needed` that stay on
+/// the sample's drivable layer among onroad_candidates x `needed` (features::PreferOnRoad), in
+/// draw order. A baseline with fixed modes gives min(needed, modes) of them, ranked.
+std::vector<std::vector<Trajectory>> DrawFor(Predictor& predictor, const std::vector<const features::FeatureSample*>& samples,
+                                             size_t needed, const std::vector<uint64_t>& seeds, int onroad_candidates,
+                                             const RasterConfig& raster);
 
 /// {"model", "parameters", "samples", "minADE", "minFDE", "missRate", "offRoadRate", "seed", "ks", "seconds"}
 absl::StatusOr<nlohmann::json> Evaluate(Predictor& predictor, const datasets::Dataset& dataset,

@@ -92,11 +92,7 @@ int RunViz(const VizOptions& o) {
     const uint64_t seed = DeriveSeed(o.seed, o.index);
     const bool modes = o.draws > 0 && model->modes() == 0;
     const size_t needed = modes ? std::max(o.draws, o.k) : o.k;
-    const bool onroad = o.onroad > 1 && model->modes() == 0;
-    auto predicted = model->Predict(
-        {&*sample}, onroad ? static_cast<size_t>(features::CandidateDraws(static_cast<int64_t>(needed), o.onroad, kMaxSamplesPerAgent)) : needed,
-        {seed});
-    if (onroad) predicted[0] = evaluation::PreferOnRoad(predicted[0], needed, *sample, config->raster);
+    auto predicted = evaluation::DrawFor(*model, {&*sample}, needed, {seed}, o.onroad, config->raster);
     if (modes) predicted[0] = evaluation::RankedModes(predicted[0], o.k, seed);
     for (const auto& t : predicted[0]) draw_thin(t, {40, 40, 230});
   }
