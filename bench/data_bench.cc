@@ -12,7 +12,7 @@
 #include "datasets/dataset.h"
 #include "features/raster.h"
 #include "datasets/loader.h"
-#include "model/config.h"
+#include "model/mmst/config.h"
 
 namespace {
 
@@ -66,7 +66,7 @@ void BM_WriteDataset(benchmark::State& state) {
 
 void BM_BuildFeatures(benchmark::State& state, const std::string& preset) {
   const auto& data = BenchData();
-  features::FeatureBuilder builder(*Preset(preset));
+  features::FeatureBuilder builder(Preset(preset)->input);
   size_t i = 0;
   for (auto _ : state) {
     auto s = data.Build(i++ % data.size(), builder);
@@ -77,7 +77,7 @@ void BM_BuildFeatures(benchmark::State& state, const std::string& preset) {
 
 void BM_LoaderEpoch(benchmark::State& state, const std::string& preset) {
   const auto& data = BenchData();
-  features::FeatureBuilder builder(*Preset(preset));
+  features::FeatureBuilder builder(Preset(preset)->input);
   datasets::LoaderOptions options;
   options.threads = static_cast<int>(state.range(0));
   datasets::BatchLoader loader(data, builder, options);

@@ -4,13 +4,13 @@
 
 #include <cstdlib>
 
-#include "model/losses.h"
-#include "model/mmst.h"
-#include "model/modes.h"
-#include "model/sampling.h"
-#include "model/sps.h"
+#include "model/mmst/losses.h"
+#include "model/mmst/mmst.h"
+#include "model/mmst/modes.h"
+#include "model/mmst/sampling.h"
+#include "model/optim/sps.h"
 #include "model/testing/synthetic.h"
-#include "model/threads.h"
+#include "model/util/threads.h"
 
 namespace {
 
@@ -59,7 +59,7 @@ void BM_Inference(benchmark::State& state, const std::string& preset) {
 }
 
 // k weighted modes of one agent as the server computes them: `draws` samples in one decode, then
-// k-means on the CPU (model/modes.h). Against BM_Inference at the same k, the overhead of modes.
+// k-means on the CPU (model/mmst/modes.h). Against BM_Inference at the same k, the overhead of modes.
 void BM_Modes(benchmark::State& state, const std::string& preset) {
   const auto config = PresetOrDie(preset);
   const int64_t k = state.range(0), draws = state.range(1);

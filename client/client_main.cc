@@ -15,7 +15,7 @@
 #include "client/inputs.h"
 #include "client/render.h"
 #include "grpc/health/v1/health.grpc.pb.h"
-#include "model/config.h"
+#include "model/mmst/config.h"
 #include "wire/request_decoder.h"
 #include "wire/response.h"
 #include "wire/status_text.h"
@@ -69,7 +69,7 @@ int Draw(const mmst::v1::ModelInfo& info, const mmst::v1::MapPatch& patch,
          const std::vector<mmst::features::TrackPoint>& truth, const std::string& png) {
   auto config = mmst::MmstConfigFromJsonString(info.config_json());
   if (!config.ok()) return Fail("the server's model config: " + std::string(config.status().message()));
-  mmst::wire::RequestDecoder decoder(*config, mmst::wire::ServerLimits{});
+  mmst::wire::RequestDecoder decoder(config->input, mmst::wire::ServerLimits{});
   auto map = decoder.DecodeMap(patch, "map");
   if (!map.ok()) return Fail(std::string(map.status().message()));
   std::vector<mmst::client::DrawnAgent> agents(predictions.size());

@@ -23,18 +23,18 @@ PatchExtent PatchExtent::FromModelInfo(const v1::ModelInfo& info) {
   return e;
 }
 
-PatchExtent PatchExtent::FromConfig(const MmstConfig& config) {
+PatchExtent PatchExtent::FromGeometry(const features::InputGeometry& input) {
   PatchExtent e;
-  e.ahead_m = config.raster.global_ahead_m;
-  e.behind_m = config.raster.global_behind_m;
-  e.half_width_m = config.raster.global_half_width_m;
-  e.local_extent_m = config.raster.local_extent_m;
-  e.layers = config.raster.layers;
+  e.ahead_m = input.raster.global_ahead_m;
+  e.behind_m = input.raster.global_behind_m;
+  e.half_width_m = input.raster.global_half_width_m;
+  e.local_extent_m = input.raster.local_extent_m;
+  e.layers = input.raster.layers;
   return e;
 }
 
 features::Bounds PatchBounds(const std::vector<features::TrackPoint>& history, const PatchExtent& e) {
-  RasterConfig raster;
+  features::RasterConfig raster;
   raster.global_ahead_m = e.ahead_m;
   raster.global_behind_m = e.behind_m;
   raster.global_half_width_m = e.half_width_m;

@@ -12,11 +12,11 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "features/input_geometry.h"
 #include "features/map_geometry.h"
 #include "features/raster.h"
 #include "features/track.h"
 #include "mmst/v1/predictor.pb.h"
-#include "model/config.h"
 
 namespace mmst::client {
 
@@ -27,7 +27,7 @@ struct PatchExtent {
   double margin_m = 2;
   std::vector<std::string> layers;  ///< raster layers to send (empty: every layer of the map)
   static PatchExtent FromModelInfo(const v1::ModelInfo& info);
-  static PatchExtent FromConfig(const MmstConfig& config);
+  static PatchExtent FromGeometry(const features::InputGeometry& input);
 };
 
 /// World-frame bounds of the area the model reads for this history (last point = time t).

@@ -32,7 +32,7 @@ add_library(mmst::opencv ALIAS mmst_opencv)
 
 find_package(pugixml REQUIRED CONFIG)
 find_package(ZLIB REQUIRED)
-find_package(OpenSSL REQUIRED)  # SHA-256 of checkpoints (model/digest.h)
+find_package(OpenSSL REQUIRED)  # SHA-256 of checkpoints (model/util/digest.h)
 
 # The service: gRPC, Protobuf, prometheus-cpp.
 find_package(Protobuf REQUIRED)

@@ -10,7 +10,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "absl/strings/str_cat.h"
-#include "model/atomic_file.h"
+#include "model/util/atomic_file.h"
 
 namespace mmst::datasets {
 namespace {
@@ -126,7 +126,7 @@ absl::StatusOr<std::unique_ptr<Dataset>> Dataset::Open(const std::string& dir) {
   try {
     const auto& w = d->manifest_.at("window");
     window_points = w.at("history_steps").get<size_t>() + w.at("future_steps").get<size_t>();
-    auto stats = FeatureStatsFromJson(d->manifest_.at("feature_stats"));
+    auto stats = features::FeatureStatsFromJson(d->manifest_.at("feature_stats"));
     if (!stats.ok()) return absl::DataLossError(absl::StrCat(manifest_path, ": ", stats.status().message()));
     d->feature_stats_ = *stats;
     for (const auto& m : d->manifest_.at("maps")) {

@@ -20,7 +20,7 @@
 #include "features/feature_builder.h"
 #include "features/raster.h"
 #include "features/track.h"
-#include "model/feature_stats.h"
+#include "features/feature_stats.h"
 
 namespace mmst::datasets {
 
@@ -70,7 +70,7 @@ class Dataset {
   const std::vector<DatasetSample>& samples() const { return samples_; }
   size_t size() const { return samples_.size(); }
   /// Motion-state statistics of this dataset (use the training split's for a model).
-  const FeatureStats& feature_stats() const { return feature_stats_; }
+  const features::FeatureStats& feature_stats() const { return feature_stats_; }
   const std::string& dir() const { return dir_; }
 
   /// Model inputs of sample i (with its future).
@@ -82,7 +82,7 @@ class Dataset {
   std::vector<features::MapRaster> maps_;
   std::vector<std::string> map_names_;
   std::vector<DatasetSample> samples_;
-  FeatureStats feature_stats_;
+  features::FeatureStats feature_stats_;
 };
 
 }  // namespace mmst::datasets

@@ -2,7 +2,7 @@
 // MTP and CoverNet behind the Predictor interface: their modes, most probable first.
 
 #include "evaluation/predictor.h"
-#include "model/baselines.h"
+#include "model/baselines/baselines.h"
 
 namespace mmst::evaluation {
 

@@ -9,8 +9,9 @@
 #include "datasets/loader.h"
 #include "evaluation/physics.h"
 #include "features/onroad.h"
-#include "model/modes.h"
-#include "model/seeds.h"
+#include "model/mmst/config.h"
+#include "model/mmst/modes.h"
+#include "model/util/seeds.h"
 
 namespace mmst::evaluation {
 
@@ -58,7 +59,7 @@ std::vector<Trajectory> RankedModes(const std::vector<Trajectory>& draws, size_t
 
 std::vector<std::vector<Trajectory>> DrawFor(Predictor& predictor, const std::vector<const features::FeatureSample*>& samples,
                                              size_t needed, const std::vector<uint64_t>& seeds, int onroad_candidates,
-                                             const RasterConfig& raster) {
+                                             const features::RasterConfig& raster) {
   if (predictor.modes() != 0 || onroad_candidates <= 1) return predictor.Predict(samples, needed, seeds);
   const auto candidates = features::CandidateDraws(static_cast<int64_t>(needed), onroad_candidates, kMaxSamplesPerAgent);
   auto draws = predictor.Predict(samples, static_cast<size_t>(candidates), seeds);

@@ -21,7 +21,7 @@ struct EvalOptions {
   int threads = 2;          ///< feature-building threads
   long long max_samples = 0;  ///< evaluate only the first N samples (0: all)
   /// Samplers only: 0 scores the first k samples; else k weighted modes for each k, clustered from
-  /// max(mode_draws, k_max) draws (model/modes.h, as the server answers OUTPUT_MODES), ranked.
+  /// max(mode_draws, k_max) draws (model/mmst/modes.h, as the server answers OUTPUT_MODES), ranked.
   size_t mode_draws = 0;
   /// Samplers only: on-road preference (features/onroad.h). 1: off; c > 1: draw c times the draws
   /// an answer is built from (k_max samples, or the mode draws) and build it from the first ones
@@ -34,7 +34,7 @@ struct EvalOptions {
 bool LeavesLayer(const Trajectory& t, const features::Pose2& origin, const features::MapRaster& map,
                  size_t layer);
 
-/// k weighted modes of one agent's draws (model/modes.h), most likely first, clustered with a seed
+/// k weighted modes of one agent's draws (model/mmst/modes.h), most likely first, clustered with a seed
 /// derived from `seed` as the server derives it; repeated to k when the draws hold fewer distinct
 /// trajectories.
 std::vector<Trajectory> RankedModes(const std::vector<Trajectory>& draws, size_t k, uint64_t seed);
@@ -45,7 +45,7 @@ std::vector<Trajectory> RankedModes(const std::vector<Trajectory>& draws, size_t
 /// draw order. A baseline with fixed modes gives min(needed, modes) of them, ranked.
 std::vector<std::vector<Trajectory>> DrawFor(Predictor& predictor, const std::vector<const features::FeatureSample*>& samples,
                                              size_t needed, const std::vector<uint64_t>& seeds, int onroad_candidates,
-                                             const RasterConfig& raster);
+                                             const features::RasterConfig& raster);
 
 /// {"model", "parameters", "samples", "minADE", "minFDE", "missRate", "offRoadRate", "seed", "ks", "seconds"}
 absl::StatusOr<nlohmann::json> Evaluate(Predictor& predictor, const datasets::Dataset& dataset,

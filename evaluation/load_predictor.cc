@@ -2,9 +2,9 @@
 
 #include "evaluation/baseline_predictor.h"
 #include "evaluation/mmst_predictor.h"
-#include "model/baseline_checkpoint.h"
-#include "model/checkpoint.h"
-#include "model/checkpoint_io.h"
+#include "model/checkpoint/baseline_checkpoint.h"
+#include "model/checkpoint/checkpoint.h"
+#include "model/checkpoint/checkpoint_io.h"
 
 namespace mmst::evaluation {
 
@@ -15,13 +15,13 @@ absl::StatusOr<LoadedPredictor> LoadPredictor(const std::string& path, double la
   if (*format == kBaselineCheckpointFormat) {
     auto loaded = LoadBaselineCheckpoint(path);
     if (!loaded.ok()) return loaded.status();
-    out.features = loaded->config.features;
+    out.input = loaded->config.input;
     out.predictor = std::make_unique<BaselinePredictor>(loaded->model);
     return out;
   }
   auto loaded = LoadCheckpoint(path);
   if (!loaded.ok()) return loaded.status();
-  out.features = loaded->config;
+  out.input = loaded->config.input;
   SamplingOptions sampling;
   sampling.latent_scale = latent_scale;
   out.predictor = std::make_unique<MmstPredictor>(loaded->model, "MMST (" + loaded->config.preset + ")", sampling);

@@ -7,16 +7,16 @@
 
 #include "absl/status/statusor.h"
 #include "evaluation/predictor.h"
-#include "model/config.h"
+#include "features/input_geometry.h"
 
 namespace mmst::evaluation {
 
 struct LoadedPredictor {
   std::unique_ptr<Predictor> predictor;
-  MmstConfig features;  ///< the time axis and raster geometry its inputs are built with
+  features::InputGeometry input;  ///< the time axis and raster geometry its inputs are built with
 };
 
-/// `latent_scale` applies to MMST only (model/sampling.h: 1 is the prior, 0 fixes z).
+/// `latent_scale` applies to MMST only (model/mmst/sampling.h: 1 is the prior, 0 fixes z).
 absl::StatusOr<LoadedPredictor> LoadPredictor(const std::string& path, double latent_scale = 1.0);
 
 }  // namespace mmst::evaluation

@@ -2,7 +2,7 @@
 
 #include "evaluation/trajectory_tensor.h"
 #include "features/tensors.h"
-#include "model/sampling.h"
+#include "model/mmst/sampling.h"
 
 namespace mmst::evaluation {
 
@@ -13,7 +13,7 @@ MmstPredictor::MmstPredictor(Mmst model, std::string name, SamplingOptions sampl
 
 std::vector<std::vector<Trajectory>> MmstPredictor::Predict(const std::vector<const features::FeatureSample*>& samples,
                                                             size_t k, const std::vector<uint64_t>& seeds) {
-  auto batch = features::ToAgentBatch(samples, model_->config);
+  auto batch = features::ToAgentBatch(samples, model_->config.input);
   std::vector<SampleSpec> specs;
   for (size_t i = 0; i < samples.size(); ++i) specs.push_back({static_cast<int64_t>(k), seeds.at(i)});
   auto per_agent = SampleTrajectories(model_, batch, specs, sampling_);

@@ -2,8 +2,8 @@
 // MMST behind the Predictor interface: k prior samples per agent, one decode per batch.
 
 #include "evaluation/predictor.h"
-#include "model/mmst.h"
-#include "model/sampling.h"
+#include "model/mmst/mmst.h"
+#include "model/mmst/sampling.h"
 
 namespace mmst::evaluation {
 

@@ -21,7 +21,7 @@ Bounds ReadArea(const std::vector<TrackPoint>& history, const RasterConfig& c) {
 }
 
 
-FeatureBuilder::FeatureBuilder(MmstConfig config, double tolerance_s)
+FeatureBuilder::FeatureBuilder(InputGeometry config, double tolerance_s)
     : config_(std::move(config)), tolerance_s_(tolerance_s) {}
 
 absl::Status FeatureBuilder::CheckTimes(const std::vector<TrackPoint>& points, const char* what,

@@ -10,7 +10,7 @@
 #include "features/motion_state.h"
 #include "features/raster.h"
 #include "features/track.h"
-#include "model/config.h"
+#include "features/input_geometry.h"
 
 namespace mmst::features {
 
@@ -30,7 +30,7 @@ Bounds ReadArea(const std::vector<TrackPoint>& history, const RasterConfig& rast
 
 class FeatureBuilder {
  public:
-  explicit FeatureBuilder(MmstConfig config, double tolerance_s = 0.05);
+  explicit FeatureBuilder(InputGeometry config, double tolerance_s = 0.05);
 
   /// history: exactly history_steps points at step_seconds (within tolerance), oldest first,
   /// world frame. future: empty (serving) or future_steps points continuing it. Errors name the
@@ -39,11 +39,11 @@ class FeatureBuilder {
                                       const std::vector<TrackPoint>& future,
                                       const MapRaster& map) const;
 
-  const MmstConfig& config() const { return config_; }
+  const InputGeometry& config() const { return config_; }
 
  private:
   absl::Status CheckTimes(const std::vector<TrackPoint>& points, const char* what, double start) const;
-  MmstConfig config_;
+  InputGeometry config_;
   double tolerance_s_;
 };
 

@@ -1,5 +1,5 @@
 #pragma once
-// Plain 2-D geometry in metres: points, poses, the agent frame (model/config.h states the
+// Plain 2-D geometry in metres: points, poses, the agent frame (features/input_geometry.h states the
 // convention: origin at the agent at t, +x along its heading, +y to its left).
 
 #include <cmath>

@@ -6,7 +6,7 @@
 #include <vector>
 
 #include "features/track.h"
-#include "model/feature_stats.h"
+#include "features/feature_stats.h"
 
 namespace mmst::features {
 

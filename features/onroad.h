@@ -11,7 +11,7 @@
 #include <vector>
 
 #include "features/feature_builder.h"
-#include "model/config.h"
+#include "features/input_geometry.h"
 
 namespace mmst::features {
 

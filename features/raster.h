@@ -16,7 +16,7 @@
 #include "absl/status/statusor.h"
 #include "features/geometry.h"
 #include "features/map_geometry.h"
-#include "model/config.h"
+#include "features/input_geometry.h"
 
 namespace mmst::features {
 

@@ -24,7 +24,7 @@ torch::Tensor Stack(const std::vector<const FeatureSample*>& samples, std::vecto
 
 }  // namespace
 
-AgentBatch ToAgentBatch(const std::vector<const FeatureSample*>& samples, const MmstConfig& c) {
+AgentBatch ToAgentBatch(const std::vector<const FeatureSample*>& samples, const InputGeometry& c) {
   const int64_t t = c.history_steps, l = c.raster.num_layers(), s = c.raster.local_size_px;
   AgentBatch b;
   b.state = Stack(samples, &FeatureSample::state, {t, 3}, torch::kFloat32, "state");
@@ -36,7 +36,7 @@ AgentBatch ToAgentBatch(const std::vector<const FeatureSample*>& samples, const 
   return b;
 }
 
-torch::Tensor ToFutureTensor(const std::vector<const FeatureSample*>& samples, const MmstConfig& c) {
+torch::Tensor ToFutureTensor(const std::vector<const FeatureSample*>& samples, const InputGeometry& c) {
   return Stack(samples, &FeatureSample::future, {c.future_steps, 2}, torch::kFloat32, "future");
 }
 

@@ -10,7 +10,7 @@
 #include <string_view>
 
 #include "evaluation/load_predictor.h"
-#include "model/archive_check.h"
+#include "model/checkpoint/archive_check.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   // The pickle walk on the raw bytes too: inside a file the CRC-32 check stops most mutations of a

@@ -3,20 +3,21 @@
 #include <optional>
 
 #include "features/feature_builder.h"
+#include "model/mmst/config.h"
 #include "wire/request_decoder.h"
 
 namespace mmst::fuzz {
 namespace {
 
 const wire::RequestDecoder& Decoder() {
-  static const wire::RequestDecoder decoder(*Preset("cpu"), wire::ServerLimits{});
+  static const wire::RequestDecoder decoder(Preset("cpu")->input, wire::ServerLimits{});
   return decoder;
 }
 
 void Build(const std::vector<wire::DecodedAgent>& agents, const v1::MapPatch& map) {
   auto raster = Decoder().DecodeMap(map, "map", agents);
   if (!raster.ok()) return;
-  static const features::FeatureBuilder builder(*Preset("cpu"));
+  static const features::FeatureBuilder builder(Preset("cpu")->input);
   for (const auto& a : agents) (void)builder.Build(a.history, {}, *raster);
 }
 

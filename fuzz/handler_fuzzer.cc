@@ -16,7 +16,7 @@
 #include <grpcpp/generic/generic_stub.h>
 #include <grpcpp/grpcpp.h>
 
-#include "model/config.h"
+#include "model/mmst/config.h"
 #include "server/service.h"
 
 namespace {
@@ -25,7 +25,7 @@ using namespace mmst;
 
 struct Harness {
   MmstConfig config = *Preset("cpu");
-  wire::RequestDecoder decoder{config, wire::ServerLimits{}};
+  wire::RequestDecoder decoder{config.input, wire::ServerLimits{}};
   server::RenderStage render{decoder, server::RenderStageOptions{}, nullptr};
   server::PredictionScheduler scheduler{server::BatchSchedulerOptions{}};
   server::PredictorService service{decoder, render, scheduler, nullptr, server::ModelIdentity{}};
@@ -48,7 +48,7 @@ struct Harness {
             wire::AgentAnswer r;
             r.origin = agent.history.back().pose;
             r.time_s = agent.history.back().time_s;
-            r.agent_frame.assign(static_cast<size_t>(agent.k) * config.future_steps * 2, 0.0f);
+            r.agent_frame.assign(static_cast<size_t>(agent.k) * config.input.future_steps * 2, 0.0f);
             results.push_back(std::move(r));
           }
           task->done(absl::OkStatus(), std::move(results));

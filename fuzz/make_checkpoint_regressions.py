@@ -3,7 +3,7 @@
 
 Each one is fuzz/corpus/checkpoint_fuzzer/tiny-mtp.mmst with one size inside it changed so that
 LibTorch 1.13 alone would allocate gigabytes before noticing; where the change is inside a record,
-the record's CRC-32 is recomputed, so that only the bounds walk of model/archive_check.h can refuse
+the record's CRC-32 is recomputed, so that only the bounds walk of model/checkpoint/archive_check.h can refuse
 it. tests/baselines_test.cc loads each through `mmst info` and bounds the peak RSS.
 
 Usage: fuzz/make_checkpoint_regressions.py [OUT_DIR]   (default: fuzz/corpus/checkpoint_fuzzer)

@@ -51,7 +51,7 @@ for t in "${targets[@]}"; do
   cp -n fuzz/corpus/"$t"/* "$corpus"/ 2>/dev/null || true
   [[ "$t" == request_fuzzer || "$t" == handler_fuzzer ]] && "$build/bin/make_fuzz_seeds" "$corpus"
   # No leak checks (LibTorch keeps statics). Every failure is a finding: the unpickler's huge
-  # allocations are refused before LibTorch reads a checkpoint (model/archive_check.h).
+  # allocations are refused before LibTorch reads a checkpoint (model/checkpoint/archive_check.h).
   result=ok runs=0 start=$SECONDS
   mode=(-max_total_time="$seconds")
   ((ci)) && mode=(-seed=1 -runs="${ci_runs[$t]:-10000}" -max_total_time="$seconds")

@@ -1,16 +1,30 @@
-# mmst_model: MMST, its losses, the SPS optimiser, checkpoints and the inference API (LibTorch).
-# mmst_model_config: the plain-C++ configs (no torch), for parts that only need sizes.
-add_library(mmst_model_config STATIC config.cc loss_config.cc feature_stats.cc atomic_file.cc baseline_config.cc
-  trajectory_set.cc archive_check.cc modes.cc digest.cc)
+# The model, one folder per part (each folder's README says what it holds):
+#   mmst/        MMST: config and presets, capsules, map encoders, the network, losses, sampling, modes
+#   baselines/   MTP and CoverNet: config, trajectory sets, ResNet, the networks and their losses
+#   optim/       the SPS optimiser
+#   checkpoint/  both checkpoint formats and the archive checks run before LibTorch reads one
+#   util/        atomic file writes, SHA-256, thread settings, seeds
+#   testing/     synthetic batches for tests and benchmarks
+# Two libraries cut across the parts by what they cost to include: mmst_model_config, the plain
+# C++ (configs, trajectory sets, modes, archive checks, utilities; no torch), for parts that only
+# need sizes or files, and mmst_model, everything that needs LibTorch.
+add_library(mmst_model_config STATIC
+  mmst/config.cc mmst/loss_config.cc mmst/modes.cc
+  baselines/baseline_config.cc baselines/trajectory_set.cc
+  checkpoint/archive_check.cc
+  util/atomic_file.cc util/digest.cc)
 target_include_directories(mmst_model_config PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(mmst_model_config
-  PUBLIC absl::status absl::statusor absl::strings nlohmann_json::nlohmann_json
+  PUBLIC mmst::features_input absl::status absl::statusor absl::strings nlohmann_json::nlohmann_json
   PRIVATE ZLIB::ZLIB OpenSSL::Crypto mmst::warnings)
 add_library(mmst::model_config ALIAS mmst_model_config)
 
 add_library(mmst_model STATIC
-  capsules.cc map_encoders.cc mmst.cc losses.cc sps.cc checkpoint.cc sampling.cc threads.cc resnet.cc baselines.cc
-  baseline_checkpoint.cc)
+  mmst/capsules.cc mmst/map_encoders.cc mmst/mmst.cc mmst/losses.cc mmst/sampling.cc
+  baselines/resnet.cc baselines/baselines.cc
+  optim/sps.cc
+  checkpoint/checkpoint.cc checkpoint/baseline_checkpoint.cc
+  util/threads.cc)
 target_include_directories(mmst_model PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(mmst_model
   PUBLIC mmst::model_config ${TORCH_LIBRARIES} Threads::Threads

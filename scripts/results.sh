@@ -6,8 +6,11 @@
 # Usage: scripts/results.sh [WORK_DIR]   (default /tmp/mmst-results)
 # Env: EPOCHS (MMST, default 12); MODEL=FILE evaluates that MMST checkpoint instead of training one;
 #      ABLATION_EPOCHS / ABLATION_STEPS (default 2 epochs of at most 200 steps);
-#      BASELINE_EPOCHS / BASELINE_STEPS (default: the ablations' schedule, so MTP and CoverNet compare
-#      with the n = 32 run at equal budget); BACKBONE (resnet18) / BACKBONE_WIDTH (64).
+#      ABLATION_OPTIONS: the training options every ablation shares (default: the shipped model's
+#      recipe, the displacement head with the ELBO term beside MoN and Adam; "" for the paper's
+#      faithful `cpu` preset with SPS); BASELINE_EPOCHS / BASELINE_STEPS (default: the ablations'
+#      schedule, so MTP and CoverNet compare with the n = 32 run at equal budget); BACKBONE
+#      (resnet18) / BACKBONE_WIDTH (64); THREADS: LibTorch threads of every run (default: all).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 work=${1:-/tmp/mmst-results}
@@ -19,6 +22,9 @@ bl_epochs=${BASELINE_EPOCHS:-$ab_epochs}
 bl_steps=${BASELINE_STEPS:-$ab_steps}
 backbone=${BACKBONE:-resnet18}
 width=${BACKBONE_WIDTH:-64}
+ab_options=${ABLATION_OPTIONS---output-head displacements --elbo-weight 1 --optimizer adam --lr 5e-4}
+threads=()
+[[ -n "${THREADS:-}" ]] && threads=(--threads "$THREADS")
 mkdir -p "$work/eval" "$work/runs"
 bench=$work/bench
 ks=1,5,10,20,50,100,200
@@ -30,12 +36,12 @@ t1=$(stamp)
 train() {  # train NAME ARGS...: a resumable run into runs/NAME.mmst; skipped when finished
   local name=$1; shift
   "$mmst" train --data "$bench/train" --val "$bench/val" --preset cpu --seed 1 --out "$work/runs/$name.mmst" \
-    --resume "$@" >"$work/runs/$name.log" 2>"$work/runs/$name.err"
+    --resume "${threads[@]}" "$@" >"$work/runs/$name.log" 2>"$work/runs/$name.err"
 }
 evaluate() {  # evaluate NAME CHECKPOINT [ARGS...]
   local name=$1 model=$2; shift 2
   [[ -f "$work/eval/$name.json" && "$work/eval/$name.json" -nt "$model" ]] && return
-  "$mmst" eval --model "$model" --data "$bench/test" --k "$ks" --seed 7 --json "$work/eval/$name.json" "$@" \
+  "$mmst" eval --model "$model" --data "$bench/test" --k "$ks" --seed 7 --json "$work/eval/$name.json" "${threads[@]}" "$@" \
     >/dev/null 2>"$work/eval/$name.err"
 }
 
@@ -46,6 +52,7 @@ if [[ -z "$model" ]]; then
   model="$work/runs/mmst.mmst"
 fi
 t2=$(stamp)
+"$mmst" info --model "$model" >"$work/model-info.txt"
 evaluate mmst "$model"
 for b in cv oracle; do
   [[ -f "$work/eval/$b.json" ]] || "$mmst" eval --baseline "$b" --data "$bench/test" --k "$ks" --json "$work/eval/$b.json" \
@@ -58,7 +65,8 @@ done
 t3=$(stamp)
 
 # Table I (MoN n) and Table II (distance), shorter schedules.
-short=(--epochs "$ab_epochs" --max-steps "$ab_steps")
+read -r -a ab_shared <<<"$ab_options"
+short=(--epochs "$ab_epochs" --max-steps "$ab_steps" "${ab_shared[@]}")
 for n in 16 32 64 128 256; do
   train "n$n" "${short[@]}" --n "$n"
   evaluate "n$n" "$work/runs/n$n.mmst"
@@ -88,7 +96,8 @@ cat >"$work/timing.json" <<JSON
  "machine": "$(nproc) cores, $(awk '/MemTotal/ {printf "%.0f GiB", $2 / 1048576}' /proc/meminfo), $(lscpu | sed -n 's/^Model name: *//p' | head -1)",
  "date": "$(date -u +%Y-%m-%d)", "model": "$model", "epochs": $epochs,
  "ablation_epochs": $ab_epochs, "ablation_steps": $ab_steps, "baseline_epochs": $bl_epochs,
- "baseline_steps": $bl_steps, "backbone": "$backbone", "backbone_width": $width}
+ "baseline_steps": $bl_steps, "backbone": "$backbone", "backbone_width": $width,
+ "ablation_options": "$ab_options"}
 JSON
 # The shipped model's section (scripts/results_shipped.py) is kept across a rewrite.
 previous=$(mktemp)

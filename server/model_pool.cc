@@ -17,10 +17,10 @@
 #include "features/onroad.h"
 #include "features/tensors.h"
 #include "wire/status_text.h"
-#include "model/modes.h"
-#include "model/sampling.h"
-#include "model/seeds.h"
-#include "model/threads.h"
+#include "model/mmst/modes.h"
+#include "model/mmst/sampling.h"
+#include "model/util/seeds.h"
+#include "model/util/threads.h"
 
 namespace mmst::server {
 namespace {
@@ -42,15 +42,15 @@ int PinTo(int cpu) {
 void WarmUp(Mmst& model, const features::FeatureBuilder& builder, int passes) {
   features::MapGeometry map;
   map.name = "warm-up";
-  for (const auto& layer : model->config.raster.layers) map.layer(layer).strips.push_back({{{-50, 0}, {150, 0}}, 7});
-  auto raster = features::MapRaster::Render(map, model->config.raster.layers, 0.5);
+  for (const auto& layer : model->config.input.raster.layers) map.layer(layer).strips.push_back({{{-50, 0}, {150, 0}}, 7});
+  auto raster = features::MapRaster::Render(map, model->config.input.raster.layers, 0.5);
   std::vector<features::TrackPoint> history;
-  for (int i = 0; i < model->config.history_steps; ++i) history.push_back({0.5 * i, {5.0 * i, 0, 0}});
+  for (int i = 0; i < model->config.input.history_steps; ++i) history.push_back({0.5 * i, {5.0 * i, 0, 0}});
   auto sample = builder.Build(history, {}, *raster);
   for (int pass = 0; pass < passes; ++pass) {
     for (int agents : {1, 8}) {
       std::vector<const features::FeatureSample*> ptrs(static_cast<size_t>(agents), &*sample);
-      SampleTrajectories(model, features::ToAgentBatch(ptrs, model->config), 10, 1);
+      SampleTrajectories(model, features::ToAgentBatch(ptrs, model->config.input), 10, 1);
     }
   }
 }
@@ -104,7 +104,7 @@ std::vector<torch::Tensor> Draw(Mmst& model, const std::vector<BatchAgent>& agen
   }
   const std::string fault = inject_fault ? inject_fault : "";
   if (fault == "throw") throw std::runtime_error("injected fault (--inject-model-fault-every)");
-  auto draws = SampleTrajectories(model, features::ToAgentBatch(ptrs, model->config), specs);
+  auto draws = SampleTrajectories(model, features::ToAgentBatch(ptrs, model->config.input), specs);
   if (fault == "nonfinite") {
     c10::InferenceMode inference;  // the samples are inference tensors
     draws[0][0].fill_(std::numeric_limits<float>::quiet_NaN());
@@ -114,7 +114,7 @@ std::vector<torch::Tensor> Draw(Mmst& model, const std::vector<BatchAgent>& agen
 
 // One agent's answer from its draws: the on-road preference picks the draws it is built from,
 // then they are the k samples, or are clustered into k weighted modes.
-wire::AgentAnswer Answer(const BatchAgent& agent, const torch::Tensor& draws, const RasterConfig& raster) {
+wire::AgentAnswer Answer(const BatchAgent& agent, const torch::Tensor& draws, const features::RasterConfig& raster) {
   wire::AgentAnswer r;
   r.origin = agent.sample.origin;
   r.time_s = agent.request->history.back().time_s;
@@ -199,7 +199,7 @@ void RunBatch(int worker, Mmst& model, const features::FeatureBuilder& builder,
   long long sampled = 0;
   for (size_t i = 0; i < agents.size(); ++i) {
     sampled += draws[i].size(0);
-    results[agents[i].task].push_back(Answer(agents[i], draws[i], model->config.raster));
+    results[agents[i].task].push_back(Answer(agents[i], draws[i], model->config.input.raster));
   }
   if (metrics) {
     const double seconds = Seconds(Clock::now() - start).count();
@@ -235,7 +235,7 @@ absl::StatusOr<std::unique_ptr<ModelPool>> ModelPool::Start(const LoadedModel& l
                                   cpu = cpus[static_cast<size_t>(w) % cpus.size()]]() mutable {
       pthread_setname_np(pthread_self(), ("mmst-worker-" + std::to_string(w)).c_str());
       const int pinned = PinTo(cpu);
-      features::FeatureBuilder builder(replica->config);
+      features::FeatureBuilder builder(replica->config.input);
       std::string error;
       try {
         WarmUp(replica, builder, options.warmup_passes);

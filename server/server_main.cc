@@ -22,8 +22,8 @@
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "features/onroad.h"
-#include "model/checkpoint.h"
-#include "model/threads.h"
+#include "model/checkpoint/checkpoint.h"
+#include "model/util/threads.h"
 #include "server/metrics.h"
 #include "server/metrics_http.h"
 #include "server/model_pool.h"
@@ -223,7 +223,7 @@ int main(int argc, char** argv) {
   auto po = PoolOptionsFromFlags(workers);
   if (!po.ok()) return Fail(std::string(po.status().message()), 2);
 
-  const mmst::wire::RequestDecoder decoder(loaded->config, LimitsFromFlags());
+  const mmst::wire::RequestDecoder decoder(loaded->config.input, LimitsFromFlags());
   const auto so = SchedulerOptionsFromFlags(workers);
   mmst::server::PredictionScheduler scheduler(so);
   mmst::server::ServiceMetrics metrics(workers, "MMST", version, loaded->config.preset);
@@ -237,7 +237,8 @@ int main(int argc, char** argv) {
   }
 
   const mmst::server::ModelIdentity identity{"MMST", version, loaded->model->ParameterCount(),
-                                             mmst::ToJsonString(loaded->config, -1), po->onroad_candidates};
+                                             mmst::ToJsonString(loaded->config, -1), po->onroad_candidates,
+                                             loaded->config.preset};
   mmst::server::RenderStage render(decoder, RenderOptionsFromFlags(), &metrics);
   mmst::server::PredictorService service(decoder, render, scheduler, &metrics, identity);
   const std::string address = absl::StrCat(absl::GetFlag(FLAGS_host), ":", absl::GetFlag(FLAGS_port));

@@ -202,7 +202,7 @@ grpc::ServerUnaryReactor* PredictorService::GetModelInfo(grpc::CallbackServerCon
   const auto& c = decoder_.config();
   info->set_name(identity_.name);
   info->set_version(identity_.version);
-  info->set_preset(c.preset);
+  info->set_preset(identity_.preset);
   info->set_history_steps(static_cast<uint32_t>(c.history_steps));
   info->set_future_steps(static_cast<uint32_t>(c.future_steps));
   info->set_step_seconds(c.step_seconds);

@@ -26,6 +26,7 @@ struct ModelIdentity {
   long long parameters = 0;
   std::string config_json;
   int onroad_candidates = 1;  ///< the model pool's on-road preference (features/onroad.h), reported in ModelInfo
+  std::string preset = "custom";  ///< the model config's preset name
 };
 
 using RawPredictorService = v1::TrajectoryPredictor::WithRawCallbackMethod_PredictTrajectories<

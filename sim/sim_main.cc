@@ -26,7 +26,7 @@
 #include "client/render.h"
 #include "evaluation/physics.h"
 #include "features/motion_state.h"
-#include "model/seeds.h"
+#include "model/util/seeds.h"
 #include "sim/scenes.h"
 #include "sim/scorer.h"
 #include "sim/tracker.h"

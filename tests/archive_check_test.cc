@@ -1,6 +1,6 @@
 // The checks run before LibTorch reads a checkpoint: zip directories and pickles built byte by
 // byte here, so each expected refusal is known by hand.
-#include "model/archive_check.h"
+#include "model/checkpoint/archive_check.h"
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>

@@ -19,10 +19,10 @@
 #include "evaluation/baseline_predictor.h"
 #include "evaluation/load_predictor.h"
 #include "features/tensors.h"
-#include "model/baseline_checkpoint.h"
-#include "model/baselines.h"
-#include "model/resnet.h"
-#include "model/trajectory_set.h"
+#include "model/checkpoint/baseline_checkpoint.h"
+#include "model/baselines/baselines.h"
+#include "model/baselines/resnet.h"
+#include "model/baselines/trajectory_set.h"
 #include "training/trainer.h"
 
 extern char** environ;
@@ -143,11 +143,11 @@ BaselineConfig Small(const std::string& kind) {
   c.backbone_width = 4;
   c.hidden = 32;
   c.modes = 3;
-  c.features = *Preset("cpu");
+  c.input = Preset("cpu")->input;
   return c;
 }
 
-AgentBatch RandomBatch(const MmstConfig& c, int64_t b) {
+AgentBatch RandomBatch(const features::InputGeometry& c, int64_t b) {
   const auto& r = c.raster;
   return {torch::randn({b, c.history_steps, 3}), torch::randn({b, c.history_steps, 2}),
           torch::randint(2, {b, r.num_layers(), r.global_rows_px, r.global_cols_px}),
@@ -158,7 +158,7 @@ TEST(BaselineNet, ShapesAndCheckpointRoundTrip) {
   torch::manual_seed(1);
   BaselineNet mtp(Small("mtp"));
   mtp->eval();
-  auto batch = RandomBatch(mtp->config.features, 2);
+  auto batch = RandomBatch(mtp->config.input, 2);
   auto [traj, logits] = mtp->Modes(batch);
   EXPECT_EQ(traj.sizes(), (std::vector<int64_t>{2, 3, 12, 2}));
   EXPECT_EQ(logits.sizes(), (std::vector<int64_t>{2, 3}));
@@ -194,7 +194,7 @@ TEST(BaselinePredictor, ModesMostProbableFirst) {
   BaselineNet cover(Small("covernet"), set);
   evaluation::BaselinePredictor predictor(cover);
   features::FeatureSample s;
-  const auto& c = cover->config.features;
+  const auto& c = cover->config.input;
   s.state.assign(static_cast<size_t>(c.history_steps * 3), 0.5f);
   s.past.assign(static_cast<size_t>(c.history_steps * 2), 0.f);
   s.global_map.assign(static_cast<size_t>(c.raster.num_layers() * c.raster.global_rows_px * c.raster.global_cols_px), 1);

@@ -1,7 +1,7 @@
 // Capsule maths: squash (paper eq. 3) and routing by agreement.
 #include <gtest/gtest.h>
 
-#include "model/capsules.h"
+#include "model/mmst/capsules.h"
 
 namespace mmst {
 namespace {

@@ -4,9 +4,11 @@
 
 #include <nlohmann/json.hpp>
 
-#include "model/config.h"
-#include "model/feature_stats.h"
-#include "model/loss_config.h"
+#include "features/feature_stats.h"
+#include "features/input_geometry.h"
+#include "model/baselines/baseline_config.h"
+#include "model/mmst/config.h"
+#include "model/mmst/loss_config.h"
 
 namespace mmst {
 namespace {
@@ -27,12 +29,12 @@ TEST(Config, PresetsAreValidAndNamed) {
 
 TEST(Config, JsonRoundTrip) {
   auto c = *Preset("cpu");
-  c.raster.layers.push_back("ped_crossing");
+  c.input.raster.layers.push_back("ped_crossing");
   c.global_caps.routing_iterations = 5;
   auto back = MmstConfigFromJsonString(ToJsonString(c));
   ASSERT_TRUE(back.ok()) << back.status();
   EXPECT_EQ(ToJsonString(*back), ToJsonString(c));
-  EXPECT_EQ(back->raster.num_layers(), 5);
+  EXPECT_EQ(back->input.raster.num_layers(), 5);
   EXPECT_EQ(back->global_caps.routing_iterations, 5);
 }
 
@@ -70,6 +72,57 @@ TEST(Config, BadSizesAreRefused) {
   EXPECT_FALSE(MmstConfigFromJsonString("{not json").ok());
 }
 
+TEST(InputGeometry, RefusalsNameTheField) {
+  features::InputGeometry g;
+  EXPECT_TRUE(features::Validate(g).ok());
+  g.history_steps = 1;  // the motion state needs a difference
+  EXPECT_THAT(std::string(features::Validate(g).message()), HasSubstr("history_steps"));
+  g = {};
+  g.raster.global_behind_m = -1;
+  EXPECT_THAT(std::string(features::Validate(g).message()), HasSubstr("raster.global_behind_m"));
+  g = {};
+  g.step_seconds = 0;
+  EXPECT_THAT(std::string(features::Validate(g).message()), HasSubstr("step_seconds"));
+  EXPECT_THAT(std::string(InputGeometryFromJson(nlohmann::json{{"future_steps", 0}}, "input").status().message()),
+              HasSubstr("future_steps"));
+  EXPECT_THAT(std::string(InputGeometryFromJson(nlohmann::json{{"latent_dim", 8}}, "input").status().message()),
+              HasSubstr("unknown config field 'input.latent_dim'"));
+}
+
+TEST(InputGeometry, SitsAtTheTopOfAnMmstConfigAndIsABaselinesInput) {
+  // In an MMST config the geometry's keys are top-level keys, as in every checkpoint written so far.
+  auto c = *MmstConfigFromJsonString(R"({"history_steps": 4, "future_steps": 6, "raster": {"global_rows_px": 80}})");
+  EXPECT_EQ(c.input.history_steps, 4);
+  EXPECT_EQ(c.input.future_steps, 6);
+  EXPECT_EQ(c.input.raster.global_rows_px, 80);
+  const auto j = nlohmann::json::parse(ToJsonString(c));
+  EXPECT_EQ(j.at("history_steps"), 4);
+  EXPECT_FALSE(j.contains("input"));
+
+  // A baseline saves its geometry alone, under "input", and reads it back.
+  BaselineConfig b;
+  b.input = c.input;
+  nlohmann::json bj = b;
+  ASSERT_TRUE(bj.contains("input"));
+  EXPECT_FALSE(bj.at("input").contains("latent_dim"));
+  auto back = BaselineConfigFromJson(bj);
+  ASSERT_TRUE(back.ok()) << back.status();
+  EXPECT_EQ(back->input.future_steps, 6);
+  EXPECT_EQ(back->input.raster.global_rows_px, 80);
+  EXPECT_EQ(back->input.raster.layers, c.input.raster.layers);
+
+  // A baseline checkpoint written before the geometry had its own type carries a whole MMST
+  // config under "features": its geometry is read from it.
+  bj.erase("input");
+  bj["features"] = nlohmann::json::parse(ToJsonString(c));
+  auto legacy = BaselineConfigFromJson(bj);
+  ASSERT_TRUE(legacy.ok()) << legacy.status();
+  EXPECT_EQ(legacy->input.history_steps, 4);
+  EXPECT_EQ(legacy->input.raster.global_rows_px, 80);
+  bj["features"]["raster"]["local_size_px"] = 0;
+  EXPECT_THAT(std::string(BaselineConfigFromJson(bj).status().message()), HasSubstr("local_size_px"));
+}
+
 TEST(Config, PrimaryGrid) {
   CapsNetConfig c;  // 5 x 5 base, 9 x 9 primary at stride 3
   EXPECT_EQ(c.PrimaryGrid(40), 10);  // 40 -> 36 -> (36 - 9) / 3 + 1
@@ -92,7 +145,7 @@ TEST(LossConfig, JsonRoundTripAndRefusals) {
 }
 
 TEST(FeatureStats, Validation) {
-  FeatureStats s;
+  features::FeatureStats s;
   EXPECT_TRUE(Validate(s, 3).ok());
   EXPECT_FALSE(Validate(s, 4).ok());
   s.state_std[1] = 0;

@@ -9,6 +9,7 @@
 #include "datasets/dataset.h"
 #include "datasets/loader.h"
 #include "datasets/testing/synthetic_dataset.h"
+#include "model/mmst/config.h"
 
 namespace mmst::datasets {
 namespace {
@@ -41,7 +42,7 @@ TEST(Dataset, RoundTripAndStats) {
   EXPECT_EQ((*ds)->feature_stats().num_samples, 10);
   EXPECT_EQ((*ds)->maps()[0].layers().size(), features::KnownLayers().size());
 
-  features::FeatureBuilder builder(*Preset("cpu"));
+  features::FeatureBuilder builder(Preset("cpu")->input);
   auto sample = (*ds)->Build(2, builder);
   ASSERT_TRUE(sample.ok()) << sample.status();
   EXPECT_FLOAT_EQ(sample->future[0], 5 * 0.5f);  // 5 m/s, one step ahead
@@ -78,7 +79,7 @@ TEST(Loader, SameOrderWhateverTheThreadCount) {
   const auto dir = WriteSynthetic("loader", 23);
   auto ds = Dataset::Open(dir);
   ASSERT_TRUE(ds.ok());
-  features::FeatureBuilder builder(*Preset("cpu"));
+  features::FeatureBuilder builder(Preset("cpu")->input);
   auto keys_of_epoch = [&](int threads, int epoch) {
     LoaderOptions options;
     options.batch_size = 5;
@@ -118,9 +119,9 @@ TEST(Builders, NuScenesFixtureToDataset) {
   EXPECT_EQ((*ds)->map_names()[0], "tiny-town");
   // The car is on the road: the drivable layer under the agent is set in the global chunk.
   const auto config = *Preset("cpu");
-  auto sample = (*ds)->Build(0, features::FeatureBuilder(config));
+  auto sample = (*ds)->Build(0, features::FeatureBuilder(config.input));
   ASSERT_TRUE(sample.ok()) << sample.status();
-  const auto& r = config.raster;
+  const auto& r = config.input.raster;
   const int row = static_cast<int>(r.global_ahead_m / ((r.global_ahead_m + r.global_behind_m) / r.global_rows_px));
   EXPECT_EQ(sample->global_map[static_cast<size_t>(row * r.global_cols_px + r.global_cols_px / 2)], 1);
 }

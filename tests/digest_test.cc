@@ -3,7 +3,7 @@
 
 #include <string>
 
-#include "model/digest.h"
+#include "model/util/digest.h"
 
 namespace mmst {
 namespace {

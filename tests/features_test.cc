@@ -10,6 +10,7 @@
 #include "features/motion_state.h"
 #include "features/raster.h"
 #include "features/track.h"
+#include "model/mmst/config.h"
 
 namespace mmst::features {
 namespace {
@@ -302,9 +303,9 @@ TEST(Raster, CutsFromMapsWiderThanOpenCvCanRemap) {
 
 TEST(FeatureBuilder, BuildsAgentFrameSample) {
   auto config = *Preset("cpu");
-  config.raster = TestRaster();
-  FeatureBuilder builder(config);
-  auto raster = MapRaster::Render(Square(-50, 150, -10, 10), config.raster.layers, 0.5);
+  config.input.raster = TestRaster();
+  FeatureBuilder builder(config.input);
+  auto raster = MapRaster::Render(Square(-50, 150, -10, 10), config.input.raster.layers, 0.5);
   // Driving east at 2 m/s along y = 3.
   std::vector<TrackPoint> history, future;
   for (int i = 0; i < 5; ++i) history.push_back({0.5 * i, {1.0 * i, 3, 0}});

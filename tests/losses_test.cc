@@ -3,7 +3,7 @@
 
 #include <cmath>
 
-#include "model/losses.h"
+#include "model/mmst/losses.h"
 
 namespace mmst {
 namespace {
@@ -99,7 +99,7 @@ TEST(MmstLoss, ElboTermIsTheMeanDistanceOverSamples) {
 // Points at the left pixel's centre (on), the right pixel's centre (off), on the boundary between
 // them (bilinear: half on) and 10 m past the chunk (not counted): (0 + 1 + 0.5) / 3.
 TEST(OffRoad, PenaltyReadsTheDrivableLayerBilinearly) {
-  RasterConfig r;
+  features::RasterConfig r;
   r.global_ahead_m = 10;
   r.global_behind_m = 0;
   r.global_half_width_m = 5;

@@ -5,10 +5,10 @@
 #include <filesystem>
 #include <fstream>
 
-#include "model/checkpoint.h"
-#include "model/losses.h"
-#include "model/mmst.h"
-#include "model/sampling.h"
+#include "model/checkpoint/checkpoint.h"
+#include "model/mmst/losses.h"
+#include "model/mmst/mmst.h"
+#include "model/mmst/sampling.h"
 #include "model/testing/synthetic.h"
 
 namespace mmst {
@@ -35,13 +35,13 @@ TEST_P(PresetShapes, EveryStage) {
   const auto c = PresetConfig(GetParam());
   torch::manual_seed(0);
   Mmst model(c);
-  const int64_t b = 2, t = c.history_steps, l = c.raster.num_layers();
+  const int64_t b = 2, t = c.input.history_steps, l = c.input.raster.num_layers();
   auto s = testing::MakeSyntheticBatch(c, b, 1);
-  ASSERT_EQ(s.batch.local_maps.sizes(), (Shape{b, t, l, c.raster.local_size_px, c.raster.local_size_px}));
+  ASSERT_EQ(s.batch.local_maps.sizes(), (Shape{b, t, l, c.input.raster.local_size_px, c.input.raster.local_size_px}));
 
   // Local encoder stages.
-  auto images = s.batch.local_maps.reshape({b * t * l, 1, c.raster.local_size_px, c.raster.local_size_px});
-  const int64_t grid = c.local_caps.PrimaryGrid(c.raster.local_size_px);
+  auto images = s.batch.local_maps.reshape({b * t * l, 1, c.input.raster.local_size_px, c.input.raster.local_size_px});
+  const int64_t grid = c.local_caps.PrimaryGrid(c.input.raster.local_size_px);
   auto primary = model->local_encoder->base->forward(images);
   EXPECT_EQ(primary.sizes(), (Shape{b * t * l, grid * grid * c.local_caps.primary_types, c.local_caps.primary_dim}));
   auto per_layer = model->local_encoder->per_layer->forward(primary.view({b * t, l, primary.size(1), primary.size(2)}));
@@ -51,8 +51,8 @@ TEST_P(PresetShapes, EveryStage) {
   // Global encoder.
   EXPECT_EQ(model->global_encoder->base->forward(s.batch.global_map).sizes(),
             (Shape{b,
-                   c.global_caps.PrimaryGrid(c.raster.global_rows_px) *
-                       c.global_caps.PrimaryGrid(c.raster.global_cols_px) * c.global_caps.primary_types,
+                   c.global_caps.PrimaryGrid(c.input.raster.global_rows_px) *
+                       c.global_caps.PrimaryGrid(c.input.raster.global_cols_px) * c.global_caps.primary_types,
                    c.global_caps.primary_dim}));
   EXPECT_EQ(model->global_encoder->forward(s.batch.global_map).sizes(), (Shape{b, c.global_embedding()}));
 
@@ -66,11 +66,11 @@ TEST_P(PresetShapes, EveryStage) {
   EXPECT_EQ(post.mu.sizes(), (Shape{b, c.latent_dim}));
   EXPECT_EQ(post.logvar.sizes(), (Shape{b, c.latent_dim}));
   auto train = model->ForwardTrain(s.batch, s.future, 4);
-  EXPECT_EQ(train.predictions.sizes(), (Shape{b, 4, c.future_steps, 2}));
+  EXPECT_EQ(train.predictions.sizes(), (Shape{b, 4, c.input.future_steps, 2}));
 
   model->eval();
   auto samples = SampleTrajectories(model, s.batch, 3, 11);
-  EXPECT_EQ(samples.sizes(), (Shape{b, 3, c.future_steps, 2}));
+  EXPECT_EQ(samples.sizes(), (Shape{b, 3, c.input.future_steps, 2}));
   EXPECT_TRUE(torch::isfinite(samples).all().item<bool>());
 }
 
@@ -116,7 +116,7 @@ TEST(Checkpoint, RoundTripGivesIdenticalOutputs) {
   const auto c = PresetConfig("cpu");
   torch::manual_seed(1);
   Mmst model(c);
-  FeatureStats stats;
+  features::FeatureStats stats;
   stats.state_mean = {8.0, 0.1, 0.01};
   stats.state_std = {3.0, 0.5, 0.2};
   stats.num_samples = 1234;
@@ -155,12 +155,12 @@ TEST(Generator, DisplacementHeadIntegratesSteps) {
   {
     torch::NoGradGuard no_grad;
     model->generator->fc4->weight.zero_();
-    auto bias = torch::tensor({0.1f, -0.05f}).repeat({c.future_steps});
+    auto bias = torch::tensor({0.1f, -0.05f}).repeat({c.input.future_steps});
     model->generator->fc4->bias.copy_(bias);
   }
   auto s = testing::MakeSyntheticBatch(c, 2, 1);
   auto y = SampleTrajectories(model, s.batch, 3, 7);  // [2, 3, F, 2]
-  for (int f = 0; f < c.future_steps; ++f) {
+  for (int f = 0; f < c.input.future_steps; ++f) {
     EXPECT_NEAR(y[1][2][f][0].item<float>(), (f + 1) * 0.1 * c.position_scale_m, 1e-4) << f;
     EXPECT_NEAR(y[1][2][f][1].item<float>(), (f + 1) * -0.05 * c.position_scale_m, 1e-4) << f;
   }
@@ -195,13 +195,13 @@ TEST(MapEncoder, CnnHasTheCapsulesShapesPlusBiases) {
   c.map_encoder = "cnn";
   torch::manual_seed(4);
   Mmst cnn(c);
-  const int64_t biases = c.raster.num_layers() * c.local_caps.higher_caps * c.local_caps.higher_dim +
+  const int64_t biases = c.input.raster.num_layers() * c.local_caps.higher_caps * c.local_caps.higher_dim +
                          c.local_embedding() + c.global_embedding();
   EXPECT_EQ(cnn->ParameterCount(), capsules->ParameterCount() + biases);
   cnn->eval();
   auto s = testing::MakeSyntheticBatch(c, 2, 4);
   auto a = SampleTrajectories(cnn, s.batch, 3, 11);
-  EXPECT_EQ(a.sizes(), (Shape{2, 3, c.future_steps, 2}));
+  EXPECT_EQ(a.sizes(), (Shape{2, 3, c.input.future_steps, 2}));
   s.batch.global_map = torch::rand_like(s.batch.global_map);
   EXPECT_FALSE(torch::equal(a, SampleTrajectories(cnn, s.batch, 3, 11)));  // it reads the map
   c.map_encoder = "mlp";
@@ -283,7 +283,7 @@ TEST(Sampling, SeededAgentIsIndependentOfItsBatch) {
   auto alone = SampleTrajectories(model, first, {SampleSpec{7, 99}});
   auto batched = SampleTrajectories(model, s.batch, {SampleSpec{7, 99}, SampleSpec{3, 5}, SampleSpec{1, {}}});
   ASSERT_EQ(batched.size(), 3u);
-  EXPECT_EQ(batched[1].sizes(), (Shape{3, c.future_steps, 2}));
+  EXPECT_EQ(batched[1].sizes(), (Shape{3, c.input.future_steps, 2}));
   EXPECT_TRUE(torch::allclose(alone[0], batched[0], 1e-5, 1e-5));
 }
 
@@ -296,7 +296,7 @@ TEST(Sampling, LargeKInChunks) {
   chunked.max_decode_rows = 1000;  // forces 9 generator passes
   auto whole = SampleTrajectories(model, s.batch, 8192, 3);
   auto parts = SampleTrajectories(model, s.batch, 8192, 3, chunked);
-  EXPECT_EQ(whole.sizes(), (Shape{1, 8192, c.future_steps, 2}));
+  EXPECT_EQ(whole.sizes(), (Shape{1, 8192, c.input.future_steps, 2}));
   EXPECT_TRUE(torch::allclose(whole, parts, 1e-5, 1e-5));
   EXPECT_THROW(SampleTrajectories(model, s.batch, 0, 3), c10::Error);
   EXPECT_THROW(SampleTrajectories(model, s.batch, kMaxSamplesPerAgent + 1, 3), c10::Error);

@@ -1,5 +1,5 @@
 // Weighted modes from samples, on hand-made trajectories whose clusters are known.
-#include "model/modes.h"
+#include "model/mmst/modes.h"
 
 #include <gtest/gtest.h>
 

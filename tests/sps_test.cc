@@ -1,7 +1,7 @@
 // SPS optimiser against the formula, its cap, the smooth variant, and convergence.
 #include <gtest/gtest.h>
 
-#include "model/sps.h"
+#include "model/optim/sps.h"
 
 namespace mmst {
 namespace {

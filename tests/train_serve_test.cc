@@ -9,6 +9,7 @@
 #include "client/inputs.h"
 #include "datasets/dataset.h"
 #include "features/feature_builder.h"
+#include "model/mmst/config.h"
 #include "wire/request_decoder.h"
 #include "wire/request_encoder.h"
 
@@ -47,12 +48,12 @@ TEST(TrainServe, DatasetPathAndRequestPathGiveIdenticalInputs) {
   }
   auto dataset = datasets::Dataset::Open(dir);
   ASSERT_TRUE(dataset.ok()) << dataset.status();
-  const features::FeatureBuilder builder(config);
+  const features::FeatureBuilder builder(config.input);
   auto trained = (*dataset)->Build(0, builder);
   ASSERT_TRUE(trained.ok()) << trained.status();
 
   // Serving: the same geometry and track as a request, decoded by the server's decoder.
-  wire::RequestDecoder decoder(config, {});
+  wire::RequestDecoder decoder(config.input, {});
   auto agent = decoder.DecodeAgent(wire::MakeHistory("car", track), 4, 1, "history");
   ASSERT_TRUE(agent.ok()) << agent.status();
   auto raster = decoder.DecodeMap(wire::MakeVectorPatch(map), "map");
@@ -70,12 +71,12 @@ TEST(TrainServe, DatasetPathAndRequestPathGiveIdenticalInputs) {
 
   // Serving with a raster patch cut from the dataset's own map (what mmst-load and mmst-client
   // send for dataset samples): the same inputs again.
-  auto requests = client::RequestsFromDataset(dir, 0, 5, client::PatchExtent::FromConfig(config), 4);
+  auto requests = client::RequestsFromDataset(dir, 0, 5, client::PatchExtent::FromGeometry(config.input), 4);
   ASSERT_TRUE(requests.ok()) << requests.status();
   ASSERT_EQ(requests->size(), 1u);  // clipped to the dataset
   const auto& request = requests->front().request;
   ASSERT_TRUE(request.map().has_raster());
-  EXPECT_EQ(request.map().raster().layers_size(), config.raster.num_layers());  // only the model's layers
+  EXPECT_EQ(request.map().raster().layers_size(), config.input.raster.num_layers());  // only the model's layers
   EXPECT_EQ(requests->front().future.size(), 12u);
   auto patch = decoder.DecodeMap(request.map(), "map");
   ASSERT_TRUE(patch.ok()) << patch.status();
@@ -98,7 +99,7 @@ namespace {
 
 TEST(TrainServe, VectorPatchIsRenderedOnlyWhereTheAgentsRead) {
   const auto config = *Preset("cpu");
-  wire::RequestDecoder decoder(config, {});
+  wire::RequestDecoder decoder(config.input, {});
   // A 5 km x 5 km patch: rendered whole at 0.25 m it would be 400 M pixels, far above the limit.
   features::MapGeometry near, city;
   near.layer("drivable_area").strips.push_back({{{0, 0}, {5000, 0}}, 8});
@@ -118,7 +119,7 @@ TEST(TrainServe, VectorPatchIsRenderedOnlyWhereTheAgentsRead) {
   ASSERT_TRUE(clipped.ok()) << clipped.status();
   auto reference = decoder.DecodeMap(wire::MakeVectorPatch(near), "map");  // 5 km x 8 m: fits
   ASSERT_TRUE(reference.ok()) << reference.status();
-  const features::FeatureBuilder builder(config);
+  const features::FeatureBuilder builder(config.input);
   auto a = builder.Build(agent->history, {}, *clipped);
   auto b = builder.Build(agent->history, {}, *reference);
   ASSERT_TRUE(a.ok() && b.ok());

@@ -8,7 +8,7 @@
 #include <fstream>
 
 #include "datasets/testing/synthetic_dataset.h"
-#include "model/checkpoint.h"
+#include "model/checkpoint/checkpoint.h"
 #include "training/trainer.h"
 
 namespace mmst::training {
@@ -202,7 +202,7 @@ TEST(Trainer, OffRoadTermWithoutADrivableLayerIsRefusedBeforeTraining) {
   const auto out = (Dir() / "nodrive.mmst").string();
   fs::remove(out + ".state");
   auto o = SmallRun(data, out, 1);
-  o.model.raster.layers = {"lane", "walkway"};
+  o.model.input.raster.layers = {"lane", "walkway"};
   o.train.loss.offroad_weight = 1.0;
   auto s = Train(o);
   ASSERT_FALSE(s.ok());

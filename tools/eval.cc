@@ -10,7 +10,8 @@
 #include "evaluation/load_predictor.h"
 #include "evaluation/physics.h"
 #include "features/onroad.h"
-#include "model/threads.h"
+#include "model/mmst/config.h"
+#include "model/util/threads.h"
 #include "tools/commands.h"
 #include "tools/progress.h"
 
@@ -85,19 +86,19 @@ void RegisterEval(CLI::App& app) {
       throw CLI::RuntimeError(1);
     }
     std::unique_ptr<evaluation::Predictor> predictor;
-    MmstConfig config;
+    features::InputGeometry config;
     if (!f->model.empty()) {
       auto loaded = evaluation::LoadPredictor(f->model, f->latent_scale);
       if (!loaded.ok()) {
         std::cerr << "mmst eval: " << loaded.status().message() << "\n";
         throw CLI::RuntimeError(1);
       }
-      config = loaded->features;
+      config = loaded->input;
       predictor = std::move(loaded->predictor);
     } else {
       auto c = Preset(f->preset);
       if (!c.ok()) throw CLI::ValidationError("--preset", std::string(c.status().message()));
-      config = *c;
+      config = c->input;
       predictor = evaluation::PhysicsBaseline::FromName(f->baseline, config.future_steps, config.step_seconds);
     }
     f->options.ks = f->ks;

@@ -4,10 +4,10 @@
 
 #include <nlohmann/json.hpp>
 
-#include "model/checkpoint.h"
-#include "model/config.h"
-#include "model/mmst.h"
-#include "model/threads.h"
+#include "model/checkpoint/checkpoint.h"
+#include "model/mmst/config.h"
+#include "model/mmst/mmst.h"
+#include "model/util/threads.h"
 #include "tools/commands.h"
 
 namespace mmst::tools {

@@ -5,7 +5,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "model/threads.h"
+#include "model/util/threads.h"
 #include "tools/commands.h"
 #include "tools/progress.h"
 #include "training/trainer.h"

@@ -15,8 +15,8 @@
 #include "evaluation/physics.h"
 #include "features/layer_style.h"
 #include "features/onroad.h"
-#include "model/seeds.h"
-#include "model/config.h"
+#include "model/util/seeds.h"
+#include "model/mmst/config.h"
 #include "tools/commands.h"
 
 namespace mmst::tools {
@@ -34,17 +34,19 @@ struct VizOptions {
 
 int RunViz(const VizOptions& o) {
   std::unique_ptr<evaluation::Predictor> model;
-  absl::StatusOr<MmstConfig> config = absl::UnknownError("no config");
+  absl::StatusOr<features::InputGeometry> config = absl::UnknownError("no config");
   if (!o.model.empty()) {
     auto loaded = evaluation::LoadPredictor(o.model);
     if (!loaded.ok()) {
       std::cerr << "mmst viz: " << loaded.status().message() << "\n";
       return 1;
     }
-    config = loaded->features;  // the model's own raster geometry
+    config = loaded->input;  // the model's own raster geometry
     model = std::move(loaded->predictor);
   } else {
-    config = o.config.empty() ? Preset(o.preset) : LoadMmstConfig(o.config);
+    auto c = o.config.empty() ? Preset(o.preset) : LoadMmstConfig(o.config);
+    if (c.ok()) config = c->input;
+    else config = c.status();
   }
   if (!config.ok()) {
     std::cerr << "mmst viz: " << config.status().message() << "\n";

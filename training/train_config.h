@@ -5,7 +5,7 @@
 #include <string>
 
 #include "absl/status/statusor.h"
-#include "model/loss_config.h"
+#include "model/mmst/loss_config.h"
 #include <nlohmann/json_fwd.hpp>
 
 namespace mmst::training {

@@ -4,10 +4,10 @@
 
 #include "evaluation/baseline_predictor.h"
 #include "evaluation/mmst_predictor.h"
-#include "model/baseline_checkpoint.h"
-#include "model/checkpoint.h"
-#include "model/checkpoint_io.h"
-#include "model/losses.h"
+#include "model/checkpoint/baseline_checkpoint.h"
+#include "model/checkpoint/checkpoint.h"
+#include "model/checkpoint/checkpoint_io.h"
+#include "model/mmst/losses.h"
 
 namespace mmst::training {
 namespace {
@@ -15,18 +15,18 @@ namespace {
 class TrainableMmst final : public Trainable {
  public:
   explicit TrainableMmst(Mmst model) : model_(std::move(model)) {
-    const auto& layers = model_->config.raster.layers;
+    const auto& layers = model_->config.input.raster.layers;
     drivable_ = std::find(layers.begin(), layers.end(), "drivable_area") - layers.begin();
   }
   torch::nn::Module& module() override { return *model_; }
-  const MmstConfig& features() const override { return model_->config; }
+  const features::InputGeometry& input() const override { return model_->config.input; }
   BatchLoss Loss(const AgentBatch& inputs, const torch::Tensor& future, const TrainConfig& tc) override {
     auto out = model_->ForwardTrain(inputs, future, tc.loss.n_samples);
     auto loss = ComputeMmstLoss(out.predictions, future, out.posterior.mu, out.posterior.logvar, tc.loss);
     std::map<std::string, double> terms = {
         {"kl", loss.kl.item<double>()}, {"mon", loss.mon.item<double>()}, {"recon", loss.recon.item<double>()}};
     if (tc.loss.offroad_weight > 0) {  // Train() checked that the drivable layer exists
-      auto off = OffRoadPenalty(out.predictions, inputs.global_map.select(1, drivable_), model_->config.raster);
+      auto off = OffRoadPenalty(out.predictions, inputs.global_map.select(1, drivable_), model_->config.input.raster);
       loss.total = loss.total + tc.loss.offroad_weight * off;
       terms["offroad"] = off.item<double>();
     }
@@ -49,7 +49,7 @@ class TrainableBaseline final : public Trainable {
  public:
   explicit TrainableBaseline(BaselineNet model) : model_(std::move(model)) {}
   torch::nn::Module& module() override { return *model_; }
-  const MmstConfig& features() const override { return model_->config.features; }
+  const features::InputGeometry& input() const override { return model_->config.input; }
   BatchLoss Loss(const AgentBatch& inputs, const torch::Tensor& future, const TrainConfig&) override {
     auto [trajectories, logits] = model_->Modes(inputs);
     const auto& c = model_->config;

@@ -13,8 +13,8 @@
 
 #include "absl/status/statusor.h"
 #include "evaluation/predictor.h"
-#include "model/baselines.h"
-#include "model/mmst.h"
+#include "model/baselines/baselines.h"
+#include "model/mmst/mmst.h"
 #include "training/train_config.h"
 
 namespace mmst::training {
@@ -29,7 +29,7 @@ class Trainable {
   virtual ~Trainable() = default;
   virtual torch::nn::Module& module() = 0;
   /// Time axis and raster geometry of the model's inputs.
-  virtual const MmstConfig& features() const = 0;
+  virtual const features::InputGeometry& input() const = 0;
   virtual BatchLoss Loss(const AgentBatch& inputs, const torch::Tensor& future, const TrainConfig& config) = 0;
   virtual absl::Status Save(const std::string& path, const nlohmann::json& metadata,
                             const std::function<void(torch::serialize::OutputArchive&)>& extra) = 0;

@@ -10,12 +10,12 @@
 #include "datasets/loader.h"
 #include "evaluation/evaluator.h"
 #include "features/tensors.h"
-#include "model/atomic_file.h"
-#include "model/checkpoint.h"
-#include "model/baselines.h"
-#include "model/seeds.h"
-#include "model/sps.h"
-#include "model/trajectory_set.h"
+#include "model/util/atomic_file.h"
+#include "model/checkpoint/checkpoint.h"
+#include "model/baselines/baselines.h"
+#include "model/util/seeds.h"
+#include "model/optim/sps.h"
+#include "model/baselines/trajectory_set.h"
 #include "training/trainable.h"
 
 namespace mmst::training {
@@ -89,12 +89,12 @@ absl::StatusOr<std::unique_ptr<Trainable>> NewModel(const TrainOptions& o, const
   }
   BaselineConfig c = o.baseline;
   c.kind = o.kind;
-  c.features = o.model;
+  c.input = o.model.input;
   if (auto s = Validate(c); !s.ok()) return s;
   torch::Tensor set;
   if (c.kind == "covernet") {
     const auto start = Clock::now();
-    set = BuildTrajectorySet(data, c.features.future_steps, c.epsilon_m);
+    set = BuildTrajectorySet(data, c.input.future_steps, c.epsilon_m);
     if (set.size(0) == 0) return absl::InvalidArgumentError("no training future to build CoverNet's trajectory set from");
     std::fprintf(stderr, "train: CoverNet trajectory set at eps %.3g m: %lld members from at most %zu of %zu futures (%.1f s)\n",
                  c.epsilon_m, static_cast<long long>(set.size(0)), std::min(data.size(), kMaxSetFutures), data.size(),
@@ -182,8 +182,8 @@ absl::StatusOr<StepReport> Step(Run& run, const std::vector<const features::Feat
   if (auto* adam = dynamic_cast<torch::optim::Adam*>(run.optimizer.get())) {
     for (auto& group : adam->param_groups()) static_cast<torch::optim::AdamOptions&>(group.options()).lr(lr);
   }
-  auto inputs = features::ToAgentBatch(batch, run.model->features());
-  auto future = features::ToFutureTensor(batch, run.model->features());
+  auto inputs = features::ToAgentBatch(batch, run.model->input());
+  auto future = features::ToFutureTensor(batch, run.model->input());
   run.optimizer->zero_grad();
   auto loss = run.model->Loss(inputs, future, run.tc);
   loss.total.backward();
@@ -267,11 +267,11 @@ absl::StatusOr<json> Train(const TrainOptions& options, const std::function<void
   }
 
   // Said before the first step, not from inside it.
-  if (const auto& layers = run.model->features().raster.layers;
+  if (const auto& layers = run.model->input().raster.layers;
       run.tc.loss.offroad_weight > 0 && std::find(layers.begin(), layers.end(), "drivable_area") == layers.end()) {
     return absl::InvalidArgumentError("loss field 'offroad_weight' needs a drivable_area layer in the model's raster");
   }
-  const features::FeatureBuilder builder(run.model->features());
+  const features::FeatureBuilder builder(run.model->input());
   datasets::BatchLoader loader(**data, builder, run.lo);
   const long long steps = StepsPerEpoch(run.tc, (*data)->size(), run.lo);
   if (!run.optimizer) run.optimizer = MakeOptimizer(run.tc, run.model->module(), steps);

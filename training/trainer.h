@@ -15,8 +15,8 @@
 #include <nlohmann/json.hpp>
 
 #include "absl/status/statusor.h"
-#include "model/baseline_config.h"
-#include "model/config.h"
+#include "model/baselines/baseline_config.h"
+#include "model/mmst/config.h"
 #include "training/train_config.h"
 
 namespace mmst::training {

@@ -29,7 +29,7 @@ absl::Status CheckCoordinate(double v, const std::string& field, const ServerLim
 
 }  // namespace
 
-RequestDecoder::RequestDecoder(MmstConfig config, ServerLimits limits)
+RequestDecoder::RequestDecoder(features::InputGeometry config, ServerLimits limits)
     : config_(std::move(config)), limits_(limits) {
   // The dataset builder's resolution, so a vector patch cuts exactly the chunks training saw; finer
   // still for a model whose chunks are finer than twice that.

@@ -12,7 +12,7 @@
 #include "features/raster.h"
 #include "features/track.h"
 #include "mmst/v1/predictor.pb.h"
-#include "model/config.h"
+#include "features/input_geometry.h"
 #include "wire/limits.h"
 
 namespace mmst::wire {
@@ -39,7 +39,7 @@ using DecodedMap = std::variant<features::MapRaster, VectorMapRender>;
 
 class RequestDecoder {
  public:
-  RequestDecoder(MmstConfig config, ServerLimits limits);
+  RequestDecoder(features::InputGeometry config, ServerLimits limits);
 
   absl::StatusOr<DecodedAgent> DecodeAgent(const v1::AgentHistory& history, uint32_t k, std::optional<uint64_t> seed,
                                            const std::string& field) const;
@@ -64,14 +64,14 @@ class RequestDecoder {
   absl::StatusOr<features::MapRaster> DecodeMap(const v1::MapPatch& map, const std::string& field,
                                                 const std::vector<DecodedAgent>& agents = {}) const;
 
-  const MmstConfig& config() const { return config_; }
+  const features::InputGeometry& config() const { return config_; }
   const ServerLimits& limits() const { return limits_; }
   /// Resolution vector patches are rendered at: features::kMapResolutionM (the datasets'), or half
   /// the finest chunk resolution if that is finer.
   double vector_resolution_m() const { return vector_resolution_m_; }
 
  private:
-  MmstConfig config_;
+  features::InputGeometry config_;
   ServerLimits limits_;
   double vector_resolution_m_;
 };

@@ -6,9 +6,9 @@ namespace mmst::testing {
 
 SyntheticSample MakeSyntheticBatch(const MmstConfig& config, int64_t b, uint64_t seed) {
   auto gen = at::detail::createCPUGenerator(seed);
-  const int64_t t_obs = config.history_steps, t_fut = config.future_steps;
-  const double dt = config.step_seconds;
-  const int64_t layers = config.raster.num_layers();
+  const int64_t t_obs = config.input.history_steps, t_fut = config.input.future_steps;
+  const double dt = config.input.step_seconds;
+  const int64_t layers = config.input.raster.num_layers();
   auto speed = at::rand({b, 1}, gen) * 10 + 5;           // m/s
   auto yaw_rate = (at::rand({b, 1}, gen) - 0.5) * 0.4;   // rad/s
   // Time of every step relative to t (observed: -4..0, future: 1..12), in seconds.
@@ -28,9 +28,9 @@ SyntheticSample MakeSyntheticBatch(const MmstConfig& config, int64_t b, uint64_t
   auto v = speed.expand({b, t_obs});
   s.batch.state = torch::stack({v, torch::zeros_like(v), yaw_rate.expand({b, t_obs})}, -1);
   s.batch.global_map =
-      (at::rand({b, layers, config.raster.global_rows_px, config.raster.global_cols_px}, gen) < 0.3)
+      (at::rand({b, layers, config.input.raster.global_rows_px, config.input.raster.global_cols_px}, gen) < 0.3)
           .to(torch::kFloat32);
-  const int64_t size = config.raster.local_size_px;
+  const int64_t size = config.input.raster.local_size_px;
   s.batch.local_maps = (at::rand({b, t_obs, layers, size, size}, gen) < 0.3).to(torch::kFloat32);
   return s;
 }

@@ -6,7 +6,7 @@
 
 #include <torch/torch.h>
 
-#include "model/mmst.h"
+#include "model/mmst/mmst.h"
 
 namespace mmst::testing {
 

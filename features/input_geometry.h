@@ -1,0 +1,53 @@
+#pragma once
+// What a model's inputs look like: the time axis (history rho, horizon tau, step) and the raster
+// geometry of the local chunks D and the global chunk M. Every model of this project (MMST and the
+// learned baselines) reads inputs of one InputGeometry, saved inside its checkpoint; the feature
+// builder, the request decoder and the evaluator need nothing else of a model. Plain C++.
+//
+// Frames and raster conventions, used everywhere in this project:
+//   * agent frame at time t: origin at the agent's position at t, +x along its heading at t, +y to
+//     its left (counter-clockwise), metres.
+//   * a raster image [rows, cols]: row 0 is the far end ahead of the agent (+x), rows run backwards
+//     (-x); col 0 is the left edge (+y), cols run to the right (-y). So an image looks like a map
+//     with the agent driving "up".
+
+#include <string>
+#include <vector>
+
+#include "absl/status/status.h"
+
+namespace mmst::features {
+
+/// Geometry of the map inputs. The feature library cuts M and D with these numbers.
+struct RasterConfig {
+  /// Semantic layers, in channel order. Names from features' layer registry.
+  std::vector<std::string> layers = {"drivable_area", "road_segment", "lane", "walkway"};
+  /// Local chunk D: a square of local_extent_m centred on the agent at each observed step, rotated
+  /// to its heading at that step, local_size_px pixels a side.
+  double local_extent_m = 20.0;
+  int local_size_px = 40;
+  /// Global chunk M in the agent frame at t: x in [-behind, ahead], y in [-half_width, half_width].
+  double global_ahead_m = 100.0;
+  double global_behind_m = 5.0;
+  double global_half_width_m = 25.0;
+  int global_rows_px = 128;  ///< along x
+  int global_cols_px = 128;  ///< along y
+
+  int num_layers() const { return static_cast<int>(layers.size()); }
+  double local_resolution_m() const { return local_extent_m / local_size_px; }
+};
+
+struct InputGeometry {
+  /// rho = history_steps observed steps (t-4 .. t), tau = future_steps predicted steps.
+  int history_steps = 5;
+  int future_steps = 12;
+  double step_seconds = 0.5;  ///< 2 Hz sampling
+  int state_features = 3;     ///< the motion state S per step: [v, a, dtheta]
+  RasterConfig raster;
+};
+
+/// Checks every size; the message names the first offending field as its config key
+/// ("history_steps", "raster.local_size_px").
+absl::Status Validate(const InputGeometry& geometry);
+
+}  // namespace mmst::features

@@ -1,0 +1,115 @@
+#pragma once
+// The MMST network (Dulian & Murray; docs/DESIGN.md section 2): a conditional VAE whose condition comes
+// from capsule-network map encoders, the motion state and the observed past.
+//
+// All positions are in the agent frame at t (model/mmst/config.h). T = history_steps, F = future_steps,
+// L = raster layers.
+
+#include <torch/torch.h>
+
+#include "model/mmst/config.h"
+#include "features/feature_stats.h"
+#include "model/mmst/map_encoders.h"
+
+namespace mmst {
+
+/// One batch of agents, as the feature library builds it.
+struct AgentBatch {
+  torch::Tensor state;       ///< S: [B, T, state_features], raw [v m/s, a m/s^2, dtheta rad/s]
+  torch::Tensor past;        ///< P: [B, T, 2] observed positions, metres
+  torch::Tensor global_map;  ///< M: [B, L, rows, cols], 0/1
+  torch::Tensor local_maps;  ///< D: [B, T, L, size, size], 0/1, each in the frame of its step
+
+  int64_t size() const { return past.size(0); }
+};
+
+/// What the encoders produce once per agent; the generator reuses it for every sample.
+struct AgentEncoding {
+  torch::Tensor condition;      ///< c = concat(p_hat, m_hat): [B, condition_dim]
+  torch::Tensor state_summary;  ///< s_hat, the LSTM's final hidden state: [B, lstm_hidden]
+
+  /// Rows repeated per sample: row i appears counts[i] times, in order.
+  AgentEncoding Repeat(const torch::Tensor& counts) const;
+};
+
+/// Output of the recognition network Q(z | g_hat, c).
+struct Posterior {
+  torch::Tensor mu;       ///< [B, latent]
+  torch::Tensor logvar;   ///< [B, latent], log sigma^2
+};
+
+/// Output of a training forward pass.
+struct TrainForward {
+  torch::Tensor predictions;  ///< Y_hat: [B, n, F, 2]
+  Posterior posterior;
+};
+
+/// One head of the recognition network: FC -> batch norm -> LeakyReLU -> FC.
+class RecognitionHeadImpl : public torch::nn::Cloneable<RecognitionHeadImpl> {
+ public:
+  RecognitionHeadImpl(int64_t in, int64_t hidden, int64_t out, double leaky_slope);
+  void reset() override;
+  torch::Tensor forward(const torch::Tensor& x);
+
+  int64_t in, hidden, out;
+  double leaky_slope;
+  torch::nn::Linear fc1{nullptr}, fc2{nullptr};
+  torch::nn::BatchNorm1d norm{nullptr};
+};
+TORCH_MODULE(RecognitionHead);
+
+/// Generator P(Y | z, c): four FC layers with LeakyReLU between them; s_hat joins at the second.
+class GeneratorImpl : public torch::nn::Cloneable<GeneratorImpl> {
+ public:
+  explicit GeneratorImpl(const MmstConfig& config);
+  void reset() override;
+  /// z [N, latent], c [N, condition_dim], s_hat [N, lstm_hidden] -> Y_hat [N, F, 2].
+  torch::Tensor forward(const torch::Tensor& z, const torch::Tensor& condition,
+                        const torch::Tensor& state_summary);
+
+  MmstConfig config;
+  torch::nn::Linear fc1{nullptr}, fc2{nullptr}, fc3{nullptr}, fc4{nullptr};
+};
+TORCH_MODULE(Generator);
+
+class MmstImpl : public torch::nn::Cloneable<MmstImpl> {
+ public:
+  explicit MmstImpl(const MmstConfig& config);
+  void reset() override;
+
+  /// Runs every encoder once per agent. Standardises the state with the stored feature stats.
+  AgentEncoding Encode(const AgentBatch& batch);
+  /// g_hat: Y [B, F, 2] -> [B, future_fc].
+  torch::Tensor EncodeFuture(const torch::Tensor& future);
+  /// Q(z | g_hat, c).
+  Posterior Recognise(const torch::Tensor& future_encoding, const torch::Tensor& condition);
+  /// Generator on latents z [N, latent] with per-row encodings (already repeated): [N, F, 2].
+  torch::Tensor Decode(const torch::Tensor& z, const AgentEncoding& encoding);
+  /// Training pass: encode, z ~ Q by reparameterisation, n samples per agent, decode all at once.
+  TrainForward ForwardTrain(const AgentBatch& batch, const torch::Tensor& future, int64_t n);
+
+  /// Feature statistics live in buffers so they travel with the weights.
+  void SetFeatureStats(const features::FeatureStats& stats);
+  features::FeatureStats GetFeatureStats() const;
+
+  /// Total number of trainable parameters.
+  int64_t ParameterCount() const;
+
+  MmstConfig config;
+  LocalMapEncoder local_encoder{nullptr};
+  GlobalMapEncoder global_encoder{nullptr};  // not "global": that name breaks torch::load
+  torch::nn::Linear state_fc{nullptr};
+  torch::nn::LSTM state_lstm{nullptr};
+  torch::nn::Linear past_fc{nullptr};
+  torch::nn::Linear future_fc{nullptr};
+  RecognitionHead mu_head{nullptr}, logvar_head{nullptr};
+  Generator generator{nullptr};
+  torch::Tensor state_mean, state_std;  ///< buffers [state_features]
+  torch::Tensor stats_samples;          ///< buffer [1], int64: samples the stats came from
+};
+TORCH_MODULE(Mmst);
+
+/// Checks an AgentBatch against the config; the message names the offending tensor.
+void CheckBatch(const MmstConfig& config, const AgentBatch& batch);
+
+}  // namespace mmst

@@ -1,0 +1,122 @@
+#include "model/mmst/modes.h"
+
+#include <algorithm>
+#include <limits>
+#include <numeric>
+#include <random>
+
+namespace mmst {
+namespace {
+
+double SquaredDistance(const float* a, const float* b, int64_t dims) {
+  double s = 0;
+  for (int64_t i = 0; i < dims; ++i) {
+    const double d = static_cast<double>(a[i]) - b[i];
+    s += d * d;
+  }
+  return s;
+}
+
+// k-means++ (Arthur & Vassilvitskii 2007): each new centre is a sample drawn with probability
+// proportional to its squared distance to the nearest centre so far. Stops early when every sample
+// coincides with a centre (fewer distinct samples than k).
+std::vector<std::vector<float>> SeedCentres(const float* x, int64_t n, int64_t dims, int64_t k, std::mt19937_64& rng) {
+  std::vector<std::vector<float>> centres;
+  const int64_t first = static_cast<int64_t>(rng() % static_cast<uint64_t>(n));
+  centres.emplace_back(x + first * dims, x + (first + 1) * dims);
+  std::vector<double> nearest(n);
+  for (int64_t i = 0; i < n; ++i) nearest[i] = SquaredDistance(x + i * dims, centres[0].data(), dims);
+  while (static_cast<int64_t>(centres.size()) < k) {
+    const double total = std::accumulate(nearest.begin(), nearest.end(), 0.0);
+    if (!(total > 0)) break;
+    double pick = std::uniform_real_distribution<double>(0.0, total)(rng);
+    int64_t chosen = n - 1;
+    for (int64_t i = 0; i < n; ++i) {
+      pick -= nearest[i];
+      if (pick < 0 && nearest[i] > 0) {
+        chosen = i;
+        break;
+      }
+    }
+    while (nearest[chosen] <= 0) --chosen;  // rounding left `pick` past the end: the last positive one
+    centres.emplace_back(x + chosen * dims, x + (chosen + 1) * dims);
+    for (int64_t i = 0; i < n; ++i) {
+      nearest[i] = std::min(nearest[i], SquaredDistance(x + i * dims, centres.back().data(), dims));
+    }
+  }
+  return centres;
+}
+
+}  // namespace
+
+std::vector<Mode> ClusterModes(const float* x, int64_t n, int64_t points, int64_t k, uint64_t seed,
+                               const ModeOptions& options) {
+  if (n < 1 || k < 1 || points < 1) return {};
+  const int64_t dims = points * 2;
+  std::mt19937_64 rng(seed);
+  auto centres = SeedCentres(x, n, dims, std::min(k, n), rng);
+  const int64_t c = static_cast<int64_t>(centres.size());
+  std::vector<int64_t> label(n, -1);
+  std::vector<double> distance(n, 0.0);  // of each sample to its cluster's centre
+  for (int iteration = 0; iteration < std::max(1, options.max_iterations); ++iteration) {
+    bool changed = false;
+    std::vector<int64_t> count(c, 0);
+    for (int64_t i = 0; i < n; ++i) {
+      int64_t best = 0;
+      double best_d = std::numeric_limits<double>::infinity();
+      for (int64_t j = 0; j < c; ++j) {
+        const double d = SquaredDistance(x + i * dims, centres[j].data(), dims);
+        if (d < best_d) best_d = d, best = j;
+      }
+      if (label[i] != best) label[i] = best, changed = true;
+      distance[i] = best_d;
+      ++count[best];
+    }
+    // A cluster the means moved away from everything would drop out, leaving fewer than k modes
+    // among more than k distinct samples: it takes the sample farthest from its own centre (of a
+    // cluster that keeps others), as k-means implementations commonly do.
+    for (int64_t j = 0; j < c; ++j) {
+      if (count[j]) continue;
+      int64_t far = -1;
+      for (int64_t i = 0; i < n; ++i)
+        if (count[label[i]] > 1 && distance[i] > 0 && (far < 0 || distance[i] > distance[far])) far = i;
+      if (far < 0) break;  // every sample sits on its centre: no more distinct ones
+      --count[label[far]];
+      label[far] = j;
+      count[j] = 1;
+      distance[far] = 0;
+      centres[j].assign(x + far * dims, x + (far + 1) * dims);
+      changed = true;
+    }
+    // Means of the clusters.
+    std::vector<std::vector<double>> sum(c, std::vector<double>(dims, 0.0));
+    for (int64_t i = 0; i < n; ++i) {
+      for (int64_t d = 0; d < dims; ++d) sum[label[i]][d] += x[i * dims + d];
+    }
+    for (int64_t j = 0; j < c; ++j) {
+      if (!count[j]) continue;
+      for (int64_t d = 0; d < dims; ++d) centres[j][d] = static_cast<float>(sum[j][d] / count[j]);
+    }
+    if (!changed) break;
+  }
+
+  std::vector<int64_t> count(c, 0), first(c, n);
+  for (int64_t i = 0; i < n; ++i) {
+    ++count[label[i]];
+    first[label[i]] = std::min(first[label[i]], i);
+  }
+  std::vector<int64_t> order;
+  for (int64_t j = 0; j < c; ++j) {
+    if (count[j]) order.push_back(j);
+  }
+  std::sort(order.begin(), order.end(), [&](int64_t a, int64_t b) {
+    return count[a] != count[b] ? count[a] > count[b] : first[a] < first[b];
+  });
+  std::vector<Mode> modes;
+  for (int64_t j : order) {
+    modes.push_back({centres[j], static_cast<double>(count[j]) / static_cast<double>(n), count[j]});
+  }
+  return modes;
+}
+
+}  // namespace mmst
