@@ -55,10 +55,38 @@ bench_time = (f"benchmark {timing['benchmark_s']} s" if timing["benchmark_s"] > 
 out.append("Produced by `scripts/results.sh` (this file and `docs/figures/` are its output; rerun it to "
            f"reproduce). Machine: {timing['machine']}; date {timing['date']}. Time: {bench_time}, {training}, MMST evaluation {timing['evaluation_s']} s, ablations "
            f"{timing['ablations_s']} s, baselines {timing['baselines_s']} s; {timing['total_s']} s in all.\n")
+def model_description():
+    """The evaluated MMST checkpoint as `mmst info` described it (results.sh saved it)."""
+    info = work / "model-info.txt"
+    if not info.exists():
+        return f"`{timing['model']}`"
+    text = info.read_text()
+    config = json.loads(text[:text.index("\n}\n") + 2])
+    meta = next((json.loads(line[len("metadata: "):]) for line in text.splitlines() if line.startswith("metadata: ")), {})
+    train = meta.get("train", {})
+    loss = train.get("loss", {})
+    parts = [f"the `{config['preset']}` preset", f"{config.get('output_head', 'positions')} head"]
+    if train:
+        opt = train.get("optimizer", "sps")
+        parts.append("SPS" if opt == "sps" else f"Adam (lr {train.get('adam_lr')}, {train.get('lr_schedule', 'constant')})")
+    if loss:
+        parts.append(f"n {loss.get('n_samples')}, {loss.get('distance', 'l2').upper()}, alpha {loss.get('alpha')}, "
+                     f"beta {loss.get('beta')}, ELBO weight {loss.get('elbo_weight', 0)}, off-road weight "
+                     f"{loss.get('offroad_weight', 0)}")
+    if meta.get("init_from"):
+        parts.append(f"fine-tuned from `{meta['init_from']}` for its last {meta.get('epochs_done')} epochs")
+    return ", ".join(parts) + f" (`{timing['model']}`)"
+
+
+ablation_options = timing.get("ablation_options", "")
+ablation_recipe = (f"the `cpu` preset trained with `{ablation_options}`" if ablation_options
+                   else "the faithful `cpu` preset (SPS, MoN only)")
 out.append("Data: the SUMO benchmark (`scripts/make-sumo-benchmark.sh`, docs/DATA.md): "
            f"train {counts['train']}, val {counts['val']}, test {counts['test']} (the Berlin network, never "
-           "seen in training). MMST: the `cpu` preset, "
-           f"{timing['epochs']} epochs, SPS, alpha 1, beta 1, n 32, L2 (`{timing['model']}`).\n")
+           f"seen in training). MMST: {model_description()}. Its OffRoadRate here is of the model's own "
+           "draws (the server's on-road preference is off in `mmst eval` unless asked for; docs/RESULTS.md's "
+           "first section has both). Ablations (Tables I and II): " + ablation_recipe + ", every other "
+           "option at its default.\n")
 bb = f"ResNet-{timing['backbone'].replace('resnet', '')}" + \
     ("" if timing["backbone_width"] == 64 else f" at width {timing['backbone_width']}")
 sched = "whole epochs" if timing["baseline_steps"] == 0 else f"at most {timing['baseline_steps']} steps an epoch"
@@ -97,7 +125,7 @@ for title, names, label in (("Table I: MoN samples n (L2)", [f"n{n}" for n in (1
     if not rows:
         continue
     out.append(f"## {title}\n")
-    out.append(f"MMST `cpu` preset, {short}; Berlin test split.\n")
+    out.append(f"MMST, {ablation_recipe}, {short}; Berlin test split.\n")
     sub = [k for k in ("1", "5", "10", "20", "50", "100", "200") if k in ks]
     out.append(f"| {label} | " + " | ".join(f"k={k}" for k in sub) + " | train s |")
     out.append("|---|" + "---|" * (len(sub) + 1))

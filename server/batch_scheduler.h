@@ -1,20 +1,23 @@
 #pragma once
 // Dynamic batching (after TensorFlow Serving's batching library): requests queue as tasks; a
-// worker takes up to max_batch_size units (agents), waiting at most max_queue_delay after the
-// oldest task arrived. A full queue refuses at once (RESOURCE_EXHAUSTED, retryable); tasks whose
+// worker takes up to max_batch_size units (agents) and max_batch_draws draws, waiting at most
+// max_queue_delay after the oldest task arrived. A full queue refuses at once (RESOURCE_EXHAUSTED, retryable); tasks whose
 // deadline passed or whose caller went away are dropped when met, never computed.
 //
 // Deadline-aware under overload: the workers report each batch's time (ReportBatch), from which
-// the scheduler keeps the time per unit (agent) and estimates when a new task would finish, the
-// pool taken as serving all queued and running units at `workers` units per unit time. A task
+// the scheduler learns what an agent and what a draw cost (server/cost_model.h) and estimates when
+// a new task would finish, the pool taken as serving all queued and running work at `workers`
+// times one worker's speed. A task's cost follows its k (and its modes' draws), not its agents
+// alone. A task
 // that would finish after its deadline is refused at once (RESOURCE_EXHAUSTED: another replica or a retry may make it), and a
 // queued task that can no longer finish in time is dropped (DEADLINE_EXCEEDED) instead of being
 // computed for nobody. Without this a FIFO queue longer than the deadline collapses: every task
 // waits past its deadline and the workers compute answers no caller receives.
 // Callbacks (a dropped task's Fail) run outside the lock. Knows nothing of gRPC or the model.
 //
-// Task needs: size_t size() const; Clock::time_point deadline() const; bool cancelled() const;
-//             void Fail(const absl::Status&).
+// Task needs: size_t size() const (units: agents); size_t draws() const (trajectories drawn in
+//             all; 0 where the work has none); Clock::time_point deadline() const;
+//             bool cancelled() const; void Fail(const absl::Status&).
 
 #include <algorithm>
 #include <chrono>
@@ -28,6 +31,7 @@
 #include "absl/base/thread_annotations.h"
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
+#include "server/cost_model.h"
 
 namespace mmst::server {
 
@@ -36,6 +40,11 @@ using Clock = std::chrono::steady_clock;
 struct BatchSchedulerOptions {
   /// Most units (agents) in one batch; a single larger task still runs, alone.
   size_t max_batch_size = 32;
+  /// Most draws in one batch (0: no limit), so that small requests do not wait behind a large
+  /// decode; a single larger task still runs, alone.
+  size_t max_batch_draws = 0;
+  /// A draw's cost as a share of an agent's, until mixed traffic measures it (cost_model.h).
+  double prior_draw_share = 1.0 / 1000;
   /// Longest a task waits for others to join its batch. 0: no waiting; whatever is queued when a
   /// worker is free still joins the batch (measured best on 2 CPUs, bench/README.md).
   std::chrono::microseconds max_queue_delay{0};
@@ -52,7 +61,8 @@ struct BatchSchedulerOptions {
 template <class Task>
 class BatchScheduler {
  public:
-  explicit BatchScheduler(BatchSchedulerOptions options) : options_(std::move(options)) {}
+  explicit BatchScheduler(BatchSchedulerOptions options)
+      : options_(std::move(options)), cost_(options_.prior_draw_share) {}
 
   /// Takes ownership only on success.
   absl::Status Schedule(std::unique_ptr<Task>& task) {
@@ -65,10 +75,10 @@ class BatchScheduler {
       }
       const auto now = options_.now();
       if (options_.deadline_aware && task->deadline() != Clock::time_point::max()) {
-        const size_t others = QueuedUnitsLocked() + running_units_;
-        const size_t ahead = others + task->size();
-        const auto done_at = now + unit_time_ * static_cast<long>(ahead) / static_cast<long>(std::max<size_t>(1, options_.workers));
-        if (done_at > task->deadline() && others == 0) {
+        const Work others = QueuedLocked() + running_;
+        const Work ahead = others + Work{task->size(), task->draws()};
+        const auto done_at = now + EstimateLocked(ahead) / static_cast<long>(std::max<size_t>(1, options_.workers));
+        if (done_at > task->deadline() && others.agents == 0) {
           // Nothing else is waiting: no other server would be faster, so retrying cannot help.
           return absl::DeadlineExceededError(absl::StrCat(
               "the deadline (", std::chrono::duration_cast<std::chrono::milliseconds>(task->deadline() - now).count(),
@@ -102,11 +112,14 @@ class BatchScheduler {
         if (dropped.empty()) {
           if (queue_.empty()) {
             if (stopped_) return {};
-            cv_.wait_for(lock, std::chrono::milliseconds(50));
+            cv_.wait(lock);  // Schedule and Stop notify
             continue;
           }
           const auto ready_at = queue_.front().enqueued + options_.max_queue_delay;
-          if (QueuedUnitsLocked() < options_.max_batch_size && options_.now() < ready_at && !stopped_) {
+          const Work queued = QueuedLocked();
+          const bool full = queued.agents >= options_.max_batch_size ||
+                            (options_.max_batch_draws > 0 && queued.draws >= options_.max_batch_draws);
+          if (!full && options_.now() < ready_at && !stopped_) {
             cv_.wait_for(lock, std::min<Clock::duration>(ready_at - options_.now(), std::chrono::milliseconds(5)));
             continue;
           }
@@ -118,18 +131,18 @@ class BatchScheduler {
     }
   }
 
-  /// A worker finished a batch (one NextBatch) of `units` in `seconds`: the time per unit follows
-  /// it (exponential average over about the last 8 batches).
-  void ReportBatch(size_t units, double seconds) {
+  /// A worker finished a batch (one NextBatch) of `units` units and `draws` draws in `seconds`
+  /// (NaN: not measured, the work is only released); the cost model learns from it.
+  void ReportBatch(size_t units, size_t draws, double seconds) {
     std::lock_guard<std::mutex> lock(mu_);
-    running_units_ -= std::min(running_units_, units);
-    if (units == 0 || !(seconds >= 0)) return;
-    const auto per_unit = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(seconds / units));
-    unit_time_ = unit_time_ == Clock::duration::zero() ? per_unit : unit_time_ + (per_unit - unit_time_) / 8;
+    running_.agents -= std::min(running_.agents, units);
+    running_.draws -= std::min(running_.draws, draws);
+    cost_.Observe(static_cast<double>(units), static_cast<double>(draws), seconds);
   }
-  Clock::duration expected_unit_time() const {
+  /// The estimated time of this much work on one worker (zero until a batch was reported).
+  Clock::duration EstimatedTime(size_t units, size_t draws) const {
     std::lock_guard<std::mutex> lock(mu_);
-    return unit_time_;
+    return EstimateLocked({units, draws});
   }
 
   /// No new tasks; queued ones are still handed out.
@@ -156,6 +169,16 @@ class BatchScheduler {
     std::unique_ptr<Task> task;
     absl::Status why;
   };
+  struct Work {
+    size_t agents = 0, draws = 0;
+    Work operator+(const Work& o) const { return {agents + o.agents, draws + o.draws}; }
+  };
+  static Work Of(const Task& t) { return {t.size(), t.draws()}; }
+
+  Clock::duration EstimateLocked(const Work& w) const ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
+    return std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(
+        cost_.Seconds(static_cast<double>(w.agents), static_cast<double>(w.draws))));
+  }
 
   void DropDeadLocked(std::vector<Dropped>& dropped) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
     const auto now = options_.now();
@@ -165,7 +188,7 @@ class BatchScheduler {
         why = absl::CancelledError("the caller cancelled the request");
       } else if (it->task->deadline() <= now) {
         why = absl::DeadlineExceededError("the deadline passed while the request was queued");
-      } else if (options_.deadline_aware && it->task->deadline() - now < unit_time_ * static_cast<long>(it->task->size())) {
+      } else if (options_.deadline_aware && it->task->deadline() - now < EstimateLocked(Of(*it->task))) {
         why = absl::DeadlineExceededError("the request could not finish before its deadline");
       }
       if (why.ok()) {
@@ -177,23 +200,26 @@ class BatchScheduler {
     }
   }
 
-  // Up to max_batch_size units from the front (one larger task alone); a task due before the
-  // whole batch is done goes to `dropped` (it would be computed for nobody).
+  // Up to max_batch_size units and max_batch_draws draws from the front (one larger task alone);
+  // a task due before the whole batch is done goes to `dropped` (it would be computed for nobody).
   std::vector<std::unique_ptr<Task>> TakeBatchLocked(std::vector<Dropped>& dropped) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
     std::vector<std::unique_ptr<Task>> batch;
-    size_t units = 0;
+    Work work;
     while (!queue_.empty()) {
-      const size_t next = queue_.front().task->size();
-      if (!batch.empty() && units + next > options_.max_batch_size) break;
-      units += next;
+      const Work next = Of(*queue_.front().task);
+      const bool too_many = work.agents + next.agents > options_.max_batch_size ||
+                            (options_.max_batch_draws > 0 && work.draws + next.draws > options_.max_batch_draws);
+      if (!batch.empty() && too_many) break;
+      work = work + next;
       batch.push_back(std::move(queue_.front().task));
       queue_.pop_front();
     }
-    if (options_.deadline_aware && unit_time_ > Clock::duration::zero()) {
-      const auto done_at = options_.now() + unit_time_ * static_cast<long>(units);
+    if (options_.deadline_aware && cost_.known()) {
+      const auto done_at = options_.now() + EstimateLocked(work);
       for (auto it = batch.begin(); it != batch.end();) {
         if ((*it)->deadline() < done_at && batch.size() > 1) {
-          units -= (*it)->size();
+          work.agents -= (*it)->size();
+          work.draws -= (*it)->draws();
           dropped.push_back({std::move(*it), absl::DeadlineExceededError("the request could not finish before its deadline")});
           it = batch.erase(it);
         } else {
@@ -201,14 +227,14 @@ class BatchScheduler {
         }
       }
     }
-    running_units_ += units;
+    running_ = running_ + work;
     return batch;
   }
 
-  size_t QueuedUnitsLocked() const ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
-    size_t units = 0;
-    for (const auto& e : queue_) units += e.task->size();
-    return units;
+  Work QueuedLocked() const ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
+    Work w;
+    for (const auto& e : queue_) w = w + Of(*e.task);
+    return w;
   }
 
   const BatchSchedulerOptions options_;
@@ -216,8 +242,8 @@ class BatchScheduler {
   std::condition_variable cv_;
   std::deque<Entry> queue_ ABSL_GUARDED_BY(mu_);
   bool stopped_ ABSL_GUARDED_BY(mu_) = false;
-  Clock::duration unit_time_ ABSL_GUARDED_BY(mu_) = Clock::duration::zero();  // none measured yet
-  size_t running_units_ ABSL_GUARDED_BY(mu_) = 0;  // handed out, not yet reported
+  CostModel cost_ ABSL_GUARDED_BY(mu_);  // zero until a batch is reported
+  Work running_ ABSL_GUARDED_BY(mu_);    // handed out, not yet reported
 };
 
 }  // namespace mmst::server

@@ -258,11 +258,14 @@ absl::StatusOr<std::unique_ptr<ModelPool>> ModelPool::Start(const LoadedModel& l
         const char* fault = options.inject_fault_every > 0 && batches % options.inject_fault_every == 0
                                 ? options.inject_fault_kind.c_str()
                                 : nullptr;
-        size_t units = 0;
-        for (const auto& task : batch) units += task->size();
+        size_t units = 0, draws = 0;
+        for (const auto& task : batch) {
+          units += task->size();
+          draws += task->draws();
+        }
         const auto t0 = Clock::now();
         RunBatch(w, replica, builder, batch, metrics, options, fault);
-        scheduler.ReportBatch(units, std::chrono::duration<double>(Clock::now() - t0).count());
+        scheduler.ReportBatch(units, draws, std::chrono::duration<double>(Clock::now() - t0).count());
       }
     });
   }

@@ -21,13 +21,25 @@ struct PredictionTask {
   std::function<bool()> is_cancelled;
   /// Called exactly once: with OK and one result per agent, or with the error.
   std::function<void(const absl::Status&, std::vector<wire::AgentAnswer>)> done;
+  /// Trajectories the model draws for this task in all: per agent its k (or its modes' draws),
+  /// times the on-road preference's candidates (DrawsOf).
+  size_t total_draws = 0;
 
   size_t size() const { return agents.size(); }
+  size_t draws() const { return total_draws; }
   Clock::time_point deadline() const { return deadline_at; }
   bool cancelled() const { return is_cancelled && is_cancelled(); }
   void Fail(const absl::Status& status) { done(status, {}); }
 };
 
 using PredictionScheduler = BatchScheduler<PredictionTask>;
+
+/// What the model draws for these agents: k samples, or the draws their k modes are found among,
+/// each times the on-road preference's candidates.
+inline size_t DrawsOf(const std::vector<wire::DecodedAgent>& agents, int onroad_candidates) {
+  size_t draws = 0;
+  for (const auto& a : agents) draws += a.draws > 0 ? a.draws : a.k;
+  return draws * static_cast<size_t>(onroad_candidates > 0 ? onroad_candidates : 1);
+}
 
 }  // namespace mmst::server

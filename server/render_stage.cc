@@ -51,9 +51,9 @@ void RenderStage::Work() {
       const double seconds = std::chrono::duration<double>(Clock::now() - t0).count();
       // A fill cut short took more than `seconds`: a lower bound of its time, taught to the estimate
       // only where it is above it (else the units are released and the estimate left alone).
-      const double per_unit = std::chrono::duration<double>(scheduler_.expected_unit_time()).count();
-      const bool teaches = map.ok() || seconds > per_unit * static_cast<double>(task->size());
-      scheduler_.ReportBatch(task->size(), teaches ? seconds : std::nan(""));
+      const double estimate = std::chrono::duration<double>(scheduler_.EstimatedTime(task->size(), 0)).count();
+      const bool teaches = map.ok() || seconds > estimate;
+      scheduler_.ReportBatch(task->size(), 0, teaches ? seconds : std::nan(""));
       if (metrics_ && map.ok()) metrics_->Stage("render").Observe(seconds);
       // Drawn, but the deadline may have passed (or the caller left) after the last shape.
       if (map.ok())

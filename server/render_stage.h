@@ -33,6 +33,7 @@ struct RenderTask {
   std::function<void(absl::StatusOr<features::MapRaster>)> done;
 
   size_t size() const { return static_cast<size_t>(job.cost_px / kRenderUnitPx) + 1; }
+  size_t draws() const { return 0; }  ///< a map's cost is its pixels alone
   Clock::time_point deadline() const { return deadline_at; }
   bool cancelled() const { return is_cancelled && is_cancelled(); }
   void Fail(const absl::Status& status) { done(status); }

@@ -38,6 +38,9 @@ ABSL_FLAG(bool, deadline_aware_queue, true,
           "queued ones that no longer can, estimating from the measured time per agent");
 ABSL_FLAG(int, workers, 0, "Model workers, one pinned CPU each (0: every CPU allowed to the process)");
 ABSL_FLAG(int, max_batch, 32, "Most agents per batch");
+ABSL_FLAG(int64_t, max_batch_draws, 65536,
+          "Most trajectories drawn per batch (k or modes' draws, times --onroad-candidates, summed over its "
+          "agents), so small requests do not wait behind a large decode; a larger request runs alone. 0: no limit");
 ABSL_FLAG(int, max_queue_delay_us, 0,
           "Longest a request waits for others to join its batch; 0: no waiting, whatever is queued still "
           "joins (measured best on 2 CPUs, bench/README.md)");
@@ -134,6 +137,7 @@ mmst::wire::ServerLimits LimitsFromFlags() {
 mmst::server::BatchSchedulerOptions SchedulerOptionsFromFlags(int workers) {
   mmst::server::BatchSchedulerOptions so;
   so.max_batch_size = static_cast<size_t>(std::max(1, absl::GetFlag(FLAGS_max_batch)));
+  so.max_batch_draws = static_cast<size_t>(std::max<int64_t>(0, absl::GetFlag(FLAGS_max_batch_draws)));
   so.max_queue_delay = std::chrono::microseconds(std::max(0, absl::GetFlag(FLAGS_max_queue_delay_us)));
   so.max_queue_tasks = static_cast<size_t>(std::max(1, absl::GetFlag(FLAGS_max_queue)));
   so.workers = static_cast<size_t>(workers);

@@ -74,6 +74,7 @@ grpc::ServerUnaryReactor* PredictorService::Run(grpc::CallbackServerContext* con
   }
   auto task = std::make_unique<PredictionTask>();
   task->agents = std::move(*agents);
+  task->total_draws = DrawsOf(task->agents, identity_.onroad_candidates);
   task->deadline_at = Deadline(context);
   task->is_cancelled = [context] { return context->IsCancelled(); };
   task->done = [this, finish, fill = std::move(fill)](const absl::Status& status, std::vector<wire::AgentAnswer> results) {

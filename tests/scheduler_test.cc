@@ -1,7 +1,9 @@
-// The batch scheduler with a test clock: batching limits, the delay, a full queue, deadlines.
+// The batch scheduler with a test clock: batching limits, the delay, a full queue, deadlines, and the
+// cost model its deadlines are judged by.
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <cmath>
 #include <functional>
 #include <thread>
 
@@ -12,11 +14,13 @@ namespace {
 
 struct FakeTask {
   size_t units = 1;
+  size_t drawn = 0;
   Clock::time_point due = Clock::time_point::max();
   bool gone = false;
   absl::Status* failed = nullptr;
   std::function<void()> on_fail;
   size_t size() const { return units; }
+  size_t draws() const { return drawn; }
   Clock::time_point deadline() const { return due; }
   bool cancelled() const { return gone; }
   void Fail(const absl::Status& s) {
@@ -141,17 +145,90 @@ TEST(Scheduler, ExpiredAndCancelledTasksAreDroppedNotRun) {
   EXPECT_EQ(cancelled_status.code(), absl::StatusCode::kCancelled);
 }
 
-TEST(Scheduler, UnitTimeIsAnExponentialAverageOfTheReports) {
+double Ms(Clock::duration d) { return std::chrono::duration<double, std::milli>(d).count(); }
+
+// One traffic mix (here no draws at all): one scale, fitted by weighted least squares, each earlier
+// batch at 7/8 the weight of the next.
+TEST(CostModel, OneMixIsOneScale) {
+  CostModel m;
+  EXPECT_FALSE(m.known());
+  EXPECT_EQ(m.Seconds(4, 0), 0.0);
+  m.Observe(4, 0, 0.1);  // 25 ms an agent
+  EXPECT_DOUBLE_EQ(m.Seconds(1, 0), 0.025);
+  m.Observe(4, 0, 0.9);  // (7/8 * 4 * 0.1 + 4 * 0.9) / (7/8 * 16 + 16) = 3.95 / 30
+  EXPECT_DOUBLE_EQ(m.Seconds(1, 0), 3.95 / 30);
+  m.Observe(0, 0, 5.0);    // an empty batch says nothing
+  m.Observe(4, 0, std::nan(""));  // nor an unmeasured one
+  EXPECT_DOUBLE_EQ(m.Seconds(1, 0), 3.95 / 30);
+}
+
+// Batches with different draws per agent tell an agent's cost from a draw's: two batches, two
+// unknowns, solved exactly whatever their weights.
+TEST(CostModel, MixedTrafficSeparatesAgentsFromDraws) {
+  CostModel m;
+  m.Observe(1, 10, 0.005);    // a + 10 b
+  m.Observe(1, 1010, 0.015);  // a + 1010 b: b = 0.01 / 1000, a = 0.005 - 10 b
+  EXPECT_NEAR(m.draw_seconds(), 1e-5, 1e-12);
+  EXPECT_NEAR(m.agent_seconds(), 0.0049, 1e-12);
+  EXPECT_NEAR(m.Seconds(1, 8192), 0.0049 + 0.08192, 1e-12);
+  EXPECT_NEAR(m.Seconds(64, 640), 64 * 0.0049 + 640 * 1e-5, 1e-12);
+}
+
+// Until the traffic varies, the prior splits the one scale: exact for what was seen.
+TEST(CostModel, ThePriorOnlySplitsWhatOneMixMeasured) {
+  CostModel m(1.0 / 200);
+  m.Observe(2, 200, 0.02);  // cost = agents + draws / 200 = 3 units of 20 / 3 ms
+  EXPECT_NEAR(m.agent_seconds(), 0.02 / 3, 1e-12);
+  EXPECT_NEAR(m.draw_seconds(), 0.02 / 600, 1e-12);
+  EXPECT_NEAR(m.Seconds(2, 200), 0.02, 1e-12);
+  // A fit that would give a negative share falls back to the prior as well.
+  CostModel n(1.0 / 200);
+  n.Observe(1, 0, 0.010);
+  n.Observe(1, 1000, 0.005);  // more draws, less time: noise, not a negative draw cost
+  EXPECT_GE(n.draw_seconds(), 0.0);
+  EXPECT_GE(n.agent_seconds(), 0.0);
+}
+
+// A request's k counts: after mixed traffic, one agent at k = 8192 is refused a 50 ms deadline on
+// an idle server (about 87 ms of work) while one agent at k = 10 (about 5 ms) is admitted.
+TEST(Scheduler, AdmissionCountsDrawsNotOnlyAgents) {
   TestClock clock;
-  BatchScheduler<FakeTask> s(Options(clock, 4, 10, std::chrono::microseconds(0)));
-  auto ms = [&] { return std::chrono::duration_cast<std::chrono::microseconds>(s.expected_unit_time()).count() / 1000.0; };
-  EXPECT_EQ(s.expected_unit_time(), Clock::duration::zero());
-  s.ReportBatch(4, 0.1);  // the first report is taken as it is: 25 ms per unit
-  EXPECT_DOUBLE_EQ(ms(), 25);
-  s.ReportBatch(4, 0.9);  // 225 ms per unit: 25 + (225 - 25) / 8 = 50
-  EXPECT_DOUBLE_EQ(ms(), 50);
-  s.ReportBatch(0, 5.0);  // an empty batch says nothing
-  EXPECT_DOUBLE_EQ(ms(), 50);
+  BatchScheduler<FakeTask> s(Options(clock, 8, 100, std::chrono::microseconds(0)));
+  s.ReportBatch(1, 10, 0.005);
+  s.ReportBatch(1, 1010, 0.015);
+  EXPECT_NEAR(Ms(s.EstimatedTime(1, 8192)), 86.82, 0.01);
+  auto big = std::make_unique<FakeTask>();
+  big->drawn = 8192;
+  big->due = clock.now + std::chrono::milliseconds(50);
+  const absl::Status refused = s.Schedule(big);
+  EXPECT_EQ(refused.code(), absl::StatusCode::kDeadlineExceeded);
+  EXPECT_NE(refused.message().find("(about 86 ms on an idle server)"), absl::string_view::npos) << refused.message();
+  auto small = std::make_unique<FakeTask>();
+  small->drawn = 10;
+  small->due = clock.now + std::chrono::milliseconds(50);
+  EXPECT_TRUE(s.Schedule(small).ok());
+}
+
+// Batches stop at max_batch_draws as at max_batch_size; a single larger task still runs, alone.
+TEST(Scheduler, BatchesAreCappedByDraws) {
+  TestClock clock;
+  auto o = Options(clock, 8, 100, std::chrono::microseconds(0));
+  o.max_batch_draws = 100;
+  BatchScheduler<FakeTask> s(o);
+  for (size_t d : {60, 60, 30, 500, 10}) {
+    auto t = std::make_unique<FakeTask>();
+    t->drawn = d;
+    ASSERT_TRUE(s.Schedule(t).ok());
+  }
+  auto sizes = [](const std::vector<std::unique_ptr<FakeTask>>& b) {
+    std::vector<size_t> d;
+    for (const auto& t : b) d.push_back(t->drawn);
+    return d;
+  };
+  EXPECT_EQ(sizes(s.NextBatch()), (std::vector<size_t>{60}));
+  EXPECT_EQ(sizes(s.NextBatch()), (std::vector<size_t>{60, 30}));
+  EXPECT_EQ(sizes(s.NextBatch()), (std::vector<size_t>{500}));
+  EXPECT_EQ(sizes(s.NextBatch()), (std::vector<size_t>{10}));
 }
 
 // Overload: 25 ms per unit on one worker and 8 units queued: a new 1-unit task finishes after
@@ -164,7 +241,7 @@ TEST(Scheduler, RefusesWhatWouldMissItsDeadlineAndDropsWhatNoLongerCan) {
     auto o = Options(clock, 4, 100, std::chrono::microseconds(0));
     o.deadline_aware = aware;
     BatchScheduler<FakeTask> s(o);
-    s.ReportBatch(4, 0.1);
+    s.ReportBatch(4, 0, 0.1);
     for (int i = 0; i < 2; ++i) {
       auto t = std::make_unique<FakeTask>();
       t->units = 4;
@@ -201,7 +278,7 @@ TEST(Scheduler, RefusesWhatWouldMissItsDeadlineAndDropsWhatNoLongerCan) {
 TEST(Scheduler, DeadlineShorterThanTheWorkOnAnIdleServerSaysSo) {
   TestClock clock;
   BatchScheduler<FakeTask> s(Options(clock, 4, 100, std::chrono::microseconds(0)));
-  s.ReportBatch(4, 0.1);
+  s.ReportBatch(4, 0, 0.1);
   auto t = std::make_unique<FakeTask>();
   t->units = 4;
   t->due = clock.now + std::chrono::milliseconds(50);
@@ -216,7 +293,7 @@ TEST(Scheduler, DeadlineShorterThanTheWorkOnAnIdleServerSaysSo) {
 TEST(Scheduler, DropsFromTheBatchWhatTheBatchWouldMake) {
   TestClock clock;
   BatchScheduler<FakeTask> s(Options(clock, 8, 100, std::chrono::microseconds(0)));
-  s.ReportBatch(1, 0.01);  // 10 ms per unit
+  s.ReportBatch(1, 0, 0.01);  // 10 ms per unit
   absl::Status dropped;
   auto a = std::make_unique<FakeTask>();
   a->units = 6;
