@@ -42,11 +42,19 @@ if short_mmst:
 table3 = [("mmst", mmst)] + ([("n32", short_mmst)] if short_mmst else []) + [(n, load(n)) for n in baselines] + \
     [("oracle", load("oracle")), ("cv", load("cv"))]
 
-log = Path(timing["model"] + ".log.jsonl")
+# The model as the repository names it (results.sh may have read it from a copy of the tree).
+model_path = timing["model"]
+if "/model/weights/" in model_path:
+    model_path = "model/weights/" + model_path.split("/model/weights/")[-1]
+timing["model"] = model_path
+log = Path(model_path + ".log.jsonl")
 if timing["training_s"] == 0 and log.exists():
-    epochs = [json.loads(line) for line in log.read_text().splitlines() if line.strip()]
-    training = (f"MMST training not rerun (MODEL given): its log ({log.name}) records {len(epochs)} epochs in "
-                f"{sum(e['seconds'] for e in epochs):.0f} s")
+    stages = []
+    for p in (Path(model_path.removesuffix(".mmst") + ".pretrain.log.jsonl"), log):
+        if p.exists():
+            epochs = [json.loads(line) for line in p.read_text().splitlines() if line.strip()]
+            stages.append(f"{p.name} records {len(epochs)} epochs in {sum(e['seconds'] for e in epochs):.0f} s")
+    training = "MMST training not rerun (MODEL given): " + "; ".join(stages)
 else:
     training = f"MMST training {timing['training_s']} s"
 out = ["# Results\n"]

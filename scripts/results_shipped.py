@@ -60,7 +60,22 @@ def carry(old, results):
     if BEGIN not in text or END not in text:
         return
     inner = text.split(BEGIN, 1)[1].split(END, 1)[0]
+    # The carried block's word on the sections after it follows the report it now sits above.
+    inner = re.sub(r" The sections after this one are `scripts/results\.sh`'s report of .*$", "", inner, flags=re.M)
+    inner = re.sub(r"(how the model was made: docs/DIAGNOSIS\.md, \"The shipped model\"\.)",
+                   lambda m: m.group(1) + dated_sentence(read(results)), inner, count=1)
     splice(results, [BEGIN + inner + END])
+
+
+def dated_sentence(rest):
+    """What the sections after the shipped block (results.sh's report) are of."""
+    dated = re.search(r"date (\d{4}-\d{2}-\d{2})", rest.split(END)[-1])
+    if not dated:
+        return ""
+    return (f" The sections after this one are `scripts/results.sh`'s report of {dated.group(1)}: the models "
+            "they name are those of that date" + (
+                " (the model shipped then, the faithful `cpu` preset, is now `model/weights/mmst-cpu-faithful.mmst`)"
+                if dated.group(1) < FAITHFUL_RETIRED else "") + ".")
 
 
 def main():
@@ -69,15 +84,10 @@ def main():
         return
     shipped, budget, results = sys.argv[1:4]
     rest = read(results) if os.path.exists(results) else ""
-    dated = re.search(r"date (\d{4}-\d{2}-\d{2})", rest.split(END)[-1])
     block = [BEGIN, "## The shipped model", "",
              "Written by `scripts/shipped-report.sh` (the model on the whole test split, the goals) and "
              "`scripts/budget-compare.sh` (the learned baselines at an equal training budget); "
-             "how the model was made: docs/DIAGNOSIS.md, \"The shipped model\"."
-             + (f" The sections after this one are `scripts/results.sh`'s report of {dated.group(1)}: the models "
-                "they name are those of that date" + (
-                    " (the model shipped then, the faithful `cpu` preset, is now `model/weights/mmst-cpu-faithful.mmst`)"
-                    if dated.group(1) < FAITHFUL_RETIRED else "") + "." if dated else ""), "",
+             "how the model was made: docs/DIAGNOSIS.md, \"The shipped model\"." + dated_sentence(rest), "",
              "![training curve](figures/training-curve.png)", "",
              read(os.path.join(shipped, "report.md")), "",
              "The rows \"as served\" are what `mmst-server` answers by default: the on-road preference",
