@@ -80,7 +80,7 @@ std::vector<BatchAgent> BuildFeatures(const features::FeatureBuilder& builder,
         status = absl::InvalidArgumentError(absl::StrCat("agent ", wire::QuoteClient(agent.agent_id), ": ", s.status().message()));
         break;
       }
-      mine.push_back({t, &agent, std::move(*s), static_cast<int64_t>(agent.draws ? agent.draws : agent.k)});
+      mine.push_back({t, &agent, std::move(*s), static_cast<int64_t>(agent.needed())});
     }
     if (!status.ok()) {
       failed[t] = true;

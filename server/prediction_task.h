@@ -6,7 +6,9 @@
 #include <vector>
 
 #include "absl/status/status.h"
+#include "features/onroad.h"
 #include "features/raster.h"
+#include "model/mmst/config.h"
 #include "server/batch_scheduler.h"
 #include "wire/request_decoder.h"
 #include "wire/response.h"
@@ -34,12 +36,14 @@ struct PredictionTask {
 
 using PredictionScheduler = BatchScheduler<PredictionTask>;
 
-/// What the model draws for these agents: k samples, or the draws their k modes are found among,
-/// each times the on-road preference's candidates.
+/// What the model pool draws for these agents: each agent's needed draws times the on-road
+/// preference's candidates, within the per-agent limit (features::CandidateDraws, as the pool
+/// itself counts them).
 inline size_t DrawsOf(const std::vector<wire::DecodedAgent>& agents, int onroad_candidates) {
   size_t draws = 0;
-  for (const auto& a : agents) draws += a.draws > 0 ? a.draws : a.k;
-  return draws * static_cast<size_t>(onroad_candidates > 0 ? onroad_candidates : 1);
+  for (const auto& a : agents)
+    draws += static_cast<size_t>(features::CandidateDraws(a.needed(), onroad_candidates, kMaxSamplesPerAgent));
+  return draws;
 }
 
 }  // namespace mmst::server

@@ -8,6 +8,7 @@
 #include <thread>
 
 #include "server/batch_scheduler.h"
+#include "server/prediction_task.h"
 
 namespace mmst::server {
 namespace {
@@ -207,6 +208,18 @@ TEST(Scheduler, AdmissionCountsDrawsNotOnlyAgents) {
   small->drawn = 10;
   small->due = clock.now + std::chrono::milliseconds(50);
   EXPECT_TRUE(s.Schedule(small).ok());
+}
+
+// A request's draws are counted as the model pool draws them: the answer's needed draws times the
+// on-road candidates, within the per-agent limit.
+TEST(Scheduler, DrawsOfCountsWhatThePoolDraws) {
+  std::vector<wire::DecodedAgent> agents(3);
+  agents[0].k = 10;      // 10 samples
+  agents[1].k = 5;       // 5 modes of 200 draws
+  agents[1].draws = 200;
+  agents[2].k = 20000;   // beyond the limit once multiplied
+  EXPECT_EQ(DrawsOf(agents, 1), 10u + 200u + 20000u);
+  EXPECT_EQ(DrawsOf(agents, 4), 40u + 800u + 65536u);
 }
 
 // Batches stop at max_batch_draws as at max_batch_size; a single larger task still runs, alone.

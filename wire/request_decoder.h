@@ -24,6 +24,8 @@ struct DecodedAgent {
   std::optional<uint64_t> seed;
   /// 0: k iid samples; else k weighted modes found among this many draws (>= k).
   uint32_t draws = 0;
+  /// The draws the answer is built from: k samples, or the modes' draws.
+  uint32_t needed() const { return draws ? draws : k; }
 };
 
 /// A vector patch, checked, with the area it is to be drawn over and what drawing it costs.
