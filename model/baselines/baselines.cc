@@ -31,14 +31,12 @@ void BaselineNetImpl::reset() {
   fc1 = register_module("fc1", torch::nn::Linear(backbone->feature_dim() + state, config.hidden));
   fc2 = register_module("fc2", torch::nn::Linear(config.hidden, outputs()));
   trajectory_set = register_buffer("trajectory_set", trajectory_set.defined() ? trajectory_set : torch::zeros({0}));
-  state_mean = register_buffer("state_mean", torch::zeros({state}));
-  state_std = register_buffer("state_std", torch::ones({state}));
-  stats_samples = register_buffer("stats_samples", torch::zeros({1}, torch::kInt64));
+  feature_stats.Register(*this, state);
 }
 
 torch::Tensor BaselineNetImpl::forward(const AgentBatch& batch) {
   // The devkit's agent state vector: the motion state at t (velocity, acceleration, yaw rate).
-  const auto state = (batch.state.select(1, batch.state.size(1) - 1) - state_mean) / state_std;
+  const auto state = feature_stats.Standardise(batch.state.select(1, batch.state.size(1) - 1));
   const auto image = batch.global_map.to(torch::kFloat32);
   const auto features = torch::cat({backbone(image), state}, 1);
   return fc2(fc1(features));  // no activation between them, as in mtp.py / covernet.py
@@ -54,21 +52,9 @@ std::pair<torch::Tensor, torch::Tensor> BaselineNetImpl::Modes(const AgentBatch&
   return {trajectory_set.unsqueeze(0).expand({b, -1, -1, -1}), out};
 }
 
-void BaselineNetImpl::SetFeatureStats(const features::FeatureStats& s) {
-  torch::NoGradGuard no_grad;
-  state_mean.copy_(torch::tensor(std::vector<float>(s.state_mean.begin(), s.state_mean.end())));
-  state_std.copy_(torch::tensor(std::vector<float>(s.state_std.begin(), s.state_std.end())));
-  stats_samples.fill_(static_cast<int64_t>(s.num_samples));
-}
+void BaselineNetImpl::SetFeatureStats(const features::FeatureStats& s) { feature_stats.Set(s); }
 
-features::FeatureStats BaselineNetImpl::GetFeatureStats() const {
-  features::FeatureStats s;
-  auto mean = state_mean.contiguous(), std = state_std.contiguous();
-  s.state_mean.assign(mean.data_ptr<float>(), mean.data_ptr<float>() + mean.numel());
-  s.state_std.assign(std.data_ptr<float>(), std.data_ptr<float>() + std.numel());
-  s.num_samples = stats_samples.item<int64_t>();
-  return s;
-}
+features::FeatureStats BaselineNetImpl::GetFeatureStats() const { return feature_stats.Get(); }
 
 int64_t BaselineNetImpl::ParameterCount() const {
   int64_t n = 0;

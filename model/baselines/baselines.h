@@ -31,8 +31,7 @@ class BaselineNetImpl : public torch::nn::Cloneable<BaselineNetImpl> {
   ResNet backbone{nullptr};
   torch::nn::Linear fc1{nullptr}, fc2{nullptr};
   torch::Tensor trajectory_set;         ///< buffer [M, F, 2] (CoverNet), [0] for MTP
-  torch::Tensor state_mean, state_std;  ///< buffers [3]
-  torch::Tensor stats_samples;          ///< buffer [1], int64
+  FeatureStatsBuffers feature_stats;    ///< the motion state's standardisation, as buffers
 };
 TORCH_MODULE(BaselineNet);
 

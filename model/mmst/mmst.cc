@@ -100,9 +100,7 @@ void MmstImpl::reset() {
       "logvar_head",
       RecognitionHead(recognition_in, c.recognition_hidden, c.latent_dim, c.leaky_slope));
   generator = register_module("generator", Generator(c));
-  state_mean = register_buffer("state_mean", torch::zeros({c.input.state_features}));
-  state_std = register_buffer("state_std", torch::ones({c.input.state_features}));
-  stats_samples = register_buffer("stats_samples", torch::zeros({1}, torch::kInt64));
+  feature_stats.Register(*this, c.input.state_features);
 }
 
 AgentEncoding MmstImpl::Encode(const AgentBatch& batch) {
@@ -113,7 +111,7 @@ AgentEncoding MmstImpl::Encode(const AgentBatch& batch) {
   // The "none" ablation: the same network on blank chunks.
   const bool blank = config.map_input == "none";
   auto l = local_encoder->forward(blank ? torch::zeros_like(batch.local_maps) : batch.local_maps);  // [B, T, E_l]
-  auto s = Leaky(state_fc->forward((batch.state - state_mean) / state_std), slope);  // [B, T, S]
+  auto s = Leaky(state_fc->forward(feature_stats.Standardise(batch.state)), slope);  // [B, T, S]
   auto lstm_out = state_lstm->forward(torch::cat({l, s}, 2));
   auto s_hat = std::get<0>(std::get<1>(lstm_out))[0];  // h_n: [layers=1, B, H] -> [B, H]
   auto m_hat = global_encoder->forward(blank ? torch::zeros_like(batch.global_map) : batch.global_map);  // [B, E_g]
@@ -152,21 +150,10 @@ TrainForward MmstImpl::ForwardTrain(const AgentBatch& batch, const torch::Tensor
 void MmstImpl::SetFeatureStats(const features::FeatureStats& stats) {
   auto status = Validate(stats, config.input.state_features);
   TORCH_CHECK(status.ok(), std::string(status.message()));
-  torch::NoGradGuard no_grad;
-  state_mean.copy_(torch::tensor(stats.state_mean, torch::kFloat32));
-  state_std.copy_(torch::tensor(stats.state_std, torch::kFloat32));
-  stats_samples.fill_(static_cast<int64_t>(stats.num_samples));
+  feature_stats.Set(stats);
 }
 
-features::FeatureStats MmstImpl::GetFeatureStats() const {
-  features::FeatureStats stats;
-  auto mean = state_mean.to(torch::kFloat64).contiguous();
-  auto std = state_std.to(torch::kFloat64).contiguous();
-  stats.state_mean.assign(mean.data_ptr<double>(), mean.data_ptr<double>() + mean.numel());
-  stats.state_std.assign(std.data_ptr<double>(), std.data_ptr<double>() + std.numel());
-  stats.num_samples = stats_samples.item<int64_t>();
-  return stats;
-}
+features::FeatureStats MmstImpl::GetFeatureStats() const { return feature_stats.Get(); }
 
 int64_t MmstImpl::ParameterCount() const {
   int64_t total = 0;

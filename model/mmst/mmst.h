@@ -10,6 +10,7 @@
 #include "model/mmst/config.h"
 #include "features/feature_stats.h"
 #include "model/mmst/map_encoders.h"
+#include "model/util/feature_stats_buffers.h"
 
 namespace mmst {
 
@@ -104,8 +105,7 @@ class MmstImpl : public torch::nn::Cloneable<MmstImpl> {
   torch::nn::Linear future_fc{nullptr};
   RecognitionHead mu_head{nullptr}, logvar_head{nullptr};
   Generator generator{nullptr};
-  torch::Tensor state_mean, state_std;  ///< buffers [state_features]
-  torch::Tensor stats_samples;          ///< buffer [1], int64: samples the stats came from
+  FeatureStatsBuffers feature_stats;  ///< the motion state's standardisation, as buffers
 };
 TORCH_MODULE(Mmst);
 
