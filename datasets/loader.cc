@@ -11,12 +11,18 @@ BatchLoader::BatchLoader(const Dataset& dataset, const features::FeatureBuilder&
   options_.batch_size = std::max(1, options_.batch_size);
   options_.threads = std::max(1, options_.threads);
   options_.prefetch = std::max(1, options_.prefetch);
+  options_.shard_count = std::max(1, options_.shard_count);
+  options_.shard_index = std::clamp(options_.shard_index, 0, options_.shard_count - 1);
 }
 
 BatchLoader::~BatchLoader() { Stop(); }
 
 int64_t BatchLoader::BatchesPerEpoch(size_t samples, const LoaderOptions& options) {
   const int64_t n = static_cast<int64_t>(samples), b = std::max(1, options.batch_size);
+  if (options.shard_count > 1) {
+    const int64_t group = b * options.shard_count, whole = n / group, rest = n % group;
+    return whole + (!options.drop_last && rest > b * options.shard_index ? 1 : 0);
+  }
   return options.drop_last ? n / b : (n + b - 1) / b;
 }
 
@@ -43,6 +49,18 @@ void BatchLoader::StartEpoch(int epoch) {
   if (options_.shuffle) {
     std::mt19937_64 rng(options_.seed * 1000003ULL + static_cast<uint64_t>(epoch));
     std::shuffle(order_.begin(), order_.end(), rng);
+  }
+  if (options_.shard_count > 1) {
+    const size_t b = static_cast<size_t>(options_.batch_size), group = b * static_cast<size_t>(options_.shard_count);
+    std::vector<size_t> shard;
+    for (size_t start = 0; start < order_.size(); start += group) {
+      if (start + group > order_.size() && options_.drop_last) break;
+      const size_t first = std::min(order_.size(), start + b * static_cast<size_t>(options_.shard_index));
+      const size_t last = std::min(order_.size(), first + b);
+      shard.insert(shard.end(), order_.begin() + static_cast<std::ptrdiff_t>(first),
+                   order_.begin() + static_cast<std::ptrdiff_t>(last));
+    }
+    order_ = std::move(shard);
   }
   {
     std::lock_guard<std::mutex> lock(mutex_);

@@ -22,6 +22,13 @@ struct LoaderOptions {
   int threads = 2;        ///< feature-building threads
   int prefetch = 4;       ///< batches built ahead of the consumer
   bool drop_last = false; ///< drop a final partial batch
+  /// Data-parallel shards: the epoch's seeded order is cut into group batches of
+  /// batch_size x shard_count samples and shard i takes the i-th batch_size of each, so the
+  /// shards of an epoch are disjoint and shard i's batch b with the others' batch b is batch b of
+  /// one loader with batch_size x shard_count. A final partial group batch is dropped with
+  /// drop_last (training: every rank steps on a full batch), else split in order (evaluation).
+  int shard_index = 0;
+  int shard_count = 1;
 };
 
 class BatchLoader {

@@ -1,6 +1,7 @@
 #!/usr/bin/env python3
 """Schema and consistency checks of deploy/: the Kubernetes manifests, the Prometheus rules and the
-Grafana dashboard, against each other and against the metrics the server defines. Exits non-zero,
+Grafana dashboard, against each other and against the metrics the server defines; the training
+Job (kubernetes/training/) against its Service, its volumes and the flags `mmst train` takes. Exits non-zero,
 naming the file and the field, on the first class of problems found.
 Usage: check_manifests.py [REPO_ROOT]"""
 import json
@@ -168,6 +169,110 @@ for where, d in by_kind.get("PodMonitor", []):
     for ep in d.get("spec", {}).get("podMetricsEndpoints", []):
         if not any(ep.get("port") in ports for _, ports in deployments.values()):
             err(where, f"port {ep.get('port')!r} is no container port name")
+
+# --- Kubernetes: the training job ----------------------------------------------------------
+tdir = kdir / "training"
+tdocs = []
+for f in sorted(tdir.glob("*.yaml")):
+    for i, d in enumerate(yaml.safe_load_all(f.read_text())):
+        if d is not None:
+            tdocs.append((f"{f.relative_to(root)}#{i}", d))
+t_kind = {}
+for where, d in tdocs:
+    if d.get("kind") == "Kustomization":
+        listed = set(d.get("resources", []))
+        present = {p.name for p in tdir.glob("*.yaml") if p.name != "kustomization.yaml"}
+        for missing in sorted(present ^ listed):
+            err(where, f"resources and the folder disagree on {missing}")
+        continue
+    for key in ("apiVersion", "kind", "metadata.name", "metadata.labels"):
+        need(d, key, where)
+    t_kind.setdefault(d.get("kind"), []).append((where, d))
+# The flags `mmst train` takes, from its source.
+train_src = (root / "tools" / "train.cc").read_text()
+train_flags = set(re.findall(r'add_(?:option|flag)\("(--[a-z0-9-]+)"', train_src))
+claims = {d["metadata"]["name"]: d for _, d in t_kind.get("PersistentVolumeClaim", [])}
+headless = {d["metadata"]["name"]: (where, d) for where, d in t_kind.get("Service", [])
+            if d.get("spec", {}).get("clusterIP") == "None"}
+jobs = t_kind.get("Job", [])
+if not jobs:
+    err("deploy/kubernetes/training", "no Job")
+for where, d in jobs:
+    if d.get("apiVersion") != "batch/v1":
+        err(where, "Job apiVersion is not batch/v1")
+    spec = d.get("spec", {})
+    name = d["metadata"]["name"]
+    if spec.get("completionMode") != "Indexed":
+        err(where, "completionMode must be Indexed (the pod's index is its rank)")
+    n = spec.get("completions")
+    if spec.get("parallelism") != n:
+        err(where, f"parallelism {spec.get('parallelism')} must equal completions {n}: every rank runs at once")
+    pod = need(d, "spec.template.spec", where) or {}
+    labels = need(d, "spec.template.metadata.labels", where) or {}
+    if pod.get("restartPolicy") != "Never":
+        err(where, "restartPolicy must be Never: a restarted rank cannot rejoin a running group")
+    sub = pod.get("subdomain")
+    if sub not in headless:
+        err(where, f"subdomain {sub!r} is no headless Service here")
+    else:
+        swhere, svc = headless[sub]
+        sel = svc.get("spec", {}).get("selector", {})
+        if not sel or any(labels.get(k) != v for k, v in sel.items()):
+            err(swhere, "selector does not match the Job's pods")
+        if not svc.get("spec", {}).get("publishNotReadyAddresses"):
+            err(swhere, "publishNotReadyAddresses must be true: the ranks resolve rank 0 before any is ready")
+    volumes = {v["name"]: v for v in pod.get("volumes", [])}
+    for vname, v in volumes.items():
+        claim = (v.get("persistentVolumeClaim") or {}).get("claimName")
+        if claim and claim not in claims:
+            err(where, f"volume {vname} claims {claim!r}, which is not in the manifests")
+    for c in pod.get("containers", []):
+        cw = f"{where} container {c.get('name')}"
+        cmd, args = c.get("command", []), c.get("args", [])
+        if not cmd or not cmd[0].endswith("/mmst") or not args or args[0] != "train":
+            err(cw, "must run `mmst train`")
+        for a in args:
+            if isinstance(a, str) and a.startswith("--") and a not in train_flags:
+                err(cw, f"`mmst train` has no flag {a}")
+        env = {e["name"]: str(e.get("value", "")) for e in c.get("env", [])}
+        if env.get("WORLD_SIZE") != str(n):
+            err(cw, f"WORLD_SIZE {env.get('WORLD_SIZE')!r} must equal completions {n}")
+        if env.get("MASTER_ADDR") != f"{name}-0.{sub}":
+            err(cw, f"MASTER_ADDR {env.get('MASTER_ADDR')!r} must be rank 0's pod, {name}-0.{sub}")
+        port = env.get("MASTER_PORT")
+        if port not in {str(p.get("containerPort")) for p in c.get("ports", [])}:
+            err(cw, f"MASTER_PORT {port!r} is no container port")
+        if sub in headless and port not in {str(p.get("port")) for p in headless[sub][1].get("spec", {}).get("ports", [])}:
+            err(cw, f"MASTER_PORT {port!r} is no port of Service {sub}")
+        mounts = {m["mountPath"]: m for m in c.get("volumeMounts", [])}
+        for m in mounts.values():
+            if m.get("name") not in volumes:
+                err(cw, f"mount {m.get('mountPath')} names no volume")
+
+        def value(flag):
+            return args[args.index(flag) + 1] if flag in args and args.index(flag) + 1 < len(args) else None
+        for flag, writable in (("--data", False), ("--val", False), ("--out", True)):
+            path = value(flag)
+            if path is None:
+                if flag != "--val":
+                    err(cw, f"no {flag}")
+                continue
+            under = [m for p, m in mounts.items() if path.startswith(p.rstrip("/") + "/")]
+            if not under:
+                err(cw, f"{flag} {path} is on no mounted volume")
+            elif writable and under[0].get("readOnly"):
+                err(cw, f"{flag} {path} is on a read-only mount")
+        if "--resume" not in args:
+            err(cw, "no --resume: a rerun of the Job would start over instead of going on")
+        res = c.get("resources", {})
+        req, lim = res.get("requests", {}), res.get("limits", {})
+        cpu = str(req.get("cpu", ""))
+        if not re.fullmatch(r"[1-9][0-9]*", cpu) or cpu != str(lim.get("cpu", "")):
+            err(cw, "CPU request and limit must be equal integers")
+        used = int(value("--threads") or 0) + int(value("--loader-threads") or 2)
+        if re.fullmatch(r"[0-9]+", cpu) and used > int(cpu):
+            err(cw, f"--threads + --loader-threads = {used} exceed the {cpu} CPUs requested")
+docs += tdocs
 
 # --- Prometheus rules and Grafana ------------------------------------------------------------
 recorded = set()

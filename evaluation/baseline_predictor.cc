@@ -16,8 +16,10 @@ size_t BaselinePredictor::modes() const {
 std::vector<std::vector<Trajectory>> BaselinePredictor::Predict(const std::vector<const features::FeatureSample*>& samples,
                                                                 size_t k, const std::vector<uint64_t>&) {
   torch::NoGradGuard no_grad;
-  const auto batch = features::ToAgentBatch(samples, model_->config.input);
-  auto [trajectories, logits] = model_->Modes(batch);
+  const auto device = model_->parameters().front().device();
+  const auto batch = features::ToAgentBatch(samples, model_->config.input).To(device);
+  auto [on_device, logits_on_device] = model_->Modes(batch);
+  const auto trajectories = on_device.to(torch::kCPU), logits = logits_on_device.to(torch::kCPU);
   const int64_t keep = std::min<int64_t>(static_cast<int64_t>(k), logits.size(1));
   const auto order = std::get<1>(logits.topk(keep, 1));  // most probable first
   const auto chosen = trajectories.gather(

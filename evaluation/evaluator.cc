@@ -97,22 +97,27 @@ absl::StatusOr<nlohmann::json> Evaluate(Predictor& predictor, const datasets::Da
   loader_options.batch_size = options.batch_size;
   loader_options.shuffle = false;
   loader_options.threads = options.threads;
+  loader_options.shard_index = options.shard_index;
+  loader_options.shard_count = options.shard_count;
   datasets::BatchLoader loader(dataset, builder, loader_options);
   loader.StartEpoch(0);
   const long long total = options.max_samples > 0 ? std::min<long long>(options.max_samples, static_cast<long long>(dataset.size()))
                                                   : static_cast<long long>(dataset.size());
   long long done = 0;
-  for (int64_t b = 0; done < total; ++b) {
+  // The order is the dataset's (no shuffle), so the first `total` samples are those of index < total,
+  // in one loader or spread over shards.
+  for (int64_t b = 0;; ++b) {
     auto batch = loader.Next();
     if (!batch.ok()) return batch.status();
     if (batch->empty()) break;
     const auto indices = loader.BatchIndices(b);
     std::vector<const features::FeatureSample*> samples;
     std::vector<uint64_t> seeds;
-    for (size_t i = 0; i < batch->size() && done + static_cast<long long>(samples.size()) < total; ++i) {
+    for (size_t i = 0; i < batch->size() && static_cast<long long>(indices[i]) < total; ++i) {
       samples.push_back(&(*batch)[i]);
       seeds.push_back(DeriveSeed(options.seed, indices[i]));
     }
+    if (samples.empty()) break;
     auto predictions = DrawFor(predictor, samples, draw, seeds, options.onroad_candidates, builder.config().raster);
     for (size_t i = 0; i < samples.size(); ++i) {
       const auto& s = dataset.samples()[indices[i]];

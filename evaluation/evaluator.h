@@ -27,6 +27,11 @@ struct EvalOptions {
   /// an answer is built from (k_max samples, or the mode draws) and build it from the first ones
   /// that stay on the global chunk's drivable layer.
   int onroad_candidates = 1;
+  /// Data-parallel evaluation: this process scores only its shard of those samples
+  /// (datasets::LoaderOptions' shards, nothing dropped); the shards' metrics, weighted by their
+  /// samples, make the whole set's (training/trainer.cc gathers them).
+  int shard_index = 0;
+  int shard_count = 1;
 };
 
 /// Whether each point of `t` (agent frame of `origin`) lies on the map layer `layer` of `map`.

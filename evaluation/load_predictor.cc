@@ -5,10 +5,13 @@
 #include "model/checkpoint/baseline_checkpoint.h"
 #include "model/checkpoint/checkpoint.h"
 #include "model/checkpoint/checkpoint_io.h"
+#include "model/util/device.h"
 
 namespace mmst::evaluation {
 
-absl::StatusOr<LoadedPredictor> LoadPredictor(const std::string& path, double latent_scale) {
+absl::StatusOr<LoadedPredictor> LoadPredictor(const std::string& path, double latent_scale, const std::string& device_name) {
+  auto device = ParseDevice(device_name);
+  if (!device.ok()) return device.status();
   auto format = checkpoint_io::ReadFormat(path);
   if (!format.ok()) return format.status();
   LoadedPredictor out;
@@ -16,6 +19,7 @@ absl::StatusOr<LoadedPredictor> LoadPredictor(const std::string& path, double la
     auto loaded = LoadBaselineCheckpoint(path);
     if (!loaded.ok()) return loaded.status();
     out.input = loaded->config.input;
+    loaded->model->to(*device);
     out.predictor = std::make_unique<BaselinePredictor>(loaded->model);
     return out;
   }
@@ -24,6 +28,7 @@ absl::StatusOr<LoadedPredictor> LoadPredictor(const std::string& path, double la
   out.input = loaded->config.input;
   SamplingOptions sampling;
   sampling.latent_scale = latent_scale;
+  loaded->model->to(*device);
   out.predictor = std::make_unique<MmstPredictor>(loaded->model, "MMST (" + loaded->config.preset + ")", sampling);
   return out;
 }

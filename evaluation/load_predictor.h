@@ -17,6 +17,8 @@ struct LoadedPredictor {
 };
 
 /// `latent_scale` applies to MMST only (model/mmst/sampling.h: 1 is the prior, 0 fixes z).
-absl::StatusOr<LoadedPredictor> LoadPredictor(const std::string& path, double latent_scale = 1.0);
+/// `device`: where the model runs (mmst::ParseDevice: cpu, cuda, cuda:i); answers come back on the CPU.
+absl::StatusOr<LoadedPredictor> LoadPredictor(const std::string& path, double latent_scale = 1.0,
+                                              const std::string& device = "cpu");
 
 }  // namespace mmst::evaluation

@@ -10,6 +10,8 @@ BUILD=(
   build-essential cmake ninja-build ccache pkg-config git openssl curl
   # model: LibTorch (CPU), a fast BLAS for it, tcmalloc (docs/DESIGN.md section 5)
   libtorch-dev libopenblas0-openmp libgoogle-perftools-dev
+  # data-parallel training: the headers of Gloo, which LibTorch's c10d is built with
+  libgloo-dev
   # config and CLI
   libabsl-dev nlohmann-json3-dev libcli11-dev zlib1g-dev
   # checkpoint identity: SHA-256

@@ -20,6 +20,7 @@
 #include "model/mmst/modes.h"
 #include "model/mmst/sampling.h"
 #include "model/util/seeds.h"
+#include "model/util/device.h"
 #include "model/util/threads.h"
 
 namespace mmst::server {
@@ -219,6 +220,8 @@ void RunBatch(int worker, Mmst& model, const features::FeatureBuilder& builder,
 
 absl::StatusOr<std::unique_ptr<ModelPool>> ModelPool::Start(const LoadedModel& loaded, PredictionScheduler& scheduler,
                                                             ServiceMetrics* metrics, ModelPoolOptions options) {
+  auto device = ParseDevice(options.device);
+  if (!device.ok()) return device.status();
   const auto cpus = AllowedCpus();
   const int n = options.workers > 0 ? options.workers : static_cast<int>(cpus.size());
   auto pool = std::unique_ptr<ModelPool>(new ModelPool());
@@ -229,6 +232,7 @@ absl::StatusOr<std::unique_ptr<ModelPool>> ModelPool::Start(const LoadedModel& l
   std::string failure;
   for (int w = 0; w < n; ++w) {
     Mmst replica = std::dynamic_pointer_cast<MmstImpl>(loaded.model->clone());
+    replica->to(*device);
     replica->eval();
     // Each worker keeps its own copy of the options: Start's copy ends when the pool is ready.
     pool->threads_.emplace_back([&mu, &cv, &ready, &failure, &pool, &scheduler, metrics, w, replica, options,

@@ -23,6 +23,7 @@
 #include "absl/strings/str_cat.h"
 #include "features/onroad.h"
 #include "model/checkpoint/checkpoint.h"
+#include "model/util/device.h"
 #include "model/util/threads.h"
 #include "server/metrics.h"
 #include "server/metrics_http.h"
@@ -57,6 +58,7 @@ ABSL_FLAG(int, max_render_queue, 64, "Most vector maps waiting to be drawn; beyo
 ABSL_FLAG(int64_t, max_render_pixels, 2'000'000'000,
           "Most work one vector map may cause where its agents read, in pixels of a plain fill (beyond: INVALID_ARGUMENT)");
 ABSL_FLAG(int, max_message_mb, 64, "Largest request message, MiB (beyond: RESOURCE_EXHAUSTED)");
+ABSL_FLAG(std::string, device, "cpu", "Where the model workers run: cpu, cuda or cuda:INDEX");
 ABSL_FLAG(int, warmup_passes, 3, "Warm-up passes per worker before health says SERVING");
 ABSL_FLAG(int, inject_model_fault_every, 0,
           "Fault injection for tests: every N-th batch of a worker fails inside the model (0: never)");
@@ -164,6 +166,8 @@ absl::StatusOr<mmst::server::ModelPoolOptions> PoolOptionsFromFlags(int workers)
     return absl::InvalidArgumentError(
         absl::StrCat("--inject-model-fault must be throw or nonfinite, got '", po.inject_fault_kind, "'"));
   }
+  po.device = absl::GetFlag(FLAGS_device);
+  if (auto device = mmst::ParseDevice(po.device); !device.ok()) return device.status();
   po.onroad_candidates = absl::GetFlag(FLAGS_onroad_candidates);
   if (po.onroad_candidates < 1 || po.onroad_candidates > mmst::features::kMaxOnRoadCandidates) {
     return absl::InvalidArgumentError(absl::StrCat("--onroad-candidates must be in [1, ",

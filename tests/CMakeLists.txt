@@ -4,7 +4,7 @@ include(GoogleTest)
 
 add_executable(model_tests
   capsules_test.cc losses_test.cc sps_test.cc model_test.cc config_test.cc tensors_test.cc training_test.cc
-  baselines_test.cc)
+  baselines_test.cc distributed_test.cc tool_process.cc)
 target_link_libraries(model_tests PRIVATE
   mmst::model_testing mmst::features_torch mmst::training mmst::datasets_testing GTest::gtest GTest::gmock GTest::gtest_main mmst::tcmalloc mmst::warnings)
 target_compile_definitions(model_tests PRIVATE MMST_FUZZ_DIR="${PROJECT_SOURCE_DIR}/fuzz" MMST_TOOL="$<TARGET_FILE:mmst>")

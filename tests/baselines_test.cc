@@ -2,11 +2,6 @@
 // backbone sizes against torchvision's, checkpoints, and training with resume.
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
-
-#include <fcntl.h>
-#include <spawn.h>
-#include <sys/resource.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -23,9 +18,8 @@
 #include "model/baselines/baselines.h"
 #include "model/baselines/resnet.h"
 #include "model/baselines/trajectory_set.h"
+#include "tests/tool_process.h"
 #include "training/trainer.h"
-
-extern char** environ;
 
 namespace mmst {
 namespace {
@@ -263,38 +257,8 @@ TEST(Checkpoints, FuzzRegressionsAreRefusedNamingTheFile) {
   EXPECT_GE(seen, 7);
 }
 
-struct ToolRun {
-  int exit_code = -1;
-  long max_rss_kb = 0;  // the child's peak resident set (getrusage via wait4)
-  std::string err;
-};
-
-// Runs `mmst ARGS...` as a child process and measures its peak memory.
-ToolRun RunTool(const std::vector<std::string>& args) {
-  const fs::path err_file = fs::temp_directory_path() / ("mmst_tool_err_" + std::to_string(::getpid()));
-  posix_spawn_file_actions_t actions;
-  posix_spawn_file_actions_init(&actions);
-  posix_spawn_file_actions_addopen(&actions, 1, "/dev/null", O_WRONLY, 0);
-  posix_spawn_file_actions_addopen(&actions, 2, err_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0600);
-  std::vector<std::string> argv_s = {MMST_TOOL};
-  argv_s.insert(argv_s.end(), args.begin(), args.end());
-  std::vector<char*> argv;
-  for (auto& a : argv_s) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  ToolRun run;
-  pid_t pid = 0;
-  if (posix_spawn(&pid, MMST_TOOL, &actions, nullptr, argv.data(), environ) != 0) return run;
-  posix_spawn_file_actions_destroy(&actions);
-  int status = 0;
-  rusage usage{};
-  if (wait4(pid, &status, 0, &usage) != pid) return run;
-  run.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-  run.max_rss_kb = usage.ru_maxrss;
-  std::ifstream in(err_file);
-  run.err.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
-  fs::remove(err_file);
-  return run;
-}
+using mmst::testing::ToolRun;
+ToolRun RunTool(const std::vector<std::string>& args) { return mmst::testing::RunTool(MMST_TOOL, args); }
 
 // The same files through `mmst info --model` (the path the server takes at start): refused, and
 // never with a peak memory much above reading a sound archive. Without the archive checks the

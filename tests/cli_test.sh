@@ -55,6 +55,12 @@ if command -v netgenerate >/dev/null && command -v sumo >/dev/null && [[ -f /usr
   "$mmst" train --data "$work/sumo" --preset cpu --out "$work/m.mmst" --epochs 2 --max-steps 2 --batch 8 --n 4 \
     --threads 1 --resume >/dev/null 2>&1 || fail "resume"
   [[ $(wc -l <"$work/m.mmst.log.jsonl") -eq 2 ]] || fail "resumed log should have 2 epochs"
+  # The same as a data-parallel group of two ranks on this machine (scripts/train-group.sh).
+  "$(dirname "$0")/../scripts/train-group.sh" 2 -- "$mmst" train --data "$work/sumo" --preset cpu \
+    --out "$work/g.mmst" --epochs 1 --max-steps 2 --batch 4 --n 4 --threads 1 >"$work/group.out" 2>&1 \
+    || fail "train-group: $(cat "$work/group.out" "$work"/g.mmst.rank*.log)"
+  [[ -s "$work/g.mmst" && $(wc -l <"$work/g.mmst.log.jsonl") -eq 1 ]] || fail "the group wrote no checkpoint"
+  grep -q "rank 0 of 2" "$work/g.mmst.rank0.log" || fail "rank 0 did not say its group: $(cat "$work/g.mmst.rank0.log")"
   "$mmst" info --model "$work/m.mmst" | grep -q '^parameters: ' || fail "info --model"
   "$mmst" eval --model "$work/m.mmst" --data "$work/sumo" --k 1,5 --max-samples 20 --json "$work/e.json" >/dev/null 2>&1 \
     || fail "eval"

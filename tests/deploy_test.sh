@@ -20,13 +20,17 @@ cmp -s "$work/grafana/dashboards/mmst.json" deploy/grafana/dashboards/mmst.json 
 
 # Broken copies must fail, naming the problem.
 broken() {  # broken NAME SED_EXPR FILE EXPECTED_MESSAGE
-  rm -rf "$work/repo" && mkdir -p "$work/repo/server"
-  cp -r deploy "$work/repo/deploy" && cp server/metrics.cc "$work/repo/server/"
+  rm -rf "$work/repo" && mkdir -p "$work/repo/server" "$work/repo/tools"
+  cp -r deploy "$work/repo/deploy" && cp server/metrics.cc "$work/repo/server/" && cp tools/train.cc "$work/repo/tools/"
   sed -i "$2" "$work/repo/$3"
   if /usr/bin/python3 deploy/check_manifests.py "$work/repo" 2>"$work/err"; then fail "$1 passed the checks"; fi
   grep -q "$4" "$work/err" || fail "$1: message was: $(cat "$work/err")"
 }
 broken "fractional CPU" 's/cpu: "2"/cpu: "1500m"/' deploy/kubernetes/deployment.yaml "must be equal integers"
+broken "training world size" 's/value: "2"$/value: "3"/' deploy/kubernetes/training/job.yaml "WORLD_SIZE '3' must equal completions 2"
+broken "training flag" 's/- --group-timeout/- --group-timeout-s/' deploy/kubernetes/training/job.yaml "has no flag --group-timeout-s"
+broken "training rendezvous" 's/value: mmst-train-0.mmst-train/value: mmst-train-1.mmst-train/' \
+  deploy/kubernetes/training/job.yaml "must be rank 0's pod"
 broken "unknown HPA metric" 's/name: mmst_queue_depth/name: mmst_queue_length/' deploy/kubernetes/hpa.yaml "not exported"
 broken "short grace" 's/terminationGracePeriodSeconds: 35/terminationGracePeriodSeconds: 20/' deploy/kubernetes/deployment.yaml \
   "must exceed preStop"

@@ -6,7 +6,8 @@
 #   - a missing, truncated, corrupt or wrong-kind checkpoint stops the server at start with a message
 #     naming the file and a non-zero exit;
 #   - a training run killed with SIGKILL mid-epoch resumes from its last complete checkpoint; no file
-#     under a final name is ever half-written, and the killed writer's temporaries are cleaned up.
+#     under a final name is ever half-written, and the killed writer's temporaries are cleaned up;
+#   - --device cuda on a LibTorch without CUDA stops the trainer, eval and the server, naming it.
 # Usage: faults_test.sh BIN_DIR MODEL
 set -euo pipefail
 bin=$(cd "$1" && pwd)
@@ -135,4 +136,16 @@ import json, sys
 epochs = [json.loads(l)["epoch"] for l in open(sys.argv[1])]
 assert epochs == [1, 2, 3], epochs
 PY
+
+# 5. An accelerator this LibTorch lacks is refused by the trainer, eval and the server, naming it.
+cuda_refused() {  # cuda_refused LOG COMMAND...
+  local log=$1; shift
+  if "$@" >"$log" 2>&1; then fail "$* ran with --device cuda"; fi
+  grep -q "device 'cuda:0'" "$log" && grep -q "has no CUDA" "$log" || fail "message for $*: $(cat "$log")"
+}
+cuda_refused cuda-train.log "$bin/mmst" train --data ds --preset cpu --out cuda.mmst --epochs 1 --device cuda:0
+[[ ! -e cuda.mmst ]] || fail "a refused run wrote cuda.mmst"
+cuda_refused cuda-eval.log "$bin/mmst" eval --model "$model" --data ds --k 1 --device cuda:0
+cuda_refused cuda-server.log "$bin/mmst-server" --model "$model" --host 127.0.0.1 --port "$(port)" --metrics-port 0 \
+  --device cuda:0
 echo "faults: ok"

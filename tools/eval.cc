@@ -11,6 +11,7 @@
 #include "evaluation/physics.h"
 #include "features/onroad.h"
 #include "model/mmst/config.h"
+#include "model/util/device.h"
 #include "model/util/threads.h"
 #include "tools/commands.h"
 #include "tools/progress.h"
@@ -23,6 +24,7 @@ struct EvalFlags {
   std::vector<size_t> ks = {1, 5, 10, 20, 50, 100, 200};
   evaluation::EvalOptions options;
   double latent_scale = 1.0;
+  std::string device = "cpu";
   int threads = 0;
 };
 
@@ -73,7 +75,12 @@ void RegisterEval(CLI::App& app) {
   cmd->add_option("--batch", f->options.batch_size, "Agents per forward pass");
   cmd->add_option("--preset", f->preset, "Raster geometry for baselines (default cpu)");
   cmd->add_option("--threads", f->threads, "LibTorch threads (default: CPUs allowed)");
+  cmd->add_option("--device", f->device, "Where the model runs: cpu, cuda or cuda:INDEX");
   cmd->callback([f] {
+    if (auto device = ParseDevice(f->device); !device.ok()) {
+      std::cerr << "mmst eval: " << device.status().message() << "\n";
+      throw CLI::RuntimeError(1);
+    }
     if (f->model.empty() == f->baseline.empty()) throw CLI::ValidationError("give --model FILE or --baseline NAME");
     for (size_t k : f->ks) {
       if (k < 1 || k > static_cast<size_t>(kMaxSamplesPerAgent))
@@ -88,7 +95,7 @@ void RegisterEval(CLI::App& app) {
     std::unique_ptr<evaluation::Predictor> predictor;
     features::InputGeometry config;
     if (!f->model.empty()) {
-      auto loaded = evaluation::LoadPredictor(f->model, f->latent_scale);
+      auto loaded = evaluation::LoadPredictor(f->model, f->latent_scale, f->device);
       if (!loaded.ok()) {
         std::cerr << "mmst eval: " << loaded.status().message() << "\n";
         throw CLI::RuntimeError(1);

@@ -1,10 +1,12 @@
 // `mmst train`: trains a preset (or config) on a dataset; see training/trainer.h for the files.
 #include <cstdio>
+#include <cstdlib>
 #include <iostream>
 #include <memory>
 
 #include <nlohmann/json.hpp>
 
+#include "model/util/device.h"
 #include "model/util/threads.h"
 #include "tools/commands.h"
 #include "tools/progress.h"
@@ -88,6 +90,16 @@ void RegisterTrain(CLI::App& app) {
   cmd->add_option("--loader-threads", t.loader_threads, "Feature-building threads");
   cmd->add_option("--max-steps", t.max_steps_per_epoch, "Steps per epoch at most (0: whole epochs)");
   cmd->add_option("--threads", f->threads, "LibTorch threads (default: CPUs allowed)");
+  auto& g = f->options.group;
+  cmd->add_option("--world-size", g.world_size, "Data-parallel ranks in all (default: WORLD_SIZE, else 1)")
+      ->check(CLI::Range(1, 4096));
+  cmd->add_option("--rank", g.rank, "This process's rank, 0 .. world size - 1 (default: RANK or JOB_COMPLETION_INDEX)")
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--rendezvous", g.rendezvous, "HOST:PORT where rank 0 serves the group's store (default: MASTER_ADDR:MASTER_PORT)");
+  cmd->add_option("--group-timeout", g.timeout_seconds,
+                  "Seconds to wait for the rendezvous, and for any one collective, before failing")
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--device", f->options.device, "cpu, cuda or cuda:INDEX");
   cmd->callback([f, cmd] {
     auto& o = f->options;
     if (!f->train_config.empty()) {
@@ -142,6 +154,18 @@ void RegisterTrain(CLI::App& app) {
     if (!f->map_encoder.empty()) o.model.map_encoder = f->map_encoder;
     if (f->position_scale > 0) o.model.position_scale_m = f->position_scale;
     o.baseline.backbone_depth = f->backbone == "resnet50" ? 50 : 18;
+    auto group = training::ResolveGroupConfig(
+        o.group, {cmd->count("--world-size") > 0, cmd->count("--rank") > 0, cmd->count("--rendezvous") > 0},
+        [](const char* name) { return std::getenv(name); });
+    if (!group.ok()) {
+      std::cerr << "mmst train: " << group.status().message() << "\n";
+      throw CLI::RuntimeError(1);
+    }
+    o.group = *group;
+    if (auto device = ParseDevice(o.device); !device.ok()) {
+      std::cerr << "mmst train: " << device.status().message() << "\n";
+      throw CLI::RuntimeError(1);
+    }
     ConfigureTorchThreads(f->threads);
     std::unique_ptr<ProgressBar> bar;
     int bar_epoch = -1;
@@ -157,6 +181,10 @@ void RegisterTrain(CLI::App& app) {
           bar->Update(r.step, r.steps, extra);
         },
         [&](const nlohmann::json& epoch) { std::cout << epoch.dump() << std::endl; });
+    if (result.ok() && o.group.rank > 0) {
+      std::cout << "rank " << o.group.rank << " of " << o.group.world_size << ": done (rank 0 writes the checkpoint)\n";
+      return;
+    }
     if (!result.ok()) {
       std::cerr << "mmst train: " << result.status().message() << "\n";
       throw CLI::RuntimeError(1);

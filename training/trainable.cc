@@ -21,7 +21,7 @@ class TrainableMmst final : public Trainable {
   torch::nn::Module& module() override { return *model_; }
   const features::InputGeometry& input() const override { return model_->config.input; }
   BatchLoss Loss(const AgentBatch& inputs, const torch::Tensor& future, const TrainConfig& tc) override {
-    auto out = model_->ForwardTrain(inputs, future, tc.loss.n_samples);
+    auto out = model_->ForwardTrain(inputs, future, tc.loss.n_samples, rows_);
     auto loss = ComputeMmstLoss(out.predictions, future, out.posterior.mu, out.posterior.logvar, tc.loss);
     std::map<std::string, double> terms = {
         {"kl", loss.kl.item<double>()}, {"mon", loss.mon.item<double>()}, {"recon", loss.recon.item<double>()}};
@@ -54,7 +54,7 @@ class TrainableBaseline final : public Trainable {
     auto [trajectories, logits] = model_->Modes(inputs);
     const auto& c = model_->config;
     const auto loss = c.kind == "mtp"
-                          ? MtpLoss(trajectories, logits, future, c.mtp_angle_threshold_deg, c.mtp_regression_weight)
+                          ? MtpLoss(trajectories, logits, future, c.mtp_angle_threshold_deg, c.mtp_regression_weight, rows_)
                           : CoverNetLoss(model_->trajectory_set, logits, future);
     return {loss.total,
             {{"classification", loss.classification.item<double>()}, {"regression", loss.regression.item<double>()}}};

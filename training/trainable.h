@@ -35,6 +35,12 @@ class Trainable {
                             const std::function<void(torch::serialize::OutputArchive&)>& extra) = 0;
   /// A predictor on a copy of the current weights (validation must not disturb training).
   virtual std::unique_ptr<evaluation::Predictor> Replica() = 0;
+  /// Data-parallel training: this process is rank `rank` of `ranks` (mmst::GroupRows); models
+  /// that draw noise in training draw the group batch's and keep their rows.
+  virtual void ShareNoise(int rank, int ranks) { rows_ = {rank, ranks}; }
+
+ protected:
+  GroupRows rows_;
 };
 
 std::unique_ptr<Trainable> MakeTrainable(Mmst model);

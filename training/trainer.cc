@@ -16,7 +16,10 @@
 #include "model/util/seeds.h"
 #include "model/optim/sps.h"
 #include "model/baselines/trajectory_set.h"
+#include "training/gradient_allreduce.h"
 #include "training/trainable.h"
+#include "model/util/batch_norm.h"
+#include "model/util/device.h"
 
 namespace mmst::training {
 namespace {
@@ -116,6 +119,10 @@ struct Run {
   std::string init_from;  ///< the weights a fine-tuning run started from (kept across resumes)
   int start_epoch = 0;
   json history = json::array();
+  c10::Device device{torch::kCPU};
+  Group* group = nullptr;  ///< null: one process
+  std::unique_ptr<GradientAverager> averager;
+  bool lead() const { return group == nullptr || group->rank() == 0; }
 };
 
 datasets::LoaderOptions LoaderOptionsFor(const TrainConfig& tc, size_t samples) {
@@ -127,12 +134,21 @@ datasets::LoaderOptions LoaderOptionsFor(const TrainConfig& tc, size_t samples) 
   return lo;
 }
 
+// A rank's shard of every epoch: full group batches only, so every rank steps on batch_size.
+void ShardLoader(datasets::LoaderOptions& lo, const Group* group) {
+  if (group == nullptr) return;
+  lo.shard_index = group->rank();
+  lo.shard_count = group->size();
+  lo.drop_last = true;
+}
+
 // Reads the run back from its training state: the model, the optimiser, the epochs done and the
 // stored training config (of which only `epochs`, how far to go, may change).
 absl::Status Resume(const std::string& state_path, size_t samples, Run& run) {
   auto loaded = LoadTrainable(state_path);
   if (!loaded.ok()) return loaded.status();
   run.model = std::move(loaded->model);
+  run.model->module().to(run.device);
   const auto& meta = loaded->metadata;
   if (!meta.contains("epochs_done") || !meta.contains("train") || !meta.contains("history")) {
     return absl::DataLossError(absl::StrCat(state_path, " is not a training state (no epochs_done / train / history)"));
@@ -148,6 +164,7 @@ absl::Status Resume(const std::string& state_path, size_t samples, Run& run) {
   run.tc.epochs = epochs;
   run.lo.batch_size = run.tc.batch_size;
   run.lo.seed = run.tc.seed;
+  ShardLoader(run.lo, run.group);
   run.optimizer = MakeOptimizer(run.tc, run.model->module(), StepsPerEpoch(run.tc, samples, run.lo));
   return ReadCheckpointArchive(state_path, [&](torch::serialize::InputArchive& archive) {
     torch::serialize::InputArchive opt;
@@ -164,42 +181,89 @@ absl::Status Start(const TrainOptions& options, const datasets::Dataset& data, R
     auto made = NewModel(options, data);
     if (!made.ok()) return made.status();
     run.model = std::move(*made);
+    run.model->module().to(run.device);
     return absl::OkStatus();
   }
   auto loaded = LoadTrainable(options.init_from);
   if (!loaded.ok()) return loaded.status();
   run.model = std::move(loaded->model);
+  run.model->module().to(run.device);
   run.kind = loaded->metadata.value("kind", std::string("mmst"));
   run.init_from = options.init_from;
   std::fprintf(stderr, "train: starting from the weights of %s\n", options.init_from.c_str());
   return absl::OkStatus();
 }
 
-// One optimiser step on one batch; the step's report.
+// One optimiser step on one batch; the step's report. In a group, `vote` (this rank's wish to stop
+// after this step) is averaged with the gradients into *votes.
 absl::StatusOr<StepReport> Step(Run& run, const std::vector<const features::FeatureSample*>& batch, int epoch,
-                                long long step, long long steps) {
+                                long long step, long long steps, double vote = 0, double* votes = nullptr) {
   const double lr = LearningRate(run.tc, epoch * steps + step, run.tc.epochs * steps);
   if (auto* adam = dynamic_cast<torch::optim::Adam*>(run.optimizer.get())) {
     for (auto& group : adam->param_groups()) static_cast<torch::optim::AdamOptions&>(group.options()).lr(lr);
   }
-  auto inputs = features::ToAgentBatch(batch, run.model->input());
-  auto future = features::ToFutureTensor(batch, run.model->input());
+  auto inputs = features::ToAgentBatch(batch, run.model->input()).To(run.device);
+  auto future = features::ToFutureTensor(batch, run.model->input()).to(run.device);
   run.optimizer->zero_grad();
-  auto loss = run.model->Loss(inputs, future, run.tc);
-  loss.total.backward();
+  BatchLoss loss;
+  try {
+    loss = run.model->Loss(inputs, future, run.tc);
+    loss.total.backward();
+  } catch (const std::exception& e) {
+    // A batch norm's sum over the group failed inside forward or backward.
+    if (run.group != nullptr && !run.group->last_failure().ok()) return run.group->last_failure();
+    throw;
+  }
+  double value = loss.total.item<double>();
+  auto terms = loss.terms;
+  if (run.averager) {
+    // The group's gradient, loss and terms: what one process would have on the group's batch.
+    auto averaged = run.averager->Average(value, terms, {vote});
+    if (!averaged.ok()) return averaged.status();
+    value = averaged->loss;
+    terms = averaged->terms;
+    if (votes != nullptr) *votes = averaged->extra[0];
+  }
   double step_size = lr;
   if (auto* sps = dynamic_cast<SPS*>(run.optimizer.get())) {
-    sps->StepWithLoss(loss.total);
+    sps->StepWithLoss(torch::tensor(value, torch::kFloat64));
     step_size = sps->last_step_size();
   } else {
     run.optimizer->step();
   }
-  StepReport r{epoch, step + 1, steps, loss.total.item<double>(), step_size, loss.terms};
+  StepReport r{epoch, step + 1, steps, value, step_size, terms};
   if (!std::isfinite(r.loss)) {
     return absl::InternalError(absl::StrCat("the loss became ", r.loss, " at epoch ", epoch + 1, " step ", step + 1,
                                             "; lower sps_gamma_b / adam_lr"));
   }
   return r;
+}
+
+// The whole validation set's metrics from every rank's metrics of its shard: each metric is a mean
+// over samples, so the group's is the shards' weighted by their samples (a null, where a shard has
+// no value, weighs nothing).
+absl::StatusOr<json> GatherMetrics(Group& group, json shard) {
+  const double samples = shard["samples"].get<double>();
+  std::vector<json*> cells;
+  for (const char* table : {"minADE", "minFDE", "missRate"}) {
+    for (auto& [k, value] : shard[table].items()) cells.push_back(&value);
+  }
+  cells.push_back(&shard["offRoadRate"]);
+  auto sums = torch::zeros({static_cast<int64_t>(2 * cells.size() + 1)}, torch::kFloat64);
+  auto* v = sums.data_ptr<double>();
+  v[0] = samples;
+  for (size_t i = 0; i < cells.size(); ++i) {
+    if (cells[i]->is_null()) continue;
+    v[1 + 2 * i] = cells[i]->get<double>() * samples;
+    v[2 + 2 * i] = samples;
+  }
+  std::vector<torch::Tensor> all{sums};
+  if (auto s = group.AllReduceSum(all); !s.ok()) return s;
+  shard["samples"] = static_cast<long long>(std::llround(v[0]));
+  for (size_t i = 0; i < cells.size(); ++i) {
+    *cells[i] = v[2 + 2 * i] > 0 ? json(v[1 + 2 * i] / v[2 + 2 * i]) : json(nullptr);
+  }
+  return shard;
 }
 
 // The validation split's metrics for the epoch's log.
@@ -209,17 +273,29 @@ absl::StatusOr<json> Validation(Run& run, const datasets::Dataset& val, const fe
   eo.seed = run.tc.seed;
   eo.max_samples = run.tc.val_max_samples;
   eo.threads = run.tc.loader_threads;
+  if (run.group != nullptr) {
+    eo.shard_index = run.group->rank();
+    eo.shard_count = run.group->size();
+  }
   auto predictor = run.model->Replica();
   auto metrics = evaluation::Evaluate(*predictor, val, builder, eo);
   if (!metrics.ok()) return metrics.status();
-  return json{{"samples", (*metrics)["samples"]}, {"minADE", (*metrics)["minADE"]}, {"minFDE", (*metrics)["minFDE"]},
-              {"missRate", (*metrics)["missRate"]}, {"offRoadRate", (*metrics)["offRoadRate"]}};
+  json out{{"samples", (*metrics)["samples"]}, {"minADE", (*metrics)["minADE"]}, {"minFDE", (*metrics)["minFDE"]},
+           {"missRate", (*metrics)["missRate"]}, {"offRoadRate", (*metrics)["offRoadRate"]}};
+  if (run.group == nullptr) return out;
+  return GatherMetrics(*run.group, out);
 }
 
 // The epoch's checkpoints: the training state first (a crash between the two writes leaves a state
 // one epoch ahead, which resume uses), then the model, then the log.
 absl::Status SaveEpoch(Run& run, const TrainOptions& options, const std::string& state_path, int epochs_done,
                        json meta) {
+  // Checkpoints hold CPU tensors whatever the device (a server loads them anywhere).
+  struct OnCpu {
+    Run& run;
+    explicit OnCpu(Run& r) : run(r) { run.model->module().to(torch::kCPU); }
+    ~OnCpu() { run.model->module().to(run.device); }
+  } on_cpu(run);
   meta["epochs_done"] = epochs_done;
   meta["history"] = run.history;
   auto s = run.model->Save(state_path, meta, [&](torch::serialize::OutputArchive& archive) {
@@ -232,19 +308,84 @@ absl::Status SaveEpoch(Run& run, const TrainOptions& options, const std::string&
   return WriteLog(options.out + ".log.jsonl", run.history);
 }
 
-}  // namespace
+// The same model on every rank: the same parameter names and shapes (else a collective would
+// mismatch), then rank 0's values for every parameter and buffer.
+absl::Status AgreeOnModel(Group& group, torch::nn::Module& module) {
+  uint64_t h = 1469598103934665603ULL;  // FNV-1a over names and shapes
+  auto mix = [&](const std::string& text) {
+    for (unsigned char c : text) h = (h ^ c) * 1099511628211ULL;
+  };
+  std::vector<torch::Tensor> state;
+  for (const auto& p : module.named_parameters()) {
+    mix(p.key());
+    for (auto d : p.value().sizes()) mix(std::to_string(d) + ",");
+    state.push_back(p.value());
+  }
+  for (const auto& b : module.named_buffers()) {
+    mix(b.key());
+    for (auto d : b.value().sizes()) mix(std::to_string(d) + ",");
+    state.push_back(b.value());
+  }
+  const auto mine = static_cast<int64_t>(h >> 2);
+  std::vector<torch::Tensor> check{torch::tensor({mine, -mine}, torch::kInt64)};
+  if (auto s = group.AllReduceMax(check); !s.ok()) return s;
+  if (check[0][0].item<int64_t>() != mine || check[0][1].item<int64_t>() != -mine) {
+    return absl::InvalidArgumentError(absl::StrCat("rank ", group.rank(),
+                                                   ": the ranks built different models (parameter names or shapes "
+                                                   "differ); give every rank the same model flags and data"));
+  }
+  torch::NoGradGuard no_grad;
+  std::vector<torch::Tensor> cpu;
+  for (auto& t : state) cpu.push_back(t.to(torch::kCPU).contiguous());
+  if (auto s = group.Broadcast(cpu); !s.ok()) return s;
+  for (size_t i = 0; i < state.size(); ++i) state[i].copy_(cpu[i]);
+  return absl::OkStatus();
+}
 
-absl::StatusOr<json> Train(const TrainOptions& options, const std::function<void(const StepReport&)>& on_step,
-                           const std::function<void(const json&)>& on_epoch) {
+// Resume in a group: rank 0 reads FILE.state and shares it; every rank resumes from its bytes.
+absl::Status ResumeGroup(Group& group, const std::string& state_path, bool resume, size_t samples, Run& run,
+                         bool& resumed) {
+  std::string bytes;
+  if (group.rank() == 0 && resume && std::filesystem::exists(state_path)) {
+    std::ifstream in(state_path, std::ios::binary);
+    bytes.assign(std::istreambuf_iterator<char>(in), {});
+    if (!in.good() && !in.eof()) return absl::DataLossError(absl::StrCat("cannot read ", state_path));
+  }
+  auto shared = group.ShareFromRankZero("state", bytes);
+  if (!shared.ok()) return shared.status();
+  resumed = !shared->empty();
+  if (!resumed) return absl::OkStatus();
+  if (group.rank() == 0) return Resume(state_path, samples, run);
+  const auto copy = std::filesystem::temp_directory_path() /
+                    absl::StrCat("mmst-resume-", ::getpid(), "-rank", group.rank(), ".state");
+  if (auto s = WriteFileAtomically(copy.string(), *shared); !s.ok()) return s;
+  auto s = Resume(copy.string(), samples, run);
+  std::error_code ignored;
+  std::filesystem::remove(copy, ignored);
+  return s;
+}
+
+absl::StatusOr<json> TrainInGroup(const TrainOptions& options, Group* group,
+                                  const std::function<void(const StepReport&)>& on_step,
+                                  const std::function<void(const json&)>& on_epoch) {
   Run run;
   run.tc = options.train;
   run.kind = options.kind;
+  run.group = group;
   if (auto s = Validate(run.tc); !s.ok()) return s;
+  auto device = ParseDevice(options.device);
+  if (!device.ok()) return device.status();
+  run.device = *device;
   auto data = datasets::Dataset::Open(options.data_dir);
   if (!data.ok()) return data.status();
   if ((*data)->size() < 2) {
     return absl::InvalidArgumentError(absl::StrCat(options.data_dir, " has ", (*data)->size(),
                                                    " samples; training needs at least 2 (batch norm)"));
+  }
+  const int world = group != nullptr ? group->size() : 1;
+  if (world > 1 && (*data)->size() < static_cast<size_t>(run.tc.batch_size) * static_cast<size_t>(world)) {
+    return absl::InvalidArgumentError(absl::StrCat(options.data_dir, " has ", (*data)->size(), " samples, fewer than one group batch (",
+                                                   run.tc.batch_size, " x ", world, " ranks)"));
   }
   std::unique_ptr<datasets::Dataset> val;
   if (!options.val_dir.empty()) {
@@ -255,14 +396,22 @@ absl::StatusOr<json> Train(const TrainOptions& options, const std::function<void
   const std::string state_path = options.out + ".state";
   // A run killed while writing leaves a temporary beside the files it was replacing: the files
   // under their final names are always whole; the temporaries are garbage.
-  if (const int stale = RemoveStaleTemporaries(options.out); stale > 0)
-    std::fprintf(stderr, "train: removed %d temporary file(s) a killed run left beside %s\n", stale, options.out.c_str());
+  if (run.lead()) {
+    if (const int stale = RemoveStaleTemporaries(options.out); stale > 0)
+      std::fprintf(stderr, "train: removed %d temporary file(s) a killed run left beside %s\n", stale, options.out.c_str());
+  }
 
   run.lo = LoaderOptionsFor(run.tc, (*data)->size());
-  if (options.resume && std::filesystem::exists(state_path)) {
+  ShardLoader(run.lo, group);
+  bool resumed = false;
+  if (group != nullptr) {
+    if (auto s = ResumeGroup(*group, state_path, options.resume, (*data)->size(), run, resumed); !s.ok()) return s;
+  } else if (options.resume && std::filesystem::exists(state_path)) {
     if (auto s = Resume(state_path, (*data)->size(), run); !s.ok()) return s;
-  } else {
-    if (options.resume) std::fprintf(stderr, "train: no %s yet; starting a new run\n", state_path.c_str());
+    resumed = true;
+  }
+  if (!resumed) {
+    if (options.resume && run.lead()) std::fprintf(stderr, "train: no %s yet; starting a new run\n", state_path.c_str());
     if (auto s = Start(options, **data, run); !s.ok()) return s;
   }
 
@@ -275,12 +424,31 @@ absl::StatusOr<json> Train(const TrainOptions& options, const std::function<void
   datasets::BatchLoader loader(**data, builder, run.lo);
   const long long steps = StepsPerEpoch(run.tc, (*data)->size(), run.lo);
   if (!run.optimizer) run.optimizer = MakeOptimizer(run.tc, run.model->module(), steps);
+  if (group != nullptr) {
+    if (auto s = AgreeOnModel(*group, run.model->module()); !s.ok()) return s;
+    run.averager = std::make_unique<GradientAverager>(run.model->module().parameters(), *group);
+    // Each rank draws the group batch's noise and keeps its own rows: the draws of one process.
+    run.model->ShareNoise(group->rank(), group->size());
+    if (run.lead()) {
+      std::fprintf(stderr, "train: rank 0 of %d at %s: %lld steps per epoch of %d x %d agents, gradients in %zu bucket(s) of %.2f MB in all\n",
+                   world, options.group.rendezvous.c_str(), steps, run.tc.batch_size, world, run.averager->buckets(),
+                   static_cast<double>(run.averager->gradient_bytes()) / 1e6);
+    }
+  }
   json meta_base{{"train", json(run.tc)}, {"kind", run.kind}, {"data", options.data_dir}, {"val", options.val_dir}};
+  if (world > 1) meta_base["world_size"] = world;
   if (!run.init_from.empty()) meta_base["init_from"] = run.init_from;
   const auto run_start = Clock::now();
   const auto budget_spent = [&] {
     return options.max_minutes > 0 &&
            std::chrono::duration<double>(Clock::now() - run_start).count() >= options.max_minutes * 60.0;
+  };
+  // In a group the ranks decide together (any rank's clock may say stop), so all stop at one step.
+  const auto group_agrees = [&](bool mine) -> absl::StatusOr<bool> {
+    if (group == nullptr) return mine;
+    std::vector<torch::Tensor> vote{torch::tensor({mine ? 1.0f : 0.0f})};
+    if (auto s = group->AllReduceMax(vote); !s.ok()) return s;
+    return vote[0].item<float>() > 0;
   };
   bool stop = false;
 
@@ -290,10 +458,11 @@ absl::StatusOr<json> Train(const TrainOptions& options, const std::function<void
     run.model->module().train();
     loader.StartEpoch(epoch);
     double sum_loss = 0, load_seconds = 0;
+    const double reduce_before = run.averager ? run.averager->seconds() : 0;
     std::map<std::string, double> sum_terms;
     long long done = 0, samples = 0;
     for (; done < steps; ++done) {
-      if (done > 0 && budget_spent()) {
+      if (group == nullptr && done > 0 && budget_spent()) {
         stop = true;
         break;
       }
@@ -305,12 +474,18 @@ absl::StatusOr<json> Train(const TrainOptions& options, const std::function<void
       if (batch->size() < 2) continue;  // a trailing batch of one: batch norm cannot train on it
       std::vector<const features::FeatureSample*> ptrs;
       for (const auto& s : *batch) ptrs.push_back(&s);
-      auto r = Step(run, ptrs, epoch, done, steps);
+      double votes = 0;
+      auto r = Step(run, ptrs, epoch, done, steps, budget_spent() ? 1.0 : 0.0, &votes);
       if (!r.ok()) return r.status();
       sum_loss += r->loss;
       for (const auto& [name, value] : r->terms) sum_terms[name] += value;
-      samples += static_cast<long long>(ptrs.size());
-      if (on_step) on_step(*r);
+      samples += static_cast<long long>(ptrs.size()) * world;
+      if (on_step && run.lead()) on_step(*r);
+      if (group != nullptr && votes > 0) {
+        ++done;
+        stop = true;
+        break;
+      }
     }
     const double train_seconds = std::chrono::duration<double>(Clock::now() - epoch_start).count();
     json entry{{"epoch", epoch + 1},
@@ -319,6 +494,7 @@ absl::StatusOr<json> Train(const TrainOptions& options, const std::function<void
                {"seconds", train_seconds},
                {"samples_per_second", train_seconds > 0 ? samples / train_seconds : 0},
                {"loader_wait_share", train_seconds > 0 ? load_seconds / train_seconds : 0}};
+    if (run.averager) entry["allreduce_share"] = train_seconds > 0 ? (run.averager->seconds() - reduce_before) / train_seconds : 0;
     for (const auto& [name, sum] : sum_terms) entry[name] = done ? sum / done : 0;
     if (run.tc.optimizer == "adam") entry["lr"] = LearningRate(run.tc, epoch * steps + done, run.tc.epochs * steps);
     if (stop) entry["stopped"] = "time budget";
@@ -329,15 +505,45 @@ absl::StatusOr<json> Train(const TrainOptions& options, const std::function<void
       entry["val"] = *v;
     }
     run.history.push_back(entry);
-    if (auto s = SaveEpoch(run, options, state_path, epoch + 1, meta_base); !s.ok()) return s;
-    if (on_epoch) on_epoch(entry);
-    if (budget_spent()) stop = true;
+    if (run.lead()) {
+      if (auto s = SaveEpoch(run, options, state_path, epoch + 1, meta_base); !s.ok()) return s;
+      if (on_epoch) on_epoch(entry);
+    }
+    auto spent = group_agrees(budget_spent());
+    if (!spent.ok()) return spent.status();
+    if (*spent) stop = true;
   }
-  if (stop) {
+  if (stop && run.lead()) {
     std::fprintf(stderr, "train: the %.4g-minute budget is spent; stopped after epoch %d (--resume goes on)\n",
                  options.max_minutes, static_cast<int>(run.history.size()));
   }
+  // No rank reports success before rank 0's last checkpoint is written.
+  if (group != nullptr) {
+    if (auto s = group->Barrier(); !s.ok()) return s;
+  }
   return run.history;
+}
+
+}  // namespace
+
+absl::StatusOr<json> Train(const TrainOptions& options, const std::function<void(const StepReport&)>& on_step,
+                           const std::function<void(const json&)>& on_epoch) {
+  if (options.group.world_size <= 1) return TrainInGroup(options, nullptr, on_step, on_epoch);
+  if (auto device = ParseDevice(options.device); !device.ok()) return device.status();
+  auto group = Group::Join(options.group);
+  if (!group.ok()) return group.status();
+  // Batch norm layers normalise over the group's batch while this run trains.
+  SetBatchNormGroupSum((*group)->SumFunction());
+  auto result = TrainInGroup(options, group->get(), on_step, on_epoch);
+  SetBatchNormGroupSum({});
+  if (!result.ok()) {
+    (*group)->ReportFailure(result.status());
+    // Said with this rank's number, so a launcher's merged log says who failed.
+    const std::string prefix = absl::StrCat("rank ", options.group.rank, ": ");
+    const std::string message(result.status().message());
+    if (message.rfind(prefix, 0) != 0) return absl::Status(result.status().code(), prefix + message);
+  }
+  return result;
 }
 
 }  // namespace mmst::training

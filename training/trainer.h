@@ -17,6 +17,7 @@
 #include "absl/status/statusor.h"
 #include "model/baselines/baseline_config.h"
 #include "model/mmst/config.h"
+#include "training/process_group.h"
 #include "training/train_config.h"
 
 namespace mmst::training {
@@ -39,6 +40,13 @@ struct TrainOptions {
   /// ends at the next step, is validated and checkpointed as usual, and training stops; a resume
   /// goes on from the next epoch.
   double max_minutes = 0;
+  /// Data-parallel training: this process's rank in a group of world_size (1: alone). Every rank
+  /// runs the same command (each reads --data and --val); each steps on its shard of every group
+  /// batch of train.batch_size x world_size, gradients are averaged over the group each step, and
+  /// rank 0 alone writes FILE, FILE.state and the log (and reads FILE.state on resume, sharing it).
+  GroupConfig group;
+  /// "cpu", "cuda" or "cuda:i" (mmst::ParseDevice); checkpoints are written from the CPU either way.
+  std::string device = "cpu";
 };
 
 /// Per step: epoch, step within the epoch, steps in the epoch, the step's loss terms.

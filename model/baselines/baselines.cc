@@ -72,7 +72,7 @@ torch::Tensor EndpointAnglesDeg(const torch::Tensor& trajectories, const torch::
 }
 
 BaselineLoss MtpLoss(const torch::Tensor& trajectories, const torch::Tensor& logits, const torch::Tensor& future,
-                     double angle_threshold_deg, double regression_weight) {
+                     double angle_threshold_deg, double regression_weight, GroupRows rows) {
   const int64_t b = trajectories.size(0), m = trajectories.size(1);
   torch::Tensor best;
   {
@@ -83,7 +83,8 @@ BaselineLoss MtpLoss(const torch::Tensor& trajectories, const torch::Tensor& log
     const auto masked = torch::where(candidate, mean_l2, torch::full_like(mean_l2, INFINITY));
     best = masked.argmin(1);
     const auto none = candidate.logical_not().all(1);
-    const auto random = torch::randint(m, {b}, torch::TensorOptions().dtype(torch::kInt64));
+    const auto random =
+        torch::randint(m, {b * rows.ranks}, torch::TensorOptions().dtype(torch::kInt64)).narrow(0, b * rows.rank, b);
     best = torch::where(none, random, best);
   }
   const auto index = best.view({b, 1, 1, 1}).expand({b, 1, trajectories.size(2), 2});

@@ -8,6 +8,7 @@
 #include "features/feature_stats.h"
 #include "model/mmst/mmst.h"
 #include "model/baselines/resnet.h"
+#include "model/util/group_rows.h"
 
 namespace mmst {
 
@@ -44,7 +45,7 @@ struct BaselineLoss {
   torch::Tensor total, classification, regression;
 };
 BaselineLoss MtpLoss(const torch::Tensor& trajectories, const torch::Tensor& logits, const torch::Tensor& future,
-                     double angle_threshold_deg, double regression_weight);
+                     double angle_threshold_deg, double regression_weight, GroupRows rows = {});
 /// Endpoint angles (degrees) between each mode and the future: [B, M]; 0 when either endpoint is
 /// at the origin (the devkit's convention).
 torch::Tensor EndpointAnglesDeg(const torch::Tensor& trajectories, const torch::Tensor& future);

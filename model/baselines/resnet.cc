@@ -2,6 +2,8 @@
 
 #include <stdexcept>
 
+#include "model/util/batch_norm.h"
+
 namespace mmst {
 namespace {
 
@@ -14,6 +16,13 @@ nn::Conv2d Conv(int64_t in, int64_t out, int64_t kernel, int64_t stride) {
 nn::Sequential Downsample(int64_t in, int64_t out, int64_t stride) {
   if (stride == 1 && in == out) return nullptr;
   return nn::Sequential(Conv(in, out, 1, stride), nn::BatchNorm2d(out));
+}
+
+// The shortcut's 1x1 convolution and batch norm (kept a Sequential: the checkpoints' names).
+torch::Tensor Shortcut(nn::Sequential& downsample, const torch::Tensor& x) {
+  if (!downsample) return x;
+  nn::BatchNorm2d bn(std::dynamic_pointer_cast<nn::BatchNorm2dImpl>(downsample->ptr(1)));
+  return Normalize(bn, downsample[0]->as<nn::Conv2d>()->forward(x));
 }
 
 }  // namespace
@@ -32,9 +41,9 @@ void BasicBlockImpl::reset() {
 }
 
 torch::Tensor BasicBlockImpl::forward(const torch::Tensor& x) {
-  auto y = torch::relu(bn1(conv1(x)));
-  y = bn2(conv2(y));
-  return torch::relu(y + (downsample ? downsample->forward(x) : x));
+  auto y = torch::relu(Normalize(bn1, conv1(x)));
+  y = Normalize(bn2, conv2(y));
+  return torch::relu(y + Shortcut(downsample, x));
 }
 
 BottleneckImpl::BottleneckImpl(int64_t in_, int64_t planes_, int64_t stride_) : in(in_), planes(planes_), stride(stride_) {
@@ -53,10 +62,10 @@ void BottleneckImpl::reset() {
 }
 
 torch::Tensor BottleneckImpl::forward(const torch::Tensor& x) {
-  auto y = torch::relu(bn1(conv1(x)));
-  y = torch::relu(bn2(conv2(y)));
-  y = bn3(conv3(y));
-  return torch::relu(y + (downsample ? downsample->forward(x) : x));
+  auto y = torch::relu(Normalize(bn1, conv1(x)));
+  y = torch::relu(Normalize(bn2, conv2(y)));
+  y = Normalize(bn3, conv3(y));
+  return torch::relu(y + Shortcut(downsample, x));
 }
 
 ResNetImpl::ResNetImpl(int64_t in_channels_, BackboneConfig config_) : in_channels(in_channels_), config(config_) {
@@ -94,7 +103,7 @@ void ResNetImpl::reset() {
 }
 
 torch::Tensor ResNetImpl::forward(const torch::Tensor& x) {
-  auto y = torch::relu(stem_bn(stem(x)));
+  auto y = torch::relu(Normalize(stem_bn, stem(x)));
   y = torch::max_pool2d(y, 3, 2, 1);
   y = stages->forward(y);
   return y.mean({2, 3});

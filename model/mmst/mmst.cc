@@ -1,5 +1,7 @@
 #include "model/mmst/mmst.h"
 
+#include "model/util/batch_norm.h"
+
 namespace mmst {
 namespace {
 
@@ -34,6 +36,11 @@ void CheckBatch(const MmstConfig& c, const AgentBatch& batch) {
              {b, t, l, c.input.raster.local_size_px, c.input.raster.local_size_px});
 }
 
+AgentBatch AgentBatch::To(const torch::Device& device) const {
+  if (past.device() == device) return *this;
+  return {state.to(device), past.to(device), global_map.to(device), local_maps.to(device)};
+}
+
 AgentEncoding AgentEncoding::Repeat(const torch::Tensor& counts) const {
   return {condition.repeat_interleave(counts, 0), state_summary.repeat_interleave(counts, 0)};
 }
@@ -51,7 +58,7 @@ void RecognitionHeadImpl::reset() {
 }
 
 torch::Tensor RecognitionHeadImpl::forward(const torch::Tensor& x) {
-  return fc2->forward(Leaky(norm->forward(fc1->forward(x)), leaky_slope));
+  return fc2->forward(Leaky(Normalize(norm, fc1->forward(x)), leaky_slope));
 }
 
 GeneratorImpl::GeneratorImpl(const MmstConfig& config_) : config(config_) { reset(); }
@@ -133,13 +140,13 @@ torch::Tensor MmstImpl::Decode(const torch::Tensor& z, const AgentEncoding& enco
   return generator->forward(z, encoding.condition, encoding.state_summary);
 }
 
-TrainForward MmstImpl::ForwardTrain(const AgentBatch& batch, const torch::Tensor& future, int64_t n) {
+TrainForward MmstImpl::ForwardTrain(const AgentBatch& batch, const torch::Tensor& future, int64_t n, GroupRows rows) {
   TORCH_CHECK(n >= 1, "need at least one sample per agent, got n = ", n);
   auto encoding = Encode(batch);
   auto posterior = Recognise(EncodeFuture(future), encoding.condition);
   const auto b = batch.size();
   // Reparameterisation: z = mu + sigma * eps, n draws per agent. Rows are agent-major.
-  auto eps = torch::randn({b, n, config.latent_dim}, posterior.mu.options());
+  auto eps = torch::randn({b * rows.ranks, n, config.latent_dim}, posterior.mu.options()).narrow(0, b * rows.rank, b);
   auto z = (posterior.mu.unsqueeze(1) + torch::exp(0.5 * posterior.logvar).unsqueeze(1) * eps)
                .reshape({b * n, config.latent_dim});
   auto counts = torch::full({b}, n, torch::kInt64);

@@ -11,6 +11,7 @@
 #include "features/feature_stats.h"
 #include "model/mmst/map_encoders.h"
 #include "model/util/feature_stats_buffers.h"
+#include "model/util/group_rows.h"
 
 namespace mmst {
 
@@ -22,6 +23,8 @@ struct AgentBatch {
   torch::Tensor local_maps;  ///< D: [B, T, L, size, size], 0/1, each in the frame of its step
 
   int64_t size() const { return past.size(0); }
+  /// The same batch on `device` (the model's).
+  AgentBatch To(const torch::Device& device) const;
 };
 
 /// What the encoders produce once per agent; the generator reuses it for every sample.
@@ -87,7 +90,7 @@ class MmstImpl : public torch::nn::Cloneable<MmstImpl> {
   /// Generator on latents z [N, latent] with per-row encodings (already repeated): [N, F, 2].
   torch::Tensor Decode(const torch::Tensor& z, const AgentEncoding& encoding);
   /// Training pass: encode, z ~ Q by reparameterisation, n samples per agent, decode all at once.
-  TrainForward ForwardTrain(const AgentBatch& batch, const torch::Tensor& future, int64_t n);
+  TrainForward ForwardTrain(const AgentBatch& batch, const torch::Tensor& future, int64_t n, GroupRows rows = {});
 
   /// Feature statistics live in buffers so they travel with the weights.
   void SetFeatureStats(const features::FeatureStats& stats);

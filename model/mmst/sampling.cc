@@ -23,7 +23,10 @@ std::vector<torch::Tensor> SampleTrajectories(Mmst& model, const AgentBatch& bat
                 kMaxSamplesPerAgent, "], got ", spec.k);
   }
   c10::InferenceMode inference;
-  auto encoding = model->Encode(batch);
+  // On the model's device; the latents are drawn on the CPU (the same seed gives the same answer
+  // on any device) and the trajectories come back to it.
+  const auto device = model->parameters().front().device();
+  auto encoding = model->Encode(batch.To(device));
 
   std::vector<torch::Tensor> latents;
   std::vector<int64_t> counts;
@@ -32,7 +35,7 @@ std::vector<torch::Tensor> SampleTrajectories(Mmst& model, const AgentBatch& bat
     latents.push_back(PriorLatents(spec.k, model->config.latent_dim, spec.seed ? *spec.seed : FreshSeed()));
     counts.push_back(spec.k);
   }
-  auto z = torch::cat(latents, 0);  // [sum k, latent], agent-major
+  auto z = torch::cat(latents, 0).to(device);  // [sum k, latent], agent-major
   TORCH_CHECK(std::isfinite(options.latent_scale) && options.latent_scale >= 0, "latent_scale must be >= 0, got ",
               options.latent_scale);
   if (options.latent_scale != 1.0) z.mul_(options.latent_scale);
@@ -52,7 +55,7 @@ std::vector<torch::Tensor> SampleTrajectories(Mmst& model, const AgentBatch& bat
     }
     trajectories = torch::cat(parts, 0);
   }
-  return trajectories.split_with_sizes(counts, 0);
+  return trajectories.to(torch::kCPU).split_with_sizes(counts, 0);
 }
 
 torch::Tensor SampleTrajectories(Mmst& model, const AgentBatch& batch, int64_t k,
