@@ -76,7 +76,7 @@ void BM_Modes(benchmark::State& state, const std::string& preset) {
 }
 
 void InferenceArgs(benchmark::internal::Benchmark* b) {
-  b->ArgNames({"agents", "k"})->Args({1, 10})->Args({1, 100})->Args({1, 1000})->Args({64, 10});
+  b->ArgNames({"agents", "k"})->Args({1, 10})->Args({1, 100})->Args({1, 1000})->Args({1, 8192})->Args({64, 10});
   b->Unit(benchmark::kMillisecond)->UseRealTime();
 }
 

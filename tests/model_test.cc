@@ -168,6 +168,44 @@ TEST(Generator, DisplacementHeadIntegratesSteps) {
   EXPECT_THAT(std::string(Validate(c).message()), HasSubstr("output_head"));
 }
 
+// The generator applies the condition's and the state's columns of its first two layers once per
+// agent: the same outputs and gradients as the paper's layers on inputs repeated per sample.
+TEST(Generator, ContextOncePerAgentIsThePapersLayersOnRepeatedInputs) {
+  for (const char* preset : {"cpu", "paper"}) {
+    for (const char* head : {"positions", "displacements"}) {
+      auto c = PresetConfig(preset);
+      c.output_head = head;
+      torch::manual_seed(11);
+      Generator g(c), reference(std::dynamic_pointer_cast<GeneratorImpl>(g->clone()));
+      const auto condition = torch::randn({3, c.condition_dim()}), state = torch::randn({3, c.lstm_hidden});
+      const auto counts = torch::tensor({2, 5, 1}, torch::kInt64);
+      const auto rows = torch::arange(3, torch::kInt64).repeat_interleave(counts);
+      const auto z = torch::randn({8, c.latent_dim});
+      const auto y = g->Decode(z, g->Context(condition, state), rows);
+      // The paper's generator, written out: fc1 on [z, c], fc2 on [h, s_hat].
+      const double slope = c.leaky_slope;
+      auto leaky = [&](const torch::Tensor& x) { return torch::leaky_relu(x, slope); };
+      auto h = leaky(reference->fc1->forward(torch::cat({z, condition.index_select(0, rows)}, 1)));
+      h = leaky(reference->fc2->forward(torch::cat({h, state.index_select(0, rows)}, 1)));
+      h = leaky(reference->fc3->forward(h));
+      auto expected = (reference->fc4->forward(h) * c.position_scale_m).view({8, c.input.future_steps, 2});
+      if (std::string(head) == "displacements") expected = expected.cumsum(1);
+      EXPECT_TRUE(torch::allclose(y, expected, 1e-5, 1e-4)) << preset << " " << head;
+      const auto weights = torch::randn(y.sizes());
+      (y * weights).sum().backward();
+      (expected * weights).sum().backward();
+      for (const auto& [name, layer] : std::vector<std::pair<std::string, torch::nn::Linear>>{
+               {"fc1", g->fc1}, {"fc2", g->fc2}}) {
+        const auto& mine = layer->weight.grad();
+        const auto& theirs = (name == "fc1" ? reference->fc1 : reference->fc2)->weight.grad();
+        EXPECT_TRUE(torch::allclose(mine, theirs, 1e-4, 1e-4)) << preset << " " << head << " " << name;
+      }
+      // forward() on inputs already repeated is the same function.
+      EXPECT_TRUE(torch::allclose(g->forward(z, condition.index_select(0, rows), state.index_select(0, rows)), y, 1e-6, 1e-5));
+    }
+  }
+}
+
 // The map ablation: with map_input "none" the samples do not depend on the map chunks.
 TEST(MapInput, NoneIgnoresTheMaps) {
   auto c = PresetConfig("cpu");

@@ -41,10 +41,6 @@ AgentBatch AgentBatch::To(const torch::Device& device) const {
   return {state.to(device), past.to(device), global_map.to(device), local_maps.to(device)};
 }
 
-AgentEncoding AgentEncoding::Repeat(const torch::Tensor& counts) const {
-  return {condition.repeat_interleave(counts, 0), state_summary.repeat_interleave(counts, 0)};
-}
-
 RecognitionHeadImpl::RecognitionHeadImpl(int64_t in_, int64_t hidden_, int64_t out_,
                                          double leaky_slope_)
     : in(in_), hidden(hidden_), out(out_), leaky_slope(leaky_slope_) {
@@ -76,8 +72,29 @@ torch::Tensor GeneratorImpl::forward(const torch::Tensor& z, const torch::Tensor
   const double slope = config.leaky_slope;
   auto h = Leaky(fc1->forward(torch::cat({z, condition}, 1)), slope);
   h = Leaky(fc2->forward(torch::cat({h, state_summary}, 1)), slope);
-  h = Leaky(fc3->forward(h), slope);
-  auto out = (fc4->forward(h) * config.position_scale_m).view({z.size(0), config.input.future_steps, 2});
+  return Output(Leaky(fc3->forward(h), slope));
+}
+
+// fc1 sees [z, c] and fc2 [h, s_hat] (the paper's generator); W [z, c] = W_z z + W_c c, so the c and
+// s_hat columns are applied per agent and only the z and h columns per sample.
+GeneratorContext GeneratorImpl::Context(const torch::Tensor& condition, const torch::Tensor& state_summary) {
+  const int64_t l = config.latent_dim, h = config.generator_hidden;
+  namespace F = torch::nn::functional;
+  return {F::linear(condition, fc1->weight.narrow(1, l, fc1->weight.size(1) - l), fc1->bias),
+          F::linear(state_summary, fc2->weight.narrow(1, h, fc2->weight.size(1) - h), fc2->bias)};
+}
+
+torch::Tensor GeneratorImpl::Decode(const torch::Tensor& z, const GeneratorContext& context, const torch::Tensor& rows) {
+  const double slope = config.leaky_slope;
+  const int64_t l = config.latent_dim, hidden = config.generator_hidden;
+  auto h = Leaky(torch::addmm(context.first.index_select(0, rows), z, fc1->weight.narrow(1, 0, l).t()), slope);
+  h = Leaky(torch::addmm(context.second.index_select(0, rows), h, fc2->weight.narrow(1, 0, hidden).t()), slope);
+  return Output(Leaky(fc3->forward(h), slope));
+}
+
+torch::Tensor GeneratorImpl::Output(const torch::Tensor& h) {
+  // fc4 and the output head: [N, hidden] -> [N, F, 2].
+  auto out = (fc4->forward(h) * config.position_scale_m).view({h.size(0), config.input.future_steps, 2});
   // Displacement head: point f is the sum of the first f + 1 steps from the origin (the agent).
   if (config.output_head == "displacements") out = out.cumsum(1);
   return out;
@@ -140,6 +157,15 @@ torch::Tensor MmstImpl::Decode(const torch::Tensor& z, const AgentEncoding& enco
   return generator->forward(z, encoding.condition, encoding.state_summary);
 }
 
+torch::Tensor MmstImpl::Decode(const torch::Tensor& z, const AgentEncoding& encoding, const torch::Tensor& rows) {
+  // The per-agent context pays when agents have many rows each (k = 8192: 0.79x the time, 1 agent,
+  // bench/README.md); with a few (k = 10, training's n = 32) repeating the inputs takes fewer ops.
+  if (z.size(0) >= kContextRowsPerAgent * encoding.condition.size(0)) {
+    return generator->Decode(z, generator->Context(encoding.condition, encoding.state_summary), rows);
+  }
+  return generator->forward(z, encoding.condition.index_select(0, rows), encoding.state_summary.index_select(0, rows));
+}
+
 TrainForward MmstImpl::ForwardTrain(const AgentBatch& batch, const torch::Tensor& future, int64_t n, GroupRows rows) {
   TORCH_CHECK(n >= 1, "need at least one sample per agent, got n = ", n);
   auto encoding = Encode(batch);
@@ -149,8 +175,9 @@ TrainForward MmstImpl::ForwardTrain(const AgentBatch& batch, const torch::Tensor
   auto eps = torch::randn({b * rows.ranks, n, config.latent_dim}, posterior.mu.options()).narrow(0, b * rows.rank, b);
   auto z = (posterior.mu.unsqueeze(1) + torch::exp(0.5 * posterior.logvar).unsqueeze(1) * eps)
                .reshape({b * n, config.latent_dim});
-  auto counts = torch::full({b}, n, torch::kInt64);
-  auto predictions = Decode(z, encoding.Repeat(counts));
+  const auto agent_of_row =
+      torch::arange(b, torch::TensorOptions().dtype(torch::kInt64).device(z.device())).repeat_interleave(n);
+  auto predictions = Decode(z, encoding, agent_of_row);
   return {predictions.view({b, n, config.input.future_steps, 2}), posterior};
 }
 

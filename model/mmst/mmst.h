@@ -31,9 +31,6 @@ struct AgentBatch {
 struct AgentEncoding {
   torch::Tensor condition;      ///< c = concat(p_hat, m_hat): [B, condition_dim]
   torch::Tensor state_summary;  ///< s_hat, the LSTM's final hidden state: [B, lstm_hidden]
-
-  /// Rows repeated per sample: row i appears counts[i] times, in order.
-  AgentEncoding Repeat(const torch::Tensor& counts) const;
 };
 
 /// Output of the recognition network Q(z | g_hat, c).
@@ -62,6 +59,13 @@ class RecognitionHeadImpl : public torch::nn::Cloneable<RecognitionHeadImpl> {
 };
 TORCH_MODULE(RecognitionHead);
 
+/// The generator's inputs that are the same for every sample of an agent, through their share of
+/// its first two layers: fc1's condition columns and fc2's state columns (with the biases), once
+/// per agent instead of once per sample. [B, generator_hidden] each.
+struct GeneratorContext {
+  torch::Tensor first, second;
+};
+
 /// Generator P(Y | z, c): four FC layers with LeakyReLU between them; s_hat joins at the second.
 class GeneratorImpl : public torch::nn::Cloneable<GeneratorImpl> {
  public:
@@ -70,6 +74,12 @@ class GeneratorImpl : public torch::nn::Cloneable<GeneratorImpl> {
   /// z [N, latent], c [N, condition_dim], s_hat [N, lstm_hidden] -> Y_hat [N, F, 2].
   torch::Tensor forward(const torch::Tensor& z, const torch::Tensor& condition,
                         const torch::Tensor& state_summary);
+  /// c [B, condition_dim], s_hat [B, lstm_hidden] -> the agents' context.
+  GeneratorContext Context(const torch::Tensor& condition, const torch::Tensor& state_summary);
+  /// z [N, latent], row i of z belonging to agent rows[i] (int64 [N]) -> Y_hat [N, F, 2]: the
+  /// same function as forward on the agents' repeated inputs.
+  torch::Tensor Decode(const torch::Tensor& z, const GeneratorContext& context, const torch::Tensor& rows);
+  torch::Tensor Output(const torch::Tensor& h);
 
   MmstConfig config;
   torch::nn::Linear fc1{nullptr}, fc2{nullptr}, fc3{nullptr}, fc4{nullptr};
@@ -89,6 +99,10 @@ class MmstImpl : public torch::nn::Cloneable<MmstImpl> {
   Posterior Recognise(const torch::Tensor& future_encoding, const torch::Tensor& condition);
   /// Generator on latents z [N, latent] with per-row encodings (already repeated): [N, F, 2].
   torch::Tensor Decode(const torch::Tensor& z, const AgentEncoding& encoding);
+  /// Generator on latents z [N, latent] of agents rows [N] (int64) of a per-agent encoding: through
+  /// the generator's per-agent context when there are at least kContextRowsPerAgent rows per agent.
+  torch::Tensor Decode(const torch::Tensor& z, const AgentEncoding& encoding, const torch::Tensor& rows);
+  static constexpr int64_t kContextRowsPerAgent = 64;
   /// Training pass: encode, z ~ Q by reparameterisation, n samples per agent, decode all at once.
   TrainForward ForwardTrain(const AgentBatch& batch, const torch::Tensor& future, int64_t n, GroupRows rows = {});
 

@@ -39,19 +39,20 @@ std::vector<torch::Tensor> SampleTrajectories(Mmst& model, const AgentBatch& bat
   TORCH_CHECK(std::isfinite(options.latent_scale) && options.latent_scale >= 0, "latent_scale must be >= 0, got ",
               options.latent_scale);
   if (options.latent_scale != 1.0) z.mul_(options.latent_scale);
-  auto repeated = encoding.Repeat(torch::tensor(counts, torch::kInt64));
+  // Each row of z names its agent; the encodings stay per agent.
+  const auto agent_of_row = torch::arange(static_cast<int64_t>(counts.size()), torch::TensorOptions().dtype(torch::kInt64))
+                                .repeat_interleave(torch::tensor(counts, torch::kInt64))
+                                .to(device);
 
   const int64_t rows = z.size(0);
   torch::Tensor trajectories;
   if (rows <= options.max_decode_rows) {
-    trajectories = model->Decode(z, repeated);
+    trajectories = model->Decode(z, encoding, agent_of_row);
   } else {
     std::vector<torch::Tensor> parts;
     for (int64_t start = 0; start < rows; start += options.max_decode_rows) {
       const int64_t end = std::min(rows, start + options.max_decode_rows);
-      parts.push_back(model->Decode(z.slice(0, start, end),
-                                    {repeated.condition.slice(0, start, end),
-                                     repeated.state_summary.slice(0, start, end)}));
+      parts.push_back(model->Decode(z.slice(0, start, end), encoding, agent_of_row.slice(0, start, end)));
     }
     trajectories = torch::cat(parts, 0);
   }
