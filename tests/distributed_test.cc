@@ -44,6 +44,14 @@ const std::string& Data() {
   return data;
 }
 
+// Agents spread across the road, so the rasters differ: batch norm deep in a ResNet then
+// normalises features, not the rounding noise of alike images.
+const std::string& SpreadData() {
+  static const std::string data =
+      datasets::testing::WriteStraightRoadDataset((Dir() / "spread").string(), 40, /*lateral_step_m=*/0.9);
+  return data;
+}
+
 std::vector<std::string> Cat(std::vector<std::string> a, const std::vector<std::string>& b) {
   a.insert(a.end(), b.begin(), b.end());
   return a;
@@ -193,7 +201,7 @@ TEST(DataParallel, BatchNormInABaselinesBackboneSpansTheGroup) {
   const auto single = (Dir() / "covernet-single.mmst").string(), group = (Dir() / "covernet-group.mmst").string(),
              other = (Dir() / "covernet-rank1.mmst").string();
   const std::vector<std::string> args = {"train", "--kind", "covernet", "--backbone-width", "4", "--hidden", "8",
-                                         "--epsilon", "2", "--data", Data(), "--epochs", "1", "--max-steps", "3",
+                                         "--epsilon", "2", "--data", SpreadData(), "--epochs", "1", "--max-steps", "3",
                                          "--seed", "3", "--loader-threads", "1", "--gamma-b", kGammaB};
   const double tolerance = FloatFloor(Cat(args, {"--batch", "8"}), "covernet");
   const ToolRun one = mmst::testing::RunTool(MMST_TOOL, Cat(args, {"--batch", "8", "--threads", "1", "--out", single}));

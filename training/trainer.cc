@@ -1,5 +1,7 @@
 #include "training/trainer.h"
 
+#include <unistd.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -16,10 +18,10 @@
 #include "model/util/seeds.h"
 #include "model/optim/sps.h"
 #include "model/baselines/trajectory_set.h"
-#include "training/gradient_allreduce.h"
-#include "training/trainable.h"
 #include "model/util/batch_norm.h"
 #include "model/util/device.h"
+#include "training/gradient_allreduce.h"
+#include "training/trainable.h"
 
 namespace mmst::training {
 namespace {

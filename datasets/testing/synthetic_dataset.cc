@@ -7,7 +7,7 @@
 
 namespace mmst::datasets::testing {
 
-std::string WriteStraightRoadDataset(const std::string& dir, int samples) {
+std::string WriteStraightRoadDataset(const std::string& dir, int samples, double lateral_step_m) {
   std::filesystem::remove_all(dir);
   auto writer = DatasetWriter::Create(dir, "synthetic", {});
   if (!writer.ok()) throw std::runtime_error(std::string(writer.status().message()));
@@ -21,8 +21,8 @@ std::string WriteStraightRoadDataset(const std::string& dir, int samples) {
     DatasetSample s;
     s.map = index;
     s.key = "car" + std::to_string(i);
-    const double v = 3 + i % 12;
-    for (int k = 0; k < 17; ++k) (k < 5 ? s.window.history : s.window.future).push_back({0.5 * k, {v * 0.5 * k, 0.2, 0.0}});
+    const double v = 3 + i % 12, y = 0.2 + lateral_step_m * (i % 7 - 3);
+    for (int k = 0; k < 17; ++k) (k < 5 ? s.window.history : s.window.future).push_back({0.5 * k, {v * 0.5 * k, y, 0.0}});
     if (auto st = (*writer)->AddSample(s); !st.ok()) throw std::runtime_error(std::string(st.message()));
   }
   features::RefusalCounts refusals;
