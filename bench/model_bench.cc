@@ -4,6 +4,7 @@
 
 #include <cstdlib>
 
+#include "model/mmst/flops.h"
 #include "model/mmst/losses.h"
 #include "model/mmst/mmst.h"
 #include "model/mmst/modes.h"
@@ -40,6 +41,87 @@ void BM_TrainStep(benchmark::State& state, const std::string& preset) {
   step();  // warm-up: oneDNN builds its kernels on the first pass
   for (auto _ : state) step();
   state.counters["agents/s"] = benchmark::Counter(64.0, benchmark::Counter::kIsIterationInvariantRate);
+  // Forward, and a backward of about twice its cost (model/mmst/flops.h).
+  state.counters["FLOP/s"] = benchmark::Counter(3 * 64 * mmst::CountFlops(config).TrainForward(loss_config.n_samples),
+                                                benchmark::Counter::kIsIterationInvariantRate);
+}
+
+// The machine's limit for the model's arithmetic: a 2048 x 2048 float32 matrix product through the
+// same LibTorch and BLAS, with the same threads.
+void BM_Sgemm(benchmark::State& state) {
+  const int64_t n = state.range(0);
+  torch::manual_seed(0);
+  auto a = torch::randn({n, n}), b = torch::randn({n, n}), c = torch::empty({n, n});
+  torch::mm_out(c, a, b);  // warm-up
+  for (auto _ : state) {
+    torch::mm_out(c, a, b);
+    benchmark::DoNotOptimize(c.data_ptr());
+  }
+  state.counters["FLOP/s"] = benchmark::Counter(2.0 * n * n * n, benchmark::Counter::kIsIterationInvariantRate);
+}
+
+// The encoders alone (every map chunk, the state and the past) for a batch of agents.
+void BM_Encode(benchmark::State& state, const std::string& preset) {
+  const auto config = PresetOrDie(preset);
+  const int64_t agents = state.range(0);
+  torch::manual_seed(0);
+  mmst::Mmst model(config);
+  model->eval();
+  auto sample = mmst::testing::MakeSyntheticBatch(config, agents, 2);
+  c10::InferenceMode inference;
+  for (int i = 0; i < 3; ++i) model->Encode(sample.batch);  // warm-up
+  for (auto _ : state) {
+    auto e = model->Encode(sample.batch);
+    benchmark::DoNotOptimize(e.condition.data_ptr());
+  }
+  const auto f = mmst::CountFlops(config);
+  state.counters["FLOP/s"] = benchmark::Counter(agents * f.encode(), benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["matmul FLOP/s"] = benchmark::Counter(agents * f.encode_matmul(), benchmark::Counter::kIsIterationInvariantRate);
+}
+
+// The generator alone: k samples for each of a batch of agents, from their encodings.
+void BM_Decode(benchmark::State& state, const std::string& preset) {
+  const auto config = PresetOrDie(preset);
+  const int64_t agents = state.range(0), k = state.range(1);
+  torch::manual_seed(0);
+  mmst::Mmst model(config);
+  model->eval();
+  auto sample = mmst::testing::MakeSyntheticBatch(config, agents, 2);
+  c10::InferenceMode inference;
+  const auto encoding = model->Encode(sample.batch);
+  const auto z = torch::randn({agents * k, config.latent_dim});
+  const auto rows = torch::arange(agents, torch::kInt64).repeat_interleave(k);
+  for (int i = 0; i < 3; ++i) model->Decode(z, encoding, rows);  // warm-up
+  for (auto _ : state) {
+    auto y = model->Decode(z, encoding, rows);
+    benchmark::DoNotOptimize(y.data_ptr());
+  }
+  const auto f = mmst::CountFlops(config);
+  const double flops = agents * (f.Inference(k) - f.encode());
+  state.counters["FLOP/s"] = benchmark::Counter(flops, benchmark::Counter::kIsIterationInvariantRate);
+}
+
+// A training step (forward with n = 32 posterior samples, backward, SPS) at a batch of agents.
+void BM_TrainBatch(benchmark::State& state, const std::string& preset) {
+  const auto config = PresetOrDie(preset);
+  const int64_t agents = state.range(0);
+  torch::manual_seed(0);
+  mmst::Mmst model(config);
+  model->train();
+  mmst::SPS optimizer(model->parameters(), mmst::SPSOptions(1.0));
+  mmst::LossConfig loss_config;
+  auto sample = mmst::testing::MakeSyntheticBatch(config, agents, 1);
+  auto step = [&] {
+    optimizer.zero_grad();
+    auto out = model->ForwardTrain(sample.batch, sample.future, loss_config.n_samples);
+    auto loss = mmst::ComputeMmstLoss(out.predictions, sample.future, out.posterior.mu, out.posterior.logvar, loss_config);
+    loss.total.backward();
+    optimizer.StepWithLoss(loss.total);
+  };
+  step();
+  for (auto _ : state) step();
+  state.counters["FLOP/s"] = benchmark::Counter(3 * agents * mmst::CountFlops(config).TrainForward(loss_config.n_samples),
+                                                benchmark::Counter::kIsIterationInvariantRate);
 }
 
 void BM_Inference(benchmark::State& state, const std::string& preset) {
@@ -56,6 +138,8 @@ void BM_Inference(benchmark::State& state, const std::string& preset) {
   }
   state.counters["trajectories/s"] =
       benchmark::Counter(static_cast<double>(agents * k), benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["FLOP/s"] = benchmark::Counter(agents * mmst::CountFlops(config).Inference(k),
+                                                benchmark::Counter::kIsIterationInvariantRate);
 }
 
 // k weighted modes of one agent as the server computes them: `draws` samples in one decode, then
@@ -86,6 +170,14 @@ BENCHMARK_CAPTURE(BM_TrainStep, cpu, std::string("cpu"))->Unit(benchmark::kMilli
 BENCHMARK_CAPTURE(BM_TrainStep, paper, std::string("paper"))->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(3);
 BENCHMARK_CAPTURE(BM_Inference, cpu, std::string("cpu"))->Apply(InferenceArgs);
 BENCHMARK_CAPTURE(BM_Inference, paper, std::string("paper"))->Apply(InferenceArgs);
+BENCHMARK(BM_Sgemm)->Arg(2048)->Unit(benchmark::kMillisecond)->UseRealTime();
+// Batches of 1, 8 and 64 agents (training: 2, 8, 64; batch norm needs two agents to train).
+BENCHMARK_CAPTURE(BM_Encode, cpu, std::string("cpu"))->ArgName("agents")->Arg(1)->Arg(8)->Arg(64)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_CAPTURE(BM_Encode, paper, std::string("paper"))->ArgName("agents")->Arg(1)->Arg(8)->Arg(64)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_CAPTURE(BM_Decode, cpu, std::string("cpu"))->ArgNames({"agents", "k"})->Args({1, 10})->Args({8, 10})->Args({64, 10})->Args({1, 8192})->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_CAPTURE(BM_Decode, paper, std::string("paper"))->ArgNames({"agents", "k"})->Args({1, 10})->Args({8, 10})->Args({64, 10})->Args({1, 8192})->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_CAPTURE(BM_TrainBatch, cpu, std::string("cpu"))->ArgName("agents")->Arg(2)->Arg(8)->Arg(64)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_CAPTURE(BM_TrainBatch, paper, std::string("paper"))->ArgName("agents")->Arg(2)->Arg(8)->Arg(64)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(3);
 BENCHMARK_CAPTURE(BM_Modes, cpu, std::string("cpu"))
     ->ArgNames({"k", "draws"})->Args({1, 200})->Args({10, 200})->Args({10, 1000})
     ->Unit(benchmark::kMillisecond)->UseRealTime();

@@ -9,7 +9,7 @@
 # C++ (configs, trajectory sets, modes, archive checks, utilities; no torch), for parts that only
 # need sizes or files, and mmst_model, everything that needs LibTorch.
 add_library(mmst_model_config STATIC
-  mmst/config.cc mmst/loss_config.cc mmst/modes.cc
+  mmst/config.cc mmst/loss_config.cc mmst/modes.cc mmst/flops.cc
   baselines/baseline_config.cc baselines/trajectory_set.cc
   checkpoint/archive_check.cc
   util/atomic_file.cc util/digest.cc)

@@ -8,6 +8,7 @@
 #include "features/input_geometry.h"
 #include "model/baselines/baseline_config.h"
 #include "model/mmst/config.h"
+#include "model/mmst/flops.h"
 #include "model/mmst/loss_config.h"
 
 namespace mmst {
@@ -150,6 +151,29 @@ TEST(FeatureStats, Validation) {
   EXPECT_FALSE(Validate(s, 4).ok());
   s.state_std[1] = 0;
   EXPECT_THAT(std::string(Validate(s, 3).message()), HasSubstr("state feature 1"));
+}
+
+// FLOPs from the layer shapes, against the cpu preset worked by hand (a multiply-add is 2).
+TEST(Flops, CpuPresetByHand) {
+  const auto f = CountFlops(*Preset("cpu"));
+  // Generator: latent 16 + condition 128 -> 256; 256 + LSTM 64 -> 256; 256 -> 256; 256 -> 2 x 12.
+  EXPECT_DOUBLE_EQ(f.generator, 2.0 * 144 * 256 + 2.0 * 320 * 256 + 2.0 * 256 * 256 + 2.0 * 256 * 24);  // 380,928
+  EXPECT_DOUBLE_EQ(f.generator_with_context, 2.0 * 16 * 256 + 2.0 * 256 * 256 + 2.0 * 256 * 256 + 2.0 * 256 * 24);
+  EXPECT_DOUBLE_EQ(f.generator_context, 2.0 * 128 * 256 + 2.0 * 64 * 256);
+  // Global chunk 4 x 64 x 32: base 5x5 stride 2 -> 30 x 14 x 16; primary 5x5 stride 2 -> 13 x 5 x (8 x 8);
+  // 520 primary capsules of 8 -> 8 of 8: u_hat 2 x 520 x 8 x 8 x 8; routing 3 sums + 2 agreements of
+  // 2 x 520 x 8 x 8.
+  EXPECT_DOUBLE_EQ(f.global_matmul, 2.0 * 4 * 16 * 25 * 30 * 14 + 2.0 * 16 * 64 * 25 * 13 * 5 + 2.0 * 520 * 8 * 8 * 8);
+  EXPECT_DOUBLE_EQ(f.global_routing, 5 * 2.0 * 520 * 8 * 8);
+  EXPECT_DOUBLE_EQ(f.past, 2.0 * 10 * 64);
+  // Up to 63 samples the inputs are repeated; from 64 on the context is computed once per agent.
+  EXPECT_DOUBLE_EQ(f.Inference(10), f.encode() + 10 * f.generator);
+  EXPECT_DOUBLE_EQ(f.Inference(100), f.encode() + f.generator_context + 100 * f.generator_with_context);
+  EXPECT_DOUBLE_EQ(f.TrainForward(32), f.encode() + f.recognition + 32 * f.generator);
+  // The CNN ablation has no routing.
+  auto cnn = *Preset("cpu");
+  cnn.map_encoder = "cnn";
+  EXPECT_EQ(CountFlops(cnn).local_routing + CountFlops(cnn).global_routing, 0);
 }
 
 }  // namespace

@@ -1,3 +1,4 @@
+#include <cstdio>
 #include <filesystem>
 #include <iostream>
 #include <memory>
@@ -6,6 +7,7 @@
 
 #include "model/checkpoint/checkpoint.h"
 #include "model/mmst/config.h"
+#include "model/mmst/flops.h"
 #include "model/mmst/mmst.h"
 #include "model/util/threads.h"
 #include "tools/commands.h"
@@ -61,8 +63,17 @@ int RunInfo(const InfoOptions& options) {
                                  ? -1
                                  : static_cast<int64_t>(std::filesystem::file_size(options.model_path));
   if (options.json) {
+    const auto f = CountFlops(config);
     nlohmann::json out{{"config", nlohmann::json(config)},
                        {"parameters", parameters},
+                       {"flops_per_agent", {{"local_matmul", f.local_matmul}, {"local_routing", f.local_routing},
+                                            {"global_matmul", f.global_matmul}, {"global_routing", f.global_routing},
+                                            {"state", f.state}, {"past", f.past}, {"encode", f.encode()},
+                                            {"generator_per_sample", f.generator},
+                                            {"generator_per_sample_with_context", f.generator_with_context},
+                                            {"generator_context", f.generator_context}, {"recognition", f.recognition},
+                                            {"inference_k10", f.Inference(10)}, {"inference_k100", f.Inference(100)},
+                                            {"train_step_n32", 3 * f.TrainForward(32)}}},
                        {"weights_bytes", parameters * 4},
                        {"parameters_by_part", PartCounts(model)},
                        {"feature_stats", nlohmann::json(model->GetFeatureStats())}};
@@ -86,6 +97,13 @@ int RunInfo(const InfoOptions& options) {
     std::cout << "metadata: " << brief.dump() << "\n";
   }
   std::cout << "parameters: " << parameters << " (" << parameters * 4 / 1024 << " KiB as float32)\n";
+  // FLOPs from the layer shapes (model/mmst/flops.h): what bench/flops.sh measures speed against.
+  const auto f = CountFlops(config);
+  std::printf("flops per agent: encode %.3g (local %.3g + %.3g routing, global %.3g + %.3g routing, state %.3g, past %.3g); "
+              "generator %.3g per sample (%.3g with the per-agent context, which costs %.3g); k = 10: %.3g, k = 100: %.3g; "
+              "training step, n = 32: %.3g\n",
+              f.encode(), f.local_matmul, f.local_routing, f.global_matmul, f.global_routing, f.state, f.past, f.generator,
+              f.generator_with_context, f.generator_context, f.Inference(10), f.Inference(100), 3 * f.TrainForward(32));
   if (file_bytes >= 0) std::cout << "file: " << file_bytes << " bytes, sha256 " << sha256 << "\n";
   return 0;
 }
