@@ -22,14 +22,16 @@ mmst::MmstConfig PresetOrDie(const std::string& name) {
   return *c;
 }
 
-void BM_TrainStep(benchmark::State& state, const std::string& preset) {
-  const auto config = PresetOrDie(preset);
+// Training steps of `agents` agents (forward with n = 32 posterior samples, backward, SPS) for as
+// long as the benchmark runs, counting agents/s and FLOP/s (a backward of about twice the forward's
+// cost, model/mmst/flops.h).
+void RunTrainSteps(benchmark::State& state, const mmst::MmstConfig& config, int64_t agents) {
   torch::manual_seed(0);
   mmst::Mmst model(config);
   model->train();
   mmst::SPS optimizer(model->parameters(), mmst::SPSOptions(1.0));
   mmst::LossConfig loss_config;  // defaults: alpha 1, beta 1, n 32, L2
-  auto sample = mmst::testing::MakeSyntheticBatch(config, 64, 1);
+  auto sample = mmst::testing::MakeSyntheticBatch(config, agents, 1);
   auto step = [&] {
     optimizer.zero_grad();
     auto out = model->ForwardTrain(sample.batch, sample.future, loss_config.n_samples);
@@ -40,11 +42,12 @@ void BM_TrainStep(benchmark::State& state, const std::string& preset) {
   };
   step();  // warm-up: oneDNN builds its kernels on the first pass
   for (auto _ : state) step();
-  state.counters["agents/s"] = benchmark::Counter(64.0, benchmark::Counter::kIsIterationInvariantRate);
-  // Forward, and a backward of about twice its cost (model/mmst/flops.h).
-  state.counters["FLOP/s"] = benchmark::Counter(3 * 64 * mmst::CountFlops(config).TrainForward(loss_config.n_samples),
+  state.counters["agents/s"] = benchmark::Counter(static_cast<double>(agents), benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["FLOP/s"] = benchmark::Counter(3 * agents * mmst::CountFlops(config).TrainForward(loss_config.n_samples),
                                                 benchmark::Counter::kIsIterationInvariantRate);
 }
+
+void BM_TrainStep(benchmark::State& state, const std::string& preset) { RunTrainSteps(state, PresetOrDie(preset), 64); }
 
 // The machine's limit for the model's arithmetic: a 2048 x 2048 float32 matrix product through the
 // same LibTorch and BLAS, with the same threads.
@@ -101,27 +104,9 @@ void BM_Decode(benchmark::State& state, const std::string& preset) {
   state.counters["FLOP/s"] = benchmark::Counter(flops, benchmark::Counter::kIsIterationInvariantRate);
 }
 
-// A training step (forward with n = 32 posterior samples, backward, SPS) at a batch of agents.
+// A training step at a batch of agents.
 void BM_TrainBatch(benchmark::State& state, const std::string& preset) {
-  const auto config = PresetOrDie(preset);
-  const int64_t agents = state.range(0);
-  torch::manual_seed(0);
-  mmst::Mmst model(config);
-  model->train();
-  mmst::SPS optimizer(model->parameters(), mmst::SPSOptions(1.0));
-  mmst::LossConfig loss_config;
-  auto sample = mmst::testing::MakeSyntheticBatch(config, agents, 1);
-  auto step = [&] {
-    optimizer.zero_grad();
-    auto out = model->ForwardTrain(sample.batch, sample.future, loss_config.n_samples);
-    auto loss = mmst::ComputeMmstLoss(out.predictions, sample.future, out.posterior.mu, out.posterior.logvar, loss_config);
-    loss.total.backward();
-    optimizer.StepWithLoss(loss.total);
-  };
-  step();
-  for (auto _ : state) step();
-  state.counters["FLOP/s"] = benchmark::Counter(3 * agents * mmst::CountFlops(config).TrainForward(loss_config.n_samples),
-                                                benchmark::Counter::kIsIterationInvariantRate);
+  RunTrainSteps(state, PresetOrDie(preset), state.range(0));
 }
 
 void BM_Inference(benchmark::State& state, const std::string& preset) {

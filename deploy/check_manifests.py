@@ -48,25 +48,32 @@ def known_metric(name, recorded):
 
 
 # --- Kubernetes ------------------------------------------------------------------------------
+def load_manifests(folder):
+    """Every document of folder/*.yaml as (where, doc), and the non-Kustomization ones by kind,
+    after checking the Kustomization lists exactly the folder's files and each document's basics."""
+    docs = []
+    for f in sorted(folder.glob("*.yaml")):
+        for i, d in enumerate(yaml.safe_load_all(f.read_text())):
+            if d is not None:
+                docs.append((f"{f.relative_to(root)}#{i}", d))
+    kinds = {}
+    for where, d in docs:
+        if d.get("kind") == "Kustomization":
+            listed = set(d.get("resources", []))
+            present = {p.name for p in folder.glob("*.yaml") if p.name != "kustomization.yaml"}
+            for missing in sorted(present - listed):
+                err(where, f"resources does not list {missing}")
+            for extra in sorted(listed - present):
+                err(where, f"resources lists {extra}, which does not exist")
+            continue
+        for key in ("apiVersion", "kind", "metadata.name", "metadata.labels"):
+            need(d, key, where)
+        kinds.setdefault(d.get("kind"), []).append((where, d))
+    return docs, kinds
+
+
 kdir = deploy / "kubernetes"
-docs = []
-for f in sorted(kdir.glob("*.yaml")):
-    for i, d in enumerate(yaml.safe_load_all(f.read_text())):
-        if d is not None:
-            docs.append((f"{f.relative_to(root)}#{i}", d))
-by_kind = {}
-for where, d in docs:
-    if d.get("kind") == "Kustomization":
-        listed = set(d.get("resources", []))
-        present = {p.name for p in kdir.glob("*.yaml") if p.name != "kustomization.yaml"}
-        for missing in sorted(present - listed):
-            err(where, f"resources does not list {missing}")
-        for extra in sorted(listed - present):
-            err(where, f"resources lists {extra}, which does not exist")
-        continue
-    for key in ("apiVersion", "kind", "metadata.name", "metadata.labels"):
-        need(d, key, where)
-    by_kind.setdefault(d.get("kind"), []).append((where, d))
+docs, by_kind = load_manifests(kdir)
 
 expected_api = {"Deployment": "apps/v1", "Service": "v1", "ConfigMap": "v1", "HorizontalPodAutoscaler": "autoscaling/v2",
                 "PodDisruptionBudget": "policy/v1", "PodMonitor": "monitoring.coreos.com/v1"}
@@ -171,23 +178,7 @@ for where, d in by_kind.get("PodMonitor", []):
             err(where, f"port {ep.get('port')!r} is no container port name")
 
 # --- Kubernetes: the training job ----------------------------------------------------------
-tdir = kdir / "training"
-tdocs = []
-for f in sorted(tdir.glob("*.yaml")):
-    for i, d in enumerate(yaml.safe_load_all(f.read_text())):
-        if d is not None:
-            tdocs.append((f"{f.relative_to(root)}#{i}", d))
-t_kind = {}
-for where, d in tdocs:
-    if d.get("kind") == "Kustomization":
-        listed = set(d.get("resources", []))
-        present = {p.name for p in tdir.glob("*.yaml") if p.name != "kustomization.yaml"}
-        for missing in sorted(present ^ listed):
-            err(where, f"resources and the folder disagree on {missing}")
-        continue
-    for key in ("apiVersion", "kind", "metadata.name", "metadata.labels"):
-        need(d, key, where)
-    t_kind.setdefault(d.get("kind"), []).append((where, d))
+tdocs, t_kind = load_manifests(kdir / "training")
 # The flags `mmst train` takes, from its source.
 train_src = (root / "tools" / "train.cc").read_text()
 train_flags = set(re.findall(r'add_(?:option|flag)\("(--[a-z0-9-]+)"', train_src))

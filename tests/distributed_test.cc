@@ -74,6 +74,23 @@ std::pair<ToolRun, ToolRun> RunGroup(const std::vector<std::string>& args, const
 }
 
 // Every parameter and floating-point buffer (batch norm's running statistics) of a checkpoint.
+// Two ranks in two threads of this process, joined in a group on loopback: `body(group, rank)` on each.
+void OnTwoRanks(const std::function<void(Group&, int)>& body) {
+  const int port = FreeLoopbackPort();
+  auto rank = [&](int r) {
+    auto group = Group::Join({2, r, "127.0.0.1:" + std::to_string(port), 30});
+    if (!group.ok()) {
+      ADD_FAILURE() << group.status();
+      return;
+    }
+    body(**group, r);
+  };
+  auto f0 = std::async(std::launch::async, rank, 0);
+  auto f1 = std::async(std::launch::async, rank, 1);
+  f0.get();
+  f1.get();
+}
+
 std::map<std::string, torch::Tensor> State(const std::string& path) {
   auto loaded = LoadTrainable(path);
   EXPECT_TRUE(loaded.ok()) << loaded.status();
@@ -308,46 +325,34 @@ TEST(DataParallel, EnvironmentOfTheLaunchersFillsWhatTheFlagsLeaveOut) {
   EXPECT_EQ(c->world_size, 1);
 }
 
+// Rank r of two: gradients picked by hand averaged over the group; what they came out as.
+// Rank 0: grads (1, 2) and (6, 6, 6); rank 1: (3, 4) and none for p2. p3 has none anywhere.
+std::vector<std::string> AverageHandPickedGradients(Group& group, int r) {
+  auto p1 = torch::zeros({2}, torch::requires_grad()), p2 = torch::zeros({3}, torch::requires_grad()),
+       p3 = torch::zeros({1}, torch::requires_grad());
+  p1.mutable_grad() = r == 0 ? torch::tensor({1.f, 2.f}) : torch::tensor({3.f, 4.f});
+  if (r == 0) p2.mutable_grad() = torch::full({3}, 6.f);
+  GradientAverager averager({p1, p2, p3}, group, /*bucket_bytes=*/8);
+  auto avg = averager.Average(r == 0 ? 1.0 : 3.0, {{"kl", r == 0 ? 2.0 : 4.0}}, {r == 0 ? 1.0 : 0.0});
+  if (!avg.ok()) return {std::string(avg.status().message())};
+  auto said = [](const torch::Tensor& t) {
+    std::string s;
+    for (int64_t i = 0; i < t.numel(); ++i) s += std::to_string(t[i].item<float>()) + " ";
+    return s;
+  };
+  return {std::to_string(averager.buckets()), said(p1.grad()), p2.grad().defined() ? said(p2.grad()) : "none",
+          p3.grad().defined() ? said(p3.grad()) : "none",
+          std::to_string(avg->loss) + " " + std::to_string(avg->terms.at("kl")) + " " + std::to_string(avg->extra.at(0))};
+}
+
 // Two ranks in two threads of this process (the averager keeps no process-wide state).
 TEST(DataParallel, GradientAveragingMatchesHandComputedMeans) {
-  const int port = FreeLoopbackPort();
-  auto rank = [&](int r) -> std::vector<std::string> {
-    GroupConfig c;
-    c.world_size = 2;
-    c.rank = r;
-    c.rendezvous = "127.0.0.1:" + std::to_string(port);
-    c.timeout_seconds = 30;
-    auto group = Group::Join(c);
-    if (!group.ok()) return {std::string(group.status().message())};
-    auto p1 = torch::zeros({2}, torch::requires_grad()), p2 = torch::zeros({3}, torch::requires_grad()),
-         p3 = torch::zeros({1}, torch::requires_grad());
-    // Rank 0: grads (1, 2) and (6, 6, 6); rank 1: (3, 4) and none for p2. p3 has none anywhere.
-    p1.mutable_grad() = r == 0 ? torch::tensor({1.f, 2.f}) : torch::tensor({3.f, 4.f});
-    if (r == 0) p2.mutable_grad() = torch::full({3}, 6.f);
-    GradientAverager averager({p1, p2, p3}, **group, /*bucket_bytes=*/8);
-    auto avg = averager.Average(r == 0 ? 1.0 : 3.0, {{"kl", r == 0 ? 2.0 : 4.0}}, {r == 0 ? 1.0 : 0.0});
-    if (!avg.ok()) return {std::string(avg.status().message())};
-    std::vector<std::string> out;
-    auto said = [&](const torch::Tensor& t) {
-      std::string s;
-      for (int64_t i = 0; i < t.numel(); ++i) s += std::to_string(t[i].item<float>()) + " ";
-      return s;
-    };
-    out.push_back(std::to_string(averager.buckets()));
-    out.push_back(said(p1.grad()));
-    out.push_back(p2.grad().defined() ? said(p2.grad()) : "none");
-    out.push_back(p3.grad().defined() ? said(p3.grad()) : "none");
-    out.push_back(std::to_string(avg->loss) + " " + std::to_string(avg->terms.at("kl")) + " " +
-                  std::to_string(avg->extra.at(0)));
-    return out;
-  };
-  auto f0 = std::async(std::launch::async, rank, 0);
-  auto f1 = std::async(std::launch::async, rank, 1);
-  const auto r0 = f0.get(), r1 = f1.get();
+  std::vector<std::string> said[2];
+  OnTwoRanks([&](Group& group, int r) { said[r] = AverageHandPickedGradients(group, r); });
   const std::vector<std::string> expected = {"3", "2.000000 3.000000 ", "3.000000 3.000000 3.000000 ", "none",
                                              "2.000000 3.000000 0.500000"};
-  EXPECT_EQ(r0, expected);
-  EXPECT_EQ(r1, expected);
+  EXPECT_EQ(said[0], expected);
+  EXPECT_EQ(said[1], expected);
 }
 
 TEST(DataParallel, ShardsOfAnEpochAreTheSlicesOfItsGroupBatches) {
@@ -445,13 +450,9 @@ void ExpectTwoRanksAreTheLayerOnTheirJoinedBatch(Layer layer, const std::vector<
   // The loss of the joined batch is the mean of the ranks' losses (each a mean over its half).
   const auto yw = whole->forward(xw);
   ((yw * weight).sum() / 2).backward();
-  const int port = testing::FreeLoopbackPort();
   SetBatchNormGroupSum([](torch::Tensor& t) { thread_group->SumFunction()(t); });
-  auto rank = [&](int r) {
-    training::GroupConfig c{2, r, "127.0.0.1:" + std::to_string(port), 30};
-    auto group = training::Group::Join(c);
-    EXPECT_TRUE(group.ok()) << group.status();
-    thread_group = group->get();
+  training::OnTwoRanks([&](training::Group& group, int r) {
+    thread_group = &group;
     Layer mine(std::dynamic_pointer_cast<typename Layer::Impl>(layer->clone()));
     const int64_t half = shape[0] / 2;
     auto xr = x.narrow(0, r * half, half).clone().requires_grad_();
@@ -466,11 +467,7 @@ void ExpectTwoRanksAreTheLayerOnTheirJoinedBatch(Layer layer, const std::vector<
     EXPECT_TRUE(torch::allclose(wg / 2, whole->weight.grad(), 1e-4, 1e-5)) << "weight grad, rank " << r;
     EXPECT_TRUE(torch::allclose(mine->running_var, whole->running_var, 1e-4, 1e-6)) << "running var, rank " << r;
     thread_group = nullptr;
-  };
-  auto f0 = std::async(std::launch::async, rank, 0);
-  auto f1 = std::async(std::launch::async, rank, 1);
-  f0.get();
-  f1.get();
+  });
   SetBatchNormGroupSum({});
 }
 
@@ -483,25 +480,17 @@ TEST(GroupBatchNorm, TwoRanksNormaliseOverTheirJoinedBatch) {
 TEST(GroupBatchNorm, TwoRanksRunAResNetOnTheirJoinedBatch) {
   torch::manual_seed(8);
   ResNet net(3, BackboneConfig{18, 4});
-  auto x = std::getenv("SAME_IMAGES") ? torch::rand({1, 3, 32, 32}).repeat({4, 1, 1, 1}) : torch::rand({4, 3, 32, 32});
+  auto x = torch::rand({4, 3, 32, 32});
   ResNet whole(std::dynamic_pointer_cast<ResNetImpl>(net->clone()));
   const auto yw = whole->forward(x);
-  const int port = testing::FreeLoopbackPort();
   SetBatchNormGroupSum([](torch::Tensor& t) { thread_group->SumFunction()(t); });
-  auto rank = [&](int r) {
-    training::GroupConfig c{2, r, "127.0.0.1:" + std::to_string(port), 30};
-    auto group = training::Group::Join(c);
-    EXPECT_TRUE(group.ok()) << group.status();
-    thread_group = group->get();
+  training::OnTwoRanks([&](training::Group& group, int r) {
+    thread_group = &group;
     ResNet mine(std::dynamic_pointer_cast<ResNetImpl>(net->clone()));
     auto y = mine->forward(x.narrow(0, 2 * r, 2));
-    EXPECT_LT((y - yw.narrow(0, 2 * r, 2)).abs().max().item<double>(), 1e-4) << "rank " << r << " " << (y - yw.narrow(0, 2 * r, 2)).abs().max().item<double>() << " " << yw.abs().max().item<double>();
+    EXPECT_LT((y - yw.narrow(0, 2 * r, 2)).abs().max().item<double>(), 1e-4) << "rank " << r;
     thread_group = nullptr;
-  };
-  auto f0 = std::async(std::launch::async, rank, 0);
-  auto f1 = std::async(std::launch::async, rank, 1);
-  f0.get();
-  f1.get();
+  });
   SetBatchNormGroupSum({});
 }
 

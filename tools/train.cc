@@ -6,7 +6,6 @@
 
 #include <nlohmann/json.hpp>
 
-#include "model/util/device.h"
 #include "model/util/threads.h"
 #include "tools/commands.h"
 #include "tools/progress.h"
@@ -162,10 +161,6 @@ void RegisterTrain(CLI::App& app) {
       throw CLI::RuntimeError(1);
     }
     o.group = *group;
-    if (auto device = ParseDevice(o.device); !device.ok()) {
-      std::cerr << "mmst train: " << device.status().message() << "\n";
-      throw CLI::RuntimeError(1);
-    }
     ConfigureTorchThreads(f->threads);
     std::unique_ptr<ProgressBar> bar;
     int bar_epoch = -1;

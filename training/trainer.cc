@@ -367,17 +367,15 @@ absl::Status ResumeGroup(Group& group, const std::string& state_path, bool resum
   return s;
 }
 
-absl::StatusOr<json> TrainInGroup(const TrainOptions& options, Group* group,
+absl::StatusOr<json> TrainInGroup(const TrainOptions& options, c10::Device device, Group* group,
                                   const std::function<void(const StepReport&)>& on_step,
                                   const std::function<void(const json&)>& on_epoch) {
   Run run;
   run.tc = options.train;
   run.kind = options.kind;
   run.group = group;
+  run.device = device;
   if (auto s = Validate(run.tc); !s.ok()) return s;
-  auto device = ParseDevice(options.device);
-  if (!device.ok()) return device.status();
-  run.device = *device;
   auto data = datasets::Dataset::Open(options.data_dir);
   if (!data.ok()) return data.status();
   if ((*data)->size() < 2) {
@@ -530,13 +528,15 @@ absl::StatusOr<json> TrainInGroup(const TrainOptions& options, Group* group,
 
 absl::StatusOr<json> Train(const TrainOptions& options, const std::function<void(const StepReport&)>& on_step,
                            const std::function<void(const json&)>& on_epoch) {
-  if (options.group.world_size <= 1) return TrainInGroup(options, nullptr, on_step, on_epoch);
-  if (auto device = ParseDevice(options.device); !device.ok()) return device.status();
+  // Refused before any work, and before a group waits for this rank.
+  auto device = ParseDevice(options.device);
+  if (!device.ok()) return device.status();
+  if (options.group.world_size <= 1) return TrainInGroup(options, *device, nullptr, on_step, on_epoch);
   auto group = Group::Join(options.group);
   if (!group.ok()) return group.status();
   // Batch norm layers normalise over the group's batch while this run trains.
   SetBatchNormGroupSum((*group)->SumFunction());
-  auto result = TrainInGroup(options, group->get(), on_step, on_epoch);
+  auto result = TrainInGroup(options, *device, group->get(), on_step, on_epoch);
   SetBatchNormGroupSum({});
   if (!result.ok()) {
     (*group)->ReportFailure(result.status());
