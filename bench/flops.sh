@@ -3,6 +3,8 @@
 # LibTorch and BLAS) and the FLOP/s of encode, decode and a training step at batches of 1, 8 and 64
 # agents (training: 2, 8, 64), with 1 and 2 LibTorch threads, each as a share of the same thread
 # count's sgemm. FLOPs are counted from the layer shapes (model/mmst/flops.h); medians of REPEATS.
+# Encode and training step also run with the reference routing (LibTorch operations instead of the
+# fused kernel, model/mmst/capsules.h) in the same run, and the last table gives their time ratios.
 # Usage: bench/flops.sh [PRESETS]   (default "cpu paper"); env REPEATS (default 3), MODEL_BENCH.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -12,7 +14,7 @@ repeats=${REPEATS:-3}
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 filter="BM_Sgemm"
-for p in $presets; do filter="$filter|BM_(Encode|Decode|TrainBatch)/$p/"; done
+for p in $presets; do filter="$filter|BM_(Encode|Decode|TrainBatch)/$p/|BM_(Encode|TrainBatch)/${p}_reference/"; done
 for t in 1 2; do
   MMST_BENCH_THREADS=$t "$bench" --benchmark_filter="$filter" --benchmark_repetitions="$repeats" \
     --benchmark_report_aggregates_only=true --benchmark_format=json >"$work/t$t.json" 2>/dev/null
@@ -42,11 +44,26 @@ print(f"| GFLOP/s | {sgemm[1] / 1e9:.1f} | {sgemm[2] / 1e9:.1f} |")
 print()
 print("| part | time, 1 thread | GFLOP/s | share of sgemm | time, 2 threads | GFLOP/s | share of sgemm |")
 print("|---|---|---|---|---|---|---|")
+def label_of(name):
+    return name.replace("BM_", "").replace("TrainBatch", "train step")
 for name, by_t in rows.items():
-    label = name.replace("BM_", "").replace("TrainBatch", "train step")
+    if "_reference/" in name:
+        continue
+    label = label_of(name)
     cells = []
     for t in (1, 2):
         time, unit, flops = by_t[t]
         cells += [f"{time:.2f} {unit}", f"{flops / 1e9:.1f}", f"{100 * flops / sgemm[t]:.0f} %"]
     print(f"| {label} | " + " | ".join(cells) + " |")
+print()
+print("| part | reference routing / fused kernel, time, 1 thread | 2 threads |")
+print("|---|---|---|")
+for name, by_t in rows.items():
+    if "_reference/" not in name:
+        continue
+    fused = rows.get(name.replace("_reference/", "/"))
+    if fused is None:
+        continue
+    ratios = [f"{by_t[t][0] / fused[t][0]:.2f}x ({by_t[t][0]:.2f} -> {fused[t][0]:.2f} {by_t[t][1]})" for t in (1, 2)]
+    print(f"| {label_of(name.replace('_reference/', '/'))} | " + " | ".join(ratios) + " |")
 PY

@@ -4,6 +4,7 @@
 
 #include <cstdlib>
 
+#include "model/mmst/capsules.h"
 #include "model/mmst/flops.h"
 #include "model/mmst/losses.h"
 #include "model/mmst/mmst.h"
@@ -63,8 +64,17 @@ void BM_Sgemm(benchmark::State& state) {
   state.counters["FLOP/s"] = benchmark::Counter(2.0 * n * n * n, benchmark::Counter::kIsIterationInvariantRate);
 }
 
-// The encoders alone (every map chunk, the state and the past) for a batch of agents.
-void BM_Encode(benchmark::State& state, const std::string& preset) {
+// Runs a benchmark's body with the given routing implementation, the fused kernel restored after.
+class RoutingFor {
+ public:
+  explicit RoutingFor(mmst::RoutingPath path) { mmst::SetRoutingPath(path); }
+  ~RoutingFor() { mmst::SetRoutingPath(mmst::RoutingPath::kFused); }
+};
+
+// The encoders alone (every map chunk, the state and the past) for a batch of agents; `routing`
+// picks the fused kernel or the reference routing (the `_reference` rows: both in one run).
+void BM_Encode(benchmark::State& state, const std::string& preset, mmst::RoutingPath routing) {
+  RoutingFor path(routing);
   const auto config = PresetOrDie(preset);
   const int64_t agents = state.range(0);
   torch::manual_seed(0);
@@ -80,6 +90,22 @@ void BM_Encode(benchmark::State& state, const std::string& preset) {
   const auto f = mmst::CountFlops(config);
   state.counters["FLOP/s"] = benchmark::Counter(agents * f.encode(), benchmark::Counter::kIsIterationInvariantRate);
   state.counters["matmul FLOP/s"] = benchmark::Counter(agents * f.encode_matmul(), benchmark::Counter::kIsIterationInvariantRate);
+}
+
+// Dynamic routing alone (3 iterations) on the cpu preset's per-layer local capsules of `agents`
+// agents: u_hat [4 layers, 196 primary capsules, 5 steps x agents, 8, 8], fused kernel or reference.
+void BM_Routing(benchmark::State& state, mmst::RoutingPath routing) {
+  RoutingFor path(routing);
+  torch::manual_seed(0);
+  const auto u_hat = torch::randn({4, 196, 5 * state.range(0), 8, 8}) * 0.3;
+  c10::InferenceMode inference;
+  for (int i = 0; i < 3; ++i) mmst::DynamicRouting(u_hat, 3);  // warm-up
+  for (auto _ : state) {
+    auto routed = mmst::DynamicRouting(u_hat, 3);
+    benchmark::DoNotOptimize(routed.output.data_ptr());
+  }
+  state.counters["u_hat GB/s"] = benchmark::Counter(3.0 * u_hat.numel() * sizeof(float),
+                                                    benchmark::Counter::kIsIterationInvariantRate);
 }
 
 // The generator alone: k samples for each of a batch of agents, from their encodings.
@@ -105,7 +131,8 @@ void BM_Decode(benchmark::State& state, const std::string& preset) {
 }
 
 // A training step at a batch of agents.
-void BM_TrainBatch(benchmark::State& state, const std::string& preset) {
+void BM_TrainBatch(benchmark::State& state, const std::string& preset, mmst::RoutingPath routing) {
+  RoutingFor path(routing);
   RunTrainSteps(state, PresetOrDie(preset), state.range(0));
 }
 
@@ -157,12 +184,18 @@ BENCHMARK_CAPTURE(BM_Inference, cpu, std::string("cpu"))->Apply(InferenceArgs);
 BENCHMARK_CAPTURE(BM_Inference, paper, std::string("paper"))->Apply(InferenceArgs);
 BENCHMARK(BM_Sgemm)->Arg(2048)->Unit(benchmark::kMillisecond)->UseRealTime();
 // Batches of 1, 8 and 64 agents (training: 2, 8, 64; batch norm needs two agents to train).
-BENCHMARK_CAPTURE(BM_Encode, cpu, std::string("cpu"))->ArgName("agents")->Arg(1)->Arg(8)->Arg(64)->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK_CAPTURE(BM_Encode, paper, std::string("paper"))->ArgName("agents")->Arg(1)->Arg(8)->Arg(64)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_CAPTURE(BM_Encode, cpu, std::string("cpu"), mmst::RoutingPath::kFused)->ArgName("agents")->Arg(1)->Arg(8)->Arg(64)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_CAPTURE(BM_Encode, paper, std::string("paper"), mmst::RoutingPath::kFused)->ArgName("agents")->Arg(1)->Arg(8)->Arg(64)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_CAPTURE(BM_Encode, cpu_reference, std::string("cpu"), mmst::RoutingPath::kReference)->ArgName("agents")->Arg(1)->Arg(8)->Arg(64)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_CAPTURE(BM_Encode, paper_reference, std::string("paper"), mmst::RoutingPath::kReference)->ArgName("agents")->Arg(1)->Arg(8)->Arg(64)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_CAPTURE(BM_Routing, fused, mmst::RoutingPath::kFused)->ArgName("agents")->Arg(1)->Arg(64)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_CAPTURE(BM_Routing, reference, mmst::RoutingPath::kReference)->ArgName("agents")->Arg(1)->Arg(64)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK_CAPTURE(BM_Decode, cpu, std::string("cpu"))->ArgNames({"agents", "k"})->Args({1, 10})->Args({8, 10})->Args({64, 10})->Args({1, 8192})->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK_CAPTURE(BM_Decode, paper, std::string("paper"))->ArgNames({"agents", "k"})->Args({1, 10})->Args({8, 10})->Args({64, 10})->Args({1, 8192})->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK_CAPTURE(BM_TrainBatch, cpu, std::string("cpu"))->ArgName("agents")->Arg(2)->Arg(8)->Arg(64)->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK_CAPTURE(BM_TrainBatch, paper, std::string("paper"))->ArgName("agents")->Arg(2)->Arg(8)->Arg(64)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(3);
+BENCHMARK_CAPTURE(BM_TrainBatch, cpu, std::string("cpu"), mmst::RoutingPath::kFused)->ArgName("agents")->Arg(2)->Arg(8)->Arg(64)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_CAPTURE(BM_TrainBatch, paper, std::string("paper"), mmst::RoutingPath::kFused)->ArgName("agents")->Arg(2)->Arg(8)->Arg(64)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(3);
+BENCHMARK_CAPTURE(BM_TrainBatch, cpu_reference, std::string("cpu"), mmst::RoutingPath::kReference)->ArgName("agents")->Arg(2)->Arg(8)->Arg(64)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_CAPTURE(BM_TrainBatch, paper_reference, std::string("paper"), mmst::RoutingPath::kReference)->ArgName("agents")->Arg(2)->Arg(8)->Arg(64)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(3);
 BENCHMARK_CAPTURE(BM_Modes, cpu, std::string("cpu"))
     ->ArgNames({"k", "draws"})->Args({1, 200})->Args({10, 200})->Args({10, 1000})
     ->Unit(benchmark::kMillisecond)->UseRealTime();

@@ -20,7 +20,7 @@ target_link_libraries(mmst_model_config
 add_library(mmst::model_config ALIAS mmst_model_config)
 
 add_library(mmst_model STATIC
-  mmst/capsules.cc mmst/map_encoders.cc mmst/mmst.cc mmst/losses.cc mmst/sampling.cc
+  mmst/capsules.cc mmst/routing_dispatch.cc mmst/map_encoders.cc mmst/mmst.cc mmst/losses.cc mmst/sampling.cc
   baselines/resnet.cc baselines/baselines.cc
   optim/sps.cc
   checkpoint/checkpoint.cc checkpoint/baseline_checkpoint.cc
@@ -30,6 +30,29 @@ target_link_libraries(mmst_model
   PUBLIC mmst::model_config ${TORCH_LIBRARIES} Threads::Threads
   PRIVATE mmst::warnings)
 add_library(mmst::model ALIAS mmst_model)
+
+# The capsule routing kernel (plain C++), built once portable and, on x86-64, once for AVX2 + FMA;
+# routing_dispatch.cc picks one at run time. -ffast-math lets the short reductions and exp
+# vectorise; the tests bound the difference to the reference routing.
+set(MMST_ROUTING_FLAGS -O3 -ffast-math)
+add_library(mmst_routing_baseline OBJECT mmst/routing_kernel.cc)
+target_compile_definitions(mmst_routing_baseline PRIVATE MMST_ROUTING_ISA=baseline)
+target_compile_options(mmst_routing_baseline PRIVATE ${MMST_ROUTING_FLAGS})
+set(mmst_routing_objects $<TARGET_OBJECTS:mmst_routing_baseline>)
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
+  add_library(mmst_routing_avx2 OBJECT mmst/routing_kernel.cc)
+  target_compile_definitions(mmst_routing_avx2 PRIVATE MMST_ROUTING_ISA=avx2)
+  target_compile_options(mmst_routing_avx2 PRIVATE ${MMST_ROUTING_FLAGS} -mavx2 -mfma)
+  list(APPEND mmst_routing_objects $<TARGET_OBJECTS:mmst_routing_avx2>)
+  target_compile_definitions(mmst_model PRIVATE MMST_ROUTING_HAVE_AVX2)
+endif()
+foreach(routing_target mmst_routing_baseline mmst_routing_avx2)
+  if(TARGET ${routing_target})
+    target_include_directories(${routing_target} PRIVATE ${PROJECT_SOURCE_DIR})
+    target_link_libraries(${routing_target} PRIVATE mmst::warnings)
+  endif()
+endforeach()
+target_sources(mmst_model PRIVATE ${mmst_routing_objects})
 
 # Synthetic batches for tests and benchmarks.
 add_library(mmst_model_testing STATIC testing/synthetic.cc)

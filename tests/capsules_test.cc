@@ -89,5 +89,111 @@ TEST(PrimaryCapsules, ShapeAndSquashedNorms) {
   EXPECT_LT(out.norm(2, -1).max().item<float>(), 1.0f);
 }
 
+// The fused kernel against the reference (LibTorch operations, autograd through each).
+class ReferenceRouting {
+ public:
+  ReferenceRouting() { SetRoutingPath(RoutingPath::kReference); }
+  ~ReferenceRouting() { SetRoutingPath(RoutingPath::kFused); }
+};
+
+double MaxRelativeError(const torch::Tensor& got, const torch::Tensor& want) {
+  return ((got - want).abs().max() / want.abs().max().clamp_min(1e-30)).item<double>();
+}
+
+TEST(FusedRouting, MatchesTheReferenceOutputAndCoupling) {
+  torch::manual_seed(21);
+  // Small odd sizes, and the cpu preset's per-layer local capsules (4 layers x 196 -> 8 x 8, 10 items).
+  for (const auto& sizes : {std::vector<int64_t>{3, 37, 5, 6, 7}, std::vector<int64_t>{4, 196, 10, 8, 8}}) {
+    auto u_hat = torch::randn(sizes) * 0.3;
+    for (int iterations : {1, 2, 3, 5}) {
+      auto fused = DynamicRouting(u_hat, iterations);
+      auto reference = DynamicRoutingReference(u_hat, iterations);
+      ASSERT_EQ(fused.output.sizes(), reference.output.sizes());
+      ASSERT_EQ(fused.coupling.sizes(), reference.coupling.sizes());
+      EXPECT_LT(MaxRelativeError(fused.output, reference.output), 1e-5) << iterations << " iterations";
+      EXPECT_LT(MaxRelativeError(fused.coupling, reference.coupling), 1e-5) << iterations << " iterations";
+    }
+  }
+}
+
+TEST(FusedRouting, GradientIsTheReferencesInDouble) {
+  torch::manual_seed(22);
+  auto u_hat = (torch::randn({2, 11, 3, 4, 5}, torch::kDouble) * 0.5).requires_grad_();
+  auto weights = torch::randn({2, 3, 4, 5}, torch::kDouble);  // a loss that weighs every output
+  for (int iterations : {1, 2, 3}) {
+    auto fused = DynamicRouting(u_hat, iterations);
+    auto grad_fused = torch::autograd::grad({(fused.output * weights).sum()}, {u_hat})[0];
+    auto reference = DynamicRoutingReference(u_hat, iterations);
+    auto grad_reference = torch::autograd::grad({(reference.output * weights).sum()}, {u_hat})[0];
+    EXPECT_LT(MaxRelativeError(grad_fused, grad_reference), 1e-12) << iterations << " iterations";
+  }
+}
+
+TEST(FusedRouting, GradientMatchesCentralDifferences) {
+  // Independent of the reference: d loss / d u_hat by (f(u + h) - f(u - h)) / 2h on a few entries.
+  torch::manual_seed(23);
+  torch::NoGradGuard no_grad;
+  auto u_hat = torch::randn({1, 6, 2, 3, 4}, torch::kDouble) * 0.7;
+  auto weights = torch::randn({1, 2, 3, 4}, torch::kDouble);
+  auto loss = [&](const torch::Tensor& u) { return (DynamicRouting(u, 3).output * weights).sum().item<double>(); };
+  torch::Tensor grad;
+  {
+    torch::AutoGradMode enable(true);
+    auto u = u_hat.clone().requires_grad_();
+    grad = torch::autograd::grad({(DynamicRouting(u, 3).output * weights).sum()}, {u})[0];
+  }
+  const double h = 1e-6;
+  for (int64_t k : {0, 7, 19, 40, 95, 143}) {
+    auto plus = u_hat.clone(), minus = u_hat.clone();
+    plus.view(-1)[k] += h;
+    minus.view(-1)[k] -= h;
+    const double numeric = (loss(plus) - loss(minus)) / (2 * h);
+    EXPECT_NEAR(grad.view(-1)[k].item<double>(), numeric, 1e-7 + 1e-6 * std::abs(numeric)) << "entry " << k;
+  }
+}
+
+TEST(FusedRouting, GradientMatchesTheReferenceInFloatAtPresetSize) {
+  torch::manual_seed(24);
+  auto u_hat = (torch::randn({4, 196, 10, 8, 8}) * 0.3).requires_grad_();
+  auto weights = torch::randn({4, 10, 8, 8});
+  auto fused = DynamicRouting(u_hat, 3);
+  auto grad_fused = torch::autograd::grad({(fused.output * weights).sum()}, {u_hat})[0];
+  auto reference = DynamicRoutingReference(u_hat, 3);
+  auto grad_reference = torch::autograd::grad({(reference.output * weights).sum()}, {u_hat})[0];
+  EXPECT_LT(MaxRelativeError(grad_fused, grad_reference), 1e-4);
+}
+
+TEST(FusedRouting, PredictionsAndTheirGradientsAreBmms) {
+  torch::manual_seed(26);
+  for (const auto& [d_out, n_in] : std::vector<std::pair<int64_t, int64_t>>{{8, 9}, {16, 5}, {5, 7}}) {
+    CapsuleLayer layer(CapsuleLayerOptions(n_in, 8, 8, d_out).groups(2));
+    auto u = Squash(torch::randn({6, 2, n_in, 8})).requires_grad_();
+    auto weights = torch::randn({2, n_in, 6, 8, d_out});
+    auto fused = layer->Predictions(u);
+    auto fused_grads = torch::autograd::grad({(fused * weights).sum()}, {u, layer->weight});
+    ReferenceRouting reference;
+    auto bmm = layer->Predictions(u);
+    auto bmm_grads = torch::autograd::grad({(bmm * weights).sum()}, {u, layer->weight});
+    EXPECT_LT(MaxRelativeError(fused, bmm), 1e-5) << d_out;
+    EXPECT_LT(MaxRelativeError(fused_grads[0], bmm_grads[0]), 1e-5) << d_out;
+    EXPECT_LT(MaxRelativeError(fused_grads[1], bmm_grads[1]), 1e-5) << d_out;
+  }
+}
+
+TEST(FusedRouting, ReferencePathIsSelectable) {
+  torch::manual_seed(25);
+  auto u_hat = torch::randn({1, 5, 2, 3, 4});
+  EXPECT_EQ(CurrentRoutingPath(), RoutingPath::kFused);
+  {
+    ReferenceRouting reference;
+    EXPECT_EQ(CurrentRoutingPath(), RoutingPath::kReference);
+    // The reference's coupling carries autograd history when u_hat does; the fused one never does.
+    auto routed = DynamicRouting(u_hat.clone().requires_grad_(), 2);
+    EXPECT_TRUE(routed.coupling.requires_grad());
+  }
+  EXPECT_FALSE(DynamicRouting(u_hat.clone().requires_grad_(), 2).coupling.requires_grad());
+  EXPECT_TRUE(DynamicRouting(u_hat.clone().requires_grad_(), 2).output.requires_grad());
+}
+
 }  // namespace
 }  // namespace mmst

@@ -6,6 +6,7 @@
 #include <fstream>
 
 #include "model/checkpoint/checkpoint.h"
+#include "model/mmst/capsules.h"
 #include "model/mmst/losses.h"
 #include "model/mmst/mmst.h"
 #include "model/mmst/sampling.h"
@@ -202,6 +203,50 @@ TEST(Generator, ContextOncePerAgentIsThePapersLayersOnRepeatedInputs) {
       }
       // forward() on inputs already repeated is the same function.
       EXPECT_TRUE(torch::allclose(g->forward(z, condition.index_select(0, rows), state.index_select(0, rows)), y, 1e-6, 1e-5));
+    }
+  }
+}
+
+// The capsule encoders through the fused routing kernel compute what the reference routing
+// computes: the encodings, and every parameter's gradient of a training pass, within float
+// tolerance, on both presets.
+TEST(FusedRouting, EncodingsAndTrainingGradientsAreTheReferences) {
+  for (const char* preset : {"cpu", "paper"}) {
+    const auto c = PresetConfig(preset);
+    torch::manual_seed(31);
+    Mmst model(c);
+    auto s = testing::MakeSyntheticBatch(c, 3, 5);
+    auto pass = [&](RoutingPath path) {
+      SetRoutingPath(path);
+      model->zero_grad();
+      torch::manual_seed(32);  // the same posterior noise on both paths
+      auto train = model->ForwardTrain(s.batch, s.future, 4);
+      (train.predictions.pow(2).mean() + train.posterior.mu.pow(2).mean()).backward();
+      std::vector<torch::Tensor> grads;
+      for (const auto& p : model->parameters()) grads.push_back(p.grad().defined() ? p.grad().clone() : torch::Tensor());
+      torch::NoGradGuard no_grad;
+      auto encoding = model->Encode(s.batch);
+      SetRoutingPath(RoutingPath::kFused);
+      return std::make_tuple(encoding, train.predictions.detach(), grads);
+    };
+    const auto [reference_encoding, reference_predictions, reference_grads] = pass(RoutingPath::kReference);
+    const auto [encoding, predictions, grads] = pass(RoutingPath::kFused);
+    EXPECT_TRUE(torch::allclose(encoding.condition, reference_encoding.condition, 1e-4, 1e-5)) << preset;
+    EXPECT_TRUE(torch::allclose(encoding.state_summary, reference_encoding.state_summary, 1e-4, 1e-5)) << preset;
+    EXPECT_TRUE(torch::allclose(predictions, reference_predictions, 1e-4, 1e-4)) << preset;
+    const auto names = model->named_parameters().keys();
+    ASSERT_EQ(grads.size(), reference_grads.size());
+    // A floor for gradients that are rounding noise around zero (a bias before batch norm).
+    double largest = 0;
+    for (const auto& g : reference_grads) {
+      if (g.defined()) largest = std::max(largest, g.abs().max().item<double>());
+    }
+    for (size_t k = 0; k < grads.size(); ++k) {
+      ASSERT_EQ(grads[k].defined(), reference_grads[k].defined()) << preset << " " << names[k];
+      if (!grads[k].defined()) continue;
+      const double scale = reference_grads[k].abs().max().item<double>();
+      const double error = (grads[k] - reference_grads[k]).abs().max().item<double>();
+      EXPECT_LE(error, 1e-4 * scale + 1e-6 * largest) << preset << " " << names[k] << " (largest gradient " << scale << ")";
     }
   }
 }

@@ -1,8 +1,24 @@
 #include "model/mmst/capsules.h"
 
+#include <ATen/Parallel.h>
+
+#include <algorithm>
+#include <atomic>
 #include <cmath>
+#include <utility>
+
+#include "model/mmst/routing_kernel.h"
 
 namespace mmst {
+namespace {
+
+void CheckRoutingInput(const torch::Tensor& u_hat, int iterations) {
+  TORCH_CHECK(u_hat.dim() == 5, "DynamicRouting expects u_hat [G, N_in, B, N_out, D_out], got ",
+              u_hat.sizes());
+  TORCH_CHECK(iterations >= 1, "routing needs at least one iteration, got ", iterations);
+}
+
+}  // namespace
 
 torch::Tensor Squash(const torch::Tensor& s, int64_t dim, double eps) {
   const auto squared_norm = s.pow(2).sum(dim, /*keepdim=*/true);
@@ -10,10 +26,8 @@ torch::Tensor Squash(const torch::Tensor& s, int64_t dim, double eps) {
   return s * (squared_norm / (1 + squared_norm)) / torch::sqrt(squared_norm + eps);
 }
 
-RoutingResult DynamicRouting(const torch::Tensor& u_hat, int iterations) {
-  TORCH_CHECK(u_hat.dim() == 5, "DynamicRouting expects u_hat [G, N_in, B, N_out, D_out], got ",
-              u_hat.sizes());
-  TORCH_CHECK(iterations >= 1, "routing needs at least one iteration, got ", iterations);
+RoutingResult DynamicRoutingReference(const torch::Tensor& u_hat, int iterations) {
+  CheckRoutingInput(u_hat, iterations);
   // logits b_ij: [G, N_in, B, N_out]
   auto logits = torch::zeros(u_hat.sizes().slice(0, 4), u_hat.options());
   torch::Tensor coupling, output;
@@ -26,6 +40,151 @@ RoutingResult DynamicRouting(const torch::Tensor& u_hat, int iterations) {
     }
   }
   return {output, coupling};
+}
+
+namespace {
+
+std::atomic<RoutingPath> routing_path{RoutingPath::kFused};
+
+// u_hat [G, N_in, B, N_out, D_out] holds G * B routing problems; problem (g, b)'s prediction
+// u_hat_ij starts at ((g * N_in + i) * B + b) * N_out * D_out.
+routing::Shape ShapeOf(const torch::Tensor& u_hat, int iterations) {
+  routing::Shape shape;
+  shape.n_in = u_hat.size(1);
+  shape.n_out = u_hat.size(3);
+  shape.dim = u_hat.size(4);
+  shape.iterations = iterations;
+  shape.row_stride = u_hat.size(2) * shape.n_out * shape.dim;
+  shape.coupling_stride = u_hat.size(2) * shape.n_out;
+  return shape;
+}
+
+// Enough work per task that the thread pool's overhead stays small at one agent.
+int64_t GrainOf(const routing::Shape& shape) {
+  return std::max<int64_t>(1, (int64_t{1} << 15) / std::max<int64_t>(1, shape.n_in * shape.n_out * shape.dim));
+}
+
+std::pair<torch::Tensor, torch::Tensor> FusedForward(const torch::Tensor& u_hat, int iterations) {
+  const auto g = u_hat.size(0), n_in = u_hat.size(1), b = u_hat.size(2);
+  const auto n_out = u_hat.size(3), dim = u_hat.size(4);
+  auto output = torch::empty({g, b, n_out, dim}, u_hat.options());
+  auto coupling = torch::empty({g, n_in, b, n_out}, u_hat.options());
+  const auto shape = ShapeOf(u_hat, iterations);
+  AT_DISPATCH_FLOATING_TYPES(u_hat.scalar_type(), "FusedRouting", [&] {
+    const scalar_t* u = u_hat.data_ptr<scalar_t>();
+    scalar_t* v = output.data_ptr<scalar_t>();
+    scalar_t* c = coupling.data_ptr<scalar_t>();
+    at::parallel_for(0, g * b, GrainOf(shape), [&](int64_t begin, int64_t end) {
+      thread_local routing::Workspace<scalar_t> workspace;  // kept: no allocation per call
+      for (int64_t p = begin; p < end; ++p) {
+        const int64_t gi = p / b, bi = p % b;
+        routing::Forward(shape, u + (gi * n_in * b + bi) * n_out * dim, v + p * n_out * dim,
+                         c + (gi * n_in * b + bi) * n_out, workspace);
+      }
+    });
+  });
+  return {output, coupling};
+}
+
+torch::Tensor FusedBackward(const torch::Tensor& u_hat, const torch::Tensor& grad_output, int iterations) {
+  const auto n_in = u_hat.size(1), b = u_hat.size(2), n_out = u_hat.size(3), dim = u_hat.size(4);
+  auto grad_u = torch::empty_like(u_hat);
+  const auto shape = ShapeOf(u_hat, iterations);
+  AT_DISPATCH_FLOATING_TYPES(u_hat.scalar_type(), "FusedRoutingBackward", [&] {
+    const scalar_t* u = u_hat.data_ptr<scalar_t>();
+    const scalar_t* gv = grad_output.data_ptr<scalar_t>();
+    scalar_t* gu = grad_u.data_ptr<scalar_t>();
+    at::parallel_for(0, u_hat.size(0) * b, GrainOf(shape), [&](int64_t begin, int64_t end) {
+      thread_local routing::Workspace<scalar_t> workspace;  // kept: no allocation per call
+      for (int64_t p = begin; p < end; ++p) {
+        const int64_t offset = ((p / b) * n_in * b + p % b) * n_out * dim;
+        routing::Backward(shape, u + offset, gv + p * n_out * dim, gu + offset, workspace);
+      }
+    });
+  });
+  return grad_u;
+}
+
+// Autograd for the fused kernel: saves u_hat only; the backward recomputes each problem's
+// iterations in cache rather than keeping them.
+class FusedRouting : public torch::autograd::Function<FusedRouting> {
+ public:
+  static torch::autograd::variable_list forward(torch::autograd::AutogradContext* ctx,
+                                                const torch::Tensor& u_hat, int64_t iterations) {
+    auto [output, coupling] = FusedForward(u_hat, static_cast<int>(iterations));
+    ctx->save_for_backward({u_hat});
+    ctx->saved_data["iterations"] = iterations;
+    ctx->mark_non_differentiable({coupling});
+    return {output, coupling};
+  }
+
+  static torch::autograd::variable_list backward(torch::autograd::AutogradContext* ctx,
+                                                 torch::autograd::variable_list grads) {
+    const auto u_hat = ctx->get_saved_variables()[0];
+    const auto iterations = static_cast<int>(ctx->saved_data["iterations"].toInt());
+    if (!grads[0].defined()) return {torch::zeros_like(u_hat), torch::Tensor()};
+    return {FusedBackward(u_hat, grads[0].contiguous(), iterations), torch::Tensor()};
+  }
+};
+
+// u_hat = lhs x weight per input capsule, [G * N_in, B, D_in] x [G * N_in, D_in, W], by the
+// kernel's loop (LibTorch's CPU bmm makes one BLAS call per input capsule: at one agent, 784 calls
+// of 5 x 8 x 64). The backward is the two products of bmm's backward.
+torch::Tensor FusedPredictForward(const torch::Tensor& lhs_in, const torch::Tensor& weight_in) {
+  const auto lhs = lhs_in.contiguous(), weight = weight_in.contiguous();
+  const auto count = lhs.size(0), rows = lhs.size(1), d_in = lhs.size(2), width = weight.size(2);
+  auto out = torch::empty({count, rows, width}, lhs.options());
+  AT_DISPATCH_FLOATING_TYPES(lhs.scalar_type(), "FusedPredict", [&] {
+    const scalar_t* x = lhs.data_ptr<scalar_t>();
+    const scalar_t* w = weight.data_ptr<scalar_t>();
+    scalar_t* y = out.data_ptr<scalar_t>();
+    const int64_t grain = std::max<int64_t>(1, (int64_t{1} << 15) / std::max<int64_t>(1, rows * d_in * width));
+    at::parallel_for(0, count, grain, [&](int64_t begin, int64_t end) {
+      routing::Predict(end - begin, rows, d_in, width, x + begin * rows * d_in, w + begin * d_in * width,
+                       y + begin * rows * width);
+    });
+  });
+  return out;
+}
+
+class FusedPredict : public torch::autograd::Function<FusedPredict> {
+ public:
+  static torch::Tensor forward(torch::autograd::AutogradContext* ctx, const torch::Tensor& lhs,
+                               const torch::Tensor& weight) {
+    ctx->save_for_backward({lhs, weight});
+    return FusedPredictForward(lhs, weight);
+  }
+
+  static torch::autograd::variable_list backward(torch::autograd::AutogradContext* ctx,
+                                                 torch::autograd::variable_list grads) {
+    const auto saved = ctx->get_saved_variables();
+    const auto& grad = grads[0];
+    return {torch::bmm(grad, saved[1].transpose(1, 2)), torch::bmm(saved[0].transpose(1, 2), grad)};
+  }
+};
+
+bool Fusable(const torch::Tensor& t) {
+  return t.device().is_cpu() && (t.scalar_type() == torch::kFloat || t.scalar_type() == torch::kDouble) &&
+         CurrentRoutingPath() == RoutingPath::kFused;
+}
+
+}  // namespace
+
+void SetRoutingPath(RoutingPath path) { routing_path.store(path); }
+RoutingPath CurrentRoutingPath() { return routing_path.load(); }
+
+RoutingResult DynamicRouting(const torch::Tensor& u_hat, int iterations) {
+  CheckRoutingInput(u_hat, iterations);
+  if (!Fusable(u_hat)) {
+    return DynamicRoutingReference(u_hat, iterations);
+  }
+  const auto u = u_hat.contiguous();
+  if (!torch::GradMode::is_enabled() || !u.requires_grad()) {
+    auto [output, coupling] = FusedForward(u, iterations);
+    return {output, coupling};
+  }
+  auto outputs = FusedRouting::apply(u, static_cast<int64_t>(iterations));
+  return {outputs[0], outputs[1]};
 }
 
 PrimaryCapsulesImpl::PrimaryCapsulesImpl(PrimaryCapsulesOptions options_)
@@ -68,7 +227,13 @@ torch::Tensor CapsuleLayerImpl::Predictions(const torch::Tensor& u) {
   const auto b = u.size(0);
   // [B, G, N_in, D_in] -> [G * N_in, B, D_in]
   auto lhs = u.permute({1, 2, 0, 3}).reshape({g * n_in, b, d_in});
-  auto u_hat = torch::bmm(lhs, weight);  // [G * N_in, B, N_out * D_out]
+  torch::Tensor u_hat;  // [G * N_in, B, N_out * D_out]
+  if (Fusable(lhs) && lhs.scalar_type() == weight.scalar_type()) {
+    const bool grad = torch::GradMode::is_enabled() && (lhs.requires_grad() || weight.requires_grad());
+    u_hat = grad ? FusedPredict::apply(lhs, weight) : FusedPredictForward(lhs, weight);
+  } else {
+    u_hat = torch::bmm(lhs, weight);
+  }
   return u_hat.view({g, n_in, b, options.out_caps(), options.out_dim()});
 }
 

@@ -18,7 +18,20 @@ struct RoutingResult {
 /// Dynamic routing (routing by agreement) over predictions u_hat: [G, N_in, B, N_out, D_out]
 /// (G independent groups, B items). `iterations` >= 1 rounds of: c = softmax_j(b);
 /// s_j = sum_i c_ij u_hat_ij; v_j = squash(s_j); b_ij += <u_hat_ij, v_j>.
+/// On CPU tensors of float or double this runs the fused kernel (model/mmst/routing_kernel.h), forward
+/// and backward, one pass over u_hat per iteration; elsewhere, or when `RoutingPath::kReference` is
+/// set, the reference below. The coupling comes back without gradient in the fused path.
 RoutingResult DynamicRouting(const torch::Tensor& u_hat, int iterations);
+
+/// The same routing as LibTorch operations, autograd through each (the definition the fused kernel
+/// is tested against; a few full-size temporaries of u_hat per iteration).
+RoutingResult DynamicRoutingReference(const torch::Tensor& u_hat, int iterations);
+
+/// Which implementation DynamicRouting uses on the CPU: the fused kernel (default) or the reference,
+/// process-wide (for tests and benchmarks that compare the two in one run).
+enum class RoutingPath { kFused, kReference };
+void SetRoutingPath(RoutingPath path);
+RoutingPath CurrentRoutingPath();
 
 struct PrimaryCapsulesOptions {
   PrimaryCapsulesOptions(int64_t in_channels, int64_t types, int64_t dim, int64_t kernel,
@@ -60,9 +73,10 @@ struct CapsuleLayerOptions {
 /// Higher capsules with routing by agreement: [B, G, N_in, D_in] -> [B, G, N_out, D_out].
 /// Each (input capsule, output capsule) pair has its own transform W_ij [D_out, D_in].
 ///
-/// Layout: predictions are one bmm over the G * N_in input capsules, each a
-/// [B, D_in] x [D_in, N_out * D_out] product, so the batch and all output capsules sit inside the
-/// matrix product (LibTorch's CPU bmm loops over its batch dimension; docs/DESIGN.md section 5).
+/// Layout: predictions are G * N_in products, one per input capsule, each
+/// [B, D_in] x [D_in, N_out * D_out], so the batch and all output capsules sit inside one product;
+/// on the CPU the routing kernel's loop computes them (LibTorch's bmm makes one BLAS call each), and
+/// elsewhere, or with `RoutingPath::kReference`, one bmm (docs/DESIGN.md section 5).
 class CapsuleLayerImpl : public torch::nn::Cloneable<CapsuleLayerImpl> {
  public:
   explicit CapsuleLayerImpl(CapsuleLayerOptions options);
