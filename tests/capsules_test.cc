@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include "model/mmst/capsules.h"
+#include "model/mmst/routing_kernel.h"
 
 namespace mmst {
 namespace {
@@ -178,6 +179,30 @@ TEST(FusedRouting, PredictionsAndTheirGradientsAreBmms) {
     EXPECT_LT(MaxRelativeError(fused_grads[0], bmm_grads[0]), 1e-5) << d_out;
     EXPECT_LT(MaxRelativeError(fused_grads[1], bmm_grads[1]), 1e-5) << d_out;
   }
+}
+
+TEST(FusedRouting, PortableBuildComputesWhatTheReferenceDoes) {
+  // The kernel's portable build, whatever this CPU runs by default: outputs and gradients.
+  routing::AllowAvx2(false);
+  ASSERT_FALSE(routing::UsesAvx2());
+  torch::manual_seed(27);
+  for (const auto& sizes : {std::vector<int64_t>{2, 13, 3, 8, 8}, std::vector<int64_t>{2, 13, 3, 8, 16},
+                            std::vector<int64_t>{2, 13, 3, 5, 3}}) {
+    auto u_hat = (torch::randn(sizes, torch::kDouble) * 0.4).requires_grad_();
+    auto weights = torch::randn({sizes[0], sizes[2], sizes[3], sizes[4]}, torch::kDouble);
+    auto fused = DynamicRouting(u_hat, 3);
+    auto grad_fused = torch::autograd::grad({(fused.output * weights).sum()}, {u_hat})[0];
+    auto reference = DynamicRoutingReference(u_hat, 3);
+    auto grad_reference = torch::autograd::grad({(reference.output * weights).sum()}, {u_hat})[0];
+    EXPECT_LT(MaxRelativeError(fused.output, reference.output), 1e-12) << sizes;
+    EXPECT_LT(MaxRelativeError(grad_fused, grad_reference), 1e-12) << sizes;
+  }
+  CapsuleLayer layer(CapsuleLayerOptions(9, 8, 8, 8));
+  auto u = Squash(torch::randn({4, 1, 9, 8}));
+  auto fused = layer->Predictions(u);
+  routing::AllowAvx2(true);
+  ReferenceRouting reference;
+  EXPECT_LT(MaxRelativeError(fused, layer->Predictions(u)), 1e-5);
 }
 
 TEST(FusedRouting, ReferencePathIsSelectable) {

@@ -2,6 +2,8 @@
 // build made one), the portable build otherwise.
 #include "model/mmst/routing_kernel.h"
 
+#include <atomic>
+
 namespace mmst::routing {
 
 #define MMST_DECLARE_ROUTING_ISA(isa)                                                               \
@@ -19,10 +21,16 @@ MMST_DECLARE_ROUTING_ISA(avx2)
 #endif
 #undef MMST_DECLARE_ROUTING_ISA
 
+namespace {
+std::atomic<bool> avx2_allowed{true};
+}  // namespace
+
+void AllowAvx2(bool allowed) { avx2_allowed.store(allowed); }
+
 bool UsesAvx2() {
 #ifdef MMST_ROUTING_HAVE_AVX2
   static const bool avx2 = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
-  return avx2;
+  return avx2 && avx2_allowed.load(std::memory_order_relaxed);
 #else
   return false;
 #endif

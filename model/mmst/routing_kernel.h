@@ -71,6 +71,8 @@ void Forward(const Shape& shape, const T* u, T* output, T* coupling, Workspace<T
 /// Whether Forward and Backward run the AVX2 + FMA build of the kernel (chosen once, by what the CPU
 /// supports; the portable build otherwise).
 bool UsesAvx2();
+/// Allows (default) or forbids the AVX2 build, so tests can run the portable one on any CPU.
+void AllowAvx2(bool allowed);
 
 /// Gradient of the last iteration's v with respect to u_hat, through every iteration (the coupling
 /// is treated as an output without gradient). Recomputes the forward pass into `workspace`, then
