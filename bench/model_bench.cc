@@ -4,6 +4,8 @@
 
 #include <cstdlib>
 
+#include <torch/csrc/autograd/profiler_legacy.h>
+
 #include "model/mmst/capsules.h"
 #include "model/mmst/flops.h"
 #include "model/mmst/losses.h"
@@ -42,6 +44,11 @@ void RunTrainSteps(benchmark::State& state, const mmst::MmstConfig& config, int6
     optimizer.StepWithLoss(loss.total);
   };
   step();  // warm-up: oneDNN builds its kernels on the first pass
+  if (const char* trace = std::getenv("MMST_BENCH_TRACE")) {
+    // One more step under LibTorch's profiler, as a Chrome trace (bench/op_profile.py sums it by op).
+    torch::autograd::profiler::RecordProfile guard{std::string(trace)};
+    step();
+  }
   for (auto _ : state) step();
   state.counters["agents/s"] = benchmark::Counter(static_cast<double>(agents), benchmark::Counter::kIsIterationInvariantRate);
   state.counters["FLOP/s"] = benchmark::Counter(3 * agents * mmst::CountFlops(config).TrainForward(loss_config.n_samples),

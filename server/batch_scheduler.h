@@ -44,7 +44,7 @@ struct BatchSchedulerOptions {
   /// decode; a single larger task still runs, alone.
   size_t max_batch_draws = 0;
   /// A draw's cost as a share of an agent's, until mixed traffic measures it (cost_model.h).
-  double prior_draw_share = 1.0 / 330;
+  double prior_draw_share = 1.0 / 250;
   /// Longest a task waits for others to join its batch. 0: no waiting; whatever is queued when a
   /// worker is free still joins the batch (measured best on 2 CPUs, bench/README.md).
   std::chrono::microseconds max_queue_delay{0};

@@ -181,6 +181,35 @@ TEST(FusedRouting, PredictionsAndTheirGradientsAreBmms) {
   }
 }
 
+TEST(FusedSquash, OutputAndGradientAreTheReferences) {
+  torch::manual_seed(28);
+  for (const auto dtype : {torch::kDouble, torch::kFloat}) {
+    const double tolerance = dtype == torch::kDouble ? 1e-12 : 1e-5;
+    for (const int64_t dim : {8, 16, 5, 2}) {
+      auto s = torch::randn({7, 3, dim}, dtype);
+      s[2][1].zero_();  // a zero vector: squash 0, gradient finite
+      s[4] *= 30;       // long vectors: norms near 1
+      s.requires_grad_();
+      auto weights = torch::randn({7, 3, dim}, dtype);
+      auto fused = Squash(s);
+      auto grad_fused = torch::autograd::grad({(fused * weights).sum()}, {s})[0];
+      auto reference = SquashReference(s);
+      auto grad_reference = torch::autograd::grad({(reference * weights).sum()}, {s})[0];
+      EXPECT_LT(MaxRelativeError(fused, reference), tolerance) << dim;
+      EXPECT_LT(MaxRelativeError(grad_fused, grad_reference), tolerance) << dim;
+      EXPECT_TRUE(torch::isfinite(grad_fused).all().item<bool>());
+    }
+  }
+}
+
+TEST(FusedSquash, NonContiguousInputAndReferencePath) {
+  torch::manual_seed(29);
+  auto s = torch::randn({4, 8, 6}).transpose(1, 2);  // [4, 6, 8], not contiguous
+  EXPECT_LT(MaxRelativeError(Squash(s), SquashReference(s)), 1e-6);
+  ReferenceRouting reference;  // the reference path squashes by the reference too
+  EXPECT_TRUE(torch::equal(Squash(s), SquashReference(s)));
+}
+
 TEST(FusedRouting, PortableBuildComputesWhatTheReferenceDoes) {
   // The kernel's portable build, whatever this CPU runs by default: outputs and gradients.
   routing::AllowAvx2(false);
@@ -198,11 +227,17 @@ TEST(FusedRouting, PortableBuildComputesWhatTheReferenceDoes) {
     EXPECT_LT(MaxRelativeError(grad_fused, grad_reference), 1e-12) << sizes;
   }
   CapsuleLayer layer(CapsuleLayerOptions(9, 8, 8, 8));
-  auto u = Squash(torch::randn({4, 1, 9, 8}));
-  auto fused = layer->Predictions(u);
+  auto s = torch::randn({4, 1, 9, 8}, torch::requires_grad());
+  auto weights = torch::randn({1, 9, 4, 8, 8});
+  auto fused = layer->Predictions(Squash(s));
+  auto fused_grads = torch::autograd::grad({(fused * weights).sum()}, {s, layer->weight});
   routing::AllowAvx2(true);
   ReferenceRouting reference;
-  EXPECT_LT(MaxRelativeError(fused, layer->Predictions(u)), 1e-5);
+  auto bmm = layer->Predictions(Squash(s));
+  auto bmm_grads = torch::autograd::grad({(bmm * weights).sum()}, {s, layer->weight});
+  EXPECT_LT(MaxRelativeError(fused, bmm), 1e-5);
+  EXPECT_LT(MaxRelativeError(fused_grads[0], bmm_grads[0]), 1e-5);
+  EXPECT_LT(MaxRelativeError(fused_grads[1], bmm_grads[1]), 1e-5);
 }
 
 TEST(FusedRouting, ReferencePathIsSelectable) {

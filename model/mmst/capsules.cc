@@ -20,7 +20,7 @@ void CheckRoutingInput(const torch::Tensor& u_hat, int iterations) {
 
 }  // namespace
 
-torch::Tensor Squash(const torch::Tensor& s, int64_t dim, double eps) {
+torch::Tensor SquashReference(const torch::Tensor& s, int64_t dim, double eps) {
   const auto squared_norm = s.pow(2).sum(dim, /*keepdim=*/true);
   // eps inside the sqrt keeps the gradient finite at s = 0.
   return s * (squared_norm / (1 + squared_norm)) / torch::sqrt(squared_norm + eps);
@@ -34,7 +34,7 @@ RoutingResult DynamicRoutingReference(const torch::Tensor& u_hat, int iterations
   for (int r = 0; r < iterations; ++r) {
     coupling = torch::softmax(logits, /*dim=*/-1);
     auto s = (coupling.unsqueeze(-1) * u_hat).sum(1);  // [G, B, N_out, D_out]
-    output = Squash(s);
+    output = SquashReference(s);
     if (r + 1 < iterations) {
       logits = logits + (u_hat * output.unsqueeze(1)).sum(-1);
     }
@@ -158,8 +158,69 @@ class FusedPredict : public torch::autograd::Function<FusedPredict> {
   static torch::autograd::variable_list backward(torch::autograd::AutogradContext* ctx,
                                                  torch::autograd::variable_list grads) {
     const auto saved = ctx->get_saved_variables();
-    const auto& grad = grads[0];
-    return {torch::bmm(grad, saved[1].transpose(1, 2)), torch::bmm(saved[0].transpose(1, 2), grad)};
+    const auto lhs = saved[0].contiguous(), weight = saved[1].contiguous();
+    const auto grad = grads[0].contiguous();
+    const auto count = lhs.size(0), rows = lhs.size(1), d_in = lhs.size(2), width = weight.size(2);
+    torch::Tensor grad_lhs, grad_weight;
+    if (ctx->needs_input_grad(0)) grad_lhs = torch::empty_like(lhs);
+    if (ctx->needs_input_grad(1)) grad_weight = torch::empty_like(weight);
+    AT_DISPATCH_FLOATING_TYPES(lhs.scalar_type(), "FusedPredictBackward", [&] {
+      scalar_t* gx = grad_lhs.defined() ? grad_lhs.data_ptr<scalar_t>() : nullptr;
+      scalar_t* gw = grad_weight.defined() ? grad_weight.data_ptr<scalar_t>() : nullptr;
+      const int64_t grain = std::max<int64_t>(1, (int64_t{1} << 15) / std::max<int64_t>(1, rows * d_in * width));
+      at::parallel_for(0, count, grain, [&](int64_t begin, int64_t end) {
+        routing::PredictBackward(end - begin, rows, d_in, width, lhs.data_ptr<scalar_t>() + begin * rows * d_in,
+                                 weight.data_ptr<scalar_t>() + begin * d_in * width,
+                                 grad.data_ptr<scalar_t>() + begin * rows * width,
+                                 gx == nullptr ? nullptr : gx + begin * rows * d_in,
+                                 gw == nullptr ? nullptr : gw + begin * d_in * width);
+      });
+    });
+    return {grad_lhs, grad_weight};
+  }
+};
+
+// Squash along the last dimension of a contiguous tensor, one pass (routing::SquashRows).
+torch::Tensor FusedSquashForward(const torch::Tensor& s, double eps) {
+  auto v = torch::empty_like(s);
+  const auto dim = s.size(-1), rows = s.numel() / dim;
+  AT_DISPATCH_FLOATING_TYPES(s.scalar_type(), "FusedSquash", [&] {
+    const scalar_t* x = s.data_ptr<scalar_t>();
+    scalar_t* y = v.data_ptr<scalar_t>();
+    at::parallel_for(0, rows, std::max<int64_t>(1, (int64_t{1} << 14) / dim), [&](int64_t begin, int64_t end) {
+      routing::SquashRows<scalar_t>(end - begin, dim, static_cast<scalar_t>(eps), x + begin * dim, y + begin * dim);
+    });
+  });
+  return v;
+}
+
+// Its autograd: saves s, and the backward is one more pass (routing::SquashRowsBackward), where
+// autograd through the reference's operations made a full-size temporary per operation.
+class FusedSquash : public torch::autograd::Function<FusedSquash> {
+ public:
+  static torch::Tensor forward(torch::autograd::AutogradContext* ctx, const torch::Tensor& s, double eps) {
+    ctx->save_for_backward({s});
+    ctx->saved_data["eps"] = eps;
+    return FusedSquashForward(s, eps);
+  }
+
+  static torch::autograd::variable_list backward(torch::autograd::AutogradContext* ctx,
+                                                 torch::autograd::variable_list grads) {
+    const auto s = ctx->get_saved_variables()[0];
+    const auto eps = ctx->saved_data["eps"].toDouble();
+    const auto grad_v = grads[0].contiguous();
+    auto grad_s = torch::empty_like(s);
+    const auto dim = s.size(-1), rows = s.numel() / dim;
+    AT_DISPATCH_FLOATING_TYPES(s.scalar_type(), "FusedSquashBackward", [&] {
+      const scalar_t* x = s.data_ptr<scalar_t>();
+      const scalar_t* gv = grad_v.data_ptr<scalar_t>();
+      scalar_t* gs = grad_s.data_ptr<scalar_t>();
+      at::parallel_for(0, rows, std::max<int64_t>(1, (int64_t{1} << 14) / dim), [&](int64_t begin, int64_t end) {
+        routing::SquashRowsBackward<scalar_t>(end - begin, dim, static_cast<scalar_t>(eps), x + begin * dim,
+                                              gv + begin * dim, gs + begin * dim);
+      });
+    });
+    return {grad_s, torch::Tensor()};
   }
 };
 
@@ -169,6 +230,14 @@ bool Fusable(const torch::Tensor& t) {
 }
 
 }  // namespace
+
+torch::Tensor Squash(const torch::Tensor& s, int64_t dim, double eps) {
+  const bool last = s.dim() > 0 && (dim == -1 || dim == s.dim() - 1);
+  if (!last || !Fusable(s) || s.numel() == 0) return SquashReference(s, dim, eps);
+  const auto x = s.contiguous();
+  if (torch::GradMode::is_enabled() && x.requires_grad()) return FusedSquash::apply(x, eps);
+  return FusedSquashForward(x, eps);
+}
 
 void SetRoutingPath(RoutingPath path) { routing_path.store(path); }
 RoutingPath CurrentRoutingPath() { return routing_path.load(); }

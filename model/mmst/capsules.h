@@ -7,7 +7,12 @@ namespace mmst {
 
 /// Squash non-linearity, paper eq. 3: v = ||s||^2 / (1 + ||s||^2) * s / ||s||, along `dim`.
 /// Keeps direction, maps the norm into [0, 1).
+/// Along the last dimension of a CPU float/double tensor this is one fused pass forward and one
+/// backward (model/mmst/routing_kernel.h), unless `RoutingPath::kReference` is set; otherwise, and
+/// along other dimensions, SquashReference.
 torch::Tensor Squash(const torch::Tensor& s, int64_t dim = -1, double eps = 1e-9);
+/// The same as LibTorch operations, autograd through each (what the fused pass is tested against).
+torch::Tensor SquashReference(const torch::Tensor& s, int64_t dim = -1, double eps = 1e-9);
 
 /// Result of routing by agreement.
 struct RoutingResult {
@@ -27,8 +32,10 @@ RoutingResult DynamicRouting(const torch::Tensor& u_hat, int iterations);
 /// is tested against; a few full-size temporaries of u_hat per iteration).
 RoutingResult DynamicRoutingReference(const torch::Tensor& u_hat, int iterations);
 
-/// Which implementation DynamicRouting uses on the CPU: the fused kernel (default) or the reference,
-/// process-wide (for tests and benchmarks that compare the two in one run).
+/// Which implementation the capsule encoders use on the CPU, process-wide (for tests and benchmarks
+/// that compare the two in one run): the fast paths (default: the fused routing kernel, fused
+/// squash and prediction vectors, channels-last convolutions) or the reference (LibTorch operations
+/// in their default layout).
 enum class RoutingPath { kFused, kReference };
 void SetRoutingPath(RoutingPath path);
 RoutingPath CurrentRoutingPath();

@@ -21,12 +21,27 @@ void CapsuleBaseImpl::reset() {
                                                         config.primary_stride)));
 }
 
+namespace {
+// On the CPU the convolutions run channels-last (oneDNN's faster layout here: bench/README.md). A
+// convolution's output keeps its input's layout, which for the primary convolution is also the
+// primary capsules' [N, H', W', types, dim] order (no copy). The strides are set explicitly: a
+// one-channel raster counts as contiguous in both layouts, and LibTorch would pick the default one
+// for its output. The reference path keeps LibTorch's default layout.
+torch::Tensor ConvolutionLayout(const torch::Tensor& x) {
+  if (!x.device().is_cpu() || x.dim() != 4 || CurrentRoutingPath() != RoutingPath::kFused ||
+      x.suggest_memory_format() == torch::MemoryFormat::ChannelsLast) {
+    return x;
+  }
+  return torch::empty(x.sizes(), x.options().memory_format(torch::MemoryFormat::ChannelsLast)).copy_(x);
+}
+}  // namespace
+
 torch::Tensor CapsuleBaseImpl::forward(const torch::Tensor& x) {
-  return primary->forward(torch::leaky_relu(conv->forward(x), leaky_slope));
+  return primary->forward(torch::leaky_relu(conv->forward(ConvolutionLayout(x)), leaky_slope));
 }
 
 torch::Tensor CapsuleBaseImpl::PlainFeatures(const torch::Tensor& x) {
-  auto h = torch::leaky_relu(conv->forward(x), leaky_slope);
+  auto h = torch::leaky_relu(conv->forward(ConvolutionLayout(x)), leaky_slope);
   return torch::leaky_relu(primary->conv->forward(h), leaky_slope).flatten(1);
 }
 

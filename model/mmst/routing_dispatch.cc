@@ -6,20 +6,14 @@
 
 namespace mmst::routing {
 
-#define MMST_DECLARE_ROUTING_ISA(isa)                                                               \
-  namespace isa {                                                                                   \
-  template <typename T>                                                                             \
-  void Forward(const Shape& shape, const T* u, T* output, T* coupling, Workspace<T>& workspace);    \
-  template <typename T>                                                                             \
-  void Backward(const Shape& shape, const T* u, const T* grad_output, T* grad_u, Workspace<T>& ws); \
-  template <typename T>                                                                             \
-  void Predict(int64_t count, int64_t rows, int64_t d_in, int64_t width, const T* lhs, const T* w, T* out); \
-  }
-MMST_DECLARE_ROUTING_ISA(baseline)
+namespace baseline {
+MMST_ROUTING_ENTRY_POINTS(MMST_ROUTING_DECLARE_TEMPLATE, T)
+}  // namespace baseline
 #ifdef MMST_ROUTING_HAVE_AVX2
-MMST_DECLARE_ROUTING_ISA(avx2)
+namespace avx2 {
+MMST_ROUTING_ENTRY_POINTS(MMST_ROUTING_DECLARE_TEMPLATE, T)
+}  // namespace avx2
 #endif
-#undef MMST_DECLARE_ROUTING_ISA
 
 namespace {
 std::atomic<bool> avx2_allowed{true};
@@ -36,35 +30,46 @@ bool UsesAvx2() {
 #endif
 }
 
+// The AVX2 build where UsesAvx2(), else the portable one.
+#ifdef MMST_ROUTING_HAVE_AVX2
+#define MMST_ROUTING_DISPATCH(name, ...) \
+  if (UsesAvx2()) return avx2::name(__VA_ARGS__); \
+  baseline::name(__VA_ARGS__)
+#else
+#define MMST_ROUTING_DISPATCH(name, ...) baseline::name(__VA_ARGS__)
+#endif
+
 template <typename T>
 void Forward(const Shape& shape, const T* u, T* output, T* coupling, Workspace<T>& workspace) {
-#ifdef MMST_ROUTING_HAVE_AVX2
-  if (UsesAvx2()) return avx2::Forward(shape, u, output, coupling, workspace);
-#endif
-  baseline::Forward(shape, u, output, coupling, workspace);
+  MMST_ROUTING_DISPATCH(Forward, shape, u, output, coupling, workspace);
 }
 
 template <typename T>
 void Backward(const Shape& shape, const T* u, const T* grad_output, T* grad_u, Workspace<T>& workspace) {
-#ifdef MMST_ROUTING_HAVE_AVX2
-  if (UsesAvx2()) return avx2::Backward(shape, u, grad_output, grad_u, workspace);
-#endif
-  baseline::Backward(shape, u, grad_output, grad_u, workspace);
+  MMST_ROUTING_DISPATCH(Backward, shape, u, grad_output, grad_u, workspace);
 }
 
 template <typename T>
 void Predict(int64_t count, int64_t rows, int64_t d_in, int64_t width, const T* lhs, const T* weight, T* out) {
-#ifdef MMST_ROUTING_HAVE_AVX2
-  if (UsesAvx2()) return avx2::Predict(count, rows, d_in, width, lhs, weight, out);
-#endif
-  baseline::Predict(count, rows, d_in, width, lhs, weight, out);
+  MMST_ROUTING_DISPATCH(Predict, count, rows, d_in, width, lhs, weight, out);
 }
 
-template void Predict<float>(int64_t, int64_t, int64_t, int64_t, const float*, const float*, float*);
-template void Predict<double>(int64_t, int64_t, int64_t, int64_t, const double*, const double*, double*);
-template void Forward<float>(const Shape&, const float*, float*, float*, Workspace<float>&);
-template void Forward<double>(const Shape&, const double*, double*, double*, Workspace<double>&);
-template void Backward<float>(const Shape&, const float*, const float*, float*, Workspace<float>&);
-template void Backward<double>(const Shape&, const double*, const double*, double*, Workspace<double>&);
+template <typename T>
+void PredictBackward(int64_t count, int64_t rows, int64_t d_in, int64_t width, const T* lhs, const T* weight,
+                     const T* grad_out, T* grad_lhs, T* grad_weight) {
+  MMST_ROUTING_DISPATCH(PredictBackward, count, rows, d_in, width, lhs, weight, grad_out, grad_lhs, grad_weight);
+}
+
+template <typename T>
+void SquashRows(int64_t count, int64_t dim, T eps, const T* s, T* v) {
+  MMST_ROUTING_DISPATCH(SquashRows, count, dim, eps, s, v);
+}
+
+template <typename T>
+void SquashRowsBackward(int64_t count, int64_t dim, T eps, const T* s, const T* grad_v, T* grad_s) {
+  MMST_ROUTING_DISPATCH(SquashRowsBackward, count, dim, eps, s, grad_v, grad_s);
+}
+
+MMST_ROUTING_INSTANTIATE_ALL
 
 }  // namespace mmst::routing

@@ -38,7 +38,7 @@ class Workspace {
     Grow(logits_, per_coupling_);
     Grow(grad_total_, per_output_);
     Grow(grad_output_, per_output_);
-    Grow(grad_coupling_, per_coupling_);
+    Grow(grad_coupling_, static_cast<size_t>(shape.n_out));
     Grow(local_, static_cast<size_t>(shape.n_in) * per_output_);
   }
   T* coupling(int r) { return coupling_.data() + r * per_coupling_; }  ///< c of iteration r
@@ -47,7 +47,7 @@ class Workspace {
   T* logits() { return logits_.data(); }
   T* grad_total() { return grad_total_.data(); }
   T* grad_output() { return grad_output_.data(); }
-  T* grad_coupling() { return grad_coupling_.data(); }  ///< d loss / d c, N_in x N_out
+  T* grad_coupling() { return grad_coupling_.data(); }  ///< d loss / d c of one input capsule, N_out
   /// The problem's u_hat (or its gradient), copied contiguous and dims-major: [N_in, D, N_out].
   T* local() { return local_.data(); }
   void ReserveGradient(const Shape& shape) { Grow(grad_local_, static_cast<size_t>(shape.n_in) * per_output_); }
@@ -86,4 +86,32 @@ void Backward(const Shape& shape, const T* u, const T* grad_output, T* grad_u, W
 template <typename T>
 void Predict(int64_t count, int64_t rows, int64_t d_in, int64_t width, const T* lhs, const T* weight, T* out);
 
+/// Predict's gradients from d loss / d out (same layout as out): grad_lhs as lhs, grad_weight as
+/// weight; either may be null (not computed).
+template <typename T>
+void PredictBackward(int64_t count, int64_t rows, int64_t d_in, int64_t width, const T* lhs, const T* weight,
+                     const T* grad_out, T* grad_lhs, T* grad_weight);
+
+/// Squash (paper eq. 3) of `count` contiguous vectors of `dim` values: v = s ||s||^2 / ((1 + ||s||^2)
+/// sqrt(||s||^2 + eps)), one pass; and its gradient d loss / d s from d loss / d v.
+template <typename T>
+void SquashRows(int64_t count, int64_t dim, T eps, const T* s, T* v);
+template <typename T>
+void SquashRowsBackward(int64_t count, int64_t dim, T eps, const T* s, const T* grad_v, T* grad_s);
+
 }  // namespace mmst::routing
+
+// The entry points above as one list, X(name, parameter types) with element type T, so the
+// dispatcher's declarations of each build and the explicit instantiations cannot drift from them.
+#define MMST_ROUTING_ENTRY_POINTS(X, T)                                                            \
+  X(Forward, (const ::mmst::routing::Shape&, const T*, T*, T*, ::mmst::routing::Workspace<T>&))    \
+  X(Backward, (const ::mmst::routing::Shape&, const T*, const T*, T*, ::mmst::routing::Workspace<T>&)) \
+  X(Predict, (int64_t, int64_t, int64_t, int64_t, const T*, const T*, T*))                         \
+  X(PredictBackward, (int64_t, int64_t, int64_t, int64_t, const T*, const T*, const T*, T*, T*))   \
+  X(SquashRows, (int64_t, int64_t, T, const T*, T*))                                               \
+  X(SquashRowsBackward, (int64_t, int64_t, T, const T*, const T*, T*))
+#define MMST_ROUTING_DECLARE_TEMPLATE(name, parameters) template <typename T> void name parameters;
+#define MMST_ROUTING_INSTANTIATE(name, parameters) template void name parameters;
+#define MMST_ROUTING_INSTANTIATE_ALL                           \
+  MMST_ROUTING_ENTRY_POINTS(MMST_ROUTING_INSTANTIATE, float)   \
+  MMST_ROUTING_ENTRY_POINTS(MMST_ROUTING_INSTANTIATE, double)
