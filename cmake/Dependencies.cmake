@@ -6,6 +6,9 @@ find_package(Torch REQUIRED CONFIG)
 find_package(nlohmann_json 3.10 REQUIRED CONFIG)
 find_package(CLI11 REQUIRED CONFIG)
 find_package(Threads REQUIRED)
+# OpenMP: LibTorch's at::parallel_for is a header template that splits work over its OpenMP threads
+# only where the calling file is compiled with OpenMP; elsewhere it runs on one thread.
+find_package(OpenMP COMPONENTS CXX)
 find_package(absl REQUIRED CONFIG)
 
 # tcmalloc: first-touch of freshly mapped memory is slow on these VMs and glibc hands big blocks

@@ -30,6 +30,14 @@ target_link_libraries(mmst_model
   PUBLIC mmst::model_config ${TORCH_LIBRARIES} Threads::Threads
   PRIVATE mmst::warnings)
 add_library(mmst::model ALIAS mmst_model)
+# capsules.cc splits the capsule kernels' work with at::parallel_for, which needs OpenMP in that
+# file (cmake/Dependencies.cmake); without it they run on one thread whatever LibTorch's count.
+if(OpenMP_CXX_FOUND)
+  set_source_files_properties(mmst/capsules.cc PROPERTIES COMPILE_OPTIONS "${OpenMP_CXX_FLAGS}")
+  target_link_libraries(mmst_model PRIVATE ${OpenMP_CXX_LIBRARIES})
+else()
+  message(WARNING "OpenMP not found: the capsule kernels will run on one thread")
+endif()
 
 # The capsule routing kernel (plain C++), built once portable and, on x86-64, once for AVX2 + FMA;
 # routing_dispatch.cc picks one at run time. -ffast-math lets the short reductions and exp

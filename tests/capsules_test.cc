@@ -240,6 +240,26 @@ TEST(FusedRouting, PortableBuildComputesWhatTheReferenceDoes) {
   EXPECT_LT(MaxRelativeError(fused_grads[1], bmm_grads[1]), 1e-5);
 }
 
+TEST(FusedRouting, SplitOverTwoThreadsComputesWhatOneDoes) {
+  // The kernels split their problems over LibTorch's threads; each problem is computed whole by one
+  // thread, so the split changes nothing, to the bit.
+  torch::manual_seed(30);
+  CapsuleLayer layer(CapsuleLayerOptions(9, 8, 8, 8).groups(2));
+  // 128 routing problems: more than one task's worth (capsules.cc's grain), so two threads split them.
+  auto s = torch::randn({64, 2, 9, 8}, torch::requires_grad());
+  auto weights = torch::randn({2, 64, 8, 8});
+  auto run = [&](int threads) {
+    const int before = at::get_num_threads();
+    at::set_num_threads(threads);
+    auto routed = layer->Route(Squash(s));
+    auto grads = torch::autograd::grad({(routed.output * weights).sum()}, {s, layer->weight});
+    at::set_num_threads(before);
+    return std::vector<torch::Tensor>{routed.output, routed.coupling, grads[0], grads[1]};
+  };
+  const auto one = run(1), two = run(2);
+  for (size_t i = 0; i < one.size(); ++i) EXPECT_TRUE(torch::equal(one[i], two[i])) << i;
+}
+
 TEST(FusedRouting, ReferencePathIsSelectable) {
   torch::manual_seed(25);
   auto u_hat = torch::randn({1, 5, 2, 3, 4});
