@@ -240,6 +240,16 @@ TEST(FusedRouting, PortableBuildComputesWhatTheReferenceDoes) {
   EXPECT_LT(MaxRelativeError(fused_grads[1], bmm_grads[1]), 1e-5);
 }
 
+TEST(FusedRouting, KernelWorkRunsOnEveryLibTorchThread) {
+  // at::parallel_for runs everything on the calling thread in a file compiled without OpenMP.
+  const int before = at::get_num_threads();
+  at::set_num_threads(2);
+  EXPECT_EQ(ThreadsInKernelSplit(64), 2);
+  at::set_num_threads(1);
+  EXPECT_EQ(ThreadsInKernelSplit(64), 1);
+  at::set_num_threads(before);
+}
+
 TEST(FusedRouting, SplitOverTwoThreadsComputesWhatOneDoes) {
   // The kernels split their problems over LibTorch's threads; each problem is computed whole by one
   // thread, so the split changes nothing, to the bit.

@@ -5,6 +5,8 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <mutex>
+#include <set>
 #include <utility>
 
 #include "model/mmst/routing_kernel.h"
@@ -237,6 +239,16 @@ torch::Tensor Squash(const torch::Tensor& s, int64_t dim, double eps) {
   const auto x = s.contiguous();
   if (torch::GradMode::is_enabled() && x.requires_grad()) return FusedSquash::apply(x, eps);
   return FusedSquashForward(x, eps);
+}
+
+int ThreadsInKernelSplit(int64_t tasks) {
+  std::mutex mutex;
+  std::set<int> threads;
+  at::parallel_for(0, tasks, 1, [&](int64_t, int64_t) {
+    std::lock_guard<std::mutex> lock(mutex);
+    threads.insert(at::get_thread_num());
+  });
+  return static_cast<int>(threads.size());
 }
 
 void SetRoutingPath(RoutingPath path) { routing_path.store(path); }

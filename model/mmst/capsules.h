@@ -37,6 +37,10 @@ RoutingResult DynamicRoutingReference(const torch::Tensor& u_hat, int iterations
 /// squash and prediction vectors, channels-last convolutions) or the reference (LibTorch operations
 /// in their default layout).
 enum class RoutingPath { kFused, kReference };
+
+/// How many of LibTorch's threads a split of `tasks` tasks runs on, split the way the kernels split
+/// their problems (at::parallel_for in capsules.cc, which needs that file compiled with OpenMP).
+int ThreadsInKernelSplit(int64_t tasks);
 void SetRoutingPath(RoutingPath path);
 RoutingPath CurrentRoutingPath();
 
