@@ -6,8 +6,8 @@
 //
 // Deadline-aware under overload: the workers report each batch's time (ReportBatch), from which
 // the scheduler learns what an agent and what a draw cost (server/cost_model.h) and estimates when
-// a new task would finish, the pool taken as serving all queued and running work at `workers`
-// times one worker's speed. A task's cost follows its k (and its modes' draws), not its agents
+// a new task would finish, the pool taken as serving all queued work and what is left of the
+// running batches' estimates at `workers` times one worker's speed. A task's cost follows its k (and its modes' draws), not its agents
 // alone. A task
 // that would finish after its deadline is refused at once (RESOURCE_EXHAUSTED: another replica or a retry may make it), and a
 // queued task that can no longer finish in time is dropped (DEADLINE_EXCEEDED) instead of being
@@ -75,10 +75,11 @@ class BatchScheduler {
       }
       const auto now = options_.now();
       if (options_.deadline_aware && task->deadline() != Clock::time_point::max()) {
-        const Work others = QueuedLocked() + running_;
-        const Work ahead = others + Work{task->size(), task->draws()};
-        const auto done_at = now + EstimateLocked(ahead) / static_cast<long>(std::max<size_t>(1, options_.workers));
-        if (done_at > task->deadline() && others.agents == 0) {
+        const Work queued = QueuedLocked();
+        // Running batches count with what is left of their estimate, not all of it.
+        const auto ahead = EstimateLocked(queued + Work{task->size(), task->draws()}) + RunningLeftLocked(now);
+        const auto done_at = now + ahead / static_cast<long>(std::max<size_t>(1, options_.workers));
+        if (done_at > task->deadline() && queued.agents == 0 && running_.empty()) {
           // Nothing else is waiting: no other server would be faster, so retrying cannot help.
           return absl::DeadlineExceededError(absl::StrCat(
               "the deadline (", std::chrono::duration_cast<std::chrono::milliseconds>(task->deadline() - now).count(),
@@ -123,7 +124,7 @@ class BatchScheduler {
             cv_.wait_for(lock, std::min<Clock::duration>(ready_at - options_.now(), std::chrono::milliseconds(5)));
             continue;
           }
-          batch = TakeBatchLocked(dropped);
+          batch = TakeBatchLocked();
         }
       }
       for (auto& d : dropped) d.task->Fail(d.why);
@@ -135,8 +136,11 @@ class BatchScheduler {
   /// (NaN: not measured, the work is only released); the cost model learns from it.
   void ReportBatch(size_t units, size_t draws, double seconds) {
     std::lock_guard<std::mutex> lock(mu_);
-    running_.agents -= std::min(running_.agents, units);
-    running_.draws -= std::min(running_.draws, draws);
+    // The oldest running batch of this much work is the one done (equal batches are alike here).
+    const auto done = std::find_if(running_.begin(), running_.end(), [&](const Running& r) {
+      return r.work.agents == units && r.work.draws == draws;
+    });
+    if (done != running_.end()) running_.erase(done);
     cost_.Observe(static_cast<double>(units), static_cast<double>(draws), seconds);
   }
   /// The estimated time of this much work on one worker (zero until a batch was reported).
@@ -174,6 +178,17 @@ class BatchScheduler {
     Work operator+(const Work& o) const { return {agents + o.agents, draws + o.draws}; }
   };
   static Work Of(const Task& t) { return {t.size(), t.draws()}; }
+  struct Running {  // a batch handed out, not yet reported
+    Work work;
+    Clock::time_point start;
+    Clock::duration estimate;
+  };
+
+  Clock::duration RunningLeftLocked(Clock::time_point now) const ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
+    Clock::duration left{0};
+    for (const auto& r : running_) left += std::max(Clock::duration::zero(), r.estimate - (now - r.start));
+    return left;
+  }
 
   Clock::duration EstimateLocked(const Work& w) const ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
     return std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(
@@ -200,34 +215,29 @@ class BatchScheduler {
     }
   }
 
-  // Up to max_batch_size units and max_batch_draws draws from the front (one larger task alone);
-  // a task due before the whole batch is done goes to `dropped` (it would be computed for nobody).
-  std::vector<std::unique_ptr<Task>> TakeBatchLocked(std::vector<Dropped>& dropped) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
+  // Up to max_batch_size units and max_batch_draws draws from the front (one larger task alone).
+  // A task joins only if the batch it makes still finishes before every deadline in it, its own
+  // included: otherwise it stays at the front for the next free worker (a small request is not
+  // made late by a large decode, nor a large one by the small ones already taken).
+  std::vector<std::unique_ptr<Task>> TakeBatchLocked() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
     std::vector<std::unique_ptr<Task>> batch;
     Work work;
+    const auto now = options_.now();
+    const bool judge = options_.deadline_aware && cost_.known();
+    auto earliest = Clock::time_point::max();  // the earliest deadline in the batch
     while (!queue_.empty()) {
-      const Work next = Of(*queue_.front().task);
+      const Task& candidate = *queue_.front().task;
+      const Work next = Of(candidate);
       const bool too_many = work.agents + next.agents > options_.max_batch_size ||
                             (options_.max_batch_draws > 0 && work.draws + next.draws > options_.max_batch_draws);
       if (!batch.empty() && too_many) break;
+      if (!batch.empty() && judge && std::min(earliest, candidate.deadline()) < now + EstimateLocked(work + next)) break;
+      earliest = std::min(earliest, candidate.deadline());
       work = work + next;
       batch.push_back(std::move(queue_.front().task));
       queue_.pop_front();
     }
-    if (options_.deadline_aware && cost_.known()) {
-      const auto done_at = options_.now() + EstimateLocked(work);
-      for (auto it = batch.begin(); it != batch.end();) {
-        if ((*it)->deadline() < done_at && batch.size() > 1) {
-          work.agents -= (*it)->size();
-          work.draws -= (*it)->draws();
-          dropped.push_back({std::move(*it), absl::DeadlineExceededError("the request could not finish before its deadline")});
-          it = batch.erase(it);
-        } else {
-          ++it;
-        }
-      }
-    }
-    running_ = running_ + work;
+    running_.push_back({work, now, EstimateLocked(work)});
     return batch;
   }
 
@@ -243,7 +253,7 @@ class BatchScheduler {
   std::deque<Entry> queue_ ABSL_GUARDED_BY(mu_);
   bool stopped_ ABSL_GUARDED_BY(mu_) = false;
   CostModel cost_ ABSL_GUARDED_BY(mu_);  // zero until a batch is reported
-  Work running_ ABSL_GUARDED_BY(mu_);    // handed out, not yet reported
+  std::vector<Running> running_ ABSL_GUARDED_BY(mu_);  // handed out, not yet reported
 };
 
 }  // namespace mmst::server

@@ -302,8 +302,9 @@ TEST(Scheduler, DeadlineShorterThanTheWorkOnAnIdleServerSaysSo) {
   EXPECT_NE(t, nullptr);
 }
 
-// A task in a batch that would finish after its deadline is dropped from the batch, not computed.
-TEST(Scheduler, DropsFromTheBatchWhatTheBatchWouldMake) {
+// A task that would finish after its deadline if it joined the batch stays queued for the next
+// free worker instead (with 60 ms left it makes it alone, 10 ms); nothing is dropped.
+TEST(Scheduler, LeavesQueuedWhatJoiningTheBatchWouldMakeLate) {
   TestClock clock;
   BatchScheduler<FakeTask> s(Options(clock, 8, 100, std::chrono::microseconds(0)));
   s.ReportBatch(1, 0, 0.01);  // 10 ms per unit
@@ -315,11 +316,58 @@ TEST(Scheduler, DropsFromTheBatchWhatTheBatchWouldMake) {
   b->failed = &dropped;
   ASSERT_TRUE(s.Schedule(a).ok());
   ASSERT_TRUE(s.Schedule(b).ok());  // 7 units x 10 ms = 70 ms: admitted
-  clock.now += std::chrono::milliseconds(40);  // 60 ms left; the batch of 7 units takes 70 ms
+  clock.now += std::chrono::milliseconds(40);  // 60 ms left; a batch of both takes 70 ms
   auto batch = s.NextBatch();
   ASSERT_EQ(batch.size(), 1u);
   EXPECT_EQ(batch[0]->units, 6u);
-  EXPECT_EQ(dropped.code(), absl::StatusCode::kDeadlineExceeded);
+  EXPECT_TRUE(dropped.ok()) << dropped;
+  EXPECT_EQ(s.queued_tasks(), 1u);
+  auto next = s.NextBatch();  // the second worker
+  ASSERT_EQ(next.size(), 1u);
+  EXPECT_EQ(next[0]->units, 1u);
+  EXPECT_TRUE(dropped.ok()) << dropped;
+}
+
+// The same the other way round: a large task does not join small ones it would make late.
+TEST(Scheduler, ALargeTaskDoesNotJoinSmallOnesItWouldMakeLate) {
+  TestClock clock;
+  BatchScheduler<FakeTask> s(Options(clock, 8, 100, std::chrono::microseconds(0)));
+  s.ReportBatch(1, 0, 0.01);  // 10 ms per unit
+  auto small = std::make_unique<FakeTask>();
+  small->due = clock.now + std::chrono::milliseconds(30);
+  auto large = std::make_unique<FakeTask>();
+  large->units = 6;
+  ASSERT_TRUE(s.Schedule(small).ok());
+  ASSERT_TRUE(s.Schedule(large).ok());
+  auto batch = s.NextBatch();
+  ASSERT_EQ(batch.size(), 1u);
+  EXPECT_EQ(batch[0]->units, 1u);
+  EXPECT_EQ(s.queued_tasks(), 1u);
+}
+
+// Admission counts a running batch with what is left of its estimate: one worker, 100 ms a unit,
+// a batch 80 ms into its run; a new 1-unit task finishes in about 20 + 100 = 120 ms (counting the
+// running batch whole would say 200 ms and refuse a 150 ms deadline).
+TEST(Scheduler, RunningWorkCountsWithWhatIsLeftOfIt) {
+  TestClock clock;
+  BatchScheduler<FakeTask> s(Options(clock, 8, 100, std::chrono::microseconds(0)));
+  s.ReportBatch(1, 0, 0.1);
+  auto first = std::make_unique<FakeTask>();
+  ASSERT_TRUE(s.Schedule(first).ok());
+  ASSERT_EQ(s.NextBatch().size(), 1u);
+  clock.now += std::chrono::milliseconds(80);
+  auto tight = std::make_unique<FakeTask>();
+  tight->due = clock.now + std::chrono::milliseconds(110);
+  const absl::Status refused = s.Schedule(tight);
+  EXPECT_EQ(refused.code(), absl::StatusCode::kResourceExhausted);
+  EXPECT_NE(refused.message().find("would finish in about 120 ms"), absl::string_view::npos) << refused.message();
+  auto loose = std::make_unique<FakeTask>();
+  loose->due = clock.now + std::chrono::milliseconds(150);
+  EXPECT_TRUE(s.Schedule(loose).ok());
+  s.ReportBatch(1, 0, 0.1);  // the running batch is done: nothing left of it
+  auto again = std::make_unique<FakeTask>();
+  again->due = clock.now + std::chrono::milliseconds(250);
+  EXPECT_TRUE(s.Schedule(again).ok());  // 2 queued units: 200 ms
 }
 
 TEST(Scheduler, StopDrainsThenEnds) {
