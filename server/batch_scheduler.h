@@ -136,10 +136,12 @@ class BatchScheduler {
   /// (NaN: not measured, the work is only released); the cost model learns from it.
   void ReportBatch(size_t units, size_t draws, double seconds) {
     std::lock_guard<std::mutex> lock(mu_);
-    // The oldest running batch of this much work is the one done (equal batches are alike here).
-    const auto done = std::find_if(running_.begin(), running_.end(), [&](const Running& r) {
+    // The oldest running batch of this much work is the one done (equal batches are alike here);
+    // a report that matches none releases the oldest, so the list never outgrows the workers.
+    auto done = std::find_if(running_.begin(), running_.end(), [&](const Running& r) {
       return r.work.agents == units && r.work.draws == draws;
     });
+    if (done == running_.end()) done = running_.begin();
     if (done != running_.end()) running_.erase(done);
     cost_.Observe(static_cast<double>(units), static_cast<double>(draws), seconds);
   }

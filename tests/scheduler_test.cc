@@ -370,6 +370,24 @@ TEST(Scheduler, RunningWorkCountsWithWhatIsLeftOfIt) {
   EXPECT_TRUE(s.Schedule(again).ok());  // 2 queued units: 200 ms
 }
 
+// A report that matches no running batch (other units or draws) releases the oldest one, so the
+// scheduler never counts as running what has finished.
+TEST(Scheduler, AReportMatchingNoBatchReleasesTheOldest) {
+  TestClock clock;
+  BatchScheduler<FakeTask> s(Options(clock, 8, 100, std::chrono::microseconds(0)));
+  s.ReportBatch(1, 0, 0.1);  // 100 ms a unit
+  auto first = std::make_unique<FakeTask>();
+  ASSERT_TRUE(s.Schedule(first).ok());
+  ASSERT_EQ(s.NextBatch().size(), 1u);
+  auto busy = std::make_unique<FakeTask>();
+  busy->due = clock.now + std::chrono::milliseconds(50);
+  EXPECT_EQ(s.Schedule(busy).code(), absl::StatusCode::kResourceExhausted);  // a batch runs
+  s.ReportBatch(3, 0, 0.3);
+  auto idle = std::make_unique<FakeTask>();
+  idle->due = clock.now + std::chrono::milliseconds(50);
+  EXPECT_EQ(s.Schedule(idle).code(), absl::StatusCode::kDeadlineExceeded);  // idle: its own 100 ms
+}
+
 TEST(Scheduler, StopDrainsThenEnds) {
   TestClock clock;
   BatchScheduler<FakeTask> s(Options(clock, 8, 10, std::chrono::seconds(10)));
