@@ -7,9 +7,9 @@
 // Deadline-aware under overload: the workers report each batch's time (ReportBatch), from which
 // the scheduler learns what an agent and what a draw cost (server/cost_model.h) and estimates when
 // a new task would finish, the pool taken as serving all queued work and what is left of the
-// running batches' estimates at `workers` times one worker's speed. A task's cost follows its k (and its modes' draws), not its agents
-// alone. A task
-// that would finish after its deadline is refused at once (RESOURCE_EXHAUSTED: another replica or a retry may make it), and a
+// running batches' estimates at `workers` times one worker's speed. A task's cost follows its k
+// (and its modes' draws), not its agents alone. A task that would finish after its deadline is
+// refused at once (RESOURCE_EXHAUSTED: another replica or a retry may make it), and a
 // queued task that can no longer finish in time is dropped (DEADLINE_EXCEEDED) instead of being
 // computed for nobody. Without this a FIFO queue longer than the deadline collapses: every task
 // waits past its deadline and the workers compute answers no caller receives.
@@ -44,7 +44,7 @@ struct BatchSchedulerOptions {
   /// decode; a single larger task still runs, alone.
   size_t max_batch_draws = 0;
   /// A draw's cost as a share of an agent's, until mixed traffic measures it (cost_model.h).
-  double prior_draw_share = 1.0 / 250;
+  double prior_draw_share = kPriorDrawShare;
   /// Longest a task waits for others to join its batch. 0: no waiting; whatever is queued when a
   /// worker is free still joins the batch (measured best on 2 CPUs, bench/README.md).
   std::chrono::microseconds max_queue_delay{0};

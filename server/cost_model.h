@@ -15,11 +15,13 @@
 
 namespace mmst::server {
 
+/// A draw's cost as a share of an agent's, b / a, assumed until mixed traffic tells them apart
+/// (measured: bench/README.md, "Cost of a request").
+inline constexpr double kPriorDrawShare = 1.0 / 250;
+
 class CostModel {
  public:
-  /// b / a assumed until mixed traffic tells them apart (measured: bench/README.md, "Cost of a
-  /// request").
-  explicit CostModel(double prior_draw_share = 1.0 / 250) : prior_(prior_draw_share) {}
+  explicit CostModel(double prior_draw_share = kPriorDrawShare) : prior_(prior_draw_share) {}
 
   /// A batch of `agents` agents and `draws` draws in all ran in `seconds`. An empty batch or an
   /// unmeasured one (seconds NaN or negative) teaches nothing.

@@ -61,10 +61,13 @@ routing::Shape ShapeOf(const torch::Tensor& u_hat, int iterations) {
   return shape;
 }
 
-// Enough work per task that the thread pool's overhead stays small at one agent.
-int64_t GrainOf(const routing::Shape& shape) {
-  return std::max<int64_t>(1, (int64_t{1} << 15) / std::max<int64_t>(1, shape.n_in * shape.n_out * shape.dim));
+// Items per at::parallel_for task for items of `work` elements each: enough work per task (about
+// `target` elements) that the thread pool's overhead stays small at one agent.
+int64_t GrainFor(int64_t work, int64_t target = int64_t{1} << 15) {
+  return std::max<int64_t>(1, target / std::max<int64_t>(1, work));
 }
+
+int64_t GrainOf(const routing::Shape& shape) { return GrainFor(shape.n_in * shape.n_out * shape.dim); }
 
 std::pair<torch::Tensor, torch::Tensor> FusedForward(const torch::Tensor& u_hat, int iterations) {
   const auto g = u_hat.size(0), n_in = u_hat.size(1), b = u_hat.size(2);
@@ -131,7 +134,7 @@ class FusedRouting : public torch::autograd::Function<FusedRouting> {
 
 // u_hat = lhs x weight per input capsule, [G * N_in, B, D_in] x [G * N_in, D_in, W], by the
 // kernel's loop (LibTorch's CPU bmm makes one BLAS call per input capsule: at one agent, 784 calls
-// of 5 x 8 x 64). The backward is the two products of bmm's backward.
+// of 5 x 8 x 64); its backward, both gradients, by the kernel's loop too (routing::PredictBackward).
 torch::Tensor FusedPredictForward(const torch::Tensor& lhs_in, const torch::Tensor& weight_in) {
   const auto lhs = lhs_in.contiguous(), weight = weight_in.contiguous();
   const auto count = lhs.size(0), rows = lhs.size(1), d_in = lhs.size(2), width = weight.size(2);
@@ -140,8 +143,7 @@ torch::Tensor FusedPredictForward(const torch::Tensor& lhs_in, const torch::Tens
     const scalar_t* x = lhs.data_ptr<scalar_t>();
     const scalar_t* w = weight.data_ptr<scalar_t>();
     scalar_t* y = out.data_ptr<scalar_t>();
-    const int64_t grain = std::max<int64_t>(1, (int64_t{1} << 15) / std::max<int64_t>(1, rows * d_in * width));
-    at::parallel_for(0, count, grain, [&](int64_t begin, int64_t end) {
+    at::parallel_for(0, count, GrainFor(rows * d_in * width), [&](int64_t begin, int64_t end) {
       routing::Predict(end - begin, rows, d_in, width, x + begin * rows * d_in, w + begin * d_in * width,
                        y + begin * rows * width);
     });
@@ -169,8 +171,7 @@ class FusedPredict : public torch::autograd::Function<FusedPredict> {
     AT_DISPATCH_FLOATING_TYPES(lhs.scalar_type(), "FusedPredictBackward", [&] {
       scalar_t* gx = grad_lhs.defined() ? grad_lhs.data_ptr<scalar_t>() : nullptr;
       scalar_t* gw = grad_weight.defined() ? grad_weight.data_ptr<scalar_t>() : nullptr;
-      const int64_t grain = std::max<int64_t>(1, (int64_t{1} << 15) / std::max<int64_t>(1, rows * d_in * width));
-      at::parallel_for(0, count, grain, [&](int64_t begin, int64_t end) {
+      at::parallel_for(0, count, GrainFor(rows * d_in * width), [&](int64_t begin, int64_t end) {
         routing::PredictBackward(end - begin, rows, d_in, width, lhs.data_ptr<scalar_t>() + begin * rows * d_in,
                                  weight.data_ptr<scalar_t>() + begin * d_in * width,
                                  grad.data_ptr<scalar_t>() + begin * rows * width,
@@ -189,7 +190,7 @@ torch::Tensor FusedSquashForward(const torch::Tensor& s, double eps) {
   AT_DISPATCH_FLOATING_TYPES(s.scalar_type(), "FusedSquash", [&] {
     const scalar_t* x = s.data_ptr<scalar_t>();
     scalar_t* y = v.data_ptr<scalar_t>();
-    at::parallel_for(0, rows, std::max<int64_t>(1, (int64_t{1} << 14) / dim), [&](int64_t begin, int64_t end) {
+    at::parallel_for(0, rows, GrainFor(dim, int64_t{1} << 14), [&](int64_t begin, int64_t end) {
       routing::SquashRows<scalar_t>(end - begin, dim, static_cast<scalar_t>(eps), x + begin * dim, y + begin * dim);
     });
   });
@@ -217,7 +218,7 @@ class FusedSquash : public torch::autograd::Function<FusedSquash> {
       const scalar_t* x = s.data_ptr<scalar_t>();
       const scalar_t* gv = grad_v.data_ptr<scalar_t>();
       scalar_t* gs = grad_s.data_ptr<scalar_t>();
-      at::parallel_for(0, rows, std::max<int64_t>(1, (int64_t{1} << 14) / dim), [&](int64_t begin, int64_t end) {
+      at::parallel_for(0, rows, GrainFor(dim, int64_t{1} << 14), [&](int64_t begin, int64_t end) {
         routing::SquashRowsBackward<scalar_t>(end - begin, dim, static_cast<scalar_t>(eps), x + begin * dim,
                                               gv + begin * dim, gs + begin * dim);
       });

@@ -50,6 +50,22 @@ class Accumulator {
   T* sum_;
 };
 
+// Squash of one vector from its squared norm n2 (paper eq. 3): v = SquashScale(n2) s. Shared by
+// the routing's dims-major vectors and SquashRows' contiguous ones.
+template <typename T>
+T SquashScale(T n2, T eps) {
+  return n2 / (1 + n2) / std::sqrt(n2 + eps);
+}
+
+// Its gradient: with v = f(n2) s, gs = f gv + 2 f'(n2) <s, gv> s, where f' = q rt (1 - n2 q -
+// n2 rt^2 / 2), q = 1 / (1 + n2), rt = 1 / sqrt(n2 + eps). Sets f and f'.
+template <typename T>
+void SquashSlopes(T n2, T eps, T& f, T& df) {
+  const T q = 1 / (1 + n2), rt = 1 / std::sqrt(n2 + eps);
+  f = n2 * q * rt;
+  df = q * rt * (1 - n2 * q - n2 * rt * rt / 2);
+}
+
 // v = s * n2 / ((1 + n2) sqrt(n2 + eps)), n2 = ||s_j||^2, per output capsule j (paper eq. 3).
 template <typename T, int kOut, int kDim>
 void Squash(const Sizes<kOut, kDim>& z, const T* s, T* v) {
@@ -62,7 +78,7 @@ void Squash(const Sizes<kOut, kDim>& z, const T* s, T* v) {
     }
     for (int64_t j = 0; j < jn; ++j) {
       const T n2 = scale[j];
-      scale[j] = n2 / (1 + n2) / std::sqrt(n2 + static_cast<T>(kSquashEps));
+      scale[j] = SquashScale(n2, static_cast<T>(kSquashEps));
     }
     for (int64_t d = 0; d < z.dim(); ++d) {
       for (int64_t j = 0; j < jn; ++j) v[d * z.n_out() + j0 + j] = s[d * z.n_out() + j0 + j] * scale[j];
@@ -70,8 +86,7 @@ void Squash(const Sizes<kOut, kDim>& z, const T* s, T* v) {
   }
 }
 
-// d loss / d s from d loss / d v: with v = f(n2) s, gs = f gv + 2 f'(n2) <s, gv> s, where
-// f' = q rt (1 - n2 q - n2 rt^2 / 2), q = 1 / (1 + n2), rt = 1 / sqrt(n2 + eps).
+// d loss / d s from d loss / d v per output capsule j (SquashSlopes), dims-major.
 template <typename T, int kOut, int kDim>
 void SquashBackward(const Sizes<kOut, kDim>& z, const T* s, const T* grad_v, T* grad_s) {
   for (int64_t j = 0; j < z.n_out(); ++j) {
@@ -81,9 +96,8 @@ void SquashBackward(const Sizes<kOut, kDim>& z, const T* s, const T* grad_v, T* 
       n2 += sd * sd;
       along += sd * grad_v[d * z.n_out() + j];
     }
-    const T q = 1 / (1 + n2), rt = 1 / std::sqrt(n2 + static_cast<T>(kSquashEps));
-    const T f = n2 * q * rt;
-    const T df = q * rt * (1 - n2 * q - n2 * rt * rt / 2);
+    T f, df;
+    SquashSlopes(n2, static_cast<T>(kSquashEps), f, df);
     for (int64_t d = 0; d < z.dim(); ++d) {
       grad_s[d * z.n_out() + j] = f * grad_v[d * z.n_out() + j] + 2 * df * along * s[d * z.n_out() + j];
     }
@@ -379,7 +393,7 @@ void SquashRowsSized(int64_t count, int64_t runtime_dim, T eps, const T* __restr
     const T* __restrict x = s + r * dim;
     T n2 = 0;
     for (int64_t d = 0; d < dim; ++d) n2 += x[d] * x[d];
-    const T scale = n2 / (1 + n2) / std::sqrt(n2 + eps);
+    const T scale = SquashScale(n2, eps);
     for (int64_t d = 0; d < dim; ++d) v[r * dim + d] = x[d] * scale;
   }
 }
@@ -396,10 +410,8 @@ void SquashRowsBackwardSized(int64_t count, int64_t runtime_dim, T eps, const T*
       n2 += x[d] * x[d];
       along += x[d] * gv[d];
     }
-    // As SquashBackward: gs = f gv + 2 f'(n2) <s, gv> s.
-    const T q = 1 / (1 + n2), rt = 1 / std::sqrt(n2 + eps);
-    const T f = n2 * q * rt;
-    const T df = q * rt * (1 - n2 * q - n2 * rt * rt / 2);
+    T f, df;
+    SquashSlopes(n2, eps, f, df);
     for (int64_t d = 0; d < dim; ++d) grad_s[r * dim + d] = f * gv[d] + 2 * df * along * x[d];
   }
 }
