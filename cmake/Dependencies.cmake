@@ -20,6 +20,8 @@ add_library(mmst_tcmalloc INTERFACE)
 if(NOT (MMST_SANITIZE OR MMST_FUZZ))  # the sanitizers bring their own allocator
   target_link_libraries(mmst_tcmalloc INTERFACE
     "-Wl,--push-state,--no-as-needed" ${TCMALLOC_LIBRARY} "-Wl,--pop-state")
+  # Keeps freed memory mapped (the file says why); a source of each binary, so its initialiser runs.
+  target_sources(mmst_tcmalloc INTERFACE ${PROJECT_SOURCE_DIR}/model/util/tcmalloc_settings.cc)
 endif()
 add_library(mmst::tcmalloc ALIAS mmst_tcmalloc)
 

@@ -3,12 +3,15 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 
 add_executable(model_tests
-  capsules_test.cc losses_test.cc sps_test.cc model_test.cc config_test.cc tensors_test.cc training_test.cc
+  capsules_test.cc space_to_depth_conv_test.cc losses_test.cc sps_test.cc model_test.cc config_test.cc tensors_test.cc training_test.cc
   baselines_test.cc distributed_test.cc tool_process.cc)
 target_link_libraries(model_tests PRIVATE
   mmst::model_testing mmst::features_torch mmst::training mmst::datasets_testing GTest::gtest GTest::gmock GTest::gtest_main mmst::tcmalloc mmst::warnings)
 target_compile_definitions(model_tests PRIVATE MMST_FUZZ_DIR="${PROJECT_SOURCE_DIR}/fuzz" MMST_TOOL="$<TARGET_FILE:mmst>")
 add_dependencies(model_tests mmst)
+if(NOT (MMST_SANITIZE OR MMST_FUZZ))  # the sanitizers replace tcmalloc
+  target_sources(model_tests PRIVATE tcmalloc_settings_test.cc)
+endif()
 gtest_discover_tests(model_tests DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=1")
 
 # Feature library and scene sources: no torch, fast to build.

@@ -10,6 +10,7 @@
 #include <utility>
 
 #include "model/mmst/routing_kernel.h"
+#include "model/mmst/space_to_depth_conv.h"
 
 namespace mmst {
 namespace {
@@ -282,8 +283,19 @@ void PrimaryCapsulesImpl::reset() {
                                     .stride(options.stride())));
 }
 
+torch::Tensor PrimaryCapsulesImpl::Convolve(const torch::Tensor& x) {
+  // On the CPU's fast path a kernel and stride with a common block (9 and 3, 9 and 6 in the paper
+  // preset) take their input gradient through space-to-depth blocks: oneDNN's input gradient of the
+  // strided kernel ran at a third of its forward's rate, the blocked one at about twice that.
+  if (x.device().is_cpu() && CurrentRoutingPath() == RoutingPath::kFused &&
+      SpaceToDepthBlock(options.kernel(), options.stride()) > 1) {
+    return SpaceToDepthConv2d(x, conv->weight, conv->bias, options.stride());
+  }
+  return conv->forward(x);
+}
+
 torch::Tensor PrimaryCapsulesImpl::forward(const torch::Tensor& x) {
-  auto y = conv->forward(x);  // [N, types * dim, H', W']
+  auto y = Convolve(x);  // [N, types * dim, H', W']
   const auto n = y.size(0), h = y.size(2), w = y.size(3);
   // [N, types, dim, H', W'] -> [N, H', W', types, dim] -> [N, H' * W' * types, dim]
   y = y.view({n, options.types(), options.dim(), h, w}).permute({0, 3, 4, 1, 2});

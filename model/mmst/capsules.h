@@ -62,6 +62,8 @@ class PrimaryCapsulesImpl : public torch::nn::Cloneable<PrimaryCapsulesImpl> {
   explicit PrimaryCapsulesImpl(PrimaryCapsulesOptions options);
   void reset() override;
   torch::Tensor forward(const torch::Tensor& x);
+  /// The convolution alone, [N, C, H, W] -> [N, types * dim, H', W'] (what `forward` regroups).
+  torch::Tensor Convolve(const torch::Tensor& x);
 
   PrimaryCapsulesOptions options;
   torch::nn::Conv2d conv{nullptr};

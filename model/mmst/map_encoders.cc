@@ -42,7 +42,7 @@ torch::Tensor CapsuleBaseImpl::forward(const torch::Tensor& x) {
 
 torch::Tensor CapsuleBaseImpl::PlainFeatures(const torch::Tensor& x) {
   auto h = torch::leaky_relu(conv->forward(ConvolutionLayout(x)), leaky_slope);
-  return torch::leaky_relu(primary->conv->forward(h), leaky_slope).flatten(1);
+  return torch::leaky_relu(primary->Convolve(h), leaky_slope).flatten(1);
 }
 
 namespace {
