@@ -3,6 +3,7 @@
 
 #include "model/mmst/capsules.h"
 #include "model/mmst/routing_kernel.h"
+#include "tests/fast_path_checks.h"
 
 namespace mmst {
 namespace {
@@ -91,15 +92,6 @@ TEST(PrimaryCapsules, ShapeAndSquashedNorms) {
 }
 
 // The fused kernel against the reference (LibTorch operations, autograd through each).
-class ReferenceRouting {
- public:
-  ReferenceRouting() { SetRoutingPath(RoutingPath::kReference); }
-  ~ReferenceRouting() { SetRoutingPath(RoutingPath::kFused); }
-};
-
-double MaxRelativeError(const torch::Tensor& got, const torch::Tensor& want) {
-  return ((got - want).abs().max() / want.abs().max().clamp_min(1e-30)).item<double>();
-}
 
 TEST(FusedRouting, MatchesTheReferenceOutputAndCoupling) {
   torch::manual_seed(21);

@@ -4,13 +4,10 @@
 
 #include "model/mmst/capsules.h"
 #include "model/mmst/space_to_depth_conv.h"
+#include "tests/fast_path_checks.h"
 
 namespace mmst {
 namespace {
-
-double MaxRelativeError(const torch::Tensor& got, const torch::Tensor& want) {
-  return ((got - want).abs().max() / want.abs().max().clamp_min(1e-30)).item<double>();
-}
 
 TEST(SpaceToDepthConv, BlockIsTheKernelAndStridesCommonFactor) {
   EXPECT_EQ(SpaceToDepthBlock(9, 3), 3);
@@ -95,16 +92,16 @@ TEST(SpaceToDepthConv, PrimaryCapsulesFastPathIsTheReferencesInFloat) {
   torch::manual_seed(5);
   PrimaryCapsules primary(PrimaryCapsulesOptions(32, 8, 8, 9, 3));
   auto x = torch::randn({3, 32, 36, 36}).contiguous(torch::MemoryFormat::ChannelsLast).requires_grad_();
-  auto run = [&](RoutingPath path) {
-    SetRoutingPath(path);
-    primary->zero_grad();
+  auto run = [&] {
     auto out = primary->forward(x);
-    auto gx = torch::autograd::grad({(out * out.detach().sin()).sum()}, {x, primary->conv->weight, primary->conv->bias});
-    SetRoutingPath(RoutingPath::kFused);
-    return std::make_pair(out.detach(), gx);
+    auto grads = torch::autograd::grad({(out * out.detach().sin()).sum()}, {x, primary->conv->weight, primary->conv->bias});
+    return std::make_pair(out.detach(), grads);
   };
-  auto [fast, fast_grads] = run(RoutingPath::kFused);
-  auto [ref, ref_grads] = run(RoutingPath::kReference);
+  auto [fast, fast_grads] = run();
+  auto [ref, ref_grads] = [&] {
+    ReferenceRouting reference;
+    return run();
+  }();
   ASSERT_EQ(fast.sizes(), (std::vector<int64_t>{3, 10 * 10 * 8, 8}));
   EXPECT_LT(MaxRelativeError(fast, ref), 1e-5);
   for (size_t i = 0; i < fast_grads.size(); ++i) EXPECT_LT(MaxRelativeError(fast_grads[i], ref_grads[i]), 1e-4) << i;
