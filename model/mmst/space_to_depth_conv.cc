@@ -96,6 +96,9 @@ int64_t SpaceToDepthBlock(int64_t kernel, int64_t stride) {
 at::Tensor SpaceToDepthConv2d(const at::Tensor& x, const at::Tensor& weight, const at::Tensor& bias,
                               int64_t stride) {
   BlockingFor(x, weight, stride);  // the checks, before any work
+  // Without an input gradient to compute (inference, or an input that needs none) the blocked
+  // backward has nothing to do: LibTorch's convolution as it is, without the autograd function.
+  if (!torch::GradMode::is_enabled() || !x.requires_grad()) return torch::conv2d(x, weight, bias, stride);
   return BlockedInputGradientConv::apply(x, weight, bias, stride);
 }
 
