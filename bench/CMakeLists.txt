@@ -5,3 +5,6 @@ target_link_libraries(model_bench PRIVATE mmst::model_testing benchmark::benchma
 
 add_executable(data_bench data_bench.cc)
 target_link_libraries(data_bench PRIVATE mmst::datasets benchmark::benchmark mmst::tcmalloc mmst::warnings)
+
+add_executable(frozen_graph_bench frozen_graph_bench.cc)
+target_link_libraries(frozen_graph_bench PRIVATE mmst::model_testing benchmark::benchmark mmst::tcmalloc mmst::warnings)
