@@ -39,7 +39,9 @@ else()
   message(WARNING "OpenMP not found: the capsule kernels will run on one thread")
 endif()
 
-# The capsule routing kernel (plain C++), built once portable and, on x86-64, once for AVX2 + FMA;
+# The capsule routing kernel (plain C++), built once portable and, on x86-64, once for AVX2 + FMA
+# and once for AVX-512 (512-bit vectors preferred: GCC's default tuning keeps 256-bit ones, and
+# CPUs with full-width AVX-512 units run the kernel's 128-float rows in half the instructions);
 # routing_dispatch.cc picks one at run time. -ffast-math lets the short reductions and exp
 # vectorise; the tests bound the difference to the reference routing.
 set(MMST_ROUTING_FLAGS -O3 -ffast-math)
@@ -51,10 +53,14 @@ if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
   add_library(mmst_routing_avx2 OBJECT mmst/routing_kernel.cc)
   target_compile_definitions(mmst_routing_avx2 PRIVATE MMST_ROUTING_ISA=avx2)
   target_compile_options(mmst_routing_avx2 PRIVATE ${MMST_ROUTING_FLAGS} -mavx2 -mfma)
-  list(APPEND mmst_routing_objects $<TARGET_OBJECTS:mmst_routing_avx2>)
-  target_compile_definitions(mmst_model PRIVATE MMST_ROUTING_HAVE_AVX2)
+  add_library(mmst_routing_avx512 OBJECT mmst/routing_kernel.cc)
+  target_compile_definitions(mmst_routing_avx512 PRIVATE MMST_ROUTING_ISA=avx512)
+  target_compile_options(mmst_routing_avx512 PRIVATE ${MMST_ROUTING_FLAGS} -mavx2 -mfma -mavx512f -mavx512vl
+                         -mavx512bw -mavx512dq -mprefer-vector-width=512)
+  list(APPEND mmst_routing_objects $<TARGET_OBJECTS:mmst_routing_avx2> $<TARGET_OBJECTS:mmst_routing_avx512>)
+  target_compile_definitions(mmst_model PRIVATE MMST_ROUTING_HAVE_X86_BUILDS)
 endif()
-foreach(routing_target mmst_routing_baseline mmst_routing_avx2)
+foreach(routing_target mmst_routing_baseline mmst_routing_avx2 mmst_routing_avx512)
   if(TARGET ${routing_target})
     target_include_directories(${routing_target} PRIVATE ${PROJECT_SOURCE_DIR})
     target_link_libraries(${routing_target} PRIVATE mmst::warnings)

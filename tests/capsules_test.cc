@@ -1,6 +1,10 @@
 // Capsule maths: squash (paper eq. 3) and routing by agreement.
 #include <gtest/gtest.h>
 
+#include <string>
+#include <utility>
+#include <vector>
+
 #include "model/mmst/capsules.h"
 #include "model/mmst/routing_kernel.h"
 #include "tests/fast_path_checks.h"
@@ -173,6 +177,30 @@ TEST(FusedRouting, PredictionsAndTheirGradientsAreBmms) {
   }
 }
 
+TEST(FusedRouting, PredictionsReadTheirInputInAnyLayout) {
+  // The kernel reads the permuted primary capsules in place; a view it cannot (gaps between rows, a
+  // slice of the capsule dims) goes through a contiguous copy. Both must be the bmm's result.
+  torch::manual_seed(30);
+  CapsuleLayer layer(CapsuleLayerOptions(7, 8, 8, 16).groups(3));
+  const std::vector<std::pair<std::string, torch::Tensor>> inputs = {
+      {"dense", torch::randn({5, 3, 7, 8})},
+      {"rows with gaps", torch::randn({5, 3, 10, 8}).narrow(2, 2, 7)},
+      {"sliced dims", torch::randn({5, 3, 7, 11}).narrow(3, 1, 8)},
+      {"one agent", torch::randn({1, 3, 7, 8})}};
+  for (const auto& [name, raw] : inputs) {
+    auto u = raw.detach().requires_grad_();
+    auto weights = torch::randn({3, 7, u.size(0), 8, 16});
+    auto fused = layer->Predictions(u);
+    auto fused_grads = torch::autograd::grad({(fused * weights).sum()}, {u, layer->weight});
+    ReferenceRouting reference;
+    auto bmm = layer->Predictions(u);
+    auto bmm_grads = torch::autograd::grad({(bmm * weights).sum()}, {u, layer->weight});
+    EXPECT_LT(MaxRelativeError(fused, bmm), 1e-5) << name;
+    EXPECT_LT(MaxRelativeError(fused_grads[0], bmm_grads[0]), 1e-5) << name;
+    EXPECT_LT(MaxRelativeError(fused_grads[1], bmm_grads[1]), 1e-5) << name;
+  }
+}
+
 TEST(FusedSquash, OutputAndGradientAreTheReferences) {
   torch::manual_seed(28);
   for (const auto dtype : {torch::kDouble, torch::kFloat}) {
@@ -202,34 +230,60 @@ TEST(FusedSquash, NonContiguousInputAndReferencePath) {
   EXPECT_TRUE(torch::equal(Squash(s), SquashReference(s)));
 }
 
-TEST(FusedRouting, PortableBuildComputesWhatTheReferenceDoes) {
-  // The kernel's portable build, whatever this CPU runs by default: outputs and gradients.
-  routing::AllowAvx2(false);
-  ASSERT_FALSE(routing::UsesAvx2());
-  torch::manual_seed(27);
-  for (const auto& sizes : {std::vector<int64_t>{2, 13, 3, 8, 8}, std::vector<int64_t>{2, 13, 3, 8, 16},
-                            std::vector<int64_t>{2, 13, 3, 5, 3}}) {
-    auto u_hat = (torch::randn(sizes, torch::kDouble) * 0.4).requires_grad_();
-    auto weights = torch::randn({sizes[0], sizes[2], sizes[3], sizes[4]}, torch::kDouble);
-    auto fused = DynamicRouting(u_hat, 3);
-    auto grad_fused = torch::autograd::grad({(fused.output * weights).sum()}, {u_hat})[0];
-    auto reference = DynamicRoutingReference(u_hat, 3);
-    auto grad_reference = torch::autograd::grad({(reference.output * weights).sum()}, {u_hat})[0];
-    EXPECT_LT(MaxRelativeError(fused.output, reference.output), 1e-12) << sizes;
-    EXPECT_LT(MaxRelativeError(grad_fused, grad_reference), 1e-12) << sizes;
+// Runs a test body with the kernel limited to one build, the limit lifted after.
+class KernelBuild {
+ public:
+  explicit KernelBuild(routing::Isa isa) { routing::LimitIsa(isa); }
+  ~KernelBuild() { routing::LimitIsa(routing::Isa::kAvx512); }
+};
+
+TEST(FusedRouting, EveryBuildThisCpuRunsComputesWhatTheReferenceDoes) {
+  // Each of the kernel's builds this CPU can run (portable, AVX2, AVX-512), whatever it runs by
+  // default: routing's outputs and gradients in double, the prediction vectors in float.
+  int builds = 0;
+  for (const auto isa : {routing::Isa::kPortable, routing::Isa::kAvx2, routing::Isa::kAvx512}) {
+    if (!routing::Supports(isa)) continue;
+    ++builds;
+    SCOPED_TRACE(routing::IsaName(isa));
+    torch::manual_seed(27);
+    torch::Tensor fused, grad_s, grad_weight;
+    CapsuleLayer layer(CapsuleLayerOptions(9, 8, 8, 8));
+    auto s = torch::randn({4, 1, 9, 8}, torch::requires_grad());
+    auto weights = torch::randn({1, 9, 4, 8, 8});
+    {
+      KernelBuild build(isa);
+      ASSERT_EQ(routing::ActiveIsa(), isa);
+      for (const auto& sizes : {std::vector<int64_t>{2, 13, 3, 8, 8}, std::vector<int64_t>{2, 13, 3, 8, 16},
+                                std::vector<int64_t>{2, 13, 3, 5, 3}}) {
+        auto u_hat = (torch::randn(sizes, torch::kDouble) * 0.4).requires_grad_();
+        auto routing_weights = torch::randn({sizes[0], sizes[2], sizes[3], sizes[4]}, torch::kDouble);
+        auto routed = DynamicRouting(u_hat, 3);
+        auto grad_routed = torch::autograd::grad({(routed.output * routing_weights).sum()}, {u_hat})[0];
+        auto reference = DynamicRoutingReference(u_hat, 3);
+        auto grad_reference = torch::autograd::grad({(reference.output * routing_weights).sum()}, {u_hat})[0];
+        EXPECT_LT(MaxRelativeError(routed.output, reference.output), 1e-12) << sizes;
+        EXPECT_LT(MaxRelativeError(grad_routed, grad_reference), 1e-12) << sizes;
+      }
+      fused = layer->Predictions(Squash(s));
+      auto grads = torch::autograd::grad({(fused * weights).sum()}, {s, layer->weight});
+      grad_s = grads[0];
+      grad_weight = grads[1];
+    }
+    ReferenceRouting reference;
+    auto bmm = layer->Predictions(Squash(s));
+    auto bmm_grads = torch::autograd::grad({(bmm * weights).sum()}, {s, layer->weight});
+    EXPECT_LT(MaxRelativeError(fused, bmm), 1e-5);
+    EXPECT_LT(MaxRelativeError(grad_s, bmm_grads[0]), 1e-5);
+    EXPECT_LT(MaxRelativeError(grad_weight, bmm_grads[1]), 1e-5);
   }
-  CapsuleLayer layer(CapsuleLayerOptions(9, 8, 8, 8));
-  auto s = torch::randn({4, 1, 9, 8}, torch::requires_grad());
-  auto weights = torch::randn({1, 9, 4, 8, 8});
-  auto fused = layer->Predictions(Squash(s));
-  auto fused_grads = torch::autograd::grad({(fused * weights).sum()}, {s, layer->weight});
-  routing::AllowAvx2(true);
-  ReferenceRouting reference;
-  auto bmm = layer->Predictions(Squash(s));
-  auto bmm_grads = torch::autograd::grad({(bmm * weights).sum()}, {s, layer->weight});
-  EXPECT_LT(MaxRelativeError(fused, bmm), 1e-5);
-  EXPECT_LT(MaxRelativeError(fused_grads[0], bmm_grads[0]), 1e-5);
-  EXPECT_LT(MaxRelativeError(fused_grads[1], bmm_grads[1]), 1e-5);
+  EXPECT_GE(builds, 1);
+  // With the limit lifted, the highest build this CPU supports runs.
+  for (const auto isa : {routing::Isa::kAvx512, routing::Isa::kAvx2, routing::Isa::kPortable}) {
+    if (routing::Supports(isa)) {
+      EXPECT_EQ(routing::ActiveIsa(), isa);
+      break;
+    }
+  }
 }
 
 TEST(FusedRouting, KernelWorkRunsOnEveryLibTorchThread) {

@@ -133,20 +133,31 @@ class FusedRouting : public torch::autograd::Function<FusedRouting> {
   }
 };
 
+// lhs [count, rows, d_in] as the prediction kernel reads it: in its own layout where that has each
+// row's d_in values contiguous and no overlaps (the primary capsules permuted to [G * N_in, B, D_in]:
+// a copy of them was the largest copy in a `paper` training step), else as a contiguous copy.
+torch::Tensor PredictOperand(const torch::Tensor& lhs) {
+  if (lhs.is_non_overlapping_and_dense() && (lhs.stride(2) == 1 || lhs.size(2) == 1)) return lhs;
+  return lhs.contiguous();
+}
+
+routing::RowStrides RowsOf(const torch::Tensor& lhs) { return {lhs.stride(0), lhs.stride(1)}; }
+
 // u_hat = lhs x weight per input capsule, [G * N_in, B, D_in] x [G * N_in, D_in, W], by the
 // kernel's loop (LibTorch's CPU bmm makes one BLAS call per input capsule: at one agent, 784 calls
 // of 5 x 8 x 64); its backward, both gradients, by the kernel's loop too (routing::PredictBackward).
 torch::Tensor FusedPredictForward(const torch::Tensor& lhs_in, const torch::Tensor& weight_in) {
-  const auto lhs = lhs_in.contiguous(), weight = weight_in.contiguous();
+  const auto lhs = PredictOperand(lhs_in), weight = weight_in.contiguous();
   const auto count = lhs.size(0), rows = lhs.size(1), d_in = lhs.size(2), width = weight.size(2);
+  const auto lhs_rows = RowsOf(lhs);
   auto out = torch::empty({count, rows, width}, lhs.options());
   AT_DISPATCH_FLOATING_TYPES(lhs.scalar_type(), "FusedPredict", [&] {
     const scalar_t* x = lhs.data_ptr<scalar_t>();
     const scalar_t* w = weight.data_ptr<scalar_t>();
     scalar_t* y = out.data_ptr<scalar_t>();
     at::parallel_for(0, count, GrainFor(rows * d_in * width), [&](int64_t begin, int64_t end) {
-      routing::Predict(end - begin, rows, d_in, width, x + begin * rows * d_in, w + begin * d_in * width,
-                       y + begin * rows * width);
+      routing::Predict(end - begin, rows, d_in, width, x + begin * lhs_rows.capsule, lhs_rows,
+                       w + begin * d_in * width, y + begin * rows * width);
     });
   });
   return out;
@@ -163,20 +174,25 @@ class FusedPredict : public torch::autograd::Function<FusedPredict> {
   static torch::autograd::variable_list backward(torch::autograd::AutogradContext* ctx,
                                                  torch::autograd::variable_list grads) {
     const auto saved = ctx->get_saved_variables();
-    const auto lhs = saved[0].contiguous(), weight = saved[1].contiguous();
+    const auto lhs = PredictOperand(saved[0]), weight = saved[1].contiguous();
     const auto grad = grads[0].contiguous();
     const auto count = lhs.size(0), rows = lhs.size(1), d_in = lhs.size(2), width = weight.size(2);
+    const auto lhs_rows = RowsOf(lhs);
     torch::Tensor grad_lhs, grad_weight;
-    if (ctx->needs_input_grad(0)) grad_lhs = torch::empty_like(lhs);
+    if (ctx->needs_input_grad(0)) {
+      // In lhs's layout, which the kernel writes as it reads lhs; autograd takes the strided gradient
+      // back through the permutation with no copy.
+      grad_lhs = torch::empty_strided(lhs.sizes(), lhs.strides(), lhs.options());
+    }
     if (ctx->needs_input_grad(1)) grad_weight = torch::empty_like(weight);
     AT_DISPATCH_FLOATING_TYPES(lhs.scalar_type(), "FusedPredictBackward", [&] {
       scalar_t* gx = grad_lhs.defined() ? grad_lhs.data_ptr<scalar_t>() : nullptr;
       scalar_t* gw = grad_weight.defined() ? grad_weight.data_ptr<scalar_t>() : nullptr;
       at::parallel_for(0, count, GrainFor(rows * d_in * width), [&](int64_t begin, int64_t end) {
-        routing::PredictBackward(end - begin, rows, d_in, width, lhs.data_ptr<scalar_t>() + begin * rows * d_in,
-                                 weight.data_ptr<scalar_t>() + begin * d_in * width,
+        routing::PredictBackward(end - begin, rows, d_in, width, lhs.data_ptr<scalar_t>() + begin * lhs_rows.capsule,
+                                 lhs_rows, weight.data_ptr<scalar_t>() + begin * d_in * width,
                                  grad.data_ptr<scalar_t>() + begin * rows * width,
-                                 gx == nullptr ? nullptr : gx + begin * rows * d_in,
+                                 gx == nullptr ? nullptr : gx + begin * lhs_rows.capsule,
                                  gw == nullptr ? nullptr : gw + begin * d_in * width);
       });
     });

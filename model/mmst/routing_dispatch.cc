@@ -1,7 +1,8 @@
-// Picks the routing kernel's build for this CPU once: AVX2 + FMA where the CPU has both (and the
-// build made one), the portable build otherwise.
+// Picks the routing kernel's build for this CPU once: the highest of AVX-512, AVX2 + FMA and the
+// portable build that the CPU supports and the build made (x86-64 makes all three).
 #include "model/mmst/routing_kernel.h"
 
+#include <algorithm>
 #include <atomic>
 
 namespace mmst::routing {
@@ -9,31 +10,58 @@ namespace mmst::routing {
 namespace baseline {
 MMST_ROUTING_ENTRY_POINTS(MMST_ROUTING_DECLARE_TEMPLATE, T)
 }  // namespace baseline
-#ifdef MMST_ROUTING_HAVE_AVX2
+#ifdef MMST_ROUTING_HAVE_X86_BUILDS
 namespace avx2 {
 MMST_ROUTING_ENTRY_POINTS(MMST_ROUTING_DECLARE_TEMPLATE, T)
 }  // namespace avx2
+namespace avx512 {
+MMST_ROUTING_ENTRY_POINTS(MMST_ROUTING_DECLARE_TEMPLATE, T)
+}  // namespace avx512
 #endif
 
 namespace {
-std::atomic<bool> avx2_allowed{true};
-}  // namespace
+std::atomic<Isa> isa_limit{Isa::kAvx512};
 
-void AllowAvx2(bool allowed) { avx2_allowed.store(allowed); }
-
-bool UsesAvx2() {
-#ifdef MMST_ROUTING_HAVE_AVX2
-  static const bool avx2 = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
-  return avx2 && avx2_allowed.load(std::memory_order_relaxed);
+Isa HighestSupported() {
+#ifdef MMST_ROUTING_HAVE_X86_BUILDS
+  static const Isa highest = [] {
+    if (__builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512vl") &&
+        __builtin_cpu_supports("avx512bw") && __builtin_cpu_supports("avx512dq") && __builtin_cpu_supports("fma")) {
+      return Isa::kAvx512;
+    }
+    if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma")) return Isa::kAvx2;
+    return Isa::kPortable;
+  }();
+  return highest;
 #else
-  return false;
+  return Isa::kPortable;
 #endif
 }
+}  // namespace
 
-// The AVX2 build where UsesAvx2(), else the portable one.
-#ifdef MMST_ROUTING_HAVE_AVX2
-#define MMST_ROUTING_DISPATCH(name, ...) \
-  if (UsesAvx2()) return avx2::name(__VA_ARGS__); \
+bool Supports(Isa isa) { return isa <= HighestSupported(); }
+
+Isa ActiveIsa() { return std::min(HighestSupported(), isa_limit.load(std::memory_order_relaxed)); }
+
+void LimitIsa(Isa highest) { isa_limit.store(highest); }
+
+const char* IsaName(Isa isa) {
+  switch (isa) {
+    case Isa::kPortable: return "portable";
+    case Isa::kAvx2: return "avx2";
+    case Isa::kAvx512: return "avx512";
+  }
+  return "unknown";
+}
+
+// The active build's entry point.
+#ifdef MMST_ROUTING_HAVE_X86_BUILDS
+#define MMST_ROUTING_DISPATCH(name, ...)               \
+  switch (ActiveIsa()) {                               \
+    case Isa::kAvx512: return avx512::name(__VA_ARGS__); \
+    case Isa::kAvx2: return avx2::name(__VA_ARGS__);     \
+    case Isa::kPortable: break;                        \
+  }                                                    \
   baseline::name(__VA_ARGS__)
 #else
 #define MMST_ROUTING_DISPATCH(name, ...) baseline::name(__VA_ARGS__)
@@ -50,14 +78,16 @@ void Backward(const Shape& shape, const T* u, const T* grad_output, T* grad_u, W
 }
 
 template <typename T>
-void Predict(int64_t count, int64_t rows, int64_t d_in, int64_t width, const T* lhs, const T* weight, T* out) {
-  MMST_ROUTING_DISPATCH(Predict, count, rows, d_in, width, lhs, weight, out);
+void Predict(int64_t count, int64_t rows, int64_t d_in, int64_t width, const T* lhs, RowStrides lhs_rows,
+             const T* weight, T* out) {
+  MMST_ROUTING_DISPATCH(Predict, count, rows, d_in, width, lhs, lhs_rows, weight, out);
 }
 
 template <typename T>
-void PredictBackward(int64_t count, int64_t rows, int64_t d_in, int64_t width, const T* lhs, const T* weight,
-                     const T* grad_out, T* grad_lhs, T* grad_weight) {
-  MMST_ROUTING_DISPATCH(PredictBackward, count, rows, d_in, width, lhs, weight, grad_out, grad_lhs, grad_weight);
+void PredictBackward(int64_t count, int64_t rows, int64_t d_in, int64_t width, const T* lhs, RowStrides lhs_rows,
+                     const T* weight, const T* grad_out, T* grad_lhs, T* grad_weight) {
+  MMST_ROUTING_DISPATCH(PredictBackward, count, rows, d_in, width, lhs, lhs_rows, weight, grad_out, grad_lhs,
+                        grad_weight);
 }
 
 template <typename T>

@@ -1,5 +1,5 @@
 // The routing kernel's body, compiled once per instruction set: MMST_ROUTING_ISA names the
-// namespace (baseline or avx2), and model/CMakeLists.txt gives each build its flags. Compiled with
+// namespace (baseline, avx2 or avx512), and model/CMakeLists.txt gives each build its flags. Compiled with
 // -ffast-math, so the compiler may reassociate the sums and use the vector exp (the
 // softmax subtracts each row's maximum, so no exponential overflows); results stay within float rounding of the reference (tests/capsules_test.cc).
 #include <algorithm>
@@ -332,12 +332,12 @@ void BackwardSized(const Shape& shape, const T* u, const T* grad_output, T* grad
 
 template <typename T, int kWidth>
 void PredictSized(int64_t count, int64_t rows, int64_t d_in, int64_t runtime_width, const T* lhs,
-                  const T* weight, T* out) {
+                  RowStrides lhs_rows, const T* weight, T* out) {
   const int64_t width = kWidth > 0 ? kWidth : runtime_width;
   for (int64_t n = 0; n < count; ++n) {
     const T* w = weight + n * d_in * width;
     for (int64_t b = 0; b < rows; ++b) {
-      const T* x = lhs + (n * rows + b) * d_in;
+      const T* x = lhs + n * lhs_rows.capsule + b * lhs_rows.row;
       T* y = out + (n * rows + b) * width;
       T acc[kWidth > 0 ? kWidth : 1];
       T* a = kWidth > 0 ? acc : y;
@@ -355,15 +355,15 @@ void PredictSized(int64_t count, int64_t rows, int64_t d_in, int64_t runtime_wid
 // grad_out[n][b].
 template <typename T, int kWidth>
 void PredictBackwardSized(int64_t count, int64_t rows, int64_t d_in, int64_t runtime_width,
-                          const T* __restrict lhs, const T* __restrict weight, const T* __restrict grad_out,
-                          T* __restrict grad_lhs, T* __restrict grad_weight) {
+                          const T* __restrict lhs, RowStrides lhs_rows, const T* __restrict weight,
+                          const T* __restrict grad_out, T* __restrict grad_lhs, T* __restrict grad_weight) {
   const int64_t width = kWidth > 0 ? kWidth : runtime_width;
   for (int64_t n = 0; n < count; ++n) {
     const T* __restrict w = weight + n * d_in * width;
     if (grad_lhs != nullptr) {
       for (int64_t b = 0; b < rows; ++b) {
         const T* __restrict g = grad_out + (n * rows + b) * width;
-        T* __restrict gx = grad_lhs + (n * rows + b) * d_in;
+        T* __restrict gx = grad_lhs + n * lhs_rows.capsule + b * lhs_rows.row;
         for (int64_t c = 0; c < d_in; ++c) {
           T dot = 0;
           for (int64_t k = 0; k < width; ++k) dot += g[k] * w[c * width + k];
@@ -375,7 +375,7 @@ void PredictBackwardSized(int64_t count, int64_t rows, int64_t d_in, int64_t run
       T* __restrict gw = grad_weight + n * d_in * width;
       std::fill(gw, gw + d_in * width, T(0));
       for (int64_t b = 0; b < rows; ++b) {
-        const T* __restrict x = lhs + (n * rows + b) * d_in;
+        const T* __restrict x = lhs + n * lhs_rows.capsule + b * lhs_rows.row;
         const T* __restrict g = grad_out + (n * rows + b) * width;
         for (int64_t c = 0; c < d_in; ++c) {
           for (int64_t k = 0; k < width; ++k) gw[c * width + k] += x[c] * g[k];
@@ -419,10 +419,11 @@ void SquashRowsBackwardSized(int64_t count, int64_t runtime_dim, T eps, const T*
 }  // namespace
 
 template <typename T>
-void Predict(int64_t count, int64_t rows, int64_t d_in, int64_t width, const T* lhs, const T* weight, T* out) {
-  if (width == 64) return PredictSized<T, 64>(count, rows, d_in, width, lhs, weight, out);
-  if (width == 128) return PredictSized<T, 128>(count, rows, d_in, width, lhs, weight, out);
-  PredictSized<T, 0>(count, rows, d_in, width, lhs, weight, out);
+void Predict(int64_t count, int64_t rows, int64_t d_in, int64_t width, const T* lhs, RowStrides lhs_rows,
+             const T* weight, T* out) {
+  if (width == 64) return PredictSized<T, 64>(count, rows, d_in, width, lhs, lhs_rows, weight, out);
+  if (width == 128) return PredictSized<T, 128>(count, rows, d_in, width, lhs, lhs_rows, weight, out);
+  PredictSized<T, 0>(count, rows, d_in, width, lhs, lhs_rows, weight, out);
 }
 
 template <typename T>
@@ -440,15 +441,17 @@ void Backward(const Shape& shape, const T* u, const T* grad_output, T* grad_u, W
 }
 
 template <typename T>
-void PredictBackward(int64_t count, int64_t rows, int64_t d_in, int64_t width, const T* lhs, const T* weight,
-                     const T* grad_out, T* grad_lhs, T* grad_weight) {
+void PredictBackward(int64_t count, int64_t rows, int64_t d_in, int64_t width, const T* lhs, RowStrides lhs_rows,
+                     const T* weight, const T* grad_out, T* grad_lhs, T* grad_weight) {
   if (width == 64) {
-    return PredictBackwardSized<T, 64>(count, rows, d_in, width, lhs, weight, grad_out, grad_lhs, grad_weight);
+    return PredictBackwardSized<T, 64>(count, rows, d_in, width, lhs, lhs_rows, weight, grad_out, grad_lhs,
+                                       grad_weight);
   }
   if (width == 128) {
-    return PredictBackwardSized<T, 128>(count, rows, d_in, width, lhs, weight, grad_out, grad_lhs, grad_weight);
+    return PredictBackwardSized<T, 128>(count, rows, d_in, width, lhs, lhs_rows, weight, grad_out, grad_lhs,
+                                        grad_weight);
   }
-  PredictBackwardSized<T, 0>(count, rows, d_in, width, lhs, weight, grad_out, grad_lhs, grad_weight);
+  PredictBackwardSized<T, 0>(count, rows, d_in, width, lhs, lhs_rows, weight, grad_out, grad_lhs, grad_weight);
 }
 
 template <typename T>

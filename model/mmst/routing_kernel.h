@@ -3,7 +3,7 @@
 // layer, fused: each iteration reads the predictions u_hat once and keeps the logits, coupling and
 // outputs in a small workspace, so routing is one pass over u_hat per iteration and allocates
 // nothing per call. Plain C++ (no LibTorch), so the maths is testable on its own and the TU is cheap.
-// The kernel is compiled twice, portable and for AVX2 + FMA, and picked at run time
+// The kernel is compiled three times, portable, for AVX2 + FMA and for AVX-512, and picked at run time
 // (routing_dispatch.cc); its loops have the common capsule sizes (8 x 8, 8 x 16) as constants.
 //
 // One problem: N_in input capsules, N_out output capsules of D dims. Prediction u_hat_ij is the D
@@ -68,11 +68,15 @@ class Workspace {
 template <typename T>
 void Forward(const Shape& shape, const T* u, T* output, T* coupling, Workspace<T>& workspace);
 
-/// Whether Forward and Backward run the AVX2 + FMA build of the kernel (chosen once, by what the CPU
-/// supports; the portable build otherwise).
-bool UsesAvx2();
-/// Allows (default) or forbids the AVX2 build, so tests can run the portable one on any CPU.
-void AllowAvx2(bool allowed);
+/// The instruction sets the kernel is built for, lowest first.
+enum class Isa { kPortable, kAvx2, kAvx512 };
+/// Whether this CPU and this build can run `isa` (the portable build always).
+bool Supports(Isa isa);
+/// The build the entry points below run: the highest one Supports(), at most the limit.
+Isa ActiveIsa();
+/// Caps the build (default: none), so tests can run every build the CPU supports.
+void LimitIsa(Isa highest);
+const char* IsaName(Isa isa);
 
 /// Gradient of the last iteration's v with respect to u_hat, through every iteration (the coupling
 /// is treated as an output without gradient). Recomputes the forward pass into `workspace`, then
@@ -80,17 +84,25 @@ void AllowAvx2(bool allowed);
 template <typename T>
 void Backward(const Shape& shape, const T* u, const T* grad_output, T* grad_u, Workspace<T>& workspace);
 
-/// Capsule prediction vectors for `count` input capsules: out[n][b] = lhs[n][b] x weight[n], with lhs
-/// [count, rows, d_in], weight [count, d_in, width] and out [count, rows, width], all contiguous (the
-/// layer's many small matrix products in one loop, instead of one BLAS call each).
-template <typename T>
-void Predict(int64_t count, int64_t rows, int64_t d_in, int64_t width, const T* lhs, const T* weight, T* out);
+/// Where the rows of a [count, rows, d_in] operand are: row (n, b) is the d_in contiguous values at
+/// n * capsule + b * row. The primary capsules' own layout ([B, G * N_in, D_in] viewed as
+/// [G * N_in, B, D_in]) is {D_in, G * N_in * D_in}, so the kernel reads it with no copy.
+struct RowStrides {
+  int64_t capsule = 0, row = 0;
+};
 
-/// Predict's gradients from d loss / d out (same layout as out): grad_lhs as lhs, grad_weight as
-/// weight; either may be null (not computed).
+/// Capsule prediction vectors for `count` input capsules: out[n][b] = lhs[n][b] x weight[n], with lhs
+/// [count, rows, d_in] laid out as `lhs_rows` says, weight [count, d_in, width] and out [count, rows,
+/// width] contiguous (the layer's many small matrix products in one loop, instead of one BLAS call each).
 template <typename T>
-void PredictBackward(int64_t count, int64_t rows, int64_t d_in, int64_t width, const T* lhs, const T* weight,
-                     const T* grad_out, T* grad_lhs, T* grad_weight);
+void Predict(int64_t count, int64_t rows, int64_t d_in, int64_t width, const T* lhs, RowStrides lhs_rows,
+             const T* weight, T* out);
+
+/// Predict's gradients from d loss / d out (same layout as out): grad_lhs laid out as lhs, grad_weight
+/// as weight; either may be null (not computed).
+template <typename T>
+void PredictBackward(int64_t count, int64_t rows, int64_t d_in, int64_t width, const T* lhs, RowStrides lhs_rows,
+                     const T* weight, const T* grad_out, T* grad_lhs, T* grad_weight);
 
 /// Squash (paper eq. 3) of `count` contiguous vectors of `dim` values: v = s ||s||^2 / ((1 + ||s||^2)
 /// sqrt(||s||^2 + eps)), one pass; and its gradient d loss / d s from d loss / d v.
@@ -106,8 +118,9 @@ void SquashRowsBackward(int64_t count, int64_t dim, T eps, const T* s, const T* 
 #define MMST_ROUTING_ENTRY_POINTS(X, T)                                                            \
   X(Forward, (const ::mmst::routing::Shape&, const T*, T*, T*, ::mmst::routing::Workspace<T>&))    \
   X(Backward, (const ::mmst::routing::Shape&, const T*, const T*, T*, ::mmst::routing::Workspace<T>&)) \
-  X(Predict, (int64_t, int64_t, int64_t, int64_t, const T*, const T*, T*))                         \
-  X(PredictBackward, (int64_t, int64_t, int64_t, int64_t, const T*, const T*, const T*, T*, T*))   \
+  X(Predict, (int64_t, int64_t, int64_t, int64_t, const T*, ::mmst::routing::RowStrides, const T*, T*)) \
+  X(PredictBackward,                                                                               \
+    (int64_t, int64_t, int64_t, int64_t, const T*, ::mmst::routing::RowStrides, const T*, const T*, T*, T*)) \
   X(SquashRows, (int64_t, int64_t, T, const T*, T*))                                               \
   X(SquashRowsBackward, (int64_t, int64_t, T, const T*, const T*, T*))
 #define MMST_ROUTING_DECLARE_TEMPLATE(name, parameters) template <typename T> void name parameters;
