@@ -36,12 +36,18 @@ torch::Tensor ConvolutionLayout(const torch::Tensor& x) {
 }
 }  // namespace
 
-torch::Tensor CapsuleBaseImpl::forward(const torch::Tensor& x) {
-  return primary->forward(torch::leaky_relu(conv->forward(ConvolutionLayout(x)), leaky_slope));
+torch::Tensor CapsuleBaseImpl::Activation(const torch::Tensor& x) {
+  // In place: the convolution's backward needs its input, not its output, and autograd keeps the
+  // activation's result for its backward (exact for a slope >= 0, which the config requires), so the
+  // largest tensor of the encoder is held once instead of twice (212 MB at 64 agents, `paper`).
+  auto y = conv->forward(ConvolutionLayout(x));
+  return torch::leaky_relu_(y, leaky_slope);
 }
 
+torch::Tensor CapsuleBaseImpl::forward(const torch::Tensor& x) { return primary->forward(Activation(x)); }
+
 torch::Tensor CapsuleBaseImpl::PlainFeatures(const torch::Tensor& x) {
-  auto h = torch::leaky_relu(conv->forward(ConvolutionLayout(x)), leaky_slope);
+  auto h = Activation(x);
   return torch::leaky_relu(primary->Convolve(h), leaky_slope).flatten(1);
 }
 

@@ -21,6 +21,8 @@ class CapsuleBaseImpl : public torch::nn::Cloneable<CapsuleBaseImpl> {
   /// The CNN ablation's view of the same convolutions: LeakyReLU after both, no capsules, flattened.
   /// [N, C, H, W] -> [N, H' * W' * types * dim].
   torch::Tensor PlainFeatures(const torch::Tensor& x);
+  /// LeakyReLU(base conv(x)), [N, base_channels, H - k + 1, W - k + 1].
+  torch::Tensor Activation(const torch::Tensor& x);
 
   CapsNetConfig config;
   int64_t in_channels;
