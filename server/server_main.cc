@@ -23,6 +23,7 @@
 #include "absl/strings/str_cat.h"
 #include "features/onroad.h"
 #include "model/checkpoint/checkpoint.h"
+#include "model/mmst/routing_kernel.h"
 #include "model/util/device.h"
 #include "model/util/threads.h"
 #include "server/metrics.h"
@@ -263,7 +264,9 @@ int main(int argc, char** argv) {
   std::cout << "mmst-server: serving " << model_path << " (" << version << ") on " << address << ", "
             << workers << " workers on CPUs";
   for (int c : (*pool)->pinned_cpus()) std::cout << " " << c;
-  std::cout << "; metrics on port " << absl::GetFlag(FLAGS_metrics_port) << std::endl;
+  // Which build of the capsule kernels this CPU runs: the latency an operator sees depends on it.
+  std::cout << "; capsule kernels " << mmst::routing::IsaName(mmst::routing::ActiveIsa()) << "; metrics on port "
+            << absl::GetFlag(FLAGS_metrics_port) << std::endl;
 
   int signal = 0;
   sigwait(&signals, &signal);
