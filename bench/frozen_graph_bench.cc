@@ -14,26 +14,16 @@
 #include <torch/csrc/jit/api/module.h>
 #include <torch/csrc/jit/frontend/tracer.h>
 
-#include "model/mmst/capsules.h"
+#include "bench/model_bench_support.h"
 #include "model/mmst/mmst.h"
 #include "model/testing/synthetic.h"
-#include "model/util/threads.h"
 
 namespace {
 
 using Stack = torch::jit::Stack;
 
-mmst::MmstConfig PresetOrDie(const std::string& name) {
-  auto c = mmst::Preset(name);
-  if (!c.ok()) std::abort();
-  return *c;
-}
-
-class RoutingFor {
- public:
-  explicit RoutingFor(mmst::RoutingPath path) { mmst::SetRoutingPath(path); }
-  ~RoutingFor() { mmst::SetRoutingPath(mmst::RoutingPath::kFused); }
-};
+using mmst::bench::PresetOrDie;
+using mmst::bench::RoutingFor;
 
 // A module whose forward is `fn` traced on `inputs` (on the reference path, the weights as
 // constants), frozen and optimised for inference.
@@ -166,8 +156,7 @@ BENCHMARK_CAPTURE(BM_Decode, cpu_frozen, std::string("cpu"), Run::kFrozen)
     ->ArgNames({"agents", "k"})->Args({1, 10})->Args({64, 10})->Unit(benchmark::kMillisecond)->UseRealTime();
 
 int main(int argc, char** argv) {
-  const char* threads = std::getenv("MMST_BENCH_THREADS");
-  mmst::ConfigureTorchThreads(threads ? std::atoi(threads) : 0);
+  mmst::bench::ConfigureBenchThreads();
   benchmark::Initialize(&argc, argv);
   benchmark::RunSpecifiedBenchmarks();
   benchmark::Shutdown();

@@ -6,6 +6,7 @@
 
 #include <torch/csrc/autograd/profiler_legacy.h>
 
+#include "bench/model_bench_support.h"
 #include "model/mmst/capsules.h"
 #include "model/mmst/flops.h"
 #include "model/mmst/losses.h"
@@ -14,16 +15,11 @@
 #include "model/mmst/sampling.h"
 #include "model/optim/sps.h"
 #include "model/testing/synthetic.h"
-#include "model/util/threads.h"
 
 namespace {
 
-// A preset name, or "custom" for the config file named by MMST_BENCH_CONFIG (for sizing new presets).
-mmst::MmstConfig PresetOrDie(const std::string& name) {
-  auto c = name == "custom" ? mmst::LoadMmstConfig(std::getenv("MMST_BENCH_CONFIG")) : mmst::Preset(name);
-  if (!c.ok()) std::abort();
-  return *c;
-}
+using mmst::bench::PresetOrDie;
+using mmst::bench::RoutingFor;
 
 // Training steps of `agents` agents (forward with n = 32 posterior samples, backward, SPS) for as
 // long as the benchmark runs, counting agents/s and FLOP/s (a backward of about twice the forward's
@@ -70,13 +66,6 @@ void BM_Sgemm(benchmark::State& state) {
   }
   state.counters["FLOP/s"] = benchmark::Counter(2.0 * n * n * n, benchmark::Counter::kIsIterationInvariantRate);
 }
-
-// Runs a benchmark's body with the given routing implementation, the fused kernel restored after.
-class RoutingFor {
- public:
-  explicit RoutingFor(mmst::RoutingPath path) { mmst::SetRoutingPath(path); }
-  ~RoutingFor() { mmst::SetRoutingPath(mmst::RoutingPath::kFused); }
-};
 
 // The encoders alone (every map chunk, the state and the past) for a batch of agents; `routing`
 // picks the fused kernel or the reference routing (the `_reference` rows: both in one run).
@@ -208,9 +197,7 @@ BENCHMARK_CAPTURE(BM_Modes, cpu, std::string("cpu"))
     ->Unit(benchmark::kMillisecond)->UseRealTime();
 
 int main(int argc, char** argv) {
-  // Threads: MMST_BENCH_THREADS, else every CPU this process may use.
-  const char* threads = std::getenv("MMST_BENCH_THREADS");
-  mmst::ConfigureTorchThreads(threads ? std::atoi(threads) : 0);
+  mmst::bench::ConfigureBenchThreads();
   if (std::getenv("MMST_BENCH_CONFIG")) {
     benchmark::RegisterBenchmark("BM_TrainStep/custom", BM_TrainStep, std::string("custom"))
         ->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);

@@ -1,6 +1,7 @@
 // Capsule maths: squash (paper eq. 3) and routing by agreement.
 #include <gtest/gtest.h>
 
+#include <functional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -160,20 +161,27 @@ TEST(FusedRouting, GradientMatchesTheReferenceInFloatAtPresetSize) {
   EXPECT_LT(MaxRelativeError(grad_fused, grad_reference), 1e-4);
 }
 
+// The layer's prediction vectors of input() and their gradients (to `leaf` and the layer's
+// weight) against the reference path's bmm, within 1e-5.
+void ExpectPredictionsAreBmms(CapsuleLayer& layer, const std::function<torch::Tensor()>& input,
+                              const torch::Tensor& leaf, const torch::Tensor& weights, const std::string& label) {
+  auto fused = layer->Predictions(input());
+  auto fused_grads = torch::autograd::grad({(fused * weights).sum()}, {leaf, layer->weight});
+  ReferenceRouting reference;
+  auto bmm = layer->Predictions(input());
+  auto bmm_grads = torch::autograd::grad({(bmm * weights).sum()}, {leaf, layer->weight});
+  EXPECT_LT(MaxRelativeError(fused, bmm), 1e-5) << label;
+  EXPECT_LT(MaxRelativeError(fused_grads[0], bmm_grads[0]), 1e-5) << label;
+  EXPECT_LT(MaxRelativeError(fused_grads[1], bmm_grads[1]), 1e-5) << label;
+}
+
 TEST(FusedRouting, PredictionsAndTheirGradientsAreBmms) {
   torch::manual_seed(26);
   for (const auto& [d_out, n_in] : std::vector<std::pair<int64_t, int64_t>>{{8, 9}, {16, 5}, {5, 7}}) {
     CapsuleLayer layer(CapsuleLayerOptions(n_in, 8, 8, d_out).groups(2));
     auto u = Squash(torch::randn({6, 2, n_in, 8})).requires_grad_();
     auto weights = torch::randn({2, n_in, 6, 8, d_out});
-    auto fused = layer->Predictions(u);
-    auto fused_grads = torch::autograd::grad({(fused * weights).sum()}, {u, layer->weight});
-    ReferenceRouting reference;
-    auto bmm = layer->Predictions(u);
-    auto bmm_grads = torch::autograd::grad({(bmm * weights).sum()}, {u, layer->weight});
-    EXPECT_LT(MaxRelativeError(fused, bmm), 1e-5) << d_out;
-    EXPECT_LT(MaxRelativeError(fused_grads[0], bmm_grads[0]), 1e-5) << d_out;
-    EXPECT_LT(MaxRelativeError(fused_grads[1], bmm_grads[1]), 1e-5) << d_out;
+    ExpectPredictionsAreBmms(layer, [&] { return u; }, u, weights, std::to_string(d_out));
   }
 }
 
@@ -190,14 +198,7 @@ TEST(FusedRouting, PredictionsReadTheirInputInAnyLayout) {
   for (const auto& [name, raw] : inputs) {
     auto u = raw.detach().requires_grad_();
     auto weights = torch::randn({3, 7, u.size(0), 8, 16});
-    auto fused = layer->Predictions(u);
-    auto fused_grads = torch::autograd::grad({(fused * weights).sum()}, {u, layer->weight});
-    ReferenceRouting reference;
-    auto bmm = layer->Predictions(u);
-    auto bmm_grads = torch::autograd::grad({(bmm * weights).sum()}, {u, layer->weight});
-    EXPECT_LT(MaxRelativeError(fused, bmm), 1e-5) << name;
-    EXPECT_LT(MaxRelativeError(fused_grads[0], bmm_grads[0]), 1e-5) << name;
-    EXPECT_LT(MaxRelativeError(fused_grads[1], bmm_grads[1]), 1e-5) << name;
+    ExpectPredictionsAreBmms(layer, [&] { return u; }, u, weights, name);
   }
 }
 
@@ -246,35 +247,24 @@ TEST(FusedRouting, EveryBuildThisCpuRunsComputesWhatTheReferenceDoes) {
     ++builds;
     SCOPED_TRACE(routing::IsaName(isa));
     torch::manual_seed(27);
-    torch::Tensor fused, grad_s, grad_weight;
     CapsuleLayer layer(CapsuleLayerOptions(9, 8, 8, 8));
     auto s = torch::randn({4, 1, 9, 8}, torch::requires_grad());
     auto weights = torch::randn({1, 9, 4, 8, 8});
-    {
-      KernelBuild build(isa);
-      ASSERT_EQ(routing::ActiveIsa(), isa);
-      for (const auto& sizes : {std::vector<int64_t>{2, 13, 3, 8, 8}, std::vector<int64_t>{2, 13, 3, 8, 16},
-                                std::vector<int64_t>{2, 13, 3, 5, 3}}) {
-        auto u_hat = (torch::randn(sizes, torch::kDouble) * 0.4).requires_grad_();
-        auto routing_weights = torch::randn({sizes[0], sizes[2], sizes[3], sizes[4]}, torch::kDouble);
-        auto routed = DynamicRouting(u_hat, 3);
-        auto grad_routed = torch::autograd::grad({(routed.output * routing_weights).sum()}, {u_hat})[0];
-        auto reference = DynamicRoutingReference(u_hat, 3);
-        auto grad_reference = torch::autograd::grad({(reference.output * routing_weights).sum()}, {u_hat})[0];
-        EXPECT_LT(MaxRelativeError(routed.output, reference.output), 1e-12) << sizes;
-        EXPECT_LT(MaxRelativeError(grad_routed, grad_reference), 1e-12) << sizes;
-      }
-      fused = layer->Predictions(Squash(s));
-      auto grads = torch::autograd::grad({(fused * weights).sum()}, {s, layer->weight});
-      grad_s = grads[0];
-      grad_weight = grads[1];
+    KernelBuild build(isa);
+    ASSERT_EQ(routing::ActiveIsa(), isa);
+    for (const auto& sizes : {std::vector<int64_t>{2, 13, 3, 8, 8}, std::vector<int64_t>{2, 13, 3, 8, 16},
+                              std::vector<int64_t>{2, 13, 3, 5, 3}}) {
+      auto u_hat = (torch::randn(sizes, torch::kDouble) * 0.4).requires_grad_();
+      auto routing_weights = torch::randn({sizes[0], sizes[2], sizes[3], sizes[4]}, torch::kDouble);
+      auto routed = DynamicRouting(u_hat, 3);
+      auto grad_routed = torch::autograd::grad({(routed.output * routing_weights).sum()}, {u_hat})[0];
+      auto reference = DynamicRoutingReference(u_hat, 3);
+      auto grad_reference = torch::autograd::grad({(reference.output * routing_weights).sum()}, {u_hat})[0];
+      EXPECT_LT(MaxRelativeError(routed.output, reference.output), 1e-12) << sizes;
+      EXPECT_LT(MaxRelativeError(grad_routed, grad_reference), 1e-12) << sizes;
     }
-    ReferenceRouting reference;
-    auto bmm = layer->Predictions(Squash(s));
-    auto bmm_grads = torch::autograd::grad({(bmm * weights).sum()}, {s, layer->weight});
-    EXPECT_LT(MaxRelativeError(fused, bmm), 1e-5);
-    EXPECT_LT(MaxRelativeError(grad_s, bmm_grads[0]), 1e-5);
-    EXPECT_LT(MaxRelativeError(grad_weight, bmm_grads[1]), 1e-5);
+    // The reference path's bmm does not use the kernel, so it may run under the limit too.
+    ExpectPredictionsAreBmms(layer, [&] { return Squash(s); }, s, weights, "predictions");
   }
   EXPECT_GE(builds, 1);
   // With the limit lifted, the highest build this CPU supports runs.
