@@ -1,4 +1,5 @@
-// Data benchmarks: writing a dataset, cutting one sample's model inputs (FeatureBuilder), the
+// Data benchmarks: writing a dataset, cutting one sample's model inputs (FeatureBuilder; with the
+// neighbours layer too), the
 // batch loader with 1 and 2 threads, and drawing vector maps of each kind of shape against
 // MapRaster::FillCost (its prices should give about the same cost per second for every kind). Uses the dataset in MMST_BENCH_DATA when set, else a
 // synthetic city-block map with 2000 windows written to a temporary directory.
@@ -64,9 +65,14 @@ void BM_WriteDataset(benchmark::State& state) {
   state.counters["samples/s"] = benchmark::Counter(static_cast<double>(state.range(0)), benchmark::Counter::kIsIterationInvariantRate);
 }
 
+// `preset` "cpu+neighbors": the cpu preset reading the neighbours layer (on a dataset with scenes,
+// MMST_BENCH_DATA, its windows' neighbours are looked up and drawn).
 void BM_BuildFeatures(benchmark::State& state, const std::string& preset) {
   const auto& data = BenchData();
-  features::FeatureBuilder builder(Preset(preset)->input);
+  const bool neighbors = preset.size() > 10 && preset.substr(preset.size() - 10) == "+neighbors";
+  auto input = Preset(neighbors ? preset.substr(0, preset.size() - 10) : preset)->input;
+  if (neighbors) input.raster.layers.push_back(features::kNeighborsLayer);
+  features::FeatureBuilder builder(input);
   size_t i = 0;
   for (auto _ : state) {
     auto s = data.Build(i++ % data.size(), builder);
@@ -147,6 +153,7 @@ BENCHMARK_CAPTURE(BM_RenderShapes, wide_lines, std::string("wide_lines"))->Unit(
 BENCHMARK_CAPTURE(BM_RenderShapes, thin_lines, std::string("thin_lines"))->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_WriteDataset)->Arg(2000)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK_CAPTURE(BM_BuildFeatures, cpu, std::string("cpu"))->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_BuildFeatures, cpu_neighbors, std::string("cpu+neighbors"))->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_BuildFeatures, paper, std::string("paper"))->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_LoaderEpoch, cpu, std::string("cpu"))->ArgName("threads")->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK_CAPTURE(BM_LoaderEpoch, paper, std::string("paper"))->ArgName("threads")->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();

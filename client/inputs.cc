@@ -29,17 +29,38 @@ PatchExtent PatchExtent::FromGeometry(const features::InputGeometry& input) {
   e.behind_m = input.raster.global_behind_m;
   e.half_width_m = input.raster.global_half_width_m;
   e.local_extent_m = input.raster.local_extent_m;
-  e.layers = input.raster.layers;
+  e.layers = input.raster.map_layers();
   return e;
 }
 
-features::Bounds PatchBounds(const std::vector<features::TrackPoint>& history, const PatchExtent& e) {
+namespace {
+
+features::RasterConfig ExtentRaster(const PatchExtent& e) {
   features::RasterConfig raster;
   raster.global_ahead_m = e.ahead_m;
   raster.global_behind_m = e.behind_m;
   raster.global_half_width_m = e.half_width_m;
   raster.local_extent_m = e.local_extent_m;
-  return features::ReadArea(history, raster).Grown(e.margin_m);
+  return raster;
+}
+
+// The other vehicles of a scene around the agent during its history, as the request's
+// neighbours: what the dataset would draw for the same window.
+constexpr double kNeighborMarginM = 15.0;
+void AddNeighbors(const std::vector<features::Neighbor>& neighbors, v1::PredictRequest& request) {
+  for (const auto& n : neighbors) *request.add_neighbors() = wire::MakeNeighbor(n);
+}
+
+std::vector<features::Neighbor> SceneNeighbors(const datasets::SceneTracks& scene, const std::string& agent,
+                                               const std::vector<features::TrackPoint>& history, const PatchExtent& e) {
+  return scene.NeighborsOf(history, scene.Find(agent), features::ReadArea(history, ExtentRaster(e)).Grown(kNeighborMarginM),
+                           features::kStepToleranceS);
+}
+
+}  // namespace
+
+features::Bounds PatchBounds(const std::vector<features::TrackPoint>& history, const PatchExtent& e) {
+  return features::ReadArea(history, ExtentRaster(e)).Grown(e.margin_m);
 }
 
 absl::StatusOr<v1::RasterPatch> CutRasterPatch(const features::MapRaster& map, const features::Bounds& bounds,
@@ -89,6 +110,7 @@ absl::StatusOr<std::vector<SceneRequest>> RequestsFromDataset(const std::string&
     *r.request.mutable_history() = wire::MakeHistory(s.key, s.window.history, s.window.history.size());
     *r.request.mutable_map()->mutable_raster() = *std::move(patch);
     r.request.set_k(k);
+    AddNeighbors((*dataset)->Neighbors(i, ExtentRaster(extent), features::kStepToleranceS), r.request);
     r.future = s.window.future;
     out.push_back(std::move(r));
   }
@@ -133,7 +155,9 @@ absl::StatusOr<SceneRequest> RequestFromSumo(const std::string& net_path, const 
       if (static_cast<int>(window.future.size()) < future_steps && std::abs(ahead - step) <= options.tolerance_s)
         window.future.push_back(p);
     }
-    return WithVectorPatch(vehicle, window, *net, extent, k);
+    auto r = WithVectorPatch(vehicle, window, *net, extent, k);
+    AddNeighbors(SceneNeighbors(datasets::SceneTracks::FromTracks(*tracks), vehicle, window.history, extent), r.request);
+    return r;
   }
   return absl::NotFoundError(absl::StrCat("vehicle '", vehicle, "' has no ", history_steps, " points at ",
                                           options.step_s, " s steps ending at t = ", time_s, " s in ", fcd_path));
@@ -151,7 +175,11 @@ absl::StatusOr<SceneRequest> RequestFromNuScenes(const std::string& dataroot, co
   if (!window.ok()) return window.status();
   auto map = sources::LoadNuScenesMap(absl::StrCat(dataroot, "/maps/expansion/", window->location, ".json"));
   if (!map.ok()) return map.status();
-  return WithVectorPatch(key, window->window, *map, extent, k);
+  auto r = WithVectorPatch(key, window->window, *map, extent, k);
+  AddNeighbors(SceneNeighbors(datasets::SceneTracks::FromTracks((*nusc)->SceneVehicles(window->scene)),
+                              window->window.agent_id, window->window.history, extent),
+               r.request);
+  return r;
 }
 
 }  // namespace mmst::client

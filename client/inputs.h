@@ -5,7 +5,9 @@
 // (`mmst-client predict --dataset/--sumo-*/--nuscenes`) and the load tester's request mix.
 //
 // The patch covers what the model reads: the global chunk ahead of the agent at t and a local
-// chunk around every history point (sizes from GetModelInfo), plus a margin.
+// chunk around every history point (sizes from GetModelInfo), plus a margin. Each request carries
+// the scene's other vehicles near the agent during its history as neighbours (what the dataset
+// draws for the same window); a server whose model does not read them ignores them.
 
 #include <optional>
 #include <string>
@@ -25,7 +27,7 @@ struct PatchExtent {
   double ahead_m = 100, behind_m = 5, half_width_m = 25;  ///< global chunk, agent frame at t
   double local_extent_m = 20;                             ///< local chunk side, at every history step
   double margin_m = 2;
-  std::vector<std::string> layers;  ///< raster layers to send (empty: every layer of the map)
+  std::vector<std::string> layers;  ///< map layers to send (empty: every layer of the map)
   static PatchExtent FromModelInfo(const v1::ModelInfo& info);
   static PatchExtent FromGeometry(const features::InputGeometry& input);
 };

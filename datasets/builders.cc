@@ -34,11 +34,15 @@ absl::StatusOr<BuildSummary> BuildSumoDataset(const std::vector<SumoInput>& inpu
     if (!map.ok()) return map.status();
     auto tracks = sources::LoadFcd(inputs[n].fcd, fcd);
     if (!tracks.ok()) return tracks.status();
+    // Every vehicle of the run, so that each window's neighbours are found at load time.
+    auto scene = (*writer)->AddScene(inputs[n].fcd, SceneTracks::FromTracks(*tracks));
+    if (!scene.ok()) return scene.status();
     features::RefusalCounts refusals;
     long long samples = 0;
     for (size_t t = 0; t < tracks->size(); ++t) {
       for (auto& w : features::CutWindows((*tracks)[t], window, &refusals)) {
-        DatasetSample s{*map, absl::StrCat(w.agent_id, "@", w.history.back().time_s), std::move(w)};
+        DatasetSample s{*map, absl::StrCat(w.agent_id, "@", w.history.back().time_s), std::move(w), *scene,
+                        static_cast<int>(t)};
         if (auto st = (*writer)->AddSample(s); !st.ok()) return st;
         ++samples;
       }
@@ -71,6 +75,7 @@ absl::StatusOr<BuildSummary> BuildNuScenesDataset(const std::string& dataroot, c
   auto writer = DatasetWriter::Create(out, "nuscenes", window);
   if (!writer.ok()) return writer.status();
   std::map<std::string, int> map_index;
+  std::map<std::string, std::pair<int, SceneTracks>> scene_index;  // scene token -> index, vehicles
   features::RefusalCounts refusals;
   long long not_vehicle = 0;
   for (size_t k = 0; k < keys->size(); ++k) {
@@ -93,7 +98,17 @@ absl::StatusOr<BuildSummary> BuildNuScenesDataset(const std::string& dataroot, c
       if (!index.ok()) return index.status();
       it = map_index.emplace(w->location, *index).first;
     }
-    if (auto s = (*writer)->AddSample({it->second, w->key, w->window}); !s.ok()) return s;
+    auto scene = scene_index.find(w->scene);
+    if (scene == scene_index.end()) {
+      auto tracks = SceneTracks::FromTracks((*db)->SceneVehicles(w->scene));
+      auto index = (*writer)->AddScene(w->scene, tracks);
+      if (!index.ok()) return index.status();
+      scene = scene_index.emplace(w->scene, std::make_pair(*index, std::move(tracks))).first;
+    }
+    if (auto s = (*writer)->AddSample({it->second, w->key, w->window, scene->second.first,
+                                       scene->second.second.Find(w->window.agent_id)});
+        !s.ok())
+      return s;
   }
   if (not_vehicle) refusals.by_reason["not_vehicle"] += not_vehicle;
   (*writer)->AddRefusals(refusals);

@@ -18,6 +18,8 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
+constexpr double kNeighborMarginM = 15.0;
+
 std::string SafeName(const std::string& name) {
   std::string out;
   for (char c : name) out += (std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_') ? c : '_';
@@ -70,8 +72,21 @@ absl::StatusOr<int> DatasetWriter::AddMap(const std::string& name, const feature
   return index;
 }
 
+absl::StatusOr<int> DatasetWriter::AddScene(const std::string& name, const SceneTracks& scene) {
+  const int index = static_cast<int>(scenes_.size());
+  const std::string file = absl::StrCat("scenes/", index, "-", SafeName(fs::path(name).filename().string()), ".tracks");
+  std::error_code ec;
+  fs::create_directories(fs::path(dir_) / "scenes", ec);
+  if (ec) return absl::InternalError(absl::StrCat("cannot create '", dir_, "/scenes': ", ec.message()));
+  if (auto s = scene.Write((fs::path(dir_) / file).string()); !s.ok()) return s;
+  scenes_.push_back({{"name", name}, {"file", file}, {"vehicles", scene.vehicles()}, {"frames", scene.frames()},
+                     {"points", scene.points()}});
+  return index;
+}
+
 absl::Status DatasetWriter::AddSample(const DatasetSample& s) {
   if (s.map < 0 || s.map >= static_cast<int>(maps_.size())) return absl::InvalidArgumentError("sample refers to no map");
+  if (s.scene >= static_cast<int>(scenes_.size())) return absl::InvalidArgumentError("sample refers to no scene");
   json t = json::array(), x = json::array(), y = json::array(), h = json::array();
   for (const auto* part : {&s.window.history, &s.window.future}) {
     for (const auto& p : *part) {
@@ -81,8 +96,12 @@ absl::Status DatasetWriter::AddSample(const DatasetSample& s) {
       h.push_back(p.pose.heading);
     }
   }
-  const std::string line =
-      json{{"map", s.map}, {"key", s.key}, {"t", t}, {"x", x}, {"y", y}, {"heading", h}}.dump() + "\n";
+  json j{{"map", s.map}, {"key", s.key}, {"t", t}, {"x", x}, {"y", y}, {"heading", h}};
+  if (s.scene >= 0) {
+    j["scene"] = s.scene;
+    j["agent"] = s.agent;
+  }
+  const std::string line = j.dump() + "\n";
   if (std::fwrite(line.data(), 1, line.size(), samples_file_) != line.size()) {
     return absl::InternalError(absl::StrCat("writing '", dir_, "/samples.jsonl' failed (disk full?)"));
   }
@@ -103,7 +122,7 @@ absl::Status DatasetWriter::Finish(double build_seconds, const json& extra) {
     if (!ok) return absl::InternalError(absl::StrCat("writing '", dir_, "/samples.jsonl' failed"));
   }
   json manifest = {{"format", kDatasetFormat},  {"source", source_},
-                   {"window", WindowJson(window_)}, {"maps", maps_},
+                   {"window", WindowJson(window_)}, {"maps", maps_}, {"scenes", scenes_},
                    {"samples", samples_},       {"refused", refusals_.by_reason},
                    {"refused_total", refusals_.total()}, {"feature_stats", stats_.Finish()},
                    {"build_seconds", build_seconds}};
@@ -149,6 +168,11 @@ absl::StatusOr<std::unique_ptr<Dataset>> Dataset::Open(const std::string& dir) {
       d->maps_.push_back(std::move(*raster));
       d->map_names_.push_back(m.at("name").get<std::string>());
     }
+    for (const auto& sc : d->manifest_.value("scenes", json::array())) {
+      auto scene = SceneTracks::Read((fs::path(dir) / sc.at("file").get<std::string>()).string());
+      if (!scene.ok()) return scene.status();
+      d->scenes_.push_back(std::move(*scene));
+    }
   } catch (const json::exception& e) {
     return absl::DataLossError(absl::StrCat(manifest_path, ": malformed manifest: ", e.what()));
   }
@@ -168,6 +192,10 @@ absl::StatusOr<std::unique_ptr<Dataset>> Dataset::Open(const std::string& dir) {
     try {
       s.map = j.at("map").get<int>();
       s.key = j.at("key").get<std::string>();
+      if (j.contains("scene")) {
+        s.scene = j.at("scene").get<int>();
+        s.agent = j.value("agent", -1);
+      }
       const auto t = j.at("t").get<std::vector<double>>(), x = j.at("x").get<std::vector<double>>();
       const auto y = j.at("y").get<std::vector<double>>(), h = j.at("heading").get<std::vector<double>>();
       if (t.size() != window_points || x.size() != window_points || y.size() != window_points || h.size() != window_points)
@@ -181,6 +209,10 @@ absl::StatusOr<std::unique_ptr<Dataset>> Dataset::Open(const std::string& dir) {
       return bad(e.what());
     }
     if (s.map < 0 || s.map >= static_cast<int>(d->maps_.size())) return bad(absl::StrCat("map ", s.map, " does not exist"));
+    if (s.scene >= static_cast<int>(d->scenes_.size()) || s.scene < -1)
+      return bad(absl::StrCat("scene ", s.scene, " does not exist"));
+    if (s.scene >= 0 && (s.agent < -1 || s.agent >= static_cast<int>(d->scenes_[static_cast<size_t>(s.scene)].vehicles())))
+      return bad(absl::StrCat("agent ", s.agent, " is no vehicle of scene ", s.scene));
     s.window.agent_id = s.key;
     d->samples_.push_back(std::move(s));
   }
@@ -194,11 +226,23 @@ absl::StatusOr<std::unique_ptr<Dataset>> Dataset::Open(const std::string& dir) {
 absl::StatusOr<features::FeatureSample> Dataset::Build(size_t i, const features::FeatureBuilder& builder) const {
   if (i >= samples_.size()) return absl::OutOfRangeError(absl::StrCat("sample ", i, " of ", samples_.size()));
   const auto& s = samples_[i];
-  auto sample = builder.Build(s.window.history, s.window.future, maps_[static_cast<size_t>(s.map)]);
+  std::vector<features::Neighbor> neighbors;
+  if (builder.config().raster.reads_neighbors()) neighbors = Neighbors(i, builder.config().raster, builder.tolerance_s());
+  auto sample = builder.Build(s.window.history, s.window.future, maps_[static_cast<size_t>(s.map)], neighbors);
   if (!sample.ok()) {
     return absl::Status(sample.status().code(), absl::StrCat(dir_, ": sample ", i, " ('", s.key, "'): ", sample.status().message()));
   }
   return sample;
+}
+
+std::vector<features::Neighbor> Dataset::Neighbors(size_t i, const features::RasterConfig& raster,
+                                                   double tolerance_s) const {
+  if (i >= samples_.size() || samples_[i].scene < 0) return {};
+  const auto& s = samples_[i];
+  // Every chunk's area, grown by more than half a long vehicle's diagonal: a box centred beyond
+  // it cannot reach a chunk, so the neighbours found are all that the layer draws.
+  const auto area = features::ReadArea(s.window.history, raster).Grown(kNeighborMarginM);
+  return scenes_[static_cast<size_t>(s.scene)].NeighborsOf(s.window.history, s.agent, area, tolerance_s);
 }
 
 }  // namespace mmst::datasets

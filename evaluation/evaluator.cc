@@ -3,11 +3,15 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <fstream>
+#include <functional>
 #include <map>
+#include <memory>
 
 #include "absl/strings/str_cat.h"
 #include "datasets/loader.h"
 #include "evaluation/physics.h"
+#include "features/neighbors.h"
 #include "features/onroad.h"
 #include "model/mmst/config.h"
 #include "model/mmst/modes.h"
@@ -42,7 +46,9 @@ bool LeavesLayer(const Trajectory& t, const features::Pose2& origin, const featu
   return false;
 }
 
-std::vector<Trajectory> RankedModes(const std::vector<Trajectory>& draws, size_t k, uint64_t seed) {
+std::vector<Trajectory> RankedModes(const std::vector<Trajectory>& draws, size_t k, uint64_t seed,
+                                    std::vector<double>* probabilities) {
+  if (probabilities) probabilities->clear();
   if (draws.empty()) return {};
   const size_t points = draws[0].size();
   const std::vector<float> flat = Flatten(draws);
@@ -51,9 +57,13 @@ std::vector<Trajectory> RankedModes(const std::vector<Trajectory>& draws, size_t
                                     static_cast<int64_t>(k), DeriveSeed(seed, kModesSeedStream))) {
     auto& t = out.emplace_back();
     for (size_t j = 0; j < points; ++j) t.push_back({m.trajectory[2 * j], m.trajectory[2 * j + 1]});
+    if (probabilities) probabilities->push_back(m.probability);
   }
   // Fewer distinct draws than k: min over k is the min over what there is.
-  while (out.size() < k) out.push_back(out.back());
+  while (out.size() < k) {
+    out.push_back(out.back());
+    if (probabilities) probabilities->push_back(0);
+  }
   return out;
 }
 
@@ -101,6 +111,26 @@ absl::StatusOr<nlohmann::json> Evaluate(Predictor& predictor, const datasets::Da
   loader_options.shard_count = options.shard_count;
   datasets::BatchLoader loader(dataset, builder, loader_options);
   loader.StartEpoch(0);
+  std::unique_ptr<std::ofstream> per_window;
+  if (!options.per_window_path.empty()) {
+    per_window = std::make_unique<std::ofstream>(options.per_window_path);
+    if (!*per_window) return absl::InternalError(absl::StrCat("cannot write '", options.per_window_path, "'"));
+  }
+  // One window's line: its metrics for `sets` (the answer for each k).
+  auto write_window = [&](size_t index, const std::function<const std::vector<Trajectory>&(size_t)>& set_for,
+                          const Trajectory& truth) {
+    const auto& s = dataset.samples()[index];
+    const double leader = features::LeaderDistance(
+        s.window.history, dataset.Neighbors(index, builder.config().raster, builder.tolerance_s()), builder.tolerance_s());
+    nlohmann::json line = {{"index", index}, {"key", s.key}, {"leader_m", leader < 0 ? nlohmann::json(nullptr) : nlohmann::json(leader)}};
+    for (size_t k : options.ks) {
+      const auto& set = set_for(k);
+      if (k > set.size()) continue;
+      line["minADE"][std::to_string(k)] = MinAde(set, truth, k);
+      line["minFDE"][std::to_string(k)] = MinFde(set, truth, k);
+    }
+    *per_window << line.dump() << "\n";
+  };
   const long long total = options.max_samples > 0 ? std::min<long long>(options.max_samples, static_cast<long long>(dataset.size()))
                                                   : static_cast<long long>(dataset.size());
   long long done = 0;
@@ -135,23 +165,33 @@ absl::StatusOr<nlohmann::json> Evaluate(Predictor& predictor, const datasets::Da
       };
       if (!modes) {
         metrics.Add(predictions[i], FutureOf(*samples[i]), off_road_of(predictions[i]));
+        if (per_window) write_window(indices[i], [&](size_t) -> const std::vector<Trajectory>& { return predictions[i]; }, FutureOf(*samples[i]));
         continue;
       }
+      std::map<size_t, std::vector<Trajectory>> sets;
       for (auto& [k, acc] : per_k) {
-        auto set = RankedModes(predictions[i], k, seeds[i]);
+        std::vector<double> probabilities;
+        auto set = RankedModes(predictions[i], k, seeds[i], &probabilities);
         // OffRoadRate: over the modes of the largest k.
-        acc.Add(set, FutureOf(*samples[i]), k == max_k ? off_road_of(set) : std::vector<bool>{});
+        acc.Add(set, FutureOf(*samples[i]), k == max_k ? off_road_of(set) : std::vector<bool>{}, probabilities);
+        if (per_window) sets[k] = std::move(set);
       }
+      if (per_window) write_window(indices[i], [&](size_t k) -> const std::vector<Trajectory>& { return sets.at(k); }, FutureOf(*samples[i]));
     }
     done += static_cast<long long>(samples.size());
     if (progress) progress(done, total);
   }
   nlohmann::json out = modes ? per_k.at(max_k).ToJson() : metrics.ToJson();
   if (modes) {
+    nlohmann::json top = nlohmann::json::object();  // the top mode's calibration, by k
     for (const auto& [k, acc] : per_k) {
       const auto j = acc.ToJson();
-      for (const char* key : {"minADE", "minFDE", "missRate"}) out[key][std::to_string(k)] = j[key][std::to_string(k)];
+      for (const char* key : {"minADE", "minFDE", "missRate", "brierMinFDE"}) {
+        if (j.contains(key)) out[key][std::to_string(k)] = j[key][std::to_string(k)];
+      }
+      if (j.contains("topMode")) top[std::to_string(k)] = j["topMode"];
     }
+    if (!top.empty()) out["topMode"] = top;
     out["output"] = "modes";
     out["draws"] = draw;
   }

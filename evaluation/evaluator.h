@@ -32,6 +32,10 @@ struct EvalOptions {
   /// samples, make the whole set's (training/trainer.cc gathers them).
   int shard_index = 0;
   int shard_count = 1;
+  /// When set, one JSON line per window is written here: {"index", "key", "leader_m" (the
+  /// distance to the vehicle ahead in the lane at t, features::LeaderDistance; null: none within
+  /// 40 m), "minADE": {k: x}, "minFDE": {k: x}}, for splitting the metrics by traffic.
+  std::string per_window_path;
 };
 
 /// Whether each point of `t` (agent frame of `origin`) lies on the map layer `layer` of `map`.
@@ -41,8 +45,9 @@ bool LeavesLayer(const Trajectory& t, const features::Pose2& origin, const featu
 
 /// k weighted modes of one agent's draws (model/mmst/modes.h), most likely first, clustered with a seed
 /// derived from `seed` as the server derives it; repeated to k when the draws hold fewer distinct
-/// trajectories.
-std::vector<Trajectory> RankedModes(const std::vector<Trajectory>& draws, size_t k, uint64_t seed);
+/// trajectories (the repeats with probability 0). `probabilities`, when given, gets each mode's.
+std::vector<Trajectory> RankedModes(const std::vector<Trajectory>& draws, size_t k, uint64_t seed,
+                                    std::vector<double>* probabilities = nullptr);
 
 /// For each sample, the draws its answer is built from: `needed` of `predictor`'s draws, or, with
 /// the on-road preference (a sampler and onroad_candidates > 1), the first `needed` that stay on

@@ -61,6 +61,42 @@ bool Missed(const std::vector<Trajectory>& s, const Trajectory& t, size_t k, dou
   return MinOver(s, k, [&](const Trajectory& p) { return MaxDisplacement(p, t); }) >= threshold_m;
 }
 
+double BrierMinFde(const std::vector<Trajectory>& s, const std::vector<double>& probabilities, const Trajectory& t,
+                   size_t k) {
+  if (k == 0 || k > s.size() || probabilities.size() < k) throw std::invalid_argument("k must be in [1, trajectories with probabilities]");
+  size_t best = 0;
+  double best_fde = std::numeric_limits<double>::infinity(), total = 0;
+  for (size_t i = 0; i < k; ++i) {
+    total += probabilities[i];
+    const double fde = FinalDisplacement(s[i], t);
+    if (fde < best_fde) best_fde = fde, best = i;
+  }
+  const double p = total > 0 ? probabilities[best] / total : 0;
+  return best_fde + (1 - p) * (1 - p);
+}
+
+void Calibration::Add(double probability, bool right) {
+  const double p = std::clamp(probability, 0.0, 1.0);
+  const size_t b = std::min(count_.size() - 1, static_cast<size_t>(p * static_cast<double>(count_.size())));
+  ++count_[b];
+  p_[b] += p;
+  right_[b] += right ? 1 : 0;
+  ++n_;
+  p_sum_ += p;
+  right_sum_ += right ? 1 : 0;
+}
+
+double Calibration::Ece() const {
+  if (n_ == 0) return 0;
+  double ece = 0;
+  for (size_t b = 0; b < count_.size(); ++b) {
+    if (count_[b] == 0) continue;
+    const double n = static_cast<double>(count_[b]);
+    ece += n / static_cast<double>(n_) * std::abs(p_[b] / n - right_[b] / n);
+  }
+  return ece;
+}
+
 MetricsAccumulator::MetricsAccumulator(std::vector<size_t> ks) : ks_(std::move(ks)) {
   std::sort(ks_.begin(), ks_.end());
   ks_.erase(std::unique(ks_.begin(), ks_.end()), ks_.end());
@@ -71,7 +107,7 @@ MetricsAccumulator::MetricsAccumulator(std::vector<size_t> ks) : ks_(std::move(k
 }
 
 void MetricsAccumulator::Add(const std::vector<Trajectory>& samples, const Trajectory& truth,
-                             const std::vector<bool>& off_road) {
+                             const std::vector<bool>& off_road, const std::vector<double>& probabilities) {
   ++agents_;
   for (size_t k : ks_) {
     if (k > samples.size()) continue;
@@ -80,6 +116,19 @@ void MetricsAccumulator::Add(const std::vector<Trajectory>& samples, const Traje
     s.fde += evaluation::MinFde(samples, truth, k);
     s.miss += Missed(samples, truth, k) ? 1.0 : 0.0;
     ++s.agents;
+    if (probabilities.size() >= k) {
+      s.brier += evaluation::BrierMinFde(samples, probabilities, truth, k);
+      ++s.brier_agents;
+    }
+  }
+  const size_t top_k = std::min(ks_.back(), samples.size());
+  if (probabilities.size() >= top_k && top_k > 0) {
+    double total = 0;
+    for (size_t i = 0; i < top_k; ++i) total += probabilities[i];
+    const double top_ade = AverageDisplacement(samples[0], truth);
+    bool best = true;
+    for (size_t i = 1; i < top_k && best; ++i) best = AverageDisplacement(samples[i], truth) >= top_ade;
+    top_mode_.Add(total > 0 ? probabilities[0] / total : 0, best);
   }
   if (!off_road.empty()) {
     off_road_sum_ += static_cast<double>(std::count(off_road.begin(), off_road.end(), true)) /
@@ -106,6 +155,12 @@ std::optional<double> MetricsAccumulator::MissRate(size_t k) const {
   return it->second.miss / static_cast<double>(it->second.agents);
 }
 
+std::optional<double> MetricsAccumulator::BrierMinFde(size_t k) const {
+  auto it = sums_.find(k);
+  if (it == sums_.end() || it->second.brier_agents == 0 || it->second.brier_agents != agents_) return std::nullopt;
+  return it->second.brier / static_cast<double>(it->second.brier_agents);
+}
+
 std::optional<double> MetricsAccumulator::OffRoadRate() const {
   if (off_road_agents_ == 0) return std::nullopt;
   return off_road_sum_ / static_cast<double>(off_road_agents_);
@@ -126,6 +181,11 @@ nlohmann::json MetricsAccumulator::ToJson() const {
   out["missRate"] = table([&](size_t k) { return MissRate(k); });
   auto off = OffRoadRate();
   out["offRoadRate"] = off ? nlohmann::json(*off) : nlohmann::json(nullptr);
+  if (top_mode_.size() > 0) {
+    out["brierMinFDE"] = table([&](size_t k) { return BrierMinFde(k); });
+    out["topMode"] = {{"k", ks_.back()}, {"ece", top_mode_.Ece()}, {"probability", top_mode_.MeanProbability()},
+                      {"best", top_mode_.ShareRight()}};
+  }
   return out;
 }
 

@@ -5,6 +5,11 @@
 //   minFDE_k: min over the first k samples of the L2 displacement at the last step
 //   MissRate_k: 1 when every one of the first k samples has a max pointwise L2 error >= 2 m
 //   OffRoadRate: share of an agent's predicted trajectories with a point off the drivable area
+//   brier-minFDE_k (Argoverse 2): minFDE_k + (1 - p)^2, p the probability of the trajectory with
+//     the least final displacement among the first k (probabilities renormalised over those k)
+//   top-mode ECE: the first (most likely) trajectory's probability against how often it is the
+//     best of the first k by average displacement, as the expected calibration error over
+//     equal-width probability buckets: sum over buckets of (agents in it / agents) x |mean p - share best|
 // Trajectories are [F][2] in the agent frame (or any frame shared with the ground truth).
 
 #include <array>
@@ -30,6 +35,27 @@ double MinAde(const std::vector<Trajectory>& samples, const Trajectory& truth, s
 double MinFde(const std::vector<Trajectory>& samples, const Trajectory& truth, size_t k);
 bool Missed(const std::vector<Trajectory>& samples, const Trajectory& truth, size_t k,
             double threshold_m = kMissThresholdM);
+/// brier-minFDE_k of ranked trajectories with `probabilities` (one per trajectory).
+double BrierMinFde(const std::vector<Trajectory>& samples, const std::vector<double>& probabilities,
+                   const Trajectory& truth, size_t k);
+
+/// The expected calibration error of (probability, was right) pairs over `buckets` equal-width
+/// buckets of [0, 1].
+class Calibration {
+ public:
+  explicit Calibration(int buckets = 10) : count_(static_cast<size_t>(buckets)), p_(count_.size()), right_(count_.size()) {}
+  void Add(double probability, bool right);
+  size_t size() const { return n_; }
+  double Ece() const;
+  double MeanProbability() const { return n_ ? p_sum_ / static_cast<double>(n_) : 0; }
+  double ShareRight() const { return n_ ? right_sum_ / static_cast<double>(n_) : 0; }
+
+ private:
+  std::vector<size_t> count_;
+  std::vector<double> p_, right_;
+  size_t n_ = 0;
+  double p_sum_ = 0, right_sum_ = 0;
+};
 
 /// Accumulates metrics over agents for a list of k values. A model with fewer modes than some k
 /// (a baseline) leaves that k unreported ("-" in tables, null in JSON).
@@ -37,23 +63,31 @@ class MetricsAccumulator {
  public:
   explicit MetricsAccumulator(std::vector<size_t> ks);
   /// `off_road`: for each sample, whether it leaves the drivable area (empty: not measured).
-  void Add(const std::vector<Trajectory>& samples, const Trajectory& truth, const std::vector<bool>& off_road = {});
+  /// `probabilities`: of each ranked trajectory (modes), for brier-minFDE_k and the top mode's
+  /// calibration at the largest k (empty: not measured).
+  void Add(const std::vector<Trajectory>& samples, const Trajectory& truth, const std::vector<bool>& off_road = {},
+           const std::vector<double>& probabilities = {});
 
   size_t agents() const { return agents_; }
   std::optional<double> MinAde(size_t k) const;
   std::optional<double> MinFde(size_t k) const;
   std::optional<double> MissRate(size_t k) const;
   std::optional<double> OffRoadRate() const;
+  std::optional<double> BrierMinFde(size_t k) const;
+  /// The top mode's calibration at the largest k (empty without probabilities).
+  const Calibration& top_mode() const { return top_mode_; }
   const std::vector<size_t>& ks() const { return ks_; }
 
   /// {"samples": N, "minADE": {"1": x, ...}, "minFDE": {...}, "missRate": {...}, "offRoadRate": x}
+  /// and, with probabilities, "brierMinFDE": {...} and "topMode": {"k", "ece", "probability", "best"}
   nlohmann::json ToJson() const;
 
  private:
   struct Sums {
-    double ade = 0, fde = 0, miss = 0;
-    size_t agents = 0;
+    double ade = 0, fde = 0, miss = 0, brier = 0;
+    size_t agents = 0, brier_agents = 0;
   };
+  Calibration top_mode_;
   std::vector<size_t> ks_;
   std::map<size_t, Sums> sums_;
   size_t agents_ = 0;

@@ -8,6 +8,7 @@
 
 #include "absl/status/statusor.h"
 #include "features/motion_state.h"
+#include "features/neighbors.h"
 #include "features/raster.h"
 #include "features/track.h"
 #include "features/input_geometry.h"
@@ -20,8 +21,8 @@ struct FeatureSample {
   std::vector<float> state;       ///< S [T, 3], raw (the model standardises)
   std::vector<float> past;        ///< P [T, 2], agent frame at t
   std::vector<float> future;      ///< Y [F, 2], agent frame at t; empty when serving
-  std::vector<uint8_t> global_map;  ///< M [L, rows, cols], 0/1
-  std::vector<uint8_t> local_maps;  ///< D [T, L, size, size], 0/1, each in its step's frame
+  std::vector<uint8_t> global_map;  ///< M [L, rows, cols]: map layers 0/1, the neighbours layer 0..255
+  std::vector<uint8_t> local_maps;  ///< D [T, L, size, size], the same, each in its step's frame
 };
 
 /// The world area FeatureBuilder reads for this history (last point = time t): the global chunk
@@ -30,20 +31,30 @@ Bounds ReadArea(const std::vector<TrackPoint>& history, const RasterConfig& rast
 
 class FeatureBuilder {
  public:
-  explicit FeatureBuilder(InputGeometry config, double tolerance_s = 0.05);
+  explicit FeatureBuilder(InputGeometry config, double tolerance_s = kStepToleranceS);
 
   /// history: exactly history_steps points at step_seconds (within tolerance), oldest first,
   /// world frame. future: empty (serving) or future_steps points continuing it. Errors name the
-  /// offending point.
+  /// offending point. neighbors: the other vehicles of the scene (context, not predicted), drawn
+  /// into the kNeighborsLayer channel when the config has one and ignored otherwise; their points
+  /// count at the history steps they match within the tolerance; neighbors[exclude], when
+  /// exclude >= 0, is the agent itself and is skipped (a scene's agents are each other's context).
   absl::StatusOr<FeatureSample> Build(const std::vector<TrackPoint>& history,
-                                      const std::vector<TrackPoint>& future,
-                                      const MapRaster& map) const;
+                                      const std::vector<TrackPoint>& future, const MapRaster& map,
+                                      const std::vector<Neighbor>& neighbors = {}, int exclude = -1) const;
 
   const InputGeometry& config() const { return config_; }
+  double tolerance_s() const { return tolerance_s_; }
 
  private:
   absl::Status CheckTimes(const std::vector<TrackPoint>& points, const char* what, double start) const;
+  /// Cuts the map layers of one chunk and draws the neighbours' plane in its channel.
+  absl::Status CutChunk(const MapRaster& map, const AgentFrame& frame, double x0, double y0, double dx, double dy,
+                        int rows, int cols, const std::vector<AlignedNeighbor>& neighbors, int step,
+                        std::vector<uint8_t>& out) const;
   InputGeometry config_;
+  std::vector<std::string> map_layers_;
+  int neighbors_channel_ = -1;
   double tolerance_s_;
 };
 

@@ -8,6 +8,19 @@
 
 namespace mmst::features {
 
+std::vector<std::string> RasterConfig::map_layers() const {
+  std::vector<std::string> out;
+  for (const auto& l : layers)
+    if (l != kNeighborsLayer) out.push_back(l);
+  return out;
+}
+
+int RasterConfig::neighbors_channel() const {
+  for (size_t i = 0; i < layers.size(); ++i)
+    if (layers[i] == kNeighborsLayer) return static_cast<int>(i);
+  return -1;
+}
+
 absl::Status Validate(const InputGeometry& g) {
   const RasterConfig& r = g.raster;
   const std::pair<const char*, double> positive[] = {
@@ -39,6 +52,9 @@ absl::Status Validate(const InputGeometry& g) {
   if (unique.size() != r.layers.size()) {
     return absl::InvalidArgumentError(
         absl::StrCat("config field 'raster.layers' has a duplicate: ", absl::StrJoin(r.layers, ", ")));
+  }
+  if (r.map_layers().empty()) {
+    return absl::InvalidArgumentError("config field 'raster.layers' must name at least one map layer besides 'neighbors'");
   }
   return absl::OkStatus();
 }

@@ -19,8 +19,14 @@
 namespace mmst::features {
 
 /// Geometry of the map inputs. The feature library cuts M and D with these numbers.
+/// The one layer drawn from the other vehicles of the scene rather than cut from the map
+/// (features/neighbors.h): boxes at every observed step, faded with age; its bytes are
+/// 0..255 where map layers' are 0/1.
+inline constexpr char kNeighborsLayer[] = "neighbors";
+
 struct RasterConfig {
-  /// Semantic layers, in channel order. Names from features' layer registry.
+  /// Semantic layers, in channel order: map layers (features' layer registry) and optionally
+  /// kNeighborsLayer.
   std::vector<std::string> layers = {"drivable_area", "road_segment", "lane", "walkway"};
   /// Local chunk D: a square of local_extent_m centred on the agent at each observed step, rotated
   /// to its heading at that step, local_size_px pixels a side.
@@ -34,8 +40,17 @@ struct RasterConfig {
   int global_cols_px = 128;  ///< along y
 
   int num_layers() const { return static_cast<int>(layers.size()); }
+  /// The layers cut from the map (every layer but kNeighborsLayer), in channel order.
+  std::vector<std::string> map_layers() const;
+  /// Channel of kNeighborsLayer, or -1 when the model does not read neighbours.
+  int neighbors_channel() const;
+  bool reads_neighbors() const { return neighbors_channel() >= 0; }
   double local_resolution_m() const { return local_extent_m / local_size_px; }
 };
+
+/// How far an observed step may deviate from step_seconds: the feature builder's, the windows'
+/// and the request decoder's tolerance alike.
+inline constexpr double kStepToleranceS = 0.05;
 
 struct InputGeometry {
   /// rho = history_steps observed steps (t-4 .. t), tau = future_steps predicted steps.

@@ -10,6 +10,7 @@ cv::Scalar LayerColour(const std::string& layer) {
   if (layer == "lane") return {120, 120, 120};
   if (layer == "walkway") return {120, 200, 120};
   if (layer == "ped_crossing") return {60, 200, 240};
+  if (layer == "neighbors") return {70, 70, 70};
   return {200, 120, 200};
 }
 

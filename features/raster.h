@@ -71,9 +71,9 @@ class MapRaster {
   absl::Status Cut(const AgentFrame& frame, double x0, double y0, double dx, double dy, int rows,
                    int cols, const std::vector<std::string>& wanted, std::vector<uint8_t>& out) const;
 
-  /// The global chunk M of the raster config: [L, global_rows, global_cols].
+  /// The map layers of the raster config's global chunk M: [map layers, global_rows, global_cols].
   absl::Status CutGlobal(const AgentFrame& frame, const RasterConfig& c, std::vector<uint8_t>& out) const;
-  /// One local chunk D_t centred on `frame`'s origin: [L, size, size].
+  /// The map layers of one local chunk D_t centred on `frame`'s origin: [map layers, size, size].
   absl::Status CutLocal(const AgentFrame& frame, const RasterConfig& c, std::vector<uint8_t>& out) const;
 
  private:

@@ -33,6 +33,12 @@ AgentBatch ToAgentBatch(const std::vector<const FeatureSample*>& samples, const 
                        torch::kUInt8, "global_map")
                      .to(torch::kFloat32);
   b.local_maps = Stack(samples, &FeatureSample::local_maps, {t, l, s, s}, torch::kUInt8, "local_maps").to(torch::kFloat32);
+  // The neighbours layer's bytes are faded box values 0..255 (features/neighbors.h): the model
+  // sees them in [0, 1], like the map layers' 0/1.
+  if (const int n = c.raster.neighbors_channel(); n >= 0) {
+    b.global_map.select(1, n).mul_(1.0 / 255);
+    b.local_maps.select(2, n).mul_(1.0 / 255);
+  }
   return b;
 }
 

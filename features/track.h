@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "features/geometry.h"
+#include "features/input_geometry.h"
 
 namespace mmst::features {
 
@@ -19,6 +20,9 @@ struct TrackPoint {
 struct Track {
   std::string agent_id;
   std::vector<TrackPoint> points;  ///< strictly increasing time
+  /// The vehicle's box, metres (drawn when the vehicle is another agent's neighbour); 0 = unknown,
+  /// drawn at features/neighbors.h's default size.
+  double length_m = 0, width_m = 0;
 };
 
 /// Why a window or track was not used; counted per reason.
@@ -35,7 +39,7 @@ struct WindowOptions {
   int history_steps = 5;     ///< t-4 .. t
   int future_steps = 12;     ///< t+1 .. t+12 (0 for serving: history only)
   double step_s = 0.5;       ///< 2 Hz
-  double tolerance_s = 0.05; ///< a step may deviate this much from step_s
+  double tolerance_s = kStepToleranceS; ///< a step may deviate this much from step_s
   /// A step faster than this is a jump (SUMO teleports a stuck vehicle between two outputs
   /// without leaving a time gap): the track is split there, counted as kJump.
   double max_speed_mps = 70.0;

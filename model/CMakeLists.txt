@@ -20,7 +20,8 @@ target_link_libraries(mmst_model_config
 add_library(mmst::model_config ALIAS mmst_model_config)
 
 add_library(mmst_model STATIC
-  mmst/capsules.cc mmst/space_to_depth_conv.cc mmst/routing_dispatch.cc mmst/map_encoders.cc mmst/mmst.cc mmst/losses.cc mmst/sampling.cc
+  mmst/capsules.cc mmst/space_to_depth_conv.cc mmst/routing_dispatch.cc mmst/map_encoders.cc mmst/mmst.cc mmst/grow.cc
+  mmst/losses.cc mmst/sampling.cc
   baselines/resnet.cc baselines/baselines.cc
   optim/sps.cc
   checkpoint/checkpoint.cc checkpoint/baseline_checkpoint.cc

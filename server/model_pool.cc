@@ -43,11 +43,15 @@ int PinTo(int cpu) {
 void WarmUp(Mmst& model, const features::FeatureBuilder& builder, int passes) {
   features::MapGeometry map;
   map.name = "warm-up";
-  for (const auto& layer : model->config.input.raster.layers) map.layer(layer).strips.push_back({{{-50, 0}, {150, 0}}, 7});
-  auto raster = features::MapRaster::Render(map, model->config.input.raster.layers, 0.5);
+  const auto layers = model->config.input.raster.map_layers();
+  for (const auto& layer : layers) map.layer(layer).strips.push_back({{{-50, 0}, {150, 0}}, 7});
+  auto raster = features::MapRaster::Render(map, layers, 0.5);
   std::vector<features::TrackPoint> history;
   for (int i = 0; i < model->config.input.history_steps; ++i) history.push_back({0.5 * i, {5.0 * i, 0, 0}});
-  auto sample = builder.Build(history, {}, *raster);
+  // A car ahead, so a model that reads neighbours warms that path up too.
+  std::vector<features::Neighbor> ahead = {{"warm-up", 4.5, 1.8, {}}};
+  for (const auto& p : history) ahead[0].points.push_back({p.time_s, {p.pose.x + 15, 0, 0}});
+  auto sample = builder.Build(history, {}, *raster, ahead);
   for (int pass = 0; pass < passes; ++pass) {
     for (int agents : {1, 8}) {
       std::vector<const features::FeatureSample*> ptrs(static_cast<size_t>(agents), &*sample);
@@ -76,7 +80,8 @@ std::vector<BatchAgent> BuildFeatures(const features::FeatureBuilder& builder,
     std::vector<BatchAgent> mine;
     absl::Status status;
     for (const auto& agent : batch[t]->agents) {
-      auto s = builder.Build(agent.history, {}, *batch[t]->map);
+      static const std::vector<features::Neighbor> kNone;
+      auto s = builder.Build(agent.history, {}, *batch[t]->map, agent.neighbors ? *agent.neighbors : kNone, agent.self);
       if (!s.ok()) {
         status = absl::InvalidArgumentError(absl::StrCat("agent ", wire::QuoteClient(agent.agent_id), ": ", s.status().message()));
         break;

@@ -133,14 +133,7 @@ grpc::ServerUnaryReactor* PredictorService::PredictTrajectories(grpc::CallbackSe
                                                                 grpc::ByteBuffer* response_body) {
   auto request = std::make_unique<v1::PredictRequest>();
   if (auto s = ParseBody(body, request.get()); !s.ok()) return AnswerNow(context, "PredictTrajectories", s);
-  std::optional<uint64_t> seed;
-  if (request->has_seed()) seed = request->seed();
-  auto draws = decoder_.DecodeDraws(*request);
-  auto agent = draws.ok() ? decoder_.DecodeAgent(request->history(), request->k(), seed, "history")
-                          : absl::StatusOr<wire::DecodedAgent>(draws.status());
-  if (agent.ok()) agent->draws = *draws;
-  absl::StatusOr<std::vector<wire::DecodedAgent>> agents =
-      agent.ok() ? absl::StatusOr<std::vector<wire::DecodedAgent>>(std::vector<wire::DecodedAgent>{*agent}) : agent.status();
+  auto agents = decoder_.DecodePredict(*request);
   absl::StatusOr<wire::DecodedMap> map = absl::InvalidArgumentError("map: not decoded");
   if (agents.ok()) map = decoder_.DecodeMapPatch(request->map(), "map", *agents);
   std::vector<wire::DecodedAgent> copy = agents.ok() ? *agents : std::vector<wire::DecodedAgent>{};
@@ -158,29 +151,7 @@ grpc::ServerUnaryReactor* PredictorService::PredictScene(grpc::CallbackServerCon
                                                          const grpc::ByteBuffer* body, grpc::ByteBuffer* response_body) {
   auto request = std::make_unique<v1::PredictSceneRequest>();
   if (auto s = ParseBody(body, request.get()); !s.ok()) return AnswerNow(context, "PredictScene", s);
-  std::optional<uint64_t> seed;
-  if (request->has_seed()) seed = request->seed();
-  absl::StatusOr<std::vector<wire::DecodedAgent>> agents = std::vector<wire::DecodedAgent>{};
-  auto draws = decoder_.DecodeDraws(*request);
-  if (!draws.ok()) {
-    agents = draws.status();
-  } else if (request->agents_size() == 0) {
-    agents = absl::InvalidArgumentError("agents: is empty; send at least one agent");
-  } else if (static_cast<uint32_t>(request->agents_size()) > decoder_.limits().max_agents_per_call) {
-    agents = absl::InvalidArgumentError(absl::StrCat("agents: has ", request->agents_size(),
-                                                     " agents, above the limit max_agents_per_call = ",
-                                                     decoder_.limits().max_agents_per_call));
-  } else {
-    for (int i = 0; i < request->agents_size() && agents.ok(); ++i) {
-      auto a = decoder_.DecodeAgent(request->agents(i), request->k(), seed, absl::StrCat("agents[", i, "]"));
-      if (!a.ok()) {
-        agents = a.status();
-      } else {
-        a->draws = *draws;
-        agents->push_back(std::move(*a));
-      }
-    }
-  }
+  auto agents = decoder_.DecodeScene(*request);
   absl::StatusOr<wire::DecodedMap> map = absl::InvalidArgumentError("map: not decoded");
   if (agents.ok()) map = decoder_.DecodeMapPatch(request->map(), "map", *agents);
   std::vector<wire::DecodedAgent> copy = agents.ok() ? *agents : std::vector<wire::DecodedAgent>{};
@@ -207,7 +178,7 @@ grpc::ServerUnaryReactor* PredictorService::GetModelInfo(grpc::CallbackServerCon
   info->set_history_steps(static_cast<uint32_t>(c.history_steps));
   info->set_future_steps(static_cast<uint32_t>(c.future_steps));
   info->set_step_seconds(c.step_seconds);
-  for (const auto& l : c.raster.layers) info->add_layers(l);
+  for (const auto& l : c.raster.map_layers()) info->add_layers(l);  // what a map patch must hold
   info->set_local_size_px(static_cast<uint32_t>(c.raster.local_size_px));
   info->set_local_extent_m(c.raster.local_extent_m);
   info->set_global_rows_px(static_cast<uint32_t>(c.raster.global_rows_px));
@@ -222,6 +193,10 @@ grpc::ServerUnaryReactor* PredictorService::GetModelInfo(grpc::CallbackServerCon
   info->set_default_draws(decoder_.limits().default_draws);
   info->set_config_json(identity_.config_json);
   info->set_onroad_candidates(static_cast<uint32_t>(identity_.onroad_candidates));
+  info->set_reads_neighbors(c.raster.reads_neighbors());
+  info->set_max_neighbors(decoder_.limits().max_neighbors);
+  info->set_max_neighbor_distance_m(decoder_.limits().max_neighbor_distance_m);
+  info->set_max_vehicle_size_m(decoder_.limits().max_vehicle_size_m);
   return AnswerNow(context, "GetModelInfo", SerializeBody(response, response_body));  // OK unless serialising failed
 }
 

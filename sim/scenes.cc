@@ -1,5 +1,7 @@
 #include "sim/scenes.h"
 
+#include <set>
+
 #include <algorithm>
 #include <cmath>
 
@@ -30,13 +32,36 @@ std::vector<std::vector<std::string>> GroupIntoScenes(
 v1::PredictSceneRequest BuildSceneRequest(const std::vector<std::string>& ids,
                                           const std::map<std::string, std::vector<features::TrackPoint>>& histories,
                                           const features::MapGeometry& network, const client::PatchExtent& extent,
-                                          uint32_t k, uint64_t seed, uint32_t mode_draws) {
+                                          uint32_t k, uint64_t seed, uint32_t mode_draws,
+                                          const SceneContext& context) {
   v1::PredictSceneRequest request;
   features::Bounds all;
+  auto set_size = [&](const std::string& id, v1::AgentHistory* h) {
+    if (!context.sizes) return;
+    auto it = context.sizes->find(id);
+    if (it == context.sizes->end()) return;
+    h->set_length_m(it->second.first);
+    h->set_width_m(it->second.second);
+  };
   for (const auto& id : ids) {
     const auto& h = histories.at(id);
-    *request.add_agents() = wire::MakeHistory(id, h, h.size());
+    auto* agent = request.add_agents();
+    *agent = wire::MakeHistory(id, h, h.size());
+    set_size(id, agent);
     all.Include(client::PatchBounds(h, extent));
+  }
+  if (context.tracks) {
+    const std::set<std::string> agents(ids.begin(), ids.end());
+    // A box centred this far outside every agent's patch cannot reach a chunk.
+    const auto near = all.Grown(15.0);
+    for (const auto& [id, track] : *context.tracks) {
+      if (track.empty() || agents.count(id)) continue;
+      const auto& p = track.back().pose;
+      if (p.x < near.min_x || p.x > near.max_x || p.y < near.min_y || p.y > near.max_y) continue;
+      auto* n = request.add_neighbors();
+      *n = wire::MakeHistory(id, track, track.size());
+      set_size(id, n);
+    }
   }
   *request.mutable_map() = wire::MakeVectorPatch(features::CropGeometry(network, all));
   request.set_k(k);

@@ -25,12 +25,22 @@ std::vector<std::vector<std::string>> GroupIntoScenes(
     const std::vector<std::string>& ids, const std::map<std::string, std::vector<features::TrackPoint>>& histories,
     const SceneOptions& options);
 
-/// One PredictScene request for `ids`: their histories and the network's geometry cropped to the
-/// union of their patch bounds.
-/// mode_draws > 0 asks for k weighted modes found among that many draws (OUTPUT_MODES).
+/// Every vehicle the simulation tracks (also those whose history is not yet full), as context:
+/// the ones of a call's area that are not its agents go in as its neighbours.
+struct SceneContext {
+  const std::map<std::string, std::vector<features::TrackPoint>>* tracks = nullptr;
+  /// Box length and width by vehicle; absent: the service's default box.
+  const std::map<std::string, std::pair<double, double>>* sizes = nullptr;
+};
+
+/// One PredictScene request for `ids`: their histories (each the others' neighbour), the tracked
+/// vehicles around them as further neighbours, and the network's geometry cropped to the union
+/// of their patch bounds. mode_draws > 0 asks for k weighted modes found among that many draws
+/// (OUTPUT_MODES).
 v1::PredictSceneRequest BuildSceneRequest(const std::vector<std::string>& ids,
                                           const std::map<std::string, std::vector<features::TrackPoint>>& histories,
                                           const features::MapGeometry& network, const client::PatchExtent& extent,
-                                          uint32_t k, uint64_t seed, uint32_t mode_draws = 0);
+                                          uint32_t k, uint64_t seed, uint32_t mode_draws = 0,
+                                          const SceneContext& context = {});
 
 }  // namespace mmst::sim

@@ -113,14 +113,17 @@ absl::Status StartSumo(const SimOptions& o) {
   return absl::OkStatus();
 }
 
-// One SUMO step: the time after it and every vehicle's centre pose.
-absl::Status StepSumo(double& time_s, std::map<std::string, mmst::features::Pose2>& now) {
+// One SUMO step: the time after it and every vehicle's centre pose (and, once, its box).
+absl::Status StepSumo(double& time_s, std::map<std::string, mmst::features::Pose2>& now,
+                      std::map<std::string, std::pair<double, double>>& sizes) {
   try {
     libsumo::Simulation::step();
     time_s = libsumo::Simulation::getTime();
     for (const auto& id : libsumo::Vehicle::getIDList()) {
       const auto p = libsumo::Vehicle::getPosition(id);
-      now[id] = mmst::sources::SumoVehicleCentre(p.x, p.y, libsumo::Vehicle::getAngle(id), libsumo::Vehicle::getLength(id));
+      const double length = libsumo::Vehicle::getLength(id);
+      now[id] = mmst::sources::SumoVehicleCentre(p.x, p.y, libsumo::Vehicle::getAngle(id), length);
+      if (!sizes.count(id)) sizes[id] = {length, libsumo::Vehicle::getWidth(id)};
     }
   } catch (const std::exception& e) {
     return absl::InternalError(e.what());
@@ -246,19 +249,23 @@ int Run(const SimOptions& o) {
   const auto wall_start = Clock::now();
   bool stop = false;
   int rc = 0;
+  std::map<std::string, std::pair<double, double>> sizes;  // vehicle boxes, read once each
 
   while (t.steps < planned && !stop) {
     // Step SUMO, and follow its vehicles.
     double time_s = 0;
     std::map<std::string, mmst::features::Pose2> now;
-    if (auto s = StepSumo(time_s, now); !s.ok()) {
+    if (auto s = StepSumo(time_s, now, sizes); !s.ok()) {
       std::cerr << "mmst-sim: SUMO failed at step " << t.steps << ": " << s.message() << "\n";
       rc = 2;
       break;
     }
     ++t.steps;
     const auto changes = tracker.Step(time_s, now);
-    for (const auto& id : changes.left) scorer.Drop(id, "left");
+    for (const auto& id : changes.left) {
+      scorer.Drop(id, "left");
+      sizes.erase(id);
+    }
     for (const auto& id : changes.jumped) scorer.Drop(id, "jumped");
     for (const auto& [id, pose] : now) scorer.Observe(id, pose);
 
@@ -272,7 +279,7 @@ int Run(const SimOptions& o) {
     for (size_t s = 0; s < scenes.size(); ++s) {
       requests.push_back(mmst::sim::BuildSceneRequest(scenes[s], histories, *network, extent, o.k,
                                                       mmst::DeriveSeed(o.seed, static_cast<uint64_t>(t.steps) * 4096 + s),
-                                                      o.mode_draws));
+                                                      o.mode_draws, {&tracker.tracks(), &sizes}));
     }
     const auto step_start = Clock::now();
     const Calls calls = CallService(**client, requests, o.parallel);

@@ -25,6 +25,8 @@ class VehicleTracker {
   /// Vehicles whose history is full (history_steps consecutive steps), in id order.
   std::vector<std::string> Ready() const;
   const std::vector<features::TrackPoint>& History(const std::string& id) const { return tracks_.at(id); }
+  /// Every vehicle on the network and its recent poses (full histories or not).
+  const std::map<std::string, std::vector<features::TrackPoint>>& tracks() const { return tracks_; }
   size_t vehicles_seen() const { return seen_; }
 
  private:

@@ -1,6 +1,8 @@
 #include "sources/nuscenes.h"
 
+#include <algorithm>
 #include <cmath>
+#include <map>
 #include <fstream>
 #include <unordered_set>
 
@@ -119,6 +121,15 @@ absl::StatusOr<std::unique_ptr<NuScenes>> NuScenes::Load(const std::string& data
     if (!db->instance_category_.count(a.instance_token))
       return absl::NotFoundError(absl::StrCat("unknown instance_token '", a.instance_token, "'"));
     a.pose = {t[0], t[1], QuaternionYaw(q[0], q[1], q[2], q[3])};
+    if (r.contains("size")) {
+      const auto size = r.at("size").get<std::vector<double>>();
+      if (size.size() != 3 || !(size[0] > 0) || !(size[1] > 0) || !std::isfinite(size[0]) || !std::isfinite(size[1]))
+        return absl::InvalidArgumentError("size needs 3 finite values > 0 ([width, length, height])");
+      a.width_m = size[0];
+      a.length_m = size[1];
+    }
+    if (db->instance_category_.at(a.instance_token).rfind("vehicle.", 0) == 0)
+      db->scene_vehicle_annotations_[db->sample_scene_.at(a.sample_token)].push_back(a.token);
     db->by_instance_sample_[a.instance_token + "_" + a.sample_token] = a.token;
     db->annotations_[a.token] = std::move(a);
     return ok();
@@ -205,7 +216,8 @@ absl::StatusOr<NuScenesWindow> NuScenes::Window(const std::string& key, int hist
   auto point = [&](const Annotation& a) { return features::TrackPoint{sample_time_s_.at(a.sample_token), a.pose}; };
   NuScenesWindow out;
   out.key = key;
-  out.location = scene_location_.at(sample_scene_.at(now.sample_token));
+  out.scene = sample_scene_.at(now.sample_token);
+  out.location = scene_location_.at(out.scene);
   out.window.agent_id = now.instance_token;
   const Annotation* a = &now;
   out.window.history.push_back(point(now));
@@ -225,6 +237,26 @@ absl::StatusOr<NuScenesWindow> NuScenes::Window(const std::string& key, int hist
                                               out.window.future.size(), " future annotations"));
   }
   return out;
+}
+
+std::vector<features::Track> NuScenes::SceneVehicles(const std::string& scene_token) const {
+  std::vector<features::Track> tracks;
+  auto it = scene_vehicle_annotations_.find(scene_token);
+  if (it == scene_vehicle_annotations_.end()) return tracks;
+  std::map<std::string, size_t> index;  // ordered: the same scene gives the same file
+  std::vector<std::string> tokens = it->second;
+  std::sort(tokens.begin(), tokens.end());
+  for (const auto& token : tokens) {
+    const Annotation& a = annotations_.at(token);
+    auto [at, added] = index.emplace(a.instance_token, tracks.size());
+    if (added) tracks.push_back({a.instance_token, {}, a.length_m, a.width_m});
+    tracks[at->second].points.push_back({sample_time_s_.at(a.sample_token), a.pose});
+  }
+  for (auto& t : tracks) {
+    std::sort(t.points.begin(), t.points.end(),
+              [](const features::TrackPoint& x, const features::TrackPoint& y) { return x.time_s < y.time_s; });
+  }
+  return tracks;
 }
 
 absl::StatusOr<features::MapGeometry> LoadNuScenesMap(const std::string& path) {

@@ -22,6 +22,7 @@ namespace mmst::sources {
 struct NuScenesWindow {
   std::string key;       ///< "{instance_token}_{sample_token}"
   std::string location;  ///< map name, e.g. "singapore-onenorth"
+  std::string scene;     ///< scene token: its other vehicles are the agent's neighbours
   features::TrackWindow window;
 };
 
@@ -45,11 +46,16 @@ class NuScenes {
   absl::StatusOr<NuScenesWindow> Window(const std::string& key, int history_steps, int future_steps,
                                         features::RefusalCounts* refusals) const;
 
+  /// Every vehicle of a scene as a track (agent_id = instance token), its box from the
+  /// annotations' size ([width, length, height]; 0 where absent), points in time order.
+  std::vector<features::Track> SceneVehicles(const std::string& scene_token) const;
+
   const std::string& dataroot() const { return dataroot_; }
 
   struct Annotation {
     std::string token, sample_token, instance_token, prev, next;
     features::Pose2 pose;
+    double length_m = 0, width_m = 0;
   };
 
  private:
@@ -60,6 +66,7 @@ class NuScenes {
   std::unordered_map<std::string, std::string> sample_scene_;
   std::unordered_map<std::string, std::string> scene_location_;      // scene token -> location
   std::unordered_map<std::string, std::string> instance_category_;   // instance -> category name
+  std::unordered_map<std::string, std::vector<std::string>> scene_vehicle_annotations_;  // scene -> tokens
 };
 
 /// Reads a map expansion JSON into the semantic layers: drivable_area (polygons with holes),

@@ -49,7 +49,11 @@ absl::StatusOr<std::vector<features::Track>> ParseFcd(const std::string& xml, co
       const double length = length_it != options.length_by_type.end() ? length_it->second : options.default_length_m;
       const features::TrackPoint p{time, SumoVehicleCentre(x, y, angle, length)};
       auto [it, inserted] = index.emplace(id, tracks.size());
-      if (inserted) tracks.push_back({id, {}});
+      if (inserted) {
+        auto width_it = options.width_by_type.find(type);
+        tracks.push_back({id, {}, length,
+                          width_it != options.width_by_type.end() ? width_it->second : options.default_width_m});
+      }
       tracks[it->second].points.push_back(p);
     }
   }

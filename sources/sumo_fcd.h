@@ -3,7 +3,8 @@
 // FCD gives the front bumper centre and an angle in degrees clockwise from north; tracks here hold
 // the vehicle centre and a heading in radians counter-clockwise from +x (east). Persons and
 // containers are skipped (vehicles only). A vehicle that disappears and reappears (teleport) keeps
-// its points; features::SplitIntoRuns splits such tracks at the gap.
+// its points; features::SplitIntoRuns splits such tracks at the gap. Each track carries its
+// vehicle's length and width (by vType, else the defaults), for the neighbours layer.
 
 #include <map>
 #include <string>
@@ -16,7 +17,9 @@ namespace mmst::sources {
 
 struct FcdOptions {
   double default_length_m = 5.0;                ///< SUMO's default passenger-car length
+  double default_width_m = 1.8;                 ///< SUMO's default passenger-car width
   std::map<std::string, double> length_by_type;  ///< vType id -> length, metres
+  std::map<std::string, double> width_by_type;   ///< vType id -> width, metres
 };
 
 /// SUMO angle (degrees, clockwise from north) -> heading (radians, counter-clockwise from east).

@@ -69,6 +69,19 @@ if command -v netgenerate >/dev/null && command -v sumo >/dev/null && [[ -f /usr
   grep -q '"5": null' "$work/cv.json" || fail "cv has one mode: k=5 must be null"
   "$mmst" viz --data "$work/sumo" --index 0 --model "$work/m.mmst" --k 5 --baseline cv --out "$work/m.png" >/dev/null \
     || fail "viz --model"
+  # The neighbours layer: the SUMO dataset keeps its run's vehicles; grow the model by the layer,
+  # train it a step, evaluate it with modes (brier-minFDE, the top mode's calibration, per window).
+  grep -q '"scenes"' "$work/sumo/dataset.json" && ls "$work/sumo/scenes/"*.tracks >/dev/null || fail "no scene tracks"
+  "$mmst" train --data "$work/sumo" --init-from "$work/m.mmst" --neighbors --out "$work/nb.mmst" --epochs 1 --max-steps 2 \
+    --batch 8 --n 4 --threads 1 >/dev/null 2>"$work/nb.err" || fail "train --neighbors: $(cat "$work/nb.err")"
+  grep -q "grown by the neighbours layer" "$work/nb.err" || fail "--neighbors did not grow the model"
+  "$mmst" info --model "$work/nb.mmst" | grep -q 'neighbors' || fail "info: no neighbors layer"
+  "$mmst" eval --model "$work/nb.mmst" --data "$work/sumo" --k 1,6 --modes 30 --max-samples 20 --json "$work/nb.json" \
+    --per-window "$work/nb.jsonl" >/dev/null 2>&1 || fail "eval --neighbors model"
+  grep -q '"brierMinFDE"' "$work/nb.json" && grep -q '"ece"' "$work/nb.json" || fail "eval: no brier-minFDE / ECE"
+  [[ $(wc -l <"$work/nb.jsonl") -eq 20 ]] && grep -q '"leader_m"' "$work/nb.jsonl" || fail "eval --per-window"
+  "$mmst" viz --data "$work/sumo" --index $((n / 2)) --model "$work/nb.mmst" --k 5 --out "$work/nb.png" >/dev/null \
+    || fail "viz --model (neighbours)"
   # The learned baselines through the same tools: train, eval (k above the modes: null), viz --modes.
   "$mmst" train --kind covernet --epsilon 4 --backbone-width 4 --hidden 16 --data "$work/sumo" --preset cpu \
     --out "$work/cn.mmst" --epochs 1 --max-steps 2 --batch 8 --optimizer adam --threads 1 >/dev/null 2>"$work/cn.err" \

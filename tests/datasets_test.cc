@@ -124,6 +124,15 @@ TEST(Builders, NuScenesFixtureToDataset) {
   const auto& r = config.input.raster;
   const int row = static_cast<int>(r.global_ahead_m / ((r.global_ahead_m + r.global_behind_m) / r.global_rows_px));
   EXPECT_EQ(sample->global_map[static_cast<size_t>(row * r.global_cols_px + r.global_cols_px / 2)], 1);
+  // The scene's other vehicle is the window's neighbour, with its annotated size; the pedestrian
+  // is not a vehicle, and the agent is not its own neighbour.
+  ASSERT_EQ((*ds)->scenes().size(), 1u);
+  const auto neighbors = (*ds)->Neighbors(0, r, 0.05);
+  ASSERT_EQ(neighbors.size(), 1u);
+  EXPECT_EQ(neighbors[0].id, "inst2lorry");
+  EXPECT_DOUBLE_EQ(neighbors[0].length_m, 8.0);
+  EXPECT_DOUBLE_EQ(neighbors[0].width_m, 2.5);
+  EXPECT_EQ(neighbors[0].points.size(), 4u);  // samp02 .. samp05 of the history samp01 .. samp05
 }
 
 }  // namespace

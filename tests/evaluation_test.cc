@@ -50,6 +50,49 @@ TEST(Metrics, AccumulatorAveragesAndLeavesMissingKUnreported) {
   EXPECT_DOUBLE_EQ(j["minADE"]["1"].get<double>(), 0.625);
 }
 
+TEST(Metrics, BrierMinFdeTakesTheFdeBestTrajectorysProbability) {
+  // The FDE-best of the two is S1 (FDE 1) with p 0.25: 1 + (1 - 0.25)^2 = 1.5625.
+  EXPECT_DOUBLE_EQ(BrierMinFde(kSamples, {0.75, 0.25}, kTruth, 2), 1.5625);
+  // Over k = 1 only S0 counts, renormalised to p = 1: its FDE 2.5 alone.
+  EXPECT_DOUBLE_EQ(BrierMinFde(kSamples, {0.75, 0.25}, kTruth, 1), 2.5);
+  // Probabilities renormalise over the first k: (0.3, 0.1) is (0.75, 0.25).
+  EXPECT_DOUBLE_EQ(BrierMinFde(kSamples, {0.3, 0.1}, kTruth, 2), 1.5625);
+}
+
+TEST(Metrics, CalibrationErrorOverBuckets) {
+  // Ten buckets. Bucket [0.3, 0.4): p 0.3 and 0.35, one right -> |0.325 - 0.5| = 0.175, weight 2/4.
+  // Bucket [0.9, 1]: p 0.9 and 1.0, both right -> |0.95 - 1| = 0.05, weight 2/4.
+  Calibration c(10);
+  c.Add(0.3, true);
+  c.Add(0.35, false);
+  c.Add(0.9, true);
+  c.Add(1.0, true);
+  EXPECT_NEAR(c.Ece(), 0.5 * 0.175 + 0.5 * 0.05, 1e-12);
+  EXPECT_DOUBLE_EQ(c.MeanProbability(), (0.3 + 0.35 + 0.9 + 1.0) / 4);
+  EXPECT_DOUBLE_EQ(c.ShareRight(), 0.75);
+  // Perfectly calibrated: p 0.5, right half the time.
+  Calibration fair(10);
+  fair.Add(0.5, true);
+  fair.Add(0.5, false);
+  EXPECT_DOUBLE_EQ(fair.Ece(), 0);
+}
+
+TEST(Metrics, AccumulatorWithProbabilitiesReportsTheTopMode) {
+  MetricsAccumulator acc({1, 2});
+  // S0 is first and ADE-best (1.25 < 1.5): right at p 0.75. Then a case where the top is not best.
+  acc.Add(kSamples, kTruth, {}, {0.75, 0.25});
+  acc.Add({kSamples[1], kSamples[0]}, kTruth, {}, {0.6, 0.4});
+  // The second: S1 first is FDE-best (1) at p 0.6: 1 + 0.4^2 = 1.16.
+  EXPECT_NEAR(*acc.BrierMinFde(2), (1.5625 + 1.16) / 2, 1e-12);
+  EXPECT_EQ(acc.top_mode().size(), 2u);
+  EXPECT_DOUBLE_EQ(acc.top_mode().ShareRight(), 0.5);
+  // Buckets [0.7, 0.8) (p 0.75, right) and [0.6, 0.7) (p 0.6, wrong): (0.25 + 0.6) / 2.
+  EXPECT_NEAR(acc.top_mode().Ece(), (0.25 + 0.6) / 2, 1e-12);
+  const auto j = acc.ToJson();
+  EXPECT_DOUBLE_EQ(j["topMode"]["ece"].get<double>(), acc.top_mode().Ece());
+  EXPECT_TRUE(j.contains("brierMinFDE"));
+}
+
 TEST(Physics, ConstantVelocityIsExactOnConstantSpeed) {
   const auto t = PhysicsTrajectory(PhysicsModel::kConstantVelocity, 8.0, 3.0, 0.4, 12, 0.5);
   ASSERT_EQ(t.size(), 12u);

@@ -7,6 +7,7 @@
 
 #include "model/checkpoint/checkpoint.h"
 #include "model/mmst/capsules.h"
+#include "model/mmst/grow.h"
 #include "model/mmst/losses.h"
 #include "model/mmst/mmst.h"
 #include "model/mmst/sampling.h"
@@ -425,6 +426,45 @@ TEST(Training, OverfitsAHandfulOfSamples) {
   const double before = first.mon.item<double>(), after = last.mon.item<double>();
   EXPECT_LT(after, before / 10) << "MoN " << before << " -> " << after;
   EXPECT_LT(last.total.item<double>(), first.total.item<double>() / 10);
+}
+
+}  // namespace
+}  // namespace mmst
+
+namespace mmst {
+namespace {
+
+// A trained model grown by the neighbours layer computes what it computed before, whatever the
+// new channel holds, until its new weights move; then the channel changes the answer.
+TEST(GrowByLayer, KeepsTheFunctionUntilTheNewWeightsMove) {
+  auto c = PresetConfig("cpu");
+  torch::manual_seed(7);
+  Mmst model(c);
+  model->eval();
+  auto s = testing::MakeSyntheticBatch(c, 3, 6);
+  auto grown = GrowByLayer(model, features::kNeighborsLayer);
+  ASSERT_TRUE(grown.ok()) << grown.status();
+  (*grown)->eval();
+  EXPECT_EQ((*grown)->config.input.raster.layers.back(), features::kNeighborsLayer);
+  EXPECT_EQ((*grown)->config.input.raster.num_layers(), c.input.raster.num_layers() + 1);
+  AgentBatch wide = s.batch;
+  wide.global_map = torch::cat({s.batch.global_map, torch::rand_like(s.batch.global_map.narrow(1, 0, 1))}, 1);
+  wide.local_maps = torch::cat({s.batch.local_maps, torch::rand_like(s.batch.local_maps.narrow(2, 0, 1))}, 2);
+  torch::NoGradGuard no_grad;
+  const auto before = model->Encode(s.batch), after = (*grown)->Encode(wide);
+  EXPECT_TRUE(torch::allclose(before.condition, after.condition, 1e-5, 1e-6));
+  EXPECT_TRUE(torch::allclose(before.state_summary, after.state_summary, 1e-5, 1e-6));
+  EXPECT_TRUE(torch::allclose(SampleTrajectories(model, s.batch, 4, 9), SampleTrajectories(*grown, wide, 4, 9), 1e-4, 1e-5));
+  // The global base convolution's weights on the new channel, moved: the new channel now counts.
+  auto& conv = (*grown)->global_encoder->base->conv->weight;
+  conv.narrow(1, c.input.raster.num_layers(), 1).fill_(0.05);
+  EXPECT_FALSE(torch::allclose(before.condition, (*grown)->Encode(wide).condition, 1e-3, 1e-4));
+  // A layer the model has, or a model without capsule encoders, is refused.
+  EXPECT_FALSE(GrowByLayer(*grown, features::kNeighborsLayer).ok());
+  auto cnn = c;
+  cnn.map_encoder = "cnn";
+  Mmst plain(cnn);
+  EXPECT_FALSE(GrowByLayer(plain, features::kNeighborsLayer).ok());
 }
 
 }  // namespace

@@ -140,6 +140,16 @@ v1::PredictRequest SmallRequest(uint32_t k, std::optional<uint64_t> seed, double
   return r;
 }
 
+// A vehicle standing `ahead_m` in front of SmallRequest's agent at every history time (10.5 .. 12 s).
+v1::AgentHistory StoppedCar(double ahead_m, double y = 0) {
+  std::vector<features::TrackPoint> track;
+  for (int i = 1; i < 6; ++i) track.push_back({10 + 0.5 * i, {4.0 * 5 + ahead_m, y, 0}});
+  auto h = wire::MakeHistory("stopped", track, 5);
+  h.set_length_m(4.5);
+  h.set_width_m(1.8);
+  return h;
+}
+
 class Server : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
@@ -379,6 +389,22 @@ TEST_F(Server, InvalidRequestsNameTheFieldAndTheServerGoesOn) {
       {"map.raster.layers[0].data", [](v1::PredictRequest& r) { OneRasterLayer(r, 99); }},
       // A correct drivable layer, but the model's other layers are missing.
       {"map.raster.layers", [](v1::PredictRequest& r) { OneRasterLayer(r, 100); }},
+      // Neighbours: a NaN pose, a box of no size, too far, too many, none of their poses.
+      {"neighbors[0].poses[1].x", [](v1::PredictRequest& r) { (*r.add_neighbors() = StoppedCar(10)).mutable_poses(1)->set_x(NAN); }},
+      {"neighbors[0].poses[2].heading", [](v1::PredictRequest& r) { (*r.add_neighbors() = StoppedCar(10)).mutable_poses(2)->set_heading(INFINITY); }},
+      {"neighbors[1].length_m", [](v1::PredictRequest& r) {
+         *r.add_neighbors() = StoppedCar(10);
+         (*r.add_neighbors() = StoppedCar(20)).set_length_m(0);
+       }},
+      {"neighbors[0].width_m", [](v1::PredictRequest& r) { (*r.add_neighbors() = StoppedCar(10)).set_width_m(-1); }},
+      {"neighbors[0].length_m", [](v1::PredictRequest& r) { (*r.add_neighbors() = StoppedCar(10)).set_length_m(31); }},
+      {"max_neighbor_distance_m", [](v1::PredictRequest& r) { *r.add_neighbors() = StoppedCar(500); }},
+      {"max_neighbors", [](v1::PredictRequest& r) {
+         for (int i = 0; i < 257; ++i) *r.add_neighbors() = StoppedCar(10 + i * 0.1);
+       }},
+      {"neighbors[0].poses", [](v1::PredictRequest& r) { r.add_neighbors()->set_agent_id("empty"); }},
+      {"neighbors[0].poses[1].time_s", [](v1::PredictRequest& r) { (*r.add_neighbors() = StoppedCar(10)).mutable_poses(1)->set_time_s(9); }},
+      {"history.width_m", [](v1::PredictRequest& r) { r.mutable_history()->set_width_m(0); }},
   };
   for (const auto& c : cases) {
     auto r = Request(3, 1);
@@ -398,6 +424,36 @@ TEST_F(Server, InvalidRequestsNameTheFieldAndTheServerGoesOn) {
   EXPECT_THAT(status.error_message(), HasSubstr("max_agents_per_call"));
   v1::PredictResponse fine;
   EXPECT_TRUE(client_->Predict(Request(2, 1), &fine).ok());  // still serving
+}
+
+// The shipped model reads no neighbours (ModelInfo says so): the same answer with and without
+// them, in both request kinds; a scene's agents are context for each other and for nothing else.
+TEST_F(Server, AModelWithoutTheLayerAnswersTheSameWithOrWithoutNeighbors) {
+  v1::ModelInfo info;
+  ASSERT_TRUE(client_->GetModelInfo(&info).ok());
+  EXPECT_FALSE(info.reads_neighbors());
+  EXPECT_EQ(info.max_neighbors(), 256u);
+  EXPECT_DOUBLE_EQ(info.max_neighbor_distance_m(), 200.0);
+  for (const auto& l : info.layers()) EXPECT_NE(l, features::kNeighborsLayer);
+  auto plain = Request(5, 77);
+  auto with = plain;
+  *with.add_neighbors() = StoppedCar(10);
+  *with.add_neighbors() = StoppedCar(25, 3.5);
+  v1::PredictResponse a, b;
+  ASSERT_TRUE(client_->Predict(plain, &a).ok());
+  const auto status = client_->Predict(with, &b);
+  ASSERT_TRUE(status.ok()) << status.error_message();
+  EXPECT_EQ(a.prediction().SerializeAsString(), b.prediction().SerializeAsString());
+  v1::PredictSceneRequest scene;
+  *scene.mutable_map() = plain.map();
+  *scene.add_agents() = plain.history();
+  *scene.add_neighbors() = StoppedCar(10);
+  scene.set_k(5);
+  scene.set_seed(77);
+  v1::PredictSceneResponse c;
+  ASSERT_TRUE(client_->PredictScene(scene, &c).ok());
+  ASSERT_EQ(c.predictions_size(), 1);
+  EXPECT_EQ(a.prediction().SerializeAsString(), c.predictions(0).SerializeAsString());
 }
 
 // Bytes that are not the method's message, sent through a generic stub to every method:

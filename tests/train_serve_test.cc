@@ -132,3 +132,95 @@ TEST(TrainServe, VectorPatchIsRenderedOnlyWhereTheAgentsRead) {
 
 }  // namespace
 }  // namespace mmst
+
+namespace mmst {
+namespace {
+
+// The neighbours layer through the dataset (a scene's vehicles found at load time) and through
+// requests (a PredictRequest's neighbours, a PredictScene's other agents): the same bytes.
+TEST(TrainServe, NeighborsThroughTheDatasetAndThroughRequestsAreIdentical) {
+  auto config = *Preset("cpu");
+  config.input.raster.layers.push_back(features::kNeighborsLayer);
+  features::MapGeometry map;
+  map.name = "road";
+  for (const char* layer : {"drivable_area", "road_segment", "lane", "walkway"})
+    map.layer(layer).strips.push_back({{{-80.3, 1.1}, {220.7, 1.1}}, 9.3});
+  // The agent at 8 m/s; a car 12 m ahead braking; one turning in from the side and seen only for
+  // the last three steps; one far away (not near the agent).
+  std::vector<features::Track> tracks(4);
+  tracks[0].agent_id = "agent";
+  tracks[1] = {"ahead", {}, 4.2, 1.9};
+  tracks[2] = {"turning", {}, 0, 0};  // size unknown: the default box
+  tracks[3] = {"far", {}, 5, 2};
+  for (int i = 0; i < 17; ++i) {
+    const double t = 20 + 0.5 * i;
+    tracks[0].points.push_back({t, {4.0 * i, 0.6, 0.01}});
+    tracks[1].points.push_back({t, {12.0 + 3.0 * i - 0.05 * i * i, 1.2, 0.0}});
+    if (i >= 2) tracks[2].points.push_back({t, {30.3, -12.0 + 2.5 * i, 1.45}});
+    tracks[3].points.push_back({t, {900.0, 900.0, 0.0}});
+  }
+  const auto dir = (std::filesystem::temp_directory_path() / ("mmst_train_serve_nb_" + std::to_string(::getpid()))).string();
+  std::filesystem::remove_all(dir);
+  {
+    auto writer = *datasets::DatasetWriter::Create(dir, "test", {});
+    auto raster = *features::MapRaster::Render(map, features::KnownLayers(), features::kMapResolutionM, 60.0);
+    datasets::DatasetSample s;
+    s.map = *writer->AddMap("road", raster);
+    s.scene = *writer->AddScene("run", datasets::SceneTracks::FromTracks(tracks));
+    s.agent = 0;
+    s.key = "agent@22";
+    s.window.history.assign(tracks[0].points.begin(), tracks[0].points.begin() + 5);
+    s.window.future.assign(tracks[0].points.begin() + 5, tracks[0].points.end());
+    ASSERT_TRUE(writer->AddSample(s).ok());
+    ASSERT_TRUE(writer->Finish(0).ok());
+  }
+  auto dataset = datasets::Dataset::Open(dir);
+  ASSERT_TRUE(dataset.ok()) << dataset.status();
+  const features::FeatureBuilder builder(config.input);
+  auto trained = (*dataset)->Build(0, builder);
+  ASSERT_TRUE(trained.ok()) << trained.status();
+  const auto plane = static_cast<size_t>(config.input.raster.global_rows_px * config.input.raster.global_cols_px);
+  long long drawn = 0;
+  for (size_t i = 4 * plane; i < 5 * plane; ++i) drawn += trained->global_map[i] > 0;
+  EXPECT_GT(drawn, 3);  // the neighbours are in the layer
+
+  // PredictRequest: the neighbours as the client library builds them from the dataset.
+  wire::RequestDecoder decoder(config.input, {});
+  auto requests = client::RequestsFromDataset(dir, 0, 1, client::PatchExtent::FromGeometry(config.input), 4);
+  ASSERT_TRUE(requests.ok()) << requests.status();
+  const auto& request = requests->front().request;
+  EXPECT_EQ(request.neighbors_size(), 2);  // "ahead" and "turning"; not the agent, not "far"
+  EXPECT_EQ(request.map().raster().layers_size(), 4);  // map layers only
+  auto agents = decoder.DecodePredict(request);
+  ASSERT_TRUE(agents.ok()) << agents.status();
+  auto patch = decoder.DecodeMap(request.map(), "map", *agents);
+  ASSERT_TRUE(patch.ok()) << patch.status();
+  const auto& a = agents->front();
+  auto served = builder.Build(a.history, {}, *patch, *a.neighbors, a.self);
+  ASSERT_TRUE(served.ok()) << served.status();
+  EXPECT_EQ(trained->global_map, served->global_map);
+  EXPECT_EQ(trained->local_maps, served->local_maps);
+
+  // PredictScene: the car ahead is an agent of the call (its last 5 poses), "turning" a neighbour.
+  v1::PredictSceneRequest scene;
+  *scene.add_agents() = request.history();
+  auto ahead = wire::MakeHistory("ahead", std::vector<features::TrackPoint>(tracks[1].points.begin(), tracks[1].points.begin() + 5));
+  ahead.set_length_m(4.2);
+  ahead.set_width_m(1.9);
+  *scene.add_agents() = ahead;
+  for (const auto& n : request.neighbors())
+    if (n.agent_id() == "turning") *scene.add_neighbors() = n;
+  *scene.mutable_map() = request.map();
+  scene.set_k(4);
+  auto scene_agents = decoder.DecodeScene(scene);
+  ASSERT_TRUE(scene_agents.ok()) << scene_agents.status();
+  ASSERT_EQ(scene_agents->size(), 2u);
+  const auto& first = scene_agents->front();
+  auto from_scene = builder.Build(first.history, {}, *patch, *first.neighbors, first.self);
+  ASSERT_TRUE(from_scene.ok()) << from_scene.status();
+  EXPECT_EQ(trained->global_map, from_scene->global_map);
+  EXPECT_EQ(trained->local_maps, from_scene->local_maps);
+}
+
+}  // namespace
+}  // namespace mmst

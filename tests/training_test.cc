@@ -84,6 +84,7 @@ TEST(Trainer, ModelOptionsTrainAndRoundTrip) {
       {"offroad", [](TrainOptions& o) { o.train.loss.offroad_weight = 1.0; }},
       {"cnn-encoder", [](TrainOptions& o) { o.model.map_encoder = "cnn"; }},
       {"position-scale", [](TrainOptions& o) { o.model.position_scale_m = 1.0; }},
+      {"neighbors", [](TrainOptions& o) { o.add_neighbors = true; }},
       {"cosine", [](TrainOptions& o) {
          o.train.optimizer = "adam";
          o.train.lr_schedule = "cosine";
@@ -104,6 +105,7 @@ TEST(Trainer, ModelOptionsTrainAndRoundTrip) {
     EXPECT_EQ(loaded->config.map_input, o.model.map_input);
     EXPECT_EQ(loaded->config.map_encoder, o.model.map_encoder);
     EXPECT_EQ(loaded->config.position_scale_m, o.model.position_scale_m);
+    EXPECT_EQ(loaded->config.input.raster.reads_neighbors(), o.add_neighbors) << option.name;
     auto state = LoadCheckpoint(out + ".state");
     ASSERT_TRUE(state.ok()) << option.name << ": " << state.status();
     EXPECT_EQ(state->metadata["train"]["loss"]["elbo_weight"].get<double>(), o.train.loss.elbo_weight);
@@ -178,6 +180,33 @@ TEST(Trainer, InitFromStartsFromTheCheckpointsWeights) {
   auto pa = from->model->parameters(), pb = to->model->parameters();
   ASSERT_EQ(pa.size(), pb.size());
   for (size_t i = 0; i < pa.size(); ++i) EXPECT_TRUE(torch::allclose(pa[i], pb[i], 0, 1e-9)) << i;
+}
+
+// --neighbors with --init-from: the checkpoint's model grown by the layer, its function kept (the
+// first step's loss is the base model's), and the grown model trains and round-trips.
+TEST(Trainer, InitFromWithNeighborsGrowsTheModel) {
+  const auto data = datasets::testing::WriteStraightRoadDataset((Dir() / "data_grow").string(), 32);
+  const auto base = (Dir() / "grow_base.mmst").string(), grown = (Dir() / "grown.mmst").string(),
+             same = (Dir() / "grow_same.mmst").string();
+  for (const auto& f : {base, grown, same}) fs::remove(f + ".state");
+  ASSERT_TRUE(Train(SmallRun(data, base, 1)).ok());
+  std::vector<double> first_loss;
+  for (const auto& [out, neighbors] : {std::pair{grown, true}, std::pair{same, false}}) {
+    auto o = SmallRun(data, out, 1);
+    o.init_from = base;
+    o.add_neighbors = neighbors;
+    o.train.optimizer = "adam";
+    double first = NAN;
+    auto log = Train(o, [&](const StepReport& r) {
+      if (std::isnan(first)) first = r.loss;
+    });
+    ASSERT_TRUE(log.ok()) << log.status();
+    first_loss.push_back(first);
+    auto loaded = LoadCheckpoint(out);
+    ASSERT_TRUE(loaded.ok()) << loaded.status();
+    EXPECT_EQ(loaded->config.input.raster.reads_neighbors(), neighbors);
+  }
+  EXPECT_NEAR(first_loss[0], first_loss[1], 1e-4 * std::abs(first_loss[1]));
 }
 
 TEST(Trainer, CorruptStateIsRefusedClearly) {

@@ -47,6 +47,17 @@ void PrintTable(const nlohmann::json& r) {
   std::cout << "\n  (minADE_k / minFDE_k in metres on " << r["samples"] << " samples; missRate_k:";
   for (const auto& k : r["ks"]) std::cout << " " << cell(r["missRate"][std::to_string(k.get<size_t>())]);
   std::cout << "; offRoadRate " << cell(r["offRoadRate"]) << ")\n";
+  if (r.contains("brierMinFDE")) {
+    std::cout << "  brier-minFDE_k:";
+    for (const auto& k : r["ks"]) std::cout << " " << cell(r["brierMinFDE"][std::to_string(k.get<size_t>())]);
+    std::cout << "\n";
+  }
+  if (r.contains("topMode")) {
+    for (const auto& [k, t] : r["topMode"].items()) {
+      std::cout << "  top mode of " << k << ": ECE " << std::setprecision(3) << t["ece"].get<double>() << ", mean p "
+                << t["probability"].get<double>() << ", best of the " << k << " " << t["best"].get<double>() << "\n";
+    }
+  }
 }
 
 }  // namespace
@@ -72,6 +83,8 @@ void RegisterEval(CLI::App& app) {
                   "MMST: draw z from N(0, s^2 I); 1 is the prior, 0 fixes z at its mean (one trajectory per agent)")
       ->check(CLI::NonNegativeNumber);
   cmd->add_option("--max-samples", f->options.max_samples, "Evaluate the first N samples only");
+  cmd->add_option("--per-window", f->options.per_window_path,
+                  "Write one JSON line per window (its minADE_k / minFDE_k and the distance to the vehicle ahead)");
   cmd->add_option("--batch", f->options.batch_size, "Agents per forward pass");
   cmd->add_option("--preset", f->preset, "Raster geometry for baselines (default cpu)");
   cmd->add_option("--threads", f->threads, "LibTorch threads (default: CPUs allowed)");

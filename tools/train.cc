@@ -62,6 +62,9 @@ void RegisterTrain(CLI::App& app) {
   cmd->add_option("--init-from", f->options.init_from,
                   "Start a new run from this checkpoint's weights and model config (fine-tuning; fresh optimiser)")
       ->check(CLI::ExistingFile);
+  cmd->add_flag("--neighbors", f->options.add_neighbors,
+               "Read the other vehicles: add the neighbours layer to the model's rasters (with --init-from: "
+               "grow the checkpoint's model by it, its function kept)");
   cmd->add_option("--max-minutes", f->options.max_minutes,
                   "Wall-clock budget of this run: stop (validated and checkpointed) once it is spent")
       ->check(CLI::NonNegativeNumber);

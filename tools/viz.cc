@@ -1,8 +1,10 @@
 // `mmst viz --data DIR --index I --out FILE.png [--model FILE --k N [--draws D] [--onroad C]] [--baseline cv] [--modes FILE]`:
 // one sample as the model sees it: the global chunk's layers in colour (agent frame, driving up),
 // the past, the ground-truth future, a model's k samples (MMST, or an MTP / CoverNet checkpoint's
-// top-k modes), physics baselines and learned baselines' modes, and the local chunks below it.
+// top-k modes), physics baselines and learned baselines' modes, the other vehicles' boxes over the
+// history, and the local chunks below it.
 #include <algorithm>
+#include <cmath>
 #include <iostream>
 #include <memory>
 
@@ -112,6 +114,25 @@ int RunViz(const VizOptions& o) {
     const auto modes = baseline->Predict({&*sample}, 1, {0});
     for (const auto& t : modes[0]) draw_thin(t, {0, 140, 255});
   }
+  // The other vehicles (whether the model reads them or not): their boxes at the history's steps,
+  // black at t, lighter the older.
+  const auto& history = (*dataset)->samples()[o.index].window.history;
+  const features::AgentFrame frame(history.back().pose);
+  for (const auto& n : (*dataset)->Neighbors(o.index, r, features::kStepToleranceS)) {
+    for (const auto& p : n.points) {
+      const double age = history.back().time_s - p.time_s;
+      const int shade = static_cast<int>(std::clamp(age / (config->step_seconds * config->history_steps), 0.0, 1.0) * 180);
+      const double c = std::cos(p.pose.heading), sn = std::sin(p.pose.heading);
+      std::vector<cv::Point> corners;
+      for (const auto& [u, v] : {std::pair{1, 1}, {1, -1}, {-1, -1}, {-1, 1}}) {
+        const double wx = p.pose.x + 0.5 * (u * n.length_m * c - v * n.width_m * sn);
+        const double wy = p.pose.y + 0.5 * (u * n.length_m * sn + v * n.width_m * c);
+        const auto a = frame.ToAgent({wx, wy});
+        corners.push_back(to_px(static_cast<float>(a.x), static_cast<float>(a.y)));
+      }
+      cv::polylines(global, corners, true, cv::Scalar(shade, shade, shade), age < 1e-6 ? 2 : 1, cv::LINE_AA);
+    }
+  }
   draw(sample->past, {200, 80, 0});     // past: blue
   draw(sample->future, {0, 150, 0});    // ground truth: green
   cv::drawMarker(global, to_px(0, 0), {0, 0, 220}, cv::MARKER_TRIANGLE_UP, 14, 2);
@@ -132,7 +153,8 @@ int RunViz(const VizOptions& o) {
   global.copyTo(canvas(cv::Rect(0, 0, global.cols, global.rows)));
   strip.copyTo(canvas(cv::Rect(0, global.rows + 30, strip.cols, strip.rows)));
   const auto& key = (*dataset)->samples()[o.index].key;
-  cv::putText(canvas, key + "  past blue, truth green, model red, baselines orange / purple", {4, global.rows + 20},
+  cv::putText(canvas, key + "  past blue, truth green, model red, baselines orange / purple, other vehicles black",
+              {4, global.rows + 20},
               cv::FONT_HERSHEY_SIMPLEX, 0.4, {0, 0, 0}, 1, cv::LINE_AA);
   if (!cv::imwrite(o.out, canvas)) {
     std::cerr << "mmst viz: cannot write '" << o.out << "'\n";

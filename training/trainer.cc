@@ -14,6 +14,7 @@
 #include "features/tensors.h"
 #include "model/util/atomic_file.h"
 #include "model/checkpoint/checkpoint.h"
+#include "model/mmst/grow.h"
 #include "model/baselines/baselines.h"
 #include "model/util/seeds.h"
 #include "model/optim/sps.h"
@@ -86,7 +87,9 @@ torch::Tensor BuildTrajectorySet(const datasets::Dataset& data, int future_steps
   return set;
 }
 
-absl::StatusOr<std::unique_ptr<Trainable>> NewModel(const TrainOptions& o, const datasets::Dataset& data) {
+absl::StatusOr<std::unique_ptr<Trainable>> NewModel(const TrainOptions& options, const datasets::Dataset& data) {
+  TrainOptions o = options;
+  if (o.add_neighbors && !o.model.input.raster.reads_neighbors()) o.model.input.raster.layers.push_back(features::kNeighborsLayer);
   if (o.kind == "mmst") {
     Mmst model(o.model);
     model->SetFeatureStats(data.feature_stats());
@@ -188,6 +191,14 @@ absl::Status Start(const TrainOptions& options, const datasets::Dataset& data, R
   }
   auto loaded = LoadTrainable(options.init_from);
   if (!loaded.ok()) return loaded.status();
+  if (options.add_neighbors && !loaded->model->input().raster.reads_neighbors()) {
+    auto mmst = LoadCheckpoint(options.init_from);
+    if (!mmst.ok()) return absl::InvalidArgumentError(absl::StrCat("--neighbors with --init-from needs an MMST checkpoint: ", mmst.status().message()));
+    auto grown = GrowByLayer(mmst->model, features::kNeighborsLayer);
+    if (!grown.ok()) return grown.status();
+    loaded->model = MakeTrainable(*grown);
+    std::fprintf(stderr, "train: the model of %s grown by the neighbours layer\n", options.init_from.c_str());
+  }
   run.model = std::move(loaded->model);
   run.model->module().to(run.device);
   run.kind = loaded->metadata.value("kind", std::string("mmst"));

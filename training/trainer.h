@@ -36,6 +36,10 @@ struct TrainOptions {
   /// A new run starts from this checkpoint's weights (and its model config, kind and feature
   /// stats) with a fresh optimiser and `train`'s loss: fine-tuning. Ignored on resume.
   std::string init_from;
+  /// Read the other vehicles (features/neighbors.h): a new model gets the neighbours layer after
+  /// its map layers; with init_from, the checkpoint's model is grown by it, its function kept
+  /// (model/mmst/grow.h). Ignored on resume and for a model that reads neighbours already.
+  bool add_neighbors = false;
   /// Wall-clock budget of this invocation, minutes (0: none). When it is spent the current epoch
   /// ends at the next step, is validated and checkpointed as usual, and training stops; a resume
   /// goes on from the next epoch.

@@ -23,6 +23,13 @@ struct ServerLimits {
   double max_abs_coordinate_m = 1e7;
   /// Between two of the poses the model reads (one step, 0.5 s): 100 m is 720 km/h.
   double max_step_m = 100.0;
+  /// Neighbours (context vehicles) per request; in PredictScene besides the call's agents.
+  uint32_t max_neighbors = 256;
+  /// From the (nearest) agent's pose at t to a neighbour's last pose: the global chunk reaches
+  /// about 100 m, so farther vehicles are never drawn.
+  double max_neighbor_distance_m = 200.0;
+  /// A vehicle's length_m and width_m at most (an articulated bus is about 25 m).
+  double max_vehicle_size_m = 30.0;
   /// Finest raster patch accepted (a patch at 1 mm per pixel covers 4 m at the pixel limit).
   double min_raster_resolution_m = 1e-3;
 };

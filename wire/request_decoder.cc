@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <tuple>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
@@ -30,7 +31,7 @@ absl::Status CheckCoordinate(double v, const std::string& field, const ServerLim
 }  // namespace
 
 RequestDecoder::RequestDecoder(features::InputGeometry config, ServerLimits limits)
-    : config_(std::move(config)), limits_(limits) {
+    : config_(std::move(config)), limits_(limits), step_tolerance_s_(features::kStepToleranceS) {
   // The dataset builder's resolution, so a vector patch cuts exactly the chunks training saw; finer
   // still for a model whose chunks are finer than twice that.
   const auto& r = config_.raster;
@@ -84,7 +85,10 @@ absl::StatusOr<DecodedAgent> RequestDecoder::DecodeAgent(const v1::AgentHistory&
     if (p.has_speed() && !Finite(p.speed())) return Invalid(at + ".speed", "is not finite");
     if (i > 0 && !(p.time_s() > h.poses(i - 1).time_s())) return Invalid(at + ".time_s", "does not increase");
   }
-  const double tolerance = 0.05;
+  if (auto s = CheckBox(h, field); !s.ok()) return s;
+  if (h.has_length_m()) out.length_m = h.length_m();
+  if (h.has_width_m()) out.width_m = h.width_m();
+  const double tolerance = step_tolerance_s_;
   for (int i = n - need; i < n; ++i) {
     const auto& p = h.poses(i);
     if (i > n - need) {
@@ -105,6 +109,110 @@ absl::StatusOr<DecodedAgent> RequestDecoder::DecodeAgent(const v1::AgentHistory&
   return out;
 }
 
+absl::Status RequestDecoder::CheckBox(const v1::AgentHistory& h, const std::string& field) const {
+  for (const auto& [has, value, name] : {std::make_tuple(h.has_length_m(), h.length_m(), ".length_m"),
+                                         std::make_tuple(h.has_width_m(), h.width_m(), ".width_m")}) {
+    if (has && !(Finite(value) && value > 0 && value <= limits_.max_vehicle_size_m)) {
+      return Invalid(field + name, absl::StrCat("must be in (0, ", limits_.max_vehicle_size_m,
+                                                "] m (the server's max_vehicle_size_m), got ", value));
+    }
+  }
+  return absl::OkStatus();
+}
+
+absl::StatusOr<features::Neighbor> RequestDecoder::DecodeNeighbor(const v1::AgentHistory& h,
+                                                                 const std::string& field) const {
+  const int n = h.poses_size();
+  const std::string poses = field + ".poses";
+  if (n == 0) return Invalid(poses, "is empty; a neighbour needs at least its pose at one of the agent's history times");
+  if (static_cast<uint32_t>(n) > limits_.max_history_poses) {
+    return Invalid(poses, absl::StrCat("has ", n, " poses, above the limit max_history_poses = ", limits_.max_history_poses));
+  }
+  if (auto s = CheckBox(h, field); !s.ok()) return s;
+  features::Neighbor out;
+  out.id = h.agent_id();
+  if (h.has_length_m()) out.length_m = h.length_m();
+  if (h.has_width_m()) out.width_m = h.width_m();
+  for (int i = 0; i < n; ++i) {
+    const auto& p = h.poses(i);
+    const std::string at = absl::StrCat(poses, "[", i, "]");
+    if (!Finite(p.time_s())) return Invalid(at + ".time_s", "is not finite");
+    if (auto s = CheckCoordinate(p.x(), at + ".x", limits_); !s.ok()) return s;
+    if (auto s = CheckCoordinate(p.y(), at + ".y", limits_); !s.ok()) return s;
+    if (!Finite(p.heading())) return Invalid(at + ".heading", "is not finite");
+    if (p.has_speed() && !Finite(p.speed())) return Invalid(at + ".speed", "is not finite");
+    if (i > 0 && !(p.time_s() > h.poses(i - 1).time_s())) return Invalid(at + ".time_s", "does not increase");
+    out.points.push_back({p.time_s(), {p.x(), p.y(), p.heading()}});
+  }
+  return out;
+}
+
+absl::Status RequestDecoder::DecodeNeighbors(const google::protobuf::RepeatedPtrField<v1::AgentHistory>& list,
+                                             const std::string& field, const std::vector<DecodedAgent>& agents,
+                                             std::vector<features::Neighbor>& context) const {
+  if (static_cast<uint32_t>(list.size()) > limits_.max_neighbors) {
+    return Invalid(field, absl::StrCat("has ", list.size(), " neighbours, above the limit max_neighbors = ", limits_.max_neighbors));
+  }
+  for (int i = 0; i < list.size(); ++i) {
+    const std::string at = absl::StrCat(field, "[", i, "]");
+    auto n = DecodeNeighbor(list.Get(i), at);
+    if (!n.ok()) return n.status();
+    const auto& last = n->points.back().pose;
+    double nearest = INFINITY;
+    for (const auto& a : agents) {
+      nearest = std::min(nearest, std::hypot(last.x - a.history.back().pose.x, last.y - a.history.back().pose.y));
+    }
+    if (nearest > limits_.max_neighbor_distance_m) {
+      return Invalid(at, absl::StrCat("is last seen ", nearest, " m from the ", agents.size() > 1 ? "nearest agent" : "agent",
+                                      " at t, beyond the limit max_neighbor_distance_m = ", limits_.max_neighbor_distance_m));
+    }
+    context.push_back(std::move(*n));
+  }
+  return absl::OkStatus();
+}
+
+absl::StatusOr<std::vector<DecodedAgent>> RequestDecoder::DecodePredict(const v1::PredictRequest& request) const {
+  auto draws = DecodeDraws(request);
+  if (!draws.ok()) return draws.status();
+  std::optional<uint64_t> seed;
+  if (request.has_seed()) seed = request.seed();
+  auto agent = DecodeAgent(request.history(), request.k(), seed, "history");
+  if (!agent.ok()) return agent.status();
+  agent->draws = *draws;
+  std::vector<DecodedAgent> agents{std::move(*agent)};
+  auto context = std::make_shared<std::vector<features::Neighbor>>();
+  if (auto s = DecodeNeighbors(request.neighbors(), "neighbors", agents, *context); !s.ok()) return s;
+  agents[0].neighbors = std::move(context);
+  return agents;
+}
+
+absl::StatusOr<std::vector<DecodedAgent>> RequestDecoder::DecodeScene(const v1::PredictSceneRequest& request) const {
+  auto draws = DecodeDraws(request);
+  if (!draws.ok()) return draws.status();
+  if (request.agents_size() == 0) return absl::InvalidArgumentError("agents: is empty; send at least one agent");
+  if (static_cast<uint32_t>(request.agents_size()) > limits_.max_agents_per_call) {
+    return absl::InvalidArgumentError(absl::StrCat("agents: has ", request.agents_size(),
+                                                   " agents, above the limit max_agents_per_call = ",
+                                                   limits_.max_agents_per_call));
+  }
+  std::optional<uint64_t> seed;
+  if (request.has_seed()) seed = request.seed();
+  std::vector<DecodedAgent> agents;
+  auto context = std::make_shared<std::vector<features::Neighbor>>();
+  for (int i = 0; i < request.agents_size(); ++i) {
+    auto a = DecodeAgent(request.agents(i), request.k(), seed, absl::StrCat("agents[", i, "]"));
+    if (!a.ok()) return a.status();
+    a->draws = *draws;
+    a->self = i;
+    // Every agent is context for the others: its box along the poses the model reads.
+    context->push_back({a->agent_id, a->length_m, a->width_m, a->history});
+    agents.push_back(std::move(*a));
+  }
+  if (auto s = DecodeNeighbors(request.neighbors(), "neighbors", agents, *context); !s.ok()) return s;
+  for (auto& a : agents) a.neighbors = context;
+  return agents;
+}
+
 absl::StatusOr<features::MapRaster> RequestDecoder::DecodeMap(const v1::MapPatch& map, const std::string& field,
                                                              const std::vector<DecodedAgent>& agents) const {
   auto decoded = DecodeMapPatch(map, field, agents);
@@ -115,7 +223,7 @@ absl::StatusOr<features::MapRaster> RequestDecoder::DecodeMap(const v1::MapPatch
 
 absl::StatusOr<features::MapRaster> RequestDecoder::RenderMap(const VectorMapRender& patch,
                                                              const std::function<absl::Status()>& check) const {
-  auto raster = features::MapRaster::RenderArea(patch.geometry, config_.raster.layers, vector_resolution_m_, patch.area, check);
+  auto raster = features::MapRaster::RenderArea(patch.geometry, config_.raster.map_layers(), vector_resolution_m_, patch.area, check);
   const auto code = raster.status().code();
   if (!raster.ok() && code != absl::StatusCode::kCancelled && code != absl::StatusCode::kDeadlineExceeded) {
     return Invalid(patch.field, std::string(raster.status().message()));
@@ -125,7 +233,7 @@ absl::StatusOr<features::MapRaster> RequestDecoder::RenderMap(const VectorMapRen
 
 absl::StatusOr<DecodedMap> RequestDecoder::DecodeMapPatch(const v1::MapPatch& map, const std::string& field,
                                                           const std::vector<DecodedAgent>& agents) const {
-  const auto& wanted = config_.raster.layers;
+  const auto wanted = config_.raster.map_layers();
   auto known = [&](const std::string& name) { return std::find(wanted.begin(), wanted.end(), name) != wanted.end(); };
   if (map.has_raster()) {
     const auto& r = map.raster();

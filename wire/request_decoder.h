@@ -3,12 +3,14 @@
 // (e.g. "history.poses[3].time_s"). No torch; the model sees only what FeatureBuilder makes of this.
 
 #include <functional>
+#include <memory>
 #include <optional>
 #include <string>
 #include <variant>
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "features/neighbors.h"
 #include "features/raster.h"
 #include "features/track.h"
 #include "mmst/v1/predictor.pb.h"
@@ -26,6 +28,12 @@ struct DecodedAgent {
   uint32_t draws = 0;
   /// The draws the answer is built from: k samples, or the modes' draws.
   uint32_t needed() const { return draws ? draws : k; }
+  /// The vehicle's box (the request's length_m / width_m, else features' default).
+  double length_m = features::kDefaultVehicleLengthM, width_m = features::kDefaultVehicleWidthM;
+  /// The vehicles around it (context): shared by a call's agents; `self` is this agent's own
+  /// entry there (a scene's agents are each other's neighbours), -1 for none.
+  std::shared_ptr<const std::vector<features::Neighbor>> neighbors;
+  int self = -1;
 };
 
 /// A vector patch, checked, with the area it is to be drawn over and what drawing it costs.
@@ -45,6 +53,12 @@ class RequestDecoder {
 
   absl::StatusOr<DecodedAgent> DecodeAgent(const v1::AgentHistory& history, uint32_t k, std::optional<uint64_t> seed,
                                            const std::string& field) const;
+  /// A PredictRequest's agent (k, seed, output, draws) with its neighbours.
+  absl::StatusOr<std::vector<DecodedAgent>> DecodePredict(const v1::PredictRequest& request) const;
+  /// A PredictSceneRequest's agents, each the others' neighbour, with the further neighbours.
+  absl::StatusOr<std::vector<DecodedAgent>> DecodeScene(const v1::PredictSceneRequest& request) const;
+  /// One neighbour: 1 .. max_history_poses poses (finite, in range, increasing times), its box.
+  absl::StatusOr<features::Neighbor> DecodeNeighbor(const v1::AgentHistory& neighbor, const std::string& field) const;
   /// DecodedAgent::draws for a request's output choice: 0 for samples; for modes the draws asked
   /// for (k .. max_draws) or the default (at least k). Refuses draws without OUTPUT_MODES.
   absl::StatusOr<uint32_t> DecodeDraws(v1::Output output, uint32_t k, std::optional<uint32_t> draws) const;
@@ -68,14 +82,22 @@ class RequestDecoder {
 
   const features::InputGeometry& config() const { return config_; }
   const ServerLimits& limits() const { return limits_; }
+  /// How far a step may be from step_seconds (the feature builder's tolerance).
+  double step_tolerance_s() const { return step_tolerance_s_; }
   /// Resolution vector patches are rendered at: features::kMapResolutionM (the datasets'), or half
   /// the finest chunk resolution if that is finer.
   double vector_resolution_m() const { return vector_resolution_m_; }
 
  private:
+  /// Decodes `list` (field `field`) and adds it to `context` (which already holds the call's
+  /// agents as neighbours); each must lie within max_neighbor_distance_m of one of `agents`.
+  absl::Status DecodeNeighbors(const google::protobuf::RepeatedPtrField<v1::AgentHistory>& list, const std::string& field,
+                               const std::vector<DecodedAgent>& agents, std::vector<features::Neighbor>& context) const;
+  absl::Status CheckBox(const v1::AgentHistory& h, const std::string& field) const;
   features::InputGeometry config_;
   ServerLimits limits_;
   double vector_resolution_m_;
+  double step_tolerance_s_;
 };
 
 }  // namespace mmst::wire

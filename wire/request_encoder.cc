@@ -16,6 +16,13 @@ v1::AgentHistory MakeHistory(const std::string& agent_id, const std::vector<feat
   return h;
 }
 
+v1::AgentHistory MakeNeighbor(const features::Neighbor& neighbor) {
+  v1::AgentHistory h = MakeHistory(neighbor.id, neighbor.points, neighbor.points.size());
+  h.set_length_m(neighbor.length_m);
+  h.set_width_m(neighbor.width_m);
+  return h;
+}
+
 v1::MapPatch MakeVectorPatch(const features::MapGeometry& map) {
   v1::MapPatch patch;
   auto* vector = patch.mutable_vector();

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "features/map_geometry.h"
+#include "features/neighbors.h"
 #include "features/track.h"
 #include "mmst/v1/predictor.pb.h"
 
@@ -13,6 +14,8 @@ namespace mmst::wire {
 
 /// The history message of a track's last `steps` points.
 v1::AgentHistory MakeHistory(const std::string& agent_id, const std::vector<features::TrackPoint>& points, size_t steps = 5);
+/// A neighbour (context vehicle) as the wire's AgentHistory: every point, its box.
+v1::AgentHistory MakeNeighbor(const features::Neighbor& neighbor);
 /// A vector map patch from map geometry (the layers a map source produced).
 v1::MapPatch MakeVectorPatch(const features::MapGeometry& map);
 

@@ -168,14 +168,17 @@ class Client:
             request.draws = int(draws)
 
     def predict(self, history, map_patch: MapLike, k: int = 10, seed: Optional[int] = None, modes: bool = False,
-                draws: Optional[int] = None, agent_id: str = "agent") -> Prediction:
+                draws: Optional[int] = None, agent_id: str = "agent", neighbors=None) -> Prediction:
         """k futures of one agent. `history`: an array [T, 4] of (t, x, y, heading) (or [T, 5] with
         speed), or an AgentHistory message; `map_patch`: a RasterPatch, VectorPatch or MapPatch.
-        modes=True asks for k weighted modes clustered from `draws` samples (default: the server's)."""
+        modes=True asks for k weighted modes clustered from `draws` samples (default: the server's).
+        `neighbors`: the other vehicles around it (context, not predicted), as predict_scene's
+        histories: {id: array} or a list of arrays / AgentHistory messages (box centre poses)."""
         request = pb.PredictRequest()
         request.history.CopyFrom(history if isinstance(history, pb.AgentHistory)
                                  else history_from_array(history, agent_id=agent_id))
         request.map.CopyFrom(map_to_proto(map_patch))
+        request.neighbors.extend(histories_to_proto(neighbors, prefix="neighbor"))
         self._options(request, k, seed, modes, draws)
         return self.predict_request(request)
 
@@ -185,13 +188,15 @@ class Client:
         return Prediction.from_proto(r.prediction, r.model_name, r.model_version)
 
     def predict_async(self, history, map_patch: MapLike, k: int = 10, seed: Optional[int] = None,
-                      modes: bool = False, draws: Optional[int] = None, agent_id: str = "agent") -> Future:
+                      modes: bool = False, draws: Optional[int] = None, agent_id: str = "agent",
+                      neighbors=None) -> Future:
         """As predict(), without waiting: a concurrent.futures.Future of the Prediction (one attempt,
         no retry, as the C++ client's PredictAsync); its exception is a PredictionError."""
         request = pb.PredictRequest()
         request.history.CopyFrom(history if isinstance(history, pb.AgentHistory)
                                  else history_from_array(history, agent_id=agent_id))
         request.map.CopyFrom(map_to_proto(map_patch))
+        request.neighbors.extend(histories_to_proto(neighbors, prefix="neighbor"))
         self._options(request, k, seed, modes, draws)
         result: Future = Future()
         call = self._stub.PredictTrajectories.future(request, timeout=self.deadline_s)
@@ -212,11 +217,13 @@ class Client:
         return self._call("PredictTrajectories", self._stub.PredictTrajectories, request)
 
     def predict_scene(self, histories, map_patch: MapLike, k: int = 10, seed: Optional[int] = None,
-                      modes: bool = False, draws: Optional[int] = None) -> List[Prediction]:
+                      modes: bool = False, draws: Optional[int] = None, neighbors=None) -> List[Prediction]:
         """Every agent of one scene on one map patch, in one call; answers in request order.
-        `histories`: {agent_id: array} or a list of arrays / AgentHistory messages."""
+        `histories`: {agent_id: array} or a list of arrays / AgentHistory messages; each agent is
+        the others' neighbour, and `neighbors` (the same forms) are further context vehicles."""
         request = pb.PredictSceneRequest()
         request.agents.extend(histories_to_proto(histories))
+        request.neighbors.extend(histories_to_proto(neighbors, prefix="neighbor"))
         request.map.CopyFrom(map_to_proto(map_patch))
         self._options(request, k, seed, modes, draws)
         r = self._call("PredictScene", self._stub.PredictScene, request)

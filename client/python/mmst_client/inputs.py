@@ -11,8 +11,10 @@ import numpy as np
 from ._proto.mmst.v1 import predictor_pb2 as pb
 
 
-def history_from_array(track, agent_id: str = "agent") -> "pb.AgentHistory":
-    """An AgentHistory from an array [T, 4] of (t, x, y, heading), or [T, 5] with speed (m/s) last."""
+def history_from_array(track, agent_id: str = "agent", length_m: Optional[float] = None,
+                       width_m: Optional[float] = None) -> "pb.AgentHistory":
+    """An AgentHistory from an array [T, 4] of (t, x, y, heading), or [T, 5] with speed (m/s) last;
+    optionally the vehicle's box (metres; absent: the server's default, 4.5 x 1.8)."""
     a = np.asarray(track, dtype=np.float64)
     if a.ndim != 2 or a.shape[1] not in (4, 5):
         raise ValueError(f"a history must be an array [T, 4] of (t, x, y, heading) or [T, 5] with speed; "
@@ -20,6 +22,10 @@ def history_from_array(track, agent_id: str = "agent") -> "pb.AgentHistory":
     if a.shape[0] == 0:
         raise ValueError("a history needs at least one pose")
     h = pb.AgentHistory(agent_id=agent_id)
+    if length_m is not None:
+        h.length_m = float(length_m)
+    if width_m is not None:
+        h.width_m = float(width_m)
     for row in a:
         pose = h.poses.add(time_s=row[0], x=row[1], y=row[2], heading=row[3])
         if a.shape[1] == 5:
@@ -110,11 +116,14 @@ def map_to_proto(patch: MapLike) -> "pb.MapPatch":
     raise TypeError(f"map_patch must be a RasterPatch, a VectorPatch or an mmst.v1 MapPatch, got {type(patch).__name__}")
 
 
-def histories_to_proto(histories) -> List["pb.AgentHistory"]:
-    """A scene's histories: a dict {agent_id: array}, or a list of arrays / AgentHistory messages."""
+def histories_to_proto(histories, prefix: str = "agent") -> List["pb.AgentHistory"]:
+    """A scene's histories (or neighbours): a dict {agent_id: array}, or a list of arrays /
+    AgentHistory messages (a neighbour's box: build its AgentHistory with history_from_array)."""
+    if histories is None:
+        return []
     if isinstance(histories, dict):
         return [history_from_array(a, agent_id=str(k)) for k, a in histories.items()]
     out = []
     for i, h in enumerate(histories):
-        out.append(h if isinstance(h, pb.AgentHistory) else history_from_array(h, agent_id=f"agent-{i}"))
+        out.append(h if isinstance(h, pb.AgentHistory) else history_from_array(h, agent_id=f"{prefix}-{i}"))
     return out

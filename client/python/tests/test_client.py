@@ -167,6 +167,23 @@ class AgainstTheServer(unittest.TestCase):
         self.assertEqual(e.exception.code, grpc.StatusCode.INVALID_ARGUMENT)
         self.assertIn("poses", e.exception.details)
 
+    def test_neighbors_are_sent_and_checked(self):
+        stopped = mmst_client.history_from_array([[100.0 + 0.5 * i, 30.0, 0.0, 0.0] for i in range(5)],
+                                                 agent_id="stopped", length_m=4.5, width_m=1.8)
+        with self.client() as c:
+            reads = c.model_info().reads_neighbors
+            alone = c.predict(straight_track(), straight_road(), k=4, seed=5)
+            behind = c.predict(straight_track(), straight_road(), k=4, seed=5, neighbors=[stopped])
+            scene = c.predict_scene({"a": straight_track()}, straight_road(), k=4, seed=5, neighbors=[stopped])
+            with self.assertRaises(PredictionError) as e:
+                c.predict(straight_track(), straight_road(), k=4, neighbors=[np.array([[100.0, np.nan, 0.0, 0.0]])])
+        # The same neighbour through both calls gives the same answer; it changes the answer only
+        # for a model that reads neighbours.
+        np.testing.assert_array_equal(behind.world, scene[0].world)
+        self.assertEqual(not np.array_equal(alone.world, behind.world), reads)
+        self.assertEqual(e.exception.code, grpc.StatusCode.INVALID_ARGUMENT)
+        self.assertIn("neighbors[0].poses[0].x", e.exception.details)
+
     def test_deadline_raises_deadline_exceeded(self):
         with self.client(deadline_s=0.0005, max_attempts=1) as c, self.assertRaises(PredictionError) as e:
             c.predict(straight_track(), straight_road(), k=5000)
