@@ -235,6 +235,11 @@ absl::StatusOr<features::FeatureSample> Dataset::Build(size_t i, const features:
   return sample;
 }
 
+void Dataset::HideNeighbors() {
+  scenes_.clear();
+  for (auto& s : samples_) s.scene = s.agent = -1;
+}
+
 std::vector<features::Neighbor> Dataset::Neighbors(size_t i, const features::RasterConfig& raster,
                                                    double tolerance_s) const {
   if (i >= samples_.size() || samples_[i].scene < 0) return {};

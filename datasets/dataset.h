@@ -88,6 +88,9 @@ class Dataset {
   /// Model inputs of sample i (with its future), its neighbours drawn when the builder's model
   /// reads them.
   absl::StatusOr<features::FeatureSample> Build(size_t i, const features::FeatureBuilder& builder) const;
+  /// Forgets every scene: each window is then built as if it were alone on the road (an
+  /// ablation: what a model that reads neighbours makes of empty roads).
+  void HideNeighbors();
   /// The other vehicles of sample i's scene near it during its history (none without a scene).
   std::vector<features::Neighbor> Neighbors(size_t i, const features::RasterConfig& raster, double tolerance_s) const;
 

@@ -47,14 +47,16 @@ bool LeavesLayer(const Trajectory& t, const features::Pose2& origin, const featu
 }
 
 std::vector<Trajectory> RankedModes(const std::vector<Trajectory>& draws, size_t k, uint64_t seed,
-                                    std::vector<double>* probabilities) {
+                                    std::vector<double>* probabilities, double temperature) {
   if (probabilities) probabilities->clear();
   if (draws.empty()) return {};
   const size_t points = draws[0].size();
   const std::vector<float> flat = Flatten(draws);
   std::vector<Trajectory> out;
+  ModeOptions mode_options;
+  mode_options.temperature = temperature;
   for (const auto& m : ClusterModes(flat.data(), static_cast<int64_t>(draws.size()), static_cast<int64_t>(points),
-                                    static_cast<int64_t>(k), DeriveSeed(seed, kModesSeedStream))) {
+                                    static_cast<int64_t>(k), DeriveSeed(seed, kModesSeedStream), mode_options)) {
     auto& t = out.emplace_back();
     for (size_t j = 0; j < points; ++j) t.push_back({m.trajectory[2 * j], m.trajectory[2 * j + 1]});
     if (probabilities) probabilities->push_back(m.probability);
@@ -118,7 +120,7 @@ absl::StatusOr<nlohmann::json> Evaluate(Predictor& predictor, const datasets::Da
   }
   // One window's line: its metrics for `sets` (the answer for each k).
   auto write_window = [&](size_t index, const std::function<const std::vector<Trajectory>&(size_t)>& set_for,
-                          const Trajectory& truth) {
+                          const Trajectory& truth, const std::map<size_t, std::vector<double>>& probabilities) {
     const auto& s = dataset.samples()[index];
     const double leader = features::LeaderDistance(
         s.window.history, dataset.Neighbors(index, builder.config().raster, builder.tolerance_s()), builder.tolerance_s());
@@ -128,6 +130,16 @@ absl::StatusOr<nlohmann::json> Evaluate(Predictor& predictor, const datasets::Da
       if (k > set.size()) continue;
       line["minADE"][std::to_string(k)] = MinAde(set, truth, k);
       line["minFDE"][std::to_string(k)] = MinFde(set, truth, k);
+      // Modes: each mode's probability, and which of the k is best by ADE and by FDE (enough to
+      // recompute the top mode's calibration and brier-minFDE under another temperature).
+      if (auto p = probabilities.find(k); p != probabilities.end()) {
+        size_t best_ade = 0, best_fde = 0;
+        for (size_t j = 1; j < k; ++j) {
+          if (AverageDisplacement(set[j], truth) < AverageDisplacement(set[best_ade], truth)) best_ade = j;
+          if (FinalDisplacement(set[j], truth) < FinalDisplacement(set[best_fde], truth)) best_fde = j;
+        }
+        line["modes"][std::to_string(k)] = {{"p", p->second}, {"bestADE", best_ade}, {"bestFDE", best_fde}};
+      }
     }
     *per_window << line.dump() << "\n";
   };
@@ -165,18 +177,22 @@ absl::StatusOr<nlohmann::json> Evaluate(Predictor& predictor, const datasets::Da
       };
       if (!modes) {
         metrics.Add(predictions[i], FutureOf(*samples[i]), off_road_of(predictions[i]));
-        if (per_window) write_window(indices[i], [&](size_t) -> const std::vector<Trajectory>& { return predictions[i]; }, FutureOf(*samples[i]));
+        if (per_window) write_window(indices[i], [&](size_t) -> const std::vector<Trajectory>& { return predictions[i]; }, FutureOf(*samples[i]), {});
         continue;
       }
       std::map<size_t, std::vector<Trajectory>> sets;
+      std::map<size_t, std::vector<double>> set_probabilities;
       for (auto& [k, acc] : per_k) {
         std::vector<double> probabilities;
-        auto set = RankedModes(predictions[i], k, seeds[i], &probabilities);
+        auto set = RankedModes(predictions[i], k, seeds[i], &probabilities, options.mode_temperature);
         // OffRoadRate: over the modes of the largest k.
         acc.Add(set, FutureOf(*samples[i]), k == max_k ? off_road_of(set) : std::vector<bool>{}, probabilities);
-        if (per_window) sets[k] = std::move(set);
+        if (per_window) {
+          sets[k] = std::move(set);
+          set_probabilities[k] = std::move(probabilities);
+        }
       }
-      if (per_window) write_window(indices[i], [&](size_t k) -> const std::vector<Trajectory>& { return sets.at(k); }, FutureOf(*samples[i]));
+      if (per_window) write_window(indices[i], [&](size_t k) -> const std::vector<Trajectory>& { return sets.at(k); }, FutureOf(*samples[i]), set_probabilities);
     }
     done += static_cast<long long>(samples.size());
     if (progress) progress(done, total);
@@ -194,6 +210,7 @@ absl::StatusOr<nlohmann::json> Evaluate(Predictor& predictor, const datasets::Da
     if (!top.empty()) out["topMode"] = top;
     out["output"] = "modes";
     out["draws"] = draw;
+    out["modeTemperature"] = options.mode_temperature;
   }
   if (onroad) out["onroadCandidates"] = options.onroad_candidates;
   out["model"] = predictor.name();

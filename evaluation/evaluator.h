@@ -23,6 +23,8 @@ struct EvalOptions {
   /// Samplers only: 0 scores the first k samples; else k weighted modes for each k, clustered from
   /// max(mode_draws, k_max) draws (model/mmst/modes.h, as the server answers OUTPUT_MODES), ranked.
   size_t mode_draws = 0;
+  /// Modes: their probabilities' calibration (mmst::ModeOptions::temperature).
+  double mode_temperature = 1.0;
   /// Samplers only: on-road preference (features/onroad.h). 1: off; c > 1: draw c times the draws
   /// an answer is built from (k_max samples, or the mode draws) and build it from the first ones
   /// that stay on the global chunk's drivable layer.
@@ -47,7 +49,7 @@ bool LeavesLayer(const Trajectory& t, const features::Pose2& origin, const featu
 /// derived from `seed` as the server derives it; repeated to k when the draws hold fewer distinct
 /// trajectories (the repeats with probability 0). `probabilities`, when given, gets each mode's.
 std::vector<Trajectory> RankedModes(const std::vector<Trajectory>& draws, size_t k, uint64_t seed,
-                                    std::vector<double>* probabilities = nullptr);
+                                    std::vector<double>* probabilities = nullptr, double temperature = 1.0);
 
 /// For each sample, the draws its answer is built from: `needed` of `predictor`'s draws, or, with
 /// the on-road preference (a sampler and onroad_candidates > 1), the first `needed` that stay on

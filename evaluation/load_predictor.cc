@@ -26,6 +26,7 @@ absl::StatusOr<LoadedPredictor> LoadPredictor(const std::string& path, double la
   auto loaded = LoadCheckpoint(path);
   if (!loaded.ok()) return loaded.status();
   out.input = loaded->config.input;
+  out.mode_temperature = loaded->metadata.value("mode_temperature", 1.0);
   SamplingOptions sampling;
   sampling.latent_scale = latent_scale;
   loaded->model->to(*device);

@@ -14,6 +14,9 @@ namespace mmst::evaluation {
 struct LoadedPredictor {
   std::unique_ptr<Predictor> predictor;
   features::InputGeometry input;  ///< the time axis and raster geometry its inputs are built with
+  /// The modes' calibration fitted for this checkpoint ("mode_temperature" of its metadata), 1
+  /// when none was.
+  double mode_temperature = 1.0;
 };
 
 /// `latent_scale` applies to MMST only (model/mmst/sampling.h: 1 is the prior, 0 fixes z).

@@ -27,7 +27,7 @@ def main():
     print(f"Berlin test split, {cv['samples']} windows, seed 7, on-road preference as served; {machine}.\n")
     print("| arm | samples minADE_1 / 5 / 10 | minADE_10 / CV | top mode minADE_1 / CV | modes minADE_6, minFDE_6, brier-minFDE_6 | top-mode ECE (p, best) | OffRoadRate (samples) |")
     print("|---|---|---|---|---|---|---|")
-    for arm in ("control", "neighbors"):
+    for arm in ("control", "neighbors", "neighbors-hidden"):
         s, m = load(out, f"{arm}-samples"), load(out, f"{arm}-modes")
         top = m["topMode"]["6"]
         print(f"| {arm} | {s['minADE']['1']:.2f} / {s['minADE']['5']:.2f} / {s['minADE']['10']:.2f} | "
@@ -55,10 +55,12 @@ def main():
         n = r["n"]
         print(f"| {split} | {100 * n / total:.0f} % | {r['cv'] / n:.2f} | {r['control'] / n:.2f} | "
               f"{r['neighbors'] / n:.2f} | {r['control'] / r['cv']:.2f}x | {r['neighbors'] / r['cv']:.2f}x |")
+    print("\n(neighbors-hidden: the neighbours arm with every window built as if alone on the road.)")
     for arm in ("control", "neighbors"):
         log = [json.loads(line) for line in (out / f"{arm}.mmst.log.jsonl").read_text().splitlines() if line]
-        print(f"\n{arm}: {len(log)} epochs of {log[-1]['steps']} steps, validation minADE_10 by epoch: "
-              + ", ".join(f"{e['val']['minADE']['10']:.3f}" for e in log)
+        log += [json.loads(line) for line in (out / f"{arm}-annealed.mmst.log.jsonl").read_text().splitlines() if line]
+        print(f"\n{arm}: {len(log)} epochs of {log[-1]['steps']} steps (the last annealed), validation minADE_10 by "
+              "epoch: " + ", ".join(f"{e['val']['minADE']['10']:.3f}" for e in log)
               + f"; {sum(e['seconds'] for e in log) / 60:.1f} training minutes")
 
 

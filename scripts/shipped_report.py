@@ -68,6 +68,54 @@ def main():
         ("minADE_k falls monotonically with k to 8192 (samples; the model's own draws)", falls,
          " > ".join(f"{large['minADE'][str(k)]:.3f}" for k in lk)),
     ]
+    six = os.path.join(out, "modes6-onroad.json")
+    if os.path.exists(six):
+        m6 = load(six)
+        top = m6["topMode"]["6"]
+        print(f"Six weighted modes of 200 draws, as served (on-road preference {c}, probabilities at the checkpoint's "
+              f"temperature {m6.get('modeTemperature', 1.0):g}): minADE_6 {m6['minADE']['6']:.2f}, minFDE_6 "
+              f"{m6['minFDE']['6']:.2f}, brier-minFDE_6 {m6['brierMinFDE']['6']:.2f}; the top mode's ECE "
+              f"{top['ece']:.3f} (mean probability {top['probability']:.2f}, the best of the six "
+              f"{100 * top['best']:.0f} % of the time).")
+        print()
+        goals += [("top mode minADE_1 <= 0.75 x constant velocity's", m6["minADE"]["1"] <= 0.75 * cv1,
+                   f"{m6['minADE']['1']:.2f} = {m6['minADE']['1'] / cv1:.2f} x"),
+                  ("samples' minADE_10 <= 0.4 x constant velocity's", s["minADE"]["10"] <= 0.4 * cv1,
+                   f"{s['minADE']['10'] / cv1:.2f} x"),
+                  ("top-mode ECE <= 0.05", top["ece"] <= 0.05, f"{top['ece']:.3f}"),
+                  ("OffRoadRate <= 0.10 (samples)", s["offRoadRate"] <= 0.10, f"{s['offRoadRate']:.3f}")]
+        ref = os.path.join(out, "reference-modes6-onroad.json")
+        if os.path.exists(ref):
+            r6 = load(ref)
+            goals.append(("modes' brier-minFDE_6 <= 0.8 x the model shipped before", m6["brierMinFDE"]["6"] <= 0.8 * r6["brierMinFDE"]["6"],
+                          f"{m6['brierMinFDE']['6']:.2f} against {r6['brierMinFDE']['6']:.2f} "
+                          f"({m6['brierMinFDE']['6'] / r6['brierMinFDE']['6']:.2f} x)"))
+        rows = {}
+        cvw = {}
+        cvp = os.path.join(out, "cv.jsonl")
+        if os.path.exists(cvp):
+            for line in open(cvp):
+                w = json.loads(line)
+                cvw[w["index"]] = w["minADE"]["1"]
+            for line in open(os.path.join(out, "modes6-onroad.jsonl")):
+                w = json.loads(line)
+                lead = w["leader_m"]
+                split = "no vehicle ahead within 40 m" if lead is None else (
+                    "vehicle ahead 15 - 40 m" if lead >= 15 else "vehicle ahead under 15 m")
+                r = rows.setdefault(split, [0, 0.0, 0.0])
+                r[0] += 1
+                r[1] += w["minADE"]["1"]
+                r[2] += cvw[w["index"]]
+            n = sum(r[0] for r in rows.values())
+            print("The top mode by the vehicle ahead in the lane at t (from the scene's own tracks):")
+            print()
+            print("| windows | share | top mode minADE_1 | constant velocity minADE_1 | top / CV |")
+            print("|---|---|---|---|---|")
+            for split in ("no vehicle ahead within 40 m", "vehicle ahead 15 - 40 m", "vehicle ahead under 15 m"):
+                if split in rows:
+                    k, a, b = rows[split]
+                    print(f"| {split} | {100 * k / n:.0f} % | {a / k:.2f} | {b / k:.2f} | {a / b:.2f} x |")
+            print()
     print(f"Goals on the answers as served (on-road preference {c}; the large-k run is of the model's own draws):")
     print()
     print("| goal | met | measured |")

@@ -120,7 +120,8 @@ std::vector<torch::Tensor> Draw(Mmst& model, const std::vector<BatchAgent>& agen
 
 // One agent's answer from its draws: the on-road preference picks the draws it is built from,
 // then they are the k samples, or are clustered into k weighted modes.
-wire::AgentAnswer Answer(const BatchAgent& agent, const torch::Tensor& draws, const features::RasterConfig& raster) {
+wire::AgentAnswer Answer(const BatchAgent& agent, const torch::Tensor& draws, const features::RasterConfig& raster,
+                         double mode_temperature) {
   wire::AgentAnswer r;
   r.origin = agent.sample.origin;
   r.time_s = agent.request->history.back().time_s;
@@ -141,7 +142,9 @@ wire::AgentAnswer Answer(const BatchAgent& agent, const torch::Tensor& draws, co
     // The clustering is seeded from the request's seed, so a seeded request keeps its answer.
     // Non-finite draws are not clustered: the output check refuses them.
     const uint64_t seed = request.seed ? DeriveSeed(*request.seed, kModesSeedStream) : FreshSeed();
-    for (const auto& m : ClusterModes(chosen.data(), n, points, request.k, seed)) {
+    ModeOptions mode_options;
+    mode_options.temperature = mode_temperature;
+    for (const auto& m : ClusterModes(chosen.data(), n, points, request.k, seed, mode_options)) {
       r.agent_frame.insert(r.agent_frame.end(), m.trajectory.begin(), m.trajectory.end());
       r.probabilities.push_back(m.probability);
     }
@@ -205,7 +208,7 @@ void RunBatch(int worker, Mmst& model, const features::FeatureBuilder& builder,
   long long sampled = 0;
   for (size_t i = 0; i < agents.size(); ++i) {
     sampled += draws[i].size(0);
-    results[agents[i].task].push_back(Answer(agents[i], draws[i], model->config.input.raster));
+    results[agents[i].task].push_back(Answer(agents[i], draws[i], model->config.input.raster, options.mode_temperature));
   }
   if (metrics) {
     const double seconds = Seconds(Clock::now() - start).count();

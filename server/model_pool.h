@@ -26,6 +26,8 @@ struct ModelPoolOptions {
   /// On-road preference (features/onroad.h): each answer is built from the first on-road draws
   /// among this many times the draws it needs (k samples, or the modes' draws). 1: off.
   int onroad_candidates = 1;
+  /// OUTPUT_MODES: the probabilities' calibration (mmst::ModeOptions::temperature).
+  double mode_temperature = 1.0;
   /// Where the replicas run (mmst::ParseDevice): cpu, cuda, cuda:i. Answers come back on the CPU.
   std::string device = "cpu";
 };

@@ -53,6 +53,9 @@ ABSL_FLAG(int, default_draws, 200, "OUTPUT_MODES: samples drawn when a request n
 ABSL_FLAG(int, onroad_candidates, 4,
           "On-road preference: build each answer from the first draws that stay on the map's drivable layer among "
           "this many times the draws it needs (1: off: the model's own draws; docs/DIAGNOSIS.md)");
+ABSL_FLAG(double, mode_temperature, 0,
+          "OUTPUT_MODES: calibration of the modes' probabilities, members^(1/T) normalised (1: the clusters' "
+          "shares of the draws); 0: the checkpoint's fitted mode_temperature (mmst calibrate), else 1");
 ABSL_FLAG(int, max_agents, 256, "Most agents per PredictScene call");
 ABSL_FLAG(int, render_threads, 1, "Threads drawing vector map patches (the map stage, beside the model workers)");
 ABSL_FLAG(int, max_render_queue, 64, "Most vector maps waiting to be drawn; beyond it RESOURCE_EXHAUSTED");
@@ -157,7 +160,7 @@ mmst::server::RenderStageOptions RenderOptionsFromFlags() {
 }
 
 // The model pool's options; a flag out of its range is refused, naming it.
-absl::StatusOr<mmst::server::ModelPoolOptions> PoolOptionsFromFlags(int workers) {
+absl::StatusOr<mmst::server::ModelPoolOptions> PoolOptionsFromFlags(int workers, const nlohmann::json& metadata) {
   mmst::server::ModelPoolOptions po;
   po.workers = workers;
   po.warmup_passes = std::max(0, absl::GetFlag(FLAGS_warmup_passes));
@@ -173,6 +176,12 @@ absl::StatusOr<mmst::server::ModelPoolOptions> PoolOptionsFromFlags(int workers)
   if (po.onroad_candidates < 1 || po.onroad_candidates > mmst::features::kMaxOnRoadCandidates) {
     return absl::InvalidArgumentError(absl::StrCat("--onroad-candidates must be in [1, ",
                                                    mmst::features::kMaxOnRoadCandidates, "], got ", po.onroad_candidates));
+  }
+  const double t = absl::GetFlag(FLAGS_mode_temperature);
+  po.mode_temperature = t > 0 ? t : metadata.value("mode_temperature", 1.0);
+  if (!(t >= 0) || !(po.mode_temperature > 0 && po.mode_temperature <= 100)) {
+    return absl::InvalidArgumentError(absl::StrCat("--mode-temperature must be in (0, 100] (or 0: the checkpoint's), got ",
+                                                   t > 0 || !(t >= 0) ? t : po.mode_temperature));
   }
   return po;
 }
@@ -229,7 +238,7 @@ int main(int argc, char** argv) {
   const std::string version = absl::StrCat(loaded->config.preset, "-", loaded->sha256.substr(0, 16));
   const int workers = absl::GetFlag(FLAGS_workers) > 0 ? absl::GetFlag(FLAGS_workers)
                                                        : static_cast<int>(mmst::AllowedCpus().size());
-  auto po = PoolOptionsFromFlags(workers);
+  auto po = PoolOptionsFromFlags(workers, loaded->metadata);
   if (!po.ok()) return Fail(std::string(po.status().message()), 2);
 
   const mmst::wire::RequestDecoder decoder(loaded->config.input, LimitsFromFlags());
@@ -247,7 +256,7 @@ int main(int argc, char** argv) {
 
   const mmst::server::ModelIdentity identity{"MMST", version, loaded->model->ParameterCount(),
                                              mmst::ToJsonString(loaded->config, -1), po->onroad_candidates,
-                                             loaded->config.preset};
+                                             loaded->config.preset, po->mode_temperature};
   mmst::server::RenderStage render(decoder, RenderOptionsFromFlags(), &metrics);
   mmst::server::PredictorService service(decoder, render, scheduler, &metrics, identity);
   const std::string address = absl::StrCat(absl::GetFlag(FLAGS_host), ":", absl::GetFlag(FLAGS_port));

@@ -194,6 +194,7 @@ grpc::ServerUnaryReactor* PredictorService::GetModelInfo(grpc::CallbackServerCon
   info->set_config_json(identity_.config_json);
   info->set_onroad_candidates(static_cast<uint32_t>(identity_.onroad_candidates));
   info->set_reads_neighbors(c.raster.reads_neighbors());
+  info->set_mode_temperature(identity_.mode_temperature);
   info->set_max_neighbors(decoder_.limits().max_neighbors);
   info->set_max_neighbor_distance_m(decoder_.limits().max_neighbor_distance_m);
   info->set_max_vehicle_size_m(decoder_.limits().max_vehicle_size_m);

@@ -27,6 +27,7 @@ struct ModelIdentity {
   std::string config_json;
   int onroad_candidates = 1;  ///< the model pool's on-road preference (features/onroad.h), reported in ModelInfo
   std::string preset = "custom";  ///< the model config's preset name
+  double mode_temperature = 1.0;  ///< OUTPUT_MODES probabilities' calibration, reported in ModelInfo
 };
 
 using RawPredictorService = v1::TrajectoryPredictor::WithRawCallbackMethod_PredictTrajectories<

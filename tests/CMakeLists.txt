@@ -32,7 +32,8 @@ add_executable(service_tests scheduler_test.cc service_test.cc train_serve_test.
 target_link_libraries(service_tests PRIVATE mmst::client_inputs mmst::sim mmst::health_proto mmst::server_core mmst::datasets GTest::gtest GTest::gmock
   GTest::gtest_main mmst::warnings)
 target_compile_definitions(service_tests PRIVATE MMST_SERVER_BINARY="$<TARGET_FILE:mmst-server>"
-  MMST_TEST_MODEL="${PROJECT_SOURCE_DIR}/model/weights/mmst-cpu.mmst")
+  MMST_TEST_MODEL="${PROJECT_SOURCE_DIR}/model/weights/mmst-cpu.mmst"
+  MMST_FAITHFUL_MODEL="${PROJECT_SOURCE_DIR}/model/weights/mmst-cpu-faithful.mmst")
 add_dependencies(service_tests mmst-server)
 gtest_discover_tests(service_tests DISCOVERY_TIMEOUT 60 PROPERTIES RUN_SERIAL TRUE)
 add_test(NAME service.tls_pinning COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tls_pinning_test.sh

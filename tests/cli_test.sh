@@ -82,6 +82,17 @@ if command -v netgenerate >/dev/null && command -v sumo >/dev/null && [[ -f /usr
   [[ $(wc -l <"$work/nb.jsonl") -eq 20 ]] && grep -q '"leader_m"' "$work/nb.jsonl" || fail "eval --per-window"
   "$mmst" viz --data "$work/sumo" --index $((n / 2)) --model "$work/nb.mmst" --k 5 --out "$work/nb.png" >/dev/null \
     || fail "viz --model (neighbours)"
+  "$mmst" eval --model "$work/nb.mmst" --data "$work/sumo" --k 1,5 --max-samples 5 --no-neighbors >/dev/null 2>&1 \
+    || fail "eval --no-neighbors"
+  # Calibrating the modes' probabilities: the fitted temperature travels in the checkpoint.
+  "$mmst" calibrate --model "$work/nb.mmst" --data "$work/sumo" --out "$work/cal.mmst" --k 3 --draws 30 \
+    --max-samples 20 --onroad 1 >"$work/cal.out" 2>/dev/null || fail "calibrate"
+  t=$(sed -n 's/^mode_temperature \([0-9.]*\):.*/\1/p' "$work/cal.out")
+  [[ -n "$t" ]] || fail "calibrate printed no temperature: $(cat "$work/cal.out")"
+  "$mmst" eval --model "$work/cal.mmst" --data "$work/sumo" --k 1,3 --modes 30 --max-samples 5 --json "$work/cal.json" \
+    >/dev/null 2>&1 || fail "eval of the calibrated model"
+  /usr/bin/python3 -c "import json,sys; j=json.load(open('$work/cal.json')); sys.exit(abs(j['modeTemperature'] - $t) > 1e-9)" \
+    || fail "eval did not use the checkpoint's temperature $t"
   # The learned baselines through the same tools: train, eval (k above the modes: null), viz --modes.
   "$mmst" train --kind covernet --epsilon 4 --backbone-width 4 --hidden 16 --data "$work/sumo" --preset cpu \
     --out "$work/cn.mmst" --epochs 1 --max-steps 2 --batch 8 --optimizer adam --threads 1 >/dev/null 2>"$work/cn.err" \

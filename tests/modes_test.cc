@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <random>
 #include <vector>
 
@@ -51,6 +52,25 @@ TEST(Modes, MoreModesThanDistinctSamplesGivesTheDistinctOnes) {
   auto one = ClusterModes(x.data(), 1, kPoints, 10, 2);
   ASSERT_EQ(one.size(), 1u);
   EXPECT_DOUBLE_EQ(one[0].probability, 1.0);
+}
+
+TEST(Modes, TemperatureFlattensTheSharesAndKeepsTheRanking) {
+  std::mt19937 rng(1);
+  std::vector<float> x;
+  for (int i = 0; i < 6; ++i) Append(x, 4.f, 0.f, rng, 0.f);
+  for (int i = 0; i < 3; ++i) Append(x, 0.f, 4.f, rng, 0.f);
+  Append(x, -4.f, 0.f, rng, 0.f);
+  ModeOptions hot;
+  hot.temperature = 2;
+  auto modes = ClusterModes(x.data(), 10, kPoints, 3, 2, hot);
+  ASSERT_EQ(modes.size(), 3u);
+  // Members 6, 3, 1 at T = 2: sqrt(6), sqrt(3), 1 over their sum 5.1815.
+  const double sum = std::sqrt(6.0) + std::sqrt(3.0) + 1;
+  EXPECT_NEAR(modes[0].probability, std::sqrt(6.0) / sum, 1e-12);  // 0.4727
+  EXPECT_NEAR(modes[1].probability, std::sqrt(3.0) / sum, 1e-12);  // 0.3343
+  EXPECT_NEAR(modes[2].probability, 1 / sum, 1e-12);               // 0.1930
+  EXPECT_EQ(modes[0].members, 6);
+  EXPECT_DOUBLE_EQ(ClusterModes(x.data(), 10, kPoints, 3, 2)[0].probability, 0.6);  // T = 1: the shares
 }
 
 TEST(Modes, SameSeedSameModesAndProbabilitiesSumToOne) {

@@ -150,6 +150,34 @@ v1::AgentHistory StoppedCar(double ahead_m, double y = 0) {
   return h;
 }
 
+// A PredictScene of `request`'s agent and map, with further agents and neighbours.
+v1::PredictSceneRequest SceneOf(const v1::PredictRequest& request, const std::vector<v1::AgentHistory>& agents,
+                                const std::vector<v1::AgentHistory>& neighbors) {
+  v1::PredictSceneRequest scene;
+  *scene.mutable_map() = request.map();
+  *scene.add_agents() = request.history();
+  for (const auto& a : agents) *scene.add_agents() = a;
+  for (const auto& n : neighbors) *scene.add_neighbors() = n;
+  scene.set_k(request.k());
+  if (request.has_seed()) scene.set_seed(request.seed());
+  return scene;
+}
+
+// A server of a test's own, with its flags, serving once constructed and stopped when destroyed.
+struct OwnServer {
+  explicit OwnServer(const std::vector<std::string>& flags)
+      : port(FreePort()), pid(StartServer(port, 0, flags)), health(WaitServing(port)),
+        client(Client(port, std::chrono::milliseconds(10000))) {}
+  ~OwnServer() {
+    ::kill(pid, SIGTERM);
+    ::waitpid(pid, nullptr, 0);
+  }
+  int port;
+  pid_t pid;
+  std::unique_ptr<grpc::health::v1::Health::Stub> health;
+  std::unique_ptr<client::PredictorClient> client;
+};
+
 class Server : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
@@ -236,10 +264,17 @@ TEST_F(Server, SameSeedSameAnswerAndSceneEqualsSingleCalls) {
   v1::PredictSceneResponse s;
   ASSERT_TRUE(client_->PredictScene(scene, &s).ok());
   ASSERT_EQ(s.predictions_size(), 2);
+  // Each agent of a scene is the other's neighbour: the single call that carries the other agent
+  // as its neighbour is the scene's answer.
+  auto with_other = Request(5, 42);
+  *with_other.add_neighbors() = Request(5, 42, 0).history();
+  v1::PredictResponse single;
+  ASSERT_TRUE(client_->Predict(with_other, &single).ok());
   for (const auto& p : s.predictions()) {
     ASSERT_EQ(p.trajectories_size(), 5);
     for (int j = 0; j < 5; ++j)
-      for (int i = 0; i < 12; ++i) EXPECT_NEAR(p.trajectories(j).world(i).x(), a.prediction().trajectories(j).world(i).x(), 1e-4);
+      for (int i = 0; i < 12; ++i)
+        EXPECT_NEAR(p.trajectories(j).world(i).x(), single.prediction().trajectories(j).world(i).x(), 1e-4);
   }
 }
 
@@ -310,6 +345,38 @@ TEST(ServerFlags, OnRoadCandidatesOutOfRangeIsRefusedAtStart) {
   }
 }
 
+// The modes' calibration: a temperature above 1 flattens their probabilities (the ranking and the
+// trajectories stay), ModelInfo reports it, and a bad one is refused at start.
+TEST(ServerFlags, ModeTemperatureFlattensTheModesProbabilities) {
+  for (const char* bad : {"-1", "101"}) {
+    const pid_t pid = StartServer(FreePort(), 0, {"--mode-temperature", bad});
+    int status = 0;
+    ::waitpid(pid, &status, 0);
+    EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 2) << bad;
+  }
+  std::vector<v1::PredictResponse> answers;
+  for (const char* t : {"1", "3"}) {
+    OwnServer server({"--workers", "1", "--mode-temperature", t});
+    v1::ModelInfo info;
+    ASSERT_TRUE(server.client->GetModelInfo(&info).ok());
+    EXPECT_DOUBLE_EQ(info.mode_temperature(), std::stod(t));
+    auto r = SmallRequest(4, 21);
+    r.set_output(v1::OUTPUT_MODES);
+    r.set_draws(64);
+    ASSERT_TRUE(server.client->Predict(r, &answers.emplace_back()).ok());
+  }
+  const auto& cold = answers[0].prediction(), &hot = answers[1].prediction();
+  ASSERT_EQ(cold.trajectories_size(), hot.trajectories_size());
+  ASSERT_GE(cold.trajectories_size(), 2);
+  EXPECT_LT(hot.trajectories(0).probability(), cold.trajectories(0).probability());
+  double sum = 0;
+  for (int i = 0; i < hot.trajectories_size(); ++i) {
+    sum += hot.trajectories(i).probability();
+    EXPECT_EQ(hot.trajectories(i).world(11).x(), cold.trajectories(i).world(11).x());  // the same modes
+  }
+  EXPECT_NEAR(sum, 1.0, 1e-9);
+}
+
 // Replaces the request's map with a raster patch of one 10 x 10 drivable_area layer of `bytes` bytes.
 void OneRasterLayer(v1::PredictRequest& r, size_t bytes) {
   auto* raster = r.mutable_map()->mutable_raster();
@@ -343,8 +410,18 @@ TEST_F(Server, ModesAreRankedWithProbabilitiesThatSumToOne) {
     total += p.trajectories(j).probability();
   }
   EXPECT_NEAR(total, 1.0, 1e-9);
-  // Each probability is a share of the 300 draws.
-  for (const auto& t : p.trajectories()) EXPECT_NEAR(t.probability() * 300, std::round(t.probability() * 300), 1e-6);
+  // Each probability is members^(1/T) normalised (T: ModelInfo.mode_temperature), so p^T,
+  // normalised, is a share of the 300 draws.
+  v1::ModelInfo served;
+  ASSERT_TRUE(client_->GetModelInfo(&served).ok());
+  const double temperature = served.mode_temperature();
+  ASSERT_GT(temperature, 0);
+  double tempered = 0;
+  for (const auto& t : p.trajectories()) tempered += std::pow(t.probability(), temperature);
+  for (const auto& t : p.trajectories()) {
+    const double members = 300 * std::pow(t.probability(), temperature) / tempered;
+    EXPECT_NEAR(members, std::round(members), 1e-6);
+  }
   // A scene answers every agent the same way; the default draws apply without `draws`.
   v1::PredictSceneRequest scene;
   *scene.mutable_map() = request.map();
@@ -426,34 +503,56 @@ TEST_F(Server, InvalidRequestsNameTheFieldAndTheServerGoesOn) {
   EXPECT_TRUE(client_->Predict(Request(2, 1), &fine).ok());  // still serving
 }
 
-// The shipped model reads no neighbours (ModelInfo says so): the same answer with and without
+// A model without the neighbours layer (the faithful reference) answers the same with and without
 // them, in both request kinds; a scene's agents are context for each other and for nothing else.
-TEST_F(Server, AModelWithoutTheLayerAnswersTheSameWithOrWithoutNeighbors) {
+TEST(NeighborsServing, AModelWithoutTheLayerAnswersTheSameWithOrWithoutNeighbors) {
+  OwnServer server({"--model", MMST_FAITHFUL_MODEL, "--workers", "1"});
+  auto& client = server.client;
   v1::ModelInfo info;
-  ASSERT_TRUE(client_->GetModelInfo(&info).ok());
+  ASSERT_TRUE(client->GetModelInfo(&info).ok());
   EXPECT_FALSE(info.reads_neighbors());
   EXPECT_EQ(info.max_neighbors(), 256u);
   EXPECT_DOUBLE_EQ(info.max_neighbor_distance_m(), 200.0);
-  for (const auto& l : info.layers()) EXPECT_NE(l, features::kNeighborsLayer);
-  auto plain = Request(5, 77);
+  auto plain = SmallRequest(5, 77);
   auto with = plain;
   *with.add_neighbors() = StoppedCar(10);
   *with.add_neighbors() = StoppedCar(25, 3.5);
   v1::PredictResponse a, b;
-  ASSERT_TRUE(client_->Predict(plain, &a).ok());
-  const auto status = client_->Predict(with, &b);
+  ASSERT_TRUE(client->Predict(plain, &a).ok());
+  const auto status = client->Predict(with, &b);
   ASSERT_TRUE(status.ok()) << status.error_message();
   EXPECT_EQ(a.prediction().SerializeAsString(), b.prediction().SerializeAsString());
-  v1::PredictSceneRequest scene;
-  *scene.mutable_map() = plain.map();
-  *scene.add_agents() = plain.history();
-  *scene.add_neighbors() = StoppedCar(10);
-  scene.set_k(5);
-  scene.set_seed(77);
   v1::PredictSceneResponse c;
-  ASSERT_TRUE(client_->PredictScene(scene, &c).ok());
+  ASSERT_TRUE(client->PredictScene(SceneOf(plain, {}, {StoppedCar(10)}), &c).ok());
   ASSERT_EQ(c.predictions_size(), 1);
   EXPECT_EQ(a.prediction().SerializeAsString(), c.predictions(0).SerializeAsString());
+}
+
+// The shipped model reads the neighbours: a car standing 10 m ahead changes its answer, the same
+// way through PredictTrajectories' neighbours and as another agent of a PredictScene.
+TEST_F(Server, AStoppedCarAheadChangesTheShippedModelsAnswer) {
+  v1::ModelInfo info;
+  ASSERT_TRUE(client_->GetModelInfo(&info).ok());
+  EXPECT_TRUE(info.reads_neighbors());
+  for (const auto& l : info.layers()) EXPECT_NE(l, features::kNeighborsLayer);  // map layers only
+  auto plain = Request(20, 5);
+  auto behind = plain;
+  *behind.add_neighbors() = StoppedCar(10);
+  v1::PredictResponse alone, queued;
+  ASSERT_TRUE(client_->Predict(plain, &alone).ok());
+  ASSERT_TRUE(client_->Predict(behind, &queued).ok());
+  EXPECT_NE(alone.prediction().SerializeAsString(), queued.prediction().SerializeAsString());
+  auto mean_travel = [](const v1::AgentPrediction& p) {
+    double sum = 0;
+    for (const auto& t : p.trajectories()) sum += t.agent(11).x();
+    return sum / p.trajectories_size();
+  };
+  std::cout << "mean 6 s travel: " << mean_travel(alone.prediction()) << " m alone, " << mean_travel(queued.prediction())
+            << " m behind a stopped car 10 m ahead\n";
+  v1::PredictSceneResponse both;
+  ASSERT_TRUE(client_->PredictScene(SceneOf(plain, {StoppedCar(10)}, {}), &both).ok());
+  ASSERT_EQ(both.predictions_size(), 2);
+  EXPECT_EQ(queued.prediction().SerializeAsString(), both.predictions(0).SerializeAsString());
 }
 
 // Bytes that are not the method's message, sent through a generic stub to every method:

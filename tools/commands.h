@@ -1,6 +1,5 @@
 #pragma once
-// Subcommands of the `mmst` tool. Each registers its options on the CLI11 app and runs when chosen;
-// later issues add data, train, eval and viz here.
+// Subcommands of the `mmst` tool. Each registers its options on the CLI11 app and runs when chosen.
 
 #include <CLI/CLI.hpp>
 
@@ -16,5 +15,7 @@ void RegisterViz(CLI::App& app);
 void RegisterTrain(CLI::App& app);
 /// `mmst eval (--model FILE | --baseline cv|oracle) --data DIR --k 1,5,10 --json OUT`.
 void RegisterEval(CLI::App& app);
+/// `mmst calibrate --model IN --data VAL --out OUT`: fit the modes' probability temperature.
+void RegisterCalibrate(CLI::App& app);
 
 }  // namespace mmst::tools

@@ -26,6 +26,8 @@ struct EvalFlags {
   double latent_scale = 1.0;
   std::string device = "cpu";
   int threads = 0;
+  bool no_neighbors = false;
+  double mode_temperature = 0;
 };
 
 // The paper's table layout: one row per model, minADE_k / minFDE_k per k; "-" where a model has
@@ -83,6 +85,11 @@ void RegisterEval(CLI::App& app) {
                   "MMST: draw z from N(0, s^2 I); 1 is the prior, 0 fixes z at its mean (one trajectory per agent)")
       ->check(CLI::NonNegativeNumber);
   cmd->add_option("--max-samples", f->options.max_samples, "Evaluate the first N samples only");
+  cmd->add_option("--mode-temperature", f->mode_temperature,
+                  "Modes: their probabilities' calibration T (members^(1/T)); 0 (default): the checkpoint's fitted one, else 1")
+      ->check(CLI::Range(0.0, 100.0));
+  cmd->add_flag("--no-neighbors", f->no_neighbors,
+               "Ablation: build every window as if no other vehicle were around (the neighbours layer empty)");
   cmd->add_option("--per-window", f->options.per_window_path,
                   "Write one JSON line per window (its minADE_k / minFDE_k and the distance to the vehicle ahead)");
   cmd->add_option("--batch", f->options.batch_size, "Agents per forward pass");
@@ -105,6 +112,7 @@ void RegisterEval(CLI::App& app) {
       std::cerr << "mmst eval: " << dataset.status().message() << "\n";
       throw CLI::RuntimeError(1);
     }
+    if (f->no_neighbors) (*dataset)->HideNeighbors();
     std::unique_ptr<evaluation::Predictor> predictor;
     features::InputGeometry config;
     if (!f->model.empty()) {
@@ -115,6 +123,7 @@ void RegisterEval(CLI::App& app) {
       }
       config = loaded->input;
       predictor = std::move(loaded->predictor);
+      f->options.mode_temperature = f->mode_temperature > 0 ? f->mode_temperature : loaded->mode_temperature;
     } else {
       auto c = Preset(f->preset);
       if (!c.ok()) throw CLI::ValidationError("--preset", std::string(c.status().message()));

@@ -14,6 +14,7 @@ int main(int argc, char** argv) {
   mmst::tools::RegisterViz(app);
   mmst::tools::RegisterTrain(app);
   mmst::tools::RegisterEval(app);
+  mmst::tools::RegisterCalibrate(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

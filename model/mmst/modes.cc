@@ -1,6 +1,7 @@
 #include "model/mmst/modes.h"
 
 #include <algorithm>
+#include <cmath>
 #include <limits>
 #include <numeric>
 #include <random>
@@ -113,8 +114,13 @@ std::vector<Mode> ClusterModes(const float* x, int64_t n, int64_t points, int64_
     return count[a] != count[b] ? count[a] > count[b] : first[a] < first[b];
   });
   std::vector<Mode> modes;
+  double total = 0;  // of the tempered masses, members^(1 / T)
+  for (int64_t j : order) total += std::pow(static_cast<double>(count[j]), 1.0 / options.temperature);
   for (int64_t j : order) {
-    modes.push_back({centres[j], static_cast<double>(count[j]) / static_cast<double>(n), count[j]});
+    const double p = options.temperature == 1.0
+                         ? static_cast<double>(count[j]) / static_cast<double>(n)
+                         : std::pow(static_cast<double>(count[j]), 1.0 / options.temperature) / total;
+    modes.push_back({centres[j], p, count[j]});
   }
   return modes;
 }

@@ -23,12 +23,17 @@ inline constexpr uint64_t kModesSeedStream = 0x6d6f646573;  // "modes"
 struct ModeOptions {
   /// Lloyd iterations at most; stops earlier when no sample changes cluster.
   int max_iterations = 50;
+  /// Calibration of the probabilities: a mode's probability is members^(1 / T), normalised over
+  /// the modes (1: the cluster's share of the draws; T > 1 flattens over-confident masses). The
+  /// ranking does not change. Fitted on validation per model (`mmst calibrate`, the checkpoint's
+  /// "mode_temperature").
+  double temperature = 1.0;
 };
 
 /// Clusters `draws` trajectories of `points` (x, y) points, laid out [draws, points, 2], into at
 /// most `k` modes. Fewer come back when the draws hold fewer distinct trajectories than k. The same
 /// inputs and seed give the same modes. Ties in membership rank the cluster whose first member
-/// comes first. k >= 1, draws >= 1.
+/// comes first. k >= 1, draws >= 1, temperature > 0.
 std::vector<Mode> ClusterModes(const float* samples, int64_t draws, int64_t points, int64_t k, uint64_t seed,
                                const ModeOptions& options = {});
 

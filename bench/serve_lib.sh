@@ -1,0 +1,21 @@
+# Sourced by the benchmarks that alternate servers: start one mmst-server on loopback, wait until
+# it answers, stop it. Needs $bin (build/bin), $port and $out (the report folder).
+server=
+trap '[ -n "$server" ] && kill -TERM "$server" 2>/dev/null || true' EXIT
+serve_start() {  # serve_start LOG_NAME SERVER_ARGS...: the server, answering GetModelInfo
+  local log="$out/server-$1.log"
+  shift
+  "$bin/mmst-server" --host 127.0.0.1 --port "$port" --metrics-port 0 "$@" >"$log" 2>&1 &
+  server=$!
+  for _ in $(seq 1 300); do
+    "$bin/mmst-client" info --target "127.0.0.1:$port" --deadline-ms 300 --attempts 1 >/dev/null 2>&1 && return 0
+    sleep 0.2
+  done
+  echo "server did not start (log: $log)" >&2
+  exit 1
+}
+serve_stop() {
+  kill -TERM "$server"
+  wait "$server" || true
+  server=
+}
