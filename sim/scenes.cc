@@ -1,9 +1,8 @@
 #include "sim/scenes.h"
 
-#include <set>
-
 #include <algorithm>
 #include <cmath>
+#include <set>
 
 #include "wire/request_encoder.h"
 
@@ -54,13 +53,21 @@ v1::PredictSceneRequest BuildSceneRequest(const std::vector<std::string>& ids,
     const std::set<std::string> agents(ids.begin(), ids.end());
     // A box centred this far outside every agent's patch cannot reach a chunk.
     const auto near = all.Grown(15.0);
+    const double cx = 0.5 * (near.min_x + near.max_x), cy = 0.5 * (near.min_y + near.max_y);
+    std::vector<std::pair<double, const std::string*>> found;  // (distance to the centre, id)
     for (const auto& [id, track] : *context.tracks) {
       if (track.empty() || agents.count(id)) continue;
       const auto& p = track.back().pose;
       if (p.x < near.min_x || p.x > near.max_x || p.y < near.min_y || p.y > near.max_y) continue;
+      found.emplace_back(std::hypot(p.x - cx, p.y - cy), &id);
+    }
+    std::sort(found.begin(), found.end());
+    if (found.size() > context.max_neighbors) found.resize(context.max_neighbors);
+    for (const auto& [distance, id] : found) {
+      const auto& track = context.tracks->at(*id);
       auto* n = request.add_neighbors();
-      *n = wire::MakeHistory(id, track, track.size());
-      set_size(id, n);
+      *n = wire::MakeHistory(*id, track, track.size());
+      set_size(*id, n);
     }
   }
   *request.mutable_map() = wire::MakeVectorPatch(features::CropGeometry(network, all));

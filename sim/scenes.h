@@ -31,6 +31,8 @@ struct SceneContext {
   const std::map<std::string, std::vector<features::TrackPoint>>* tracks = nullptr;
   /// Box length and width by vehicle; absent: the service's default box.
   const std::map<std::string, std::pair<double, double>>* sizes = nullptr;
+  /// At most this many neighbours a call (ModelInfo.max_neighbors): the nearest to the call's area's centre.
+  size_t max_neighbors = 256;
 };
 
 /// One PredictScene request for `ids`: their histories (each the others' neighbour), the tracked

@@ -279,7 +279,7 @@ int Run(const SimOptions& o) {
     for (size_t s = 0; s < scenes.size(); ++s) {
       requests.push_back(mmst::sim::BuildSceneRequest(scenes[s], histories, *network, extent, o.k,
                                                       mmst::DeriveSeed(o.seed, static_cast<uint64_t>(t.steps) * 4096 + s),
-                                                      o.mode_draws, {&tracker.tracks(), &sizes}));
+                                                      o.mode_draws, {&tracker.tracks(), &sizes, info.max_neighbors()}));
     }
     const auto step_start = Clock::now();
     const Calls calls = CallService(**client, requests, o.parallel);

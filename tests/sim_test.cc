@@ -1,6 +1,7 @@
 // The closed-loop bridge's bookkeeping: live histories, online scoring, scene grouping.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "sim/scenes.h"
@@ -85,6 +86,26 @@ TEST(Scenes, GroupByTileAndSplitFullTiles) {
   EXPECT_EQ(request.k(), 7u);
   ASSERT_EQ(request.map().vector().layers_size(), 1);
   EXPECT_EQ(request.map().vector().layers(0).polylines_size(), 1);  // the far lane is cropped away
+  EXPECT_EQ(request.neighbors_size(), 0);  // no context given
+
+  // Every tracked vehicle near the call's agents is a neighbour, with its box; the agents are not;
+  // at most max_neighbors, the nearest first.
+  auto tracks = h;
+  tracks["young"] = at(60, 12);  // history not full yet, still context
+  tracks["far"] = at(4000, 4000);
+  const std::map<std::string, std::pair<double, double>> sizes = {{"a", {4.0, 1.7}}, {"young", {12.0, 2.5}}};
+  const auto with = BuildSceneRequest(scenes[0], h, net, {}, 7, 9, 0, {&tracks, &sizes});
+  std::vector<std::string> ids;
+  for (const auto& n : with.neighbors()) ids.push_back(n.agent_id());
+  std::sort(ids.begin(), ids.end());
+  EXPECT_EQ(ids, (std::vector<std::string>{"c", "d", "e", "young"}));
+  for (const auto& n : with.neighbors()) {
+    if (n.agent_id() == "young") EXPECT_DOUBLE_EQ(n.length_m(), 12.0);
+    if (n.agent_id() != "young") EXPECT_FALSE(n.has_length_m());
+  }
+  EXPECT_DOUBLE_EQ(with.agents(0).length_m(), 4.0);
+  const auto capped = BuildSceneRequest(scenes[0], h, net, {}, 7, 9, 0, {&tracks, &sizes, 2});
+  EXPECT_EQ(capped.neighbors_size(), 2);
 }
 
 }  // namespace
