@@ -13,11 +13,14 @@ fail() { echo "FAIL: $*" >&2; exit 1; }
 if "$mmst" info --preset nope 2>"$work/err"; then fail "unknown preset accepted"; fi
 grep -q "unknown model preset 'nope'" "$work/err" || fail "unknown preset message"
 
-# The shipped default model loads and is the cpu preset.
+# The shipped default model loads and is the cpu preset with the neighbours layer: the cpu
+# preset's 1,013,512 parameters plus the layer's own higher capsules (7 x 7 x 4 primary capsules x
+# 8 x 64 = 100,352), the final capsules' transforms of them (8 x 8 x 64 = 4,096) and the global
+# base convolution's new channel (16 x 5 x 5 = 400).
 "$mmst" info --model "$data/../../model/weights/mmst-cpu.mmst" >"$work/info" || fail "shipped model"
 sum=$(sha256sum "$data/../../model/weights/mmst-cpu.mmst" | cut -d' ' -f1)
-grep -q '^parameters: 1013512 ' "$work/info" && grep -q "^file: [0-9]* bytes, sha256 $sum\$" "$work/info" &&
-  grep -q '"preset": "cpu"' "$work/info" || fail "shipped model info"
+grep -q '^parameters: 1118360 ' "$work/info" && grep -q "^file: [0-9]* bytes, sha256 $sum\$" "$work/info" &&
+  grep -q '"preset": "cpu"' "$work/info" && grep -q '"neighbors"' "$work/info" || fail "shipped model info"
 
 root="$data/nuscenes_tiny"
 "$mmst" data nuscenes --dataroot "$root" --version v1.0-tiny --split val --out "$work/nu" >"$work/out" 2>/dev/null
