@@ -28,6 +28,20 @@ absl::Status CheckCoordinate(double v, const std::string& field, const ServerLim
   return absl::OkStatus();
 }
 
+// Pose i of a history (an agent's or a neighbour's, field `poses`): finite, within the coordinate
+// limit, later than the pose before.
+absl::Status CheckPose(const v1::AgentHistory& h, int i, const std::string& poses, const ServerLimits& limits) {
+  const auto& p = h.poses(i);
+  const std::string at = absl::StrCat(poses, "[", i, "]");
+  if (!Finite(p.time_s())) return Invalid(at + ".time_s", "is not finite");
+  if (auto s = CheckCoordinate(p.x(), at + ".x", limits); !s.ok()) return s;
+  if (auto s = CheckCoordinate(p.y(), at + ".y", limits); !s.ok()) return s;
+  if (!Finite(p.heading())) return Invalid(at + ".heading", "is not finite");
+  if (p.has_speed() && !Finite(p.speed())) return Invalid(at + ".speed", "is not finite");
+  if (i > 0 && !(p.time_s() > h.poses(i - 1).time_s())) return Invalid(at + ".time_s", "does not increase");
+  return absl::OkStatus();
+}
+
 }  // namespace
 
 RequestDecoder::RequestDecoder(features::InputGeometry config, ServerLimits limits)
@@ -76,14 +90,7 @@ absl::StatusOr<DecodedAgent> RequestDecoder::DecodeAgent(const v1::AgentHistory&
   out.k = k;
   out.seed = seed;
   for (int i = 0; i < n; ++i) {
-    const auto& p = h.poses(i);
-    const std::string at = absl::StrCat(poses, "[", i, "]");
-    if (!Finite(p.time_s())) return Invalid(at + ".time_s", "is not finite");
-    if (auto s = CheckCoordinate(p.x(), at + ".x", limits_); !s.ok()) return s;
-    if (auto s = CheckCoordinate(p.y(), at + ".y", limits_); !s.ok()) return s;
-    if (!Finite(p.heading())) return Invalid(at + ".heading", "is not finite");
-    if (p.has_speed() && !Finite(p.speed())) return Invalid(at + ".speed", "is not finite");
-    if (i > 0 && !(p.time_s() > h.poses(i - 1).time_s())) return Invalid(at + ".time_s", "does not increase");
+    if (auto s = CheckPose(h, i, poses, limits_); !s.ok()) return s;
   }
   if (auto s = CheckBox(h, field); !s.ok()) return s;
   if (h.has_length_m()) out.length_m = h.length_m();
@@ -134,14 +141,8 @@ absl::StatusOr<features::Neighbor> RequestDecoder::DecodeNeighbor(const v1::Agen
   if (h.has_length_m()) out.length_m = h.length_m();
   if (h.has_width_m()) out.width_m = h.width_m();
   for (int i = 0; i < n; ++i) {
+    if (auto s = CheckPose(h, i, poses, limits_); !s.ok()) return s;
     const auto& p = h.poses(i);
-    const std::string at = absl::StrCat(poses, "[", i, "]");
-    if (!Finite(p.time_s())) return Invalid(at + ".time_s", "is not finite");
-    if (auto s = CheckCoordinate(p.x(), at + ".x", limits_); !s.ok()) return s;
-    if (auto s = CheckCoordinate(p.y(), at + ".y", limits_); !s.ok()) return s;
-    if (!Finite(p.heading())) return Invalid(at + ".heading", "is not finite");
-    if (p.has_speed() && !Finite(p.speed())) return Invalid(at + ".speed", "is not finite");
-    if (i > 0 && !(p.time_s() > h.poses(i - 1).time_s())) return Invalid(at + ".time_s", "does not increase");
     out.points.push_back({p.time_s(), {p.x(), p.y(), p.heading()}});
   }
   return out;
