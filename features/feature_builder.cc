@@ -27,17 +27,17 @@ FeatureBuilder::FeatureBuilder(InputGeometry config, double tolerance_s)
       neighbors_channel_(config_.raster.neighbors_channel()),
       tolerance_s_(tolerance_s) {}
 
-absl::Status FeatureBuilder::CutChunk(const MapRaster& map, const AgentFrame& frame, double x0, double y0, double dx,
-                                      double dy, int rows, int cols, const std::vector<AlignedNeighbor>& neighbors,
-                                      int step, std::vector<uint8_t>& out) const {
+absl::Status FeatureBuilder::CutChunk(const MapRaster& map, const AgentFrame& frame, const ChunkWindow& window,
+                                      const std::vector<AlignedNeighbor>& neighbors, int step,
+                                      std::vector<uint8_t>& out) const {
   const size_t start = out.size();
-  if (auto s = map.Cut(frame, x0, y0, dx, dy, rows, cols, map_layers_, out); !s.ok()) return s;
+  if (auto s = map.Cut(frame, window, map_layers_, out); !s.ok()) return s;
   if (neighbors_channel_ < 0) return absl::OkStatus();
-  const size_t plane = static_cast<size_t>(rows) * cols;
+  const size_t plane = static_cast<size_t>(window.rows) * window.cols;
   const auto at = out.begin() + static_cast<std::ptrdiff_t>(start + plane * static_cast<size_t>(neighbors_channel_));
   const auto offset = at - out.begin();
   out.insert(at, plane, uint8_t{0});
-  DrawNeighbors(neighbors, step, config_.history_steps, frame, x0, y0, dx, dy, rows, cols, out.data() + offset);
+  DrawNeighbors(neighbors, step, config_.history_steps, frame, window, out.data() + offset);
   return absl::OkStatus();
 }
 
@@ -93,17 +93,11 @@ absl::StatusOr<FeatureSample> FeatureBuilder::Build(const std::vector<TrackPoint
   append(future, out.future);
   std::vector<AlignedNeighbor> aligned;
   if (neighbors_channel_ >= 0) aligned = AlignNeighbors(history, neighbors, tolerance_s_, exclude);
-  const auto& r = c.raster;
-  const double gdx = (r.global_ahead_m + r.global_behind_m) / r.global_rows_px;
-  const double gdy = 2 * r.global_half_width_m / r.global_cols_px;
-  if (auto s = CutChunk(map, frame, r.global_ahead_m, r.global_half_width_m, gdx, gdy, r.global_rows_px,
-                        r.global_cols_px, aligned, c.history_steps - 1, out.global_map);
-      !s.ok())
+  if (auto s = CutChunk(map, frame, c.raster.global_window(), aligned, c.history_steps - 1, out.global_map); !s.ok())
     return s;
-  const double half = r.local_extent_m / 2, res = r.local_resolution_m();
+  const ChunkWindow local = c.raster.local_window();
   for (int i = 0; i < c.history_steps; ++i) {
-    if (auto s = CutChunk(map, AgentFrame(history[static_cast<size_t>(i)].pose), half, half, res, res,
-                          r.local_size_px, r.local_size_px, aligned, i, out.local_maps);
+    if (auto s = CutChunk(map, AgentFrame(history[static_cast<size_t>(i)].pose), local, aligned, i, out.local_maps);
         !s.ok())
       return s;
   }

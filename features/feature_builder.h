@@ -49,9 +49,8 @@ class FeatureBuilder {
  private:
   absl::Status CheckTimes(const std::vector<TrackPoint>& points, const char* what, double start) const;
   /// Cuts the map layers of one chunk and draws the neighbours' plane in its channel.
-  absl::Status CutChunk(const MapRaster& map, const AgentFrame& frame, double x0, double y0, double dx, double dy,
-                        int rows, int cols, const std::vector<AlignedNeighbor>& neighbors, int step,
-                        std::vector<uint8_t>& out) const;
+  absl::Status CutChunk(const MapRaster& map, const AgentFrame& frame, const ChunkWindow& window,
+                        const std::vector<AlignedNeighbor>& neighbors, int step, std::vector<uint8_t>& out) const;
   InputGeometry config_;
   std::vector<std::string> map_layers_;
   int neighbors_channel_ = -1;

@@ -18,12 +18,19 @@
 
 namespace mmst::features {
 
-/// Geometry of the map inputs. The feature library cuts M and D with these numbers.
 /// The one layer drawn from the other vehicles of the scene rather than cut from the map
 /// (features/neighbors.h): boxes at every observed step, faded with age; its bytes are
 /// 0..255 where map layers' are 0/1.
 inline constexpr char kNeighborsLayer[] = "neighbors";
 
+/// A chunk's pixel grid in its agent frame: rows x cols pixels whose centres (c, r) sit at
+/// (x0 - (r + 0.5) * dx, y0 - (c + 0.5) * dy); row 0 is the far end ahead, col 0 the left edge.
+struct ChunkWindow {
+  double x0 = 0, y0 = 0, dx = 1, dy = 1;
+  int rows = 0, cols = 0;
+};
+
+/// Geometry of the map inputs. The feature library cuts M and D with these numbers.
 struct RasterConfig {
   /// Semantic layers, in channel order: map layers (features' layer registry) and optionally
   /// kNeighborsLayer.
@@ -46,6 +53,15 @@ struct RasterConfig {
   int neighbors_channel() const;
   bool reads_neighbors() const { return neighbors_channel() >= 0; }
   double local_resolution_m() const { return local_extent_m / local_size_px; }
+  /// The global chunk M's grid (agent frame at t) and a local chunk D_t's (its step's frame).
+  ChunkWindow global_window() const {
+    return {global_ahead_m, global_half_width_m, (global_ahead_m + global_behind_m) / global_rows_px,
+            2 * global_half_width_m / global_cols_px, global_rows_px, global_cols_px};
+  }
+  ChunkWindow local_window() const {
+    return {local_extent_m / 2, local_extent_m / 2, local_resolution_m(), local_resolution_m(), local_size_px,
+            local_size_px};
+  }
 };
 
 /// How far an observed step may deviate from step_seconds: the feature builder's, the windows'

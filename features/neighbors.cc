@@ -18,12 +18,13 @@ std::vector<AlignedNeighbor> AlignNeighbors(const std::vector<TrackPoint>& histo
     a.width_m = n.width_m;
     a.poses.assign(steps, Pose2{});
     a.present.assign(steps, false);
-    std::vector<double> best(steps, tolerance_s);
+    std::vector<double> best(steps, tolerance_s);  // the gap of step i's pose so far
     bool any = false;
     for (const auto& p : n.points) {
       for (size_t i = 0; i < steps; ++i) {
         const double gap = std::abs(p.time_s - history[i].time_s);
-        if (gap <= best[i] && !(a.present[i] && gap == best[i])) {
+        // Within the tolerance; a later point takes a step only if strictly nearer.
+        if (a.present[i] ? gap < best[i] : gap <= tolerance_s) {
           best[i] = gap;
           a.poses[i] = p.pose;
           a.present[i] = true;
@@ -45,8 +46,10 @@ namespace {
 
 // One box into the plane, in window pixel coordinates: a pixel (c, r) has its centre at window
 // point (x0 - (r + 0.5) dx, y0 - (c + 0.5) dy).
-void DrawBox(const Vec2& centre, double heading, double length, double width, uint8_t value, double x0, double y0,
-             double dx, double dy, int rows, int cols, uint8_t* plane) {
+void DrawBox(const Vec2& centre, double heading, double length, double width, uint8_t value, const ChunkWindow& w,
+             uint8_t* plane) {
+  const double x0 = w.x0, y0 = w.y0, dx = w.dx, dy = w.dy;
+  const int rows = w.rows, cols = w.cols;
   const double cu = std::cos(heading), su = std::sin(heading);
   const double hl = 0.5 * length, hw = 0.5 * width;
   // The box's extent along x and y bounds the pixels worth testing.
@@ -79,11 +82,11 @@ void DrawBox(const Vec2& centre, double heading, double length, double width, ui
 }  // namespace
 
 void DrawNeighbors(const std::vector<AlignedNeighbor>& neighbors, int step, int history_steps,
-                   const AgentFrame& frame, double x0, double y0, double dx, double dy, int rows, int cols,
-                   uint8_t* plane) {
-  std::fill(plane, plane + static_cast<size_t>(rows) * cols, uint8_t{0});
+                   const AgentFrame& frame, const ChunkWindow& w, uint8_t* plane) {
+  std::fill(plane, plane + static_cast<size_t>(w.rows) * w.cols, uint8_t{0});
   // The window's farthest corner from the frame's origin: boxes beyond it (plus their size) are skipped.
-  const double reach = std::hypot(std::max(std::abs(x0), std::abs(x0 - rows * dx)), std::max(std::abs(y0), std::abs(y0 - cols * dy)));
+  const double reach = std::hypot(std::max(std::abs(w.x0), std::abs(w.x0 - w.rows * w.dx)),
+                                  std::max(std::abs(w.y0), std::abs(w.y0 - w.cols * w.dy)));
   for (const auto& n : neighbors) {
     if (!(n.length_m > 0) || !(n.width_m > 0)) continue;
     for (int i = 0; i <= step && i < static_cast<int>(n.poses.size()); ++i) {
@@ -92,7 +95,7 @@ void DrawNeighbors(const std::vector<AlignedNeighbor>& neighbors, int step, int 
       const Vec2 c = frame.ToAgent({pose.x, pose.y});
       if (!std::isfinite(c.x) || !std::isfinite(c.y) || std::hypot(c.x, c.y) > reach + n.length_m + n.width_m) continue;
       DrawBox(c, WrapAngle(pose.heading - frame.origin().heading), n.length_m, n.width_m,
-              FadeByte(step - i, history_steps), x0, y0, dx, dy, rows, cols, plane);
+              FadeByte(step - i, history_steps), w, plane);
     }
   }
 }

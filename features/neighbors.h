@@ -46,14 +46,12 @@ std::vector<AlignedNeighbor> AlignNeighbors(const std::vector<TrackPoint>& histo
 /// (history_steps - steps_ago) / history_steps, as a byte 0..255 (255 = now).
 uint8_t FadeByte(int steps_ago, int history_steps);
 
-/// Draws the boxes of `neighbors` at steps 0..`step` into one rows x cols plane whose pixel centres
-/// (c, r) sit at points (x0 - (r + 0.5) * dx, y0 - (c + 0.5) * dy) of `frame` (MapRaster::Cut's
-/// window). A pixel takes the brightest box whose footprint holds its centre; a box that holds no
-/// pixel centre (smaller than a pixel) marks the pixel its centre falls in. The plane is cleared
-/// first. Boxes past the window's edge are clipped.
+/// Draws the boxes of `neighbors` at steps 0..`step` into one window.rows x window.cols plane, the
+/// window's grid laid in `frame`. A pixel takes the brightest box whose footprint holds its centre;
+/// a box that holds no pixel centre (smaller than a pixel) marks the pixel its centre falls in. The
+/// plane is cleared first. Boxes past the window's edge are clipped.
 void DrawNeighbors(const std::vector<AlignedNeighbor>& neighbors, int step, int history_steps,
-                   const AgentFrame& frame, double x0, double y0, double dx, double dy, int rows, int cols,
-                   uint8_t* plane);
+                   const AgentFrame& frame, const ChunkWindow& window, uint8_t* plane);
 
 /// How far ahead at t the nearest vehicle in the agent's lane stands: a neighbour seen at the last
 /// history step whose centre lies within `max_ahead_m` ahead of the agent, within `half_lane_m`

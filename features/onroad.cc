@@ -8,12 +8,11 @@ namespace mmst::features {
 int OffRoadPoints(const float* trajectory, int64_t points, const uint8_t* drivable, const RasterConfig& r) {
   // The global chunk's pixel (row, col) covers x in (ahead - (row + 1) dx, ahead - row dx] and
   // y in (half - (col + 1) dy, half - col dy] (MapRaster::CutGlobal).
-  const double dx = (r.global_ahead_m + r.global_behind_m) / r.global_rows_px;
-  const double dy = 2 * r.global_half_width_m / r.global_cols_px;
+  const ChunkWindow w = r.global_window();
   int off = 0;
   for (int64_t j = 0; j < points; ++j) {
-    const double row = std::floor((r.global_ahead_m - trajectory[2 * j]) / dx);
-    const double col = std::floor((r.global_half_width_m - trajectory[2 * j + 1]) / dy);
+    const double row = std::floor((w.x0 - trajectory[2 * j]) / w.dx);
+    const double col = std::floor((w.y0 - trajectory[2 * j + 1]) / w.dy);
     // A non-finite point fails both tests and is not counted; the server refuses it elsewhere.
     if (!(row >= 0 && row < r.global_rows_px && col >= 0 && col < r.global_cols_px)) continue;
     if (!drivable[static_cast<int64_t>(row) * r.global_cols_px + static_cast<int64_t>(col)]) ++off;

@@ -316,18 +316,19 @@ absl::Status MapRaster::Cut(const AgentFrame& frame, double x0, double y0, doubl
   return absl::OkStatus();
 }
 
+absl::Status MapRaster::Cut(const AgentFrame& frame, const ChunkWindow& w, const std::vector<std::string>& wanted,
+                            std::vector<uint8_t>& out) const {
+  return Cut(frame, w.x0, w.y0, w.dx, w.dy, w.rows, w.cols, wanted, out);
+}
+
 absl::Status MapRaster::CutGlobal(const AgentFrame& frame, const RasterConfig& c,
                                   std::vector<uint8_t>& out) const {
-  const double dx = (c.global_ahead_m + c.global_behind_m) / c.global_rows_px;
-  const double dy = 2 * c.global_half_width_m / c.global_cols_px;
-  return Cut(frame, c.global_ahead_m, c.global_half_width_m, dx, dy, c.global_rows_px, c.global_cols_px,
-             c.map_layers(), out);
+  return Cut(frame, c.global_window(), c.map_layers(), out);
 }
 
 absl::Status MapRaster::CutLocal(const AgentFrame& frame, const RasterConfig& c,
                                  std::vector<uint8_t>& out) const {
-  const double half = c.local_extent_m / 2, res = c.local_resolution_m();
-  return Cut(frame, half, half, res, res, c.local_size_px, c.local_size_px, c.map_layers(), out);
+  return Cut(frame, c.local_window(), c.map_layers(), out);
 }
 
 }  // namespace mmst::features

@@ -70,6 +70,9 @@ class MapRaster {
   /// layer to `out`.
   absl::Status Cut(const AgentFrame& frame, double x0, double y0, double dx, double dy, int rows,
                    int cols, const std::vector<std::string>& wanted, std::vector<uint8_t>& out) const;
+  /// The same on a chunk's grid (RasterConfig::global_window, local_window).
+  absl::Status Cut(const AgentFrame& frame, const ChunkWindow& window, const std::vector<std::string>& wanted,
+                   std::vector<uint8_t>& out) const;
 
   /// The map layers of the raster config's global chunk M: [map layers, global_rows, global_cols].
   absl::Status CutGlobal(const AgentFrame& frame, const RasterConfig& c, std::vector<uint8_t>& out) const;

@@ -25,7 +25,7 @@ using ::testing::HasSubstr;
 constexpr int kSide = 10;
 std::vector<uint8_t> Draw(const std::vector<AlignedNeighbor>& n, const Pose2& frame, int step = 0, int history = 1) {
   std::vector<uint8_t> plane(kSide * kSide, 77);  // cleared by DrawNeighbors
-  DrawNeighbors(n, step, history, AgentFrame(frame), 5, 5, 1, 1, kSide, kSide, plane.data());
+  DrawNeighbors(n, step, history, AgentFrame(frame), ChunkWindow{5, 5, 1, 1, kSide, kSide}, plane.data());
   return plane;
 }
 

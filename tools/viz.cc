@@ -72,8 +72,8 @@ int RunViz(const VizOptions& o) {
   const auto& r = config->raster;
   const int layers = r.num_layers(), s = o.scale;
   cv::Mat global = features::PaintLayers(sample->global_map.data(), layers, r.global_rows_px, r.global_cols_px, r.layers, s);
-  const double dx = (r.global_ahead_m + r.global_behind_m) / r.global_rows_px;
-  const double dy = 2 * r.global_half_width_m / r.global_cols_px;
+  const features::ChunkWindow window = r.global_window();
+  const double dx = window.dx, dy = window.dy;
   auto to_px = [&](float x, float y) {
     return cv::Point(static_cast<int>(((r.global_half_width_m - y) / dy) * s),
                      static_cast<int>(((r.global_ahead_m - x) / dx) * s));

@@ -49,8 +49,7 @@ RequestDecoder::RequestDecoder(features::InputGeometry config, ServerLimits limi
   // The dataset builder's resolution, so a vector patch cuts exactly the chunks training saw; finer
   // still for a model whose chunks are finer than twice that.
   const auto& r = config_.raster;
-  const double finest = std::min({r.local_resolution_m(), (r.global_ahead_m + r.global_behind_m) / r.global_rows_px,
-                                  2 * r.global_half_width_m / r.global_cols_px});
+  const double finest = std::min({r.local_resolution_m(), r.global_window().dx, r.global_window().dy});
   vector_resolution_m_ = std::min(features::kMapResolutionM, finest / 2);
 }
 
