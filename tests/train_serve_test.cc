@@ -16,6 +16,44 @@
 namespace mmst {
 namespace {
 
+// The training path for one window: a dataset holding `map` (rendered whole, as the dataset
+// builder renders it) and `sample` (its window; with `scene`, that scene's vehicles too, the
+// window's own vehicle first), written to DIR, read back and the window built by `builder`.
+struct TrainingPath {
+  std::string dir;
+  features::FeatureSample sample;
+};
+absl::StatusOr<TrainingPath> ThroughADataset(const std::string& name, const features::MapGeometry& map,
+                                             datasets::DatasetSample sample, const std::vector<features::Track>& scene,
+                                             const features::FeatureBuilder& builder) {
+  TrainingPath out;
+  out.dir = (std::filesystem::temp_directory_path() / (name + "_" + std::to_string(::getpid()))).string();
+  std::filesystem::remove_all(out.dir);
+  {
+    auto writer = datasets::DatasetWriter::Create(out.dir, "test", {});
+    if (!writer.ok()) return writer.status();
+    auto raster = features::MapRaster::Render(map, features::KnownLayers(), features::kMapResolutionM, 60.0);
+    if (!raster.ok()) return raster.status();
+    auto index = (*writer)->AddMap(map.name, *raster);
+    if (!index.ok()) return index.status();
+    sample.map = *index;
+    if (!scene.empty()) {
+      auto added = (*writer)->AddScene("run", datasets::SceneTracks::FromTracks(scene));
+      if (!added.ok()) return added.status();
+      sample.scene = *added;
+      sample.agent = 0;
+    }
+    if (auto st = (*writer)->AddSample(sample); !st.ok()) return st;
+    if (auto st = (*writer)->Finish(0); !st.ok()) return st;
+  }
+  auto dataset = datasets::Dataset::Open(out.dir);
+  if (!dataset.ok()) return dataset.status();
+  auto built = (*dataset)->Build(0, builder);
+  if (!built.ok()) return built.status();
+  out.sample = *std::move(built);
+  return out;
+}
+
 TEST(TrainServe, DatasetPathAndRequestPathGiveIdenticalInputs) {
   const auto config = *Preset("cpu");
   // A junction: a road along x, one along y, a sidewalk, a crossing, a polygon with a hole.
@@ -33,24 +71,15 @@ TEST(TrainServe, DatasetPathAndRequestPathGiveIdenticalInputs) {
   for (int i = 0; i < 5; ++i) track.push_back({3.0 + 0.5 * i, {-10.0 + 4.1 * i, 0.4 + 0.2 * i, 0.03 * i}});
 
   // Training: the map rendered whole by the dataset writer, read back, cut by FeatureBuilder.
-  const auto dir = (std::filesystem::temp_directory_path() / ("mmst_train_serve_" + std::to_string(::getpid()))).string();
-  std::filesystem::remove_all(dir);
-  {
-    auto writer = *datasets::DatasetWriter::Create(dir, "test", {});
-    auto raster = *features::MapRaster::Render(map, features::KnownLayers(), features::kMapResolutionM, 60.0);
-    datasets::DatasetSample s;
-    s.map = *writer->AddMap("junction", raster);
-    s.key = "car";
-    s.window.history = track;
-    for (int i = 1; i <= 12; ++i) s.window.future.push_back({5.0 + 0.5 * i, {10.0 + 4 * i, 1.0, 0.1}});
-    ASSERT_TRUE(writer->AddSample(s).ok());
-    ASSERT_TRUE(writer->Finish(0).ok());
-  }
-  auto dataset = datasets::Dataset::Open(dir);
-  ASSERT_TRUE(dataset.ok()) << dataset.status();
   const features::FeatureBuilder builder(config.input);
-  auto trained = (*dataset)->Build(0, builder);
-  ASSERT_TRUE(trained.ok()) << trained.status();
+  datasets::DatasetSample window;
+  window.key = "car";
+  window.window.history = track;
+  for (int i = 1; i <= 12; ++i) window.window.future.push_back({5.0 + 0.5 * i, {10.0 + 4 * i, 1.0, 0.1}});
+  const auto training = ThroughADataset("mmst_train_serve", map, window, {}, builder);
+  ASSERT_TRUE(training.ok()) << training.status();
+  const auto& dir = training->dir;
+  const auto* trained = &training->sample;
 
   // Serving: the same geometry and track as a request, decoded by the server's decoder.
   wire::RequestDecoder decoder(config.input, {});
@@ -159,26 +188,15 @@ TEST(TrainServe, NeighborsThroughTheDatasetAndThroughRequestsAreIdentical) {
     if (i >= 2) tracks[2].points.push_back({t, {30.3, -12.0 + 2.5 * i, 1.45}});
     tracks[3].points.push_back({t, {900.0, 900.0, 0.0}});
   }
-  const auto dir = (std::filesystem::temp_directory_path() / ("mmst_train_serve_nb_" + std::to_string(::getpid()))).string();
-  std::filesystem::remove_all(dir);
-  {
-    auto writer = *datasets::DatasetWriter::Create(dir, "test", {});
-    auto raster = *features::MapRaster::Render(map, features::KnownLayers(), features::kMapResolutionM, 60.0);
-    datasets::DatasetSample s;
-    s.map = *writer->AddMap("road", raster);
-    s.scene = *writer->AddScene("run", datasets::SceneTracks::FromTracks(tracks));
-    s.agent = 0;
-    s.key = "agent@22";
-    s.window.history.assign(tracks[0].points.begin(), tracks[0].points.begin() + 5);
-    s.window.future.assign(tracks[0].points.begin() + 5, tracks[0].points.end());
-    ASSERT_TRUE(writer->AddSample(s).ok());
-    ASSERT_TRUE(writer->Finish(0).ok());
-  }
-  auto dataset = datasets::Dataset::Open(dir);
-  ASSERT_TRUE(dataset.ok()) << dataset.status();
   const features::FeatureBuilder builder(config.input);
-  auto trained = (*dataset)->Build(0, builder);
-  ASSERT_TRUE(trained.ok()) << trained.status();
+  datasets::DatasetSample window;
+  window.key = "agent@22";
+  window.window.history.assign(tracks[0].points.begin(), tracks[0].points.begin() + 5);
+  window.window.future.assign(tracks[0].points.begin() + 5, tracks[0].points.end());
+  const auto training = ThroughADataset("mmst_train_serve_nb", map, window, tracks, builder);
+  ASSERT_TRUE(training.ok()) << training.status();
+  const auto& dir = training->dir;
+  const auto* trained = &training->sample;
   const auto plane = static_cast<size_t>(config.input.raster.global_rows_px * config.input.raster.global_cols_px);
   long long drawn = 0;
   for (size_t i = 4 * plane; i < 5 * plane; ++i) drawn += trained->global_map[i] > 0;
