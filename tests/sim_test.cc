@@ -100,8 +100,11 @@ TEST(Scenes, GroupByTileAndSplitFullTiles) {
   std::sort(ids.begin(), ids.end());
   EXPECT_EQ(ids, (std::vector<std::string>{"c", "d", "e", "young"}));
   for (const auto& n : with.neighbors()) {
-    if (n.agent_id() == "young") EXPECT_DOUBLE_EQ(n.length_m(), 12.0);
-    if (n.agent_id() != "young") EXPECT_FALSE(n.has_length_m());
+    if (n.agent_id() == "young") {
+      EXPECT_DOUBLE_EQ(n.length_m(), 12.0);
+    } else {
+      EXPECT_FALSE(n.has_length_m());
+    }
   }
   EXPECT_DOUBLE_EQ(with.agents(0).length_m(), 4.0);
   const auto capped = BuildSceneRequest(scenes[0], h, net, {}, 7, 9, 0, {&tracks, &sizes, 2});
