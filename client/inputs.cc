@@ -46,14 +46,13 @@ features::RasterConfig ExtentRaster(const PatchExtent& e) {
 
 // The other vehicles of a scene around the agent during its history, as the request's
 // neighbours: what the dataset would draw for the same window.
-constexpr double kNeighborMarginM = 15.0;
 void AddNeighbors(const std::vector<features::Neighbor>& neighbors, v1::PredictRequest& request) {
   for (const auto& n : neighbors) *request.add_neighbors() = wire::MakeNeighbor(n);
 }
 
 std::vector<features::Neighbor> SceneNeighbors(const datasets::SceneTracks& scene, const std::string& agent,
                                                const std::vector<features::TrackPoint>& history, const PatchExtent& e) {
-  return scene.NeighborsOf(history, scene.Find(agent), features::ReadArea(history, ExtentRaster(e)).Grown(kNeighborMarginM),
+  return scene.NeighborsOf(history, scene.Find(agent), features::NeighborArea(history, ExtentRaster(e)),
                            features::kStepToleranceS);
 }
 

@@ -18,8 +18,6 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-constexpr double kNeighborMarginM = 15.0;
-
 std::string SafeName(const std::string& name) {
   std::string out;
   for (char c : name) out += (std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_') ? c : '_';
@@ -244,10 +242,9 @@ std::vector<features::Neighbor> Dataset::Neighbors(size_t i, const features::Ras
                                                    double tolerance_s) const {
   if (i >= samples_.size() || samples_[i].scene < 0) return {};
   const auto& s = samples_[i];
-  // Every chunk's area, grown by more than half a long vehicle's diagonal: a box centred beyond
-  // it cannot reach a chunk, so the neighbours found are all that the layer draws.
-  const auto area = features::ReadArea(s.window.history, raster).Grown(kNeighborMarginM);
-  return scenes_[static_cast<size_t>(s.scene)].NeighborsOf(s.window.history, s.agent, area, tolerance_s);
+  // A box centred beyond this area cannot reach a chunk: the neighbours found are all the layer draws.
+  return scenes_[static_cast<size_t>(s.scene)].NeighborsOf(s.window.history, s.agent,
+                                                           features::NeighborArea(s.window.history, raster), tolerance_s);
 }
 
 }  // namespace mmst::datasets

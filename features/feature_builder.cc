@@ -20,6 +20,9 @@ Bounds ReadArea(const std::vector<TrackPoint>& history, const RasterConfig& c) {
   return b;
 }
 
+Bounds NeighborArea(const std::vector<TrackPoint>& history, const RasterConfig& raster) {
+  return ReadArea(history, raster).Grown(kNeighborReachM);
+}
 
 FeatureBuilder::FeatureBuilder(InputGeometry config, double tolerance_s)
     : config_(std::move(config)),

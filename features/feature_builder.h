@@ -28,6 +28,9 @@ struct FeatureSample {
 /// The world area FeatureBuilder reads for this history (last point = time t): the global chunk
 /// of the frame at t and a local chunk, at any rotation, around every history point.
 Bounds ReadArea(const std::vector<TrackPoint>& history, const RasterConfig& raster);
+/// The world area whose vehicles can show in this history's chunks: ReadArea grown by
+/// kNeighborReachM.
+Bounds NeighborArea(const std::vector<TrackPoint>& history, const RasterConfig& raster);
 
 class FeatureBuilder {
  public:

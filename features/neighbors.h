@@ -27,6 +27,10 @@ struct Neighbor {
   std::vector<TrackPoint> points;
 };
 
+/// A box centred farther than this outside a chunk cannot reach into it (more than half the
+/// diagonal of a 25 m articulated bus): the area whose vehicles are worth sending or looking up.
+inline constexpr double kNeighborReachM = 15.0;
+
 /// A neighbour's poses at the agent's observed steps: present[i] says whether it was seen at
 /// history step i (within the step tolerance).
 struct AlignedNeighbor {

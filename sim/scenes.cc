@@ -4,6 +4,7 @@
 #include <cmath>
 #include <set>
 
+#include "features/neighbors.h"
 #include "wire/request_encoder.h"
 
 namespace mmst::sim {
@@ -51,8 +52,8 @@ v1::PredictSceneRequest BuildSceneRequest(const std::vector<std::string>& ids,
   }
   if (context.tracks) {
     const std::set<std::string> agents(ids.begin(), ids.end());
-    // A box centred this far outside every agent's patch cannot reach a chunk.
-    const auto near = all.Grown(15.0);
+    // A box centred farther outside every agent's patch cannot reach a chunk.
+    const auto near = all.Grown(features::kNeighborReachM);
     const double cx = 0.5 * (near.min_x + near.max_x), cy = 0.5 * (near.min_y + near.max_y);
     std::vector<std::pair<double, const std::string*>> found;  // (distance to the centre, id)
     for (const auto& [id, track] : *context.tracks) {
