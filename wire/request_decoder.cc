@@ -45,7 +45,7 @@ absl::Status CheckPose(const v1::AgentHistory& h, int i, const std::string& pose
 }  // namespace
 
 RequestDecoder::RequestDecoder(features::InputGeometry config, ServerLimits limits)
-    : config_(std::move(config)), limits_(limits), step_tolerance_s_(features::kStepToleranceS) {
+    : config_(std::move(config)), limits_(limits) {
   // The dataset builder's resolution, so a vector patch cuts exactly the chunks training saw; finer
   // still for a model whose chunks are finer than twice that.
   const auto& r = config_.raster;
@@ -94,7 +94,7 @@ absl::StatusOr<DecodedAgent> RequestDecoder::DecodeAgent(const v1::AgentHistory&
   if (auto s = CheckBox(h, field); !s.ok()) return s;
   if (h.has_length_m()) out.length_m = h.length_m();
   if (h.has_width_m()) out.width_m = h.width_m();
-  const double tolerance = step_tolerance_s_;
+  const double tolerance = features::kStepToleranceS;
   for (int i = n - need; i < n; ++i) {
     const auto& p = h.poses(i);
     if (i > n - need) {

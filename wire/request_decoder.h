@@ -82,8 +82,6 @@ class RequestDecoder {
 
   const features::InputGeometry& config() const { return config_; }
   const ServerLimits& limits() const { return limits_; }
-  /// How far a step may be from step_seconds (the feature builder's tolerance).
-  double step_tolerance_s() const { return step_tolerance_s_; }
   /// Resolution vector patches are rendered at: features::kMapResolutionM (the datasets'), or half
   /// the finest chunk resolution if that is finer.
   double vector_resolution_m() const { return vector_resolution_m_; }
@@ -97,7 +95,6 @@ class RequestDecoder {
   features::InputGeometry config_;
   ServerLimits limits_;
   double vector_resolution_m_;
-  double step_tolerance_s_;
 };
 
 }  // namespace mmst::wire
