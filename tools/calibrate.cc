@@ -2,7 +2,6 @@
 // temperature of the modes' probabilities on a validation split (the T that makes the top mode's
 // probability match how often it is the best of the k: least ECE), and writes the checkpoint again
 // with it ("mode_temperature" in its metadata), which the server and `mmst eval` then use.
-#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -16,6 +15,7 @@
 #include "evaluation/load_predictor.h"
 #include "evaluation/metrics.h"
 #include "model/checkpoint/checkpoint.h"
+#include "model/mmst/modes.h"
 #include "model/util/threads.h"
 #include "tools/commands.h"
 #include "tools/progress.h"
@@ -37,15 +37,9 @@ struct WindowModes {
   bool top_best = false;
 };
 
-double TopProbability(const std::vector<double>& shares, double temperature) {
-  double total = 0;
-  for (double s : shares) total += std::pow(s, 1.0 / temperature);
-  return total > 0 ? std::pow(shares[0], 1.0 / temperature) / total : 0;
-}
-
 double EceAt(const std::vector<WindowModes>& windows, double temperature) {
   evaluation::Calibration c;
-  for (const auto& w : windows) c.Add(TopProbability(w.p, temperature), w.top_best);
+  for (const auto& w : windows) c.Add(TemperedProbabilities(w.p, temperature)[0], w.top_best);
   return c.Ece();
 }
 

@@ -50,6 +50,16 @@ std::vector<std::vector<float>> SeedCentres(const float* x, int64_t n, int64_t d
 
 }  // namespace
 
+std::vector<double> TemperedProbabilities(const std::vector<double>& masses, double temperature) {
+  std::vector<double> p;
+  p.reserve(masses.size());
+  for (double m : masses) p.push_back(temperature == 1.0 ? m : std::pow(m, 1.0 / temperature));
+  double total = 0;
+  for (double x : p) total += x;
+  for (double& x : p) x = total > 0 ? x / total : 0;
+  return p;
+}
+
 std::vector<Mode> ClusterModes(const float* x, int64_t n, int64_t points, int64_t k, uint64_t seed,
                                const ModeOptions& options) {
   if (n < 1 || k < 1 || points < 1) return {};
@@ -113,15 +123,11 @@ std::vector<Mode> ClusterModes(const float* x, int64_t n, int64_t points, int64_
   std::sort(order.begin(), order.end(), [&](int64_t a, int64_t b) {
     return count[a] != count[b] ? count[a] > count[b] : first[a] < first[b];
   });
+  std::vector<double> members;
+  for (int64_t j : order) members.push_back(static_cast<double>(count[j]));
+  const auto p = TemperedProbabilities(members, options.temperature);
   std::vector<Mode> modes;
-  double total = 0;  // of the tempered masses, members^(1 / T)
-  for (int64_t j : order) total += std::pow(static_cast<double>(count[j]), 1.0 / options.temperature);
-  for (int64_t j : order) {
-    const double p = options.temperature == 1.0
-                         ? static_cast<double>(count[j]) / static_cast<double>(n)
-                         : std::pow(static_cast<double>(count[j]), 1.0 / options.temperature) / total;
-    modes.push_back({centres[j], p, count[j]});
-  }
+  for (size_t i = 0; i < order.size(); ++i) modes.push_back({centres[order[i]], p[i], count[order[i]]});
   return modes;
 }
 

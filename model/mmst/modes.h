@@ -30,6 +30,10 @@ struct ModeOptions {
   double temperature = 1.0;
 };
 
+/// Probabilities from masses (members, or shares) at a temperature: mass^(1 / T), normalised.
+/// At T = 1 each mass over their sum (members / draws exactly).
+std::vector<double> TemperedProbabilities(const std::vector<double>& masses, double temperature);
+
 /// Clusters `draws` trajectories of `points` (x, y) points, laid out [draws, points, 2], into at
 /// most `k` modes. Fewer come back when the draws hold fewer distinct trajectories than k. The same
 /// inputs and seed give the same modes. Ties in membership rank the cluster whose first member
