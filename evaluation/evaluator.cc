@@ -133,12 +133,8 @@ absl::StatusOr<nlohmann::json> Evaluate(Predictor& predictor, const datasets::Da
       // Modes: each mode's probability, and which of the k is best by ADE and by FDE (enough to
       // recompute the top mode's calibration and brier-minFDE under another temperature).
       if (auto p = probabilities.find(k); p != probabilities.end()) {
-        size_t best_ade = 0, best_fde = 0;
-        for (size_t j = 1; j < k; ++j) {
-          if (AverageDisplacement(set[j], truth) < AverageDisplacement(set[best_ade], truth)) best_ade = j;
-          if (FinalDisplacement(set[j], truth) < FinalDisplacement(set[best_fde], truth)) best_fde = j;
-        }
-        line["modes"][std::to_string(k)] = {{"p", p->second}, {"bestADE", best_ade}, {"bestFDE", best_fde}};
+        line["modes"][std::to_string(k)] = {
+            {"p", p->second}, {"bestADE", BestAde(set, truth, k)}, {"bestFDE", BestFde(set, truth, k)}};
       }
     }
     *per_window << line.dump() << "\n";

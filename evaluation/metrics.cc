@@ -28,6 +28,19 @@ double MinOver(const std::vector<Trajectory>& samples, size_t k, F&& f) {
   return best;
 }
 
+// The first index of the least f over the first k samples.
+template <class F>
+size_t ArgMinOver(const std::vector<Trajectory>& samples, size_t k, F&& f) {
+  if (k == 0 || k > samples.size()) throw std::invalid_argument("k must be in [1, number of samples]");
+  size_t best = 0;
+  double best_value = std::numeric_limits<double>::infinity();
+  for (size_t i = 0; i < k; ++i) {
+    const double v = f(samples[i]);
+    if (v < best_value) best_value = v, best = i;
+  }
+  return best;
+}
+
 }  // namespace
 
 double AverageDisplacement(const Trajectory& p, const Trajectory& t) {
@@ -61,18 +74,22 @@ bool Missed(const std::vector<Trajectory>& s, const Trajectory& t, size_t k, dou
   return MinOver(s, k, [&](const Trajectory& p) { return MaxDisplacement(p, t); }) >= threshold_m;
 }
 
+size_t BestAde(const std::vector<Trajectory>& s, const Trajectory& t, size_t k) {
+  return ArgMinOver(s, k, [&](const Trajectory& p) { return AverageDisplacement(p, t); });
+}
+
+size_t BestFde(const std::vector<Trajectory>& s, const Trajectory& t, size_t k) {
+  return ArgMinOver(s, k, [&](const Trajectory& p) { return FinalDisplacement(p, t); });
+}
+
 double BrierMinFde(const std::vector<Trajectory>& s, const std::vector<double>& probabilities, const Trajectory& t,
                    size_t k) {
   if (k == 0 || k > s.size() || probabilities.size() < k) throw std::invalid_argument("k must be in [1, trajectories with probabilities]");
-  size_t best = 0;
-  double best_fde = std::numeric_limits<double>::infinity(), total = 0;
-  for (size_t i = 0; i < k; ++i) {
-    total += probabilities[i];
-    const double fde = FinalDisplacement(s[i], t);
-    if (fde < best_fde) best_fde = fde, best = i;
-  }
+  const size_t best = BestFde(s, t, k);
+  double total = 0;
+  for (size_t i = 0; i < k; ++i) total += probabilities[i];
   const double p = total > 0 ? probabilities[best] / total : 0;
-  return best_fde + (1 - p) * (1 - p);
+  return FinalDisplacement(s[best], t) + (1 - p) * (1 - p);
 }
 
 void Calibration::Add(double probability, bool right) {
@@ -125,10 +142,7 @@ void MetricsAccumulator::Add(const std::vector<Trajectory>& samples, const Traje
   if (probabilities.size() >= top_k && top_k > 0) {
     double total = 0;
     for (size_t i = 0; i < top_k; ++i) total += probabilities[i];
-    const double top_ade = AverageDisplacement(samples[0], truth);
-    bool best = true;
-    for (size_t i = 1; i < top_k && best; ++i) best = AverageDisplacement(samples[i], truth) >= top_ade;
-    top_mode_.Add(total > 0 ? probabilities[0] / total : 0, best);
+    top_mode_.Add(total > 0 ? probabilities[0] / total : 0, BestAde(samples, truth, top_k) == 0);
   }
   if (!off_road.empty()) {
     off_road_sum_ += static_cast<double>(std::count(off_road.begin(), off_road.end(), true)) /

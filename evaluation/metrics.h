@@ -35,6 +35,9 @@ double MinAde(const std::vector<Trajectory>& samples, const Trajectory& truth, s
 double MinFde(const std::vector<Trajectory>& samples, const Trajectory& truth, size_t k);
 bool Missed(const std::vector<Trajectory>& samples, const Trajectory& truth, size_t k,
             double threshold_m = kMissThresholdM);
+/// Index of the first of the first k samples with the least average (or final) displacement.
+size_t BestAde(const std::vector<Trajectory>& samples, const Trajectory& truth, size_t k);
+size_t BestFde(const std::vector<Trajectory>& samples, const Trajectory& truth, size_t k);
 /// brier-minFDE_k of ranked trajectories with `probabilities` (one per trajectory).
 double BrierMinFde(const std::vector<Trajectory>& samples, const std::vector<double>& probabilities,
                    const Trajectory& truth, size_t k);
