@@ -27,16 +27,13 @@ absl::StatusOr<Mmst> GrowByLayer(Mmst& model, const std::string& layer) {
     }
     // Grown along one dimension: the old values lead, the rest is the new layer's.
     int64_t grown_dim = -1;
-    for (int64_t d = 0; d < dst.dim(); ++d) {
-      if (src->dim() != dst.dim()) break;
-      if (src->size(d) != dst.size(d)) {
-        if (grown_dim >= 0 || src->size(d) > dst.size(d)) return absl::InternalError("not one grown dimension");
-        grown_dim = d;
-      }
+    bool one_grown = src->dim() == dst.dim();
+    for (int64_t d = 0; one_grown && d < dst.dim(); ++d) {
+      if (src->size(d) == dst.size(d)) continue;
+      one_grown = grown_dim < 0 && src->size(d) < dst.size(d);
+      grown_dim = d;
     }
-    if (grown_dim < 0) {
-      return absl::InternalError(absl::StrCat("'", name, "' changed shape in more than one dimension"));
-    }
+    if (!one_grown) return absl::InternalError(absl::StrCat("'", name, "' did not grow along one dimension"));
     const auto old_size = src->size(grown_dim);
     // The new layer's own capsules keep their fresh weights; whatever reads the new layer starts at 0.
     if (name != "local_encoder.per_layer.weight") dst.narrow(grown_dim, old_size, dst.size(grown_dim) - old_size).zero_();
