@@ -32,6 +32,11 @@ RUN apt-get update -qq \
  && groupadd --system --gid 10001 mmst && useradd --system --uid 10001 --gid 10001 --no-create-home mmst
 COPY --from=build /build/bin/mmst-server /build/bin/mmst-client /build/bin/mmst-load /build/bin/mmst /usr/local/bin/
 COPY model/weights/mmst-cpu.mmst /usr/local/share/mmst/mmst-cpu.mmst
+# A model repository of the shipped model and the paper-faithful one (--model-repository
+# /usr/local/share/mmst/models; the Kubernetes manifests seed their repository volume from it).
+COPY model/weights/mmst-cpu.mmst /usr/local/share/mmst/models/mmst/1/mmst-cpu.mmst
+COPY model/weights/mmst-cpu-faithful.mmst /usr/local/share/mmst/models/mmst-faithful/1/mmst-cpu-faithful.mmst
+COPY deploy/models/repository.json /usr/local/share/mmst/models/repository.json
 COPY client/examples/request.json /usr/local/share/mmst/examples/request.json
 USER 10001:10001
 EXPOSE 50051 9090

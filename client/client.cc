@@ -51,25 +51,59 @@ grpc::Status PredictorClient::WithRetry(Call&& call) {
   return status;
 }
 
+template <class Request>
+const Request& PredictorClient::WithModel(const Request& request, std::unique_ptr<Request>& copy) const {
+  if (request.has_model() || (options_.model_name.empty() && options_.model_version.empty())) return request;
+  copy = std::make_unique<Request>(request);
+  copy->mutable_model()->set_name(options_.model_name);
+  copy->mutable_model()->set_version(options_.model_version);
+  return *copy;
+}
+
 grpc::Status PredictorClient::Predict(const v1::PredictRequest& request, v1::PredictResponse* response) {
-  return WithRetry([&](grpc::ClientContext* c) { return stub_->PredictTrajectories(c, request, response); });
+  std::unique_ptr<v1::PredictRequest> copy;
+  const auto& r = WithModel(request, copy);
+  return WithRetry([&](grpc::ClientContext* c) { return stub_->PredictTrajectories(c, r, response); });
 }
 
 grpc::Status PredictorClient::PredictScene(const v1::PredictSceneRequest& request, v1::PredictSceneResponse* response) {
-  return WithRetry([&](grpc::ClientContext* c) { return stub_->PredictScene(c, request, response); });
+  std::unique_ptr<v1::PredictSceneRequest> copy;
+  const auto& r = WithModel(request, copy);
+  return WithRetry([&](grpc::ClientContext* c) { return stub_->PredictScene(c, r, response); });
 }
 
 grpc::Status PredictorClient::GetModelInfo(v1::ModelInfo* info) {
+  v1::ModelSpec model;
+  model.set_name(options_.model_name);
+  model.set_version(options_.model_version);
+  return GetModelInfo(model, info);
+}
+
+grpc::Status PredictorClient::GetModelInfo(const v1::ModelSpec& model, v1::ModelInfo* info) {
   v1::ModelInfoRequest request;
+  *request.mutable_model() = model;
   return WithRetry([&](grpc::ClientContext* c) { return stub_->GetModelInfo(c, request, info); });
+}
+
+grpc::Status PredictorClient::ListModels(v1::ListModelsResponse* models) {
+  v1::ListModelsRequest request;
+  return WithRetry([&](grpc::ClientContext* c) { return stub_->ListModels(c, request, models); });
 }
 
 void PredictorClient::PredictAsync(const v1::PredictRequest* request, v1::PredictResponse* response,
                                    std::function<void(grpc::Status)> done) {
   auto context = std::make_shared<grpc::ClientContext>();
   context->set_deadline(std::chrono::system_clock::now() + options_.deadline);
+  std::shared_ptr<v1::PredictRequest> copy;
+  {
+    std::unique_ptr<v1::PredictRequest> named;
+    if (&WithModel(*request, named) != request) {
+      copy = std::move(named);
+      request = copy.get();
+    }
+  }
   stub_->async()->PredictTrajectories(context.get(), request, response,
-                                      [context, done = std::move(done)](grpc::Status s) { done(s); });
+                                      [context, copy, done = std::move(done)](grpc::Status s) { done(s); });
 }
 
 bool PredictorClient::WaitForReady(std::chrono::milliseconds timeout) {

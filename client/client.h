@@ -28,6 +28,9 @@ struct ClientOptions {
   /// TLS: PEM CA to trust (empty: plaintext); for mutual TLS also a client certificate and key.
   std::string tls_ca_pem, tls_cert_pem, tls_key_pem;
   std::string tls_server_name;  ///< overrides the name checked in the server certificate
+  /// Which served model answers (ModelSpec) a request that names none, and GetModelInfo: empty =
+  /// the server's default model, its newest version.
+  std::string model_name, model_version;
 };
 
 class PredictorClient {
@@ -36,7 +39,11 @@ class PredictorClient {
 
   grpc::Status Predict(const v1::PredictRequest& request, v1::PredictResponse* response);
   grpc::Status PredictScene(const v1::PredictSceneRequest& request, v1::PredictSceneResponse* response);
+  /// The ModelInfo of the options' model (or of `model`, where given).
   grpc::Status GetModelInfo(v1::ModelInfo* info);
+  grpc::Status GetModelInfo(const v1::ModelSpec& model, v1::ModelInfo* info);
+  /// Every model version the server knows of, with its state.
+  grpc::Status ListModels(v1::ListModelsResponse* models);
   /// Asynchronous single attempt; `done` runs on a gRPC thread. `request` and `response` must live
   /// until it does.
   void PredictAsync(const v1::PredictRequest* request, v1::PredictResponse* response,
@@ -49,6 +56,9 @@ class PredictorClient {
  private:
   template <class Call>
   grpc::Status WithRetry(Call&& call);
+  // `request`, or a copy naming the options' model where it names none and the options do.
+  template <class Request>
+  const Request& WithModel(const Request& request, std::unique_ptr<Request>& copy) const;
   ClientOptions options_;
   std::shared_ptr<grpc::Channel> channel_;
   std::unique_ptr<v1::TrajectoryPredictor::Stub> stub_;

@@ -166,6 +166,8 @@ int main(int argc, char** argv) {
     cmd->add_option("--tls-cert", cert, "PEM client certificate (mutual TLS)")->check(CLI::ExistingFile);
     cmd->add_option("--tls-key", key, "PEM client key (mutual TLS)")->check(CLI::ExistingFile);
     cmd->add_option("--tls-server-name", options.tls_server_name, "Name to check in the server certificate");
+    cmd->add_option("--model-name", options.model_name, "The served model to ask (default: the server's default model)");
+    cmd->add_option("--model-version", options.model_version, "Its version (default: its newest)");
   };
   auto* predict = app.add_subcommand("predict", "Send one request, print the answer (and draw it)");
   add_common(predict);
@@ -199,6 +201,8 @@ int main(int argc, char** argv) {
   add_common(info);
   auto* health = app.add_subcommand("health", "grpc.health.v1 check: prints the status; exit 0 only when SERVING");
   add_common(health);
+  auto* models = app.add_subcommand("models", "List the models and versions the server knows of, with their states");
+  add_common(models);
   CLI11_PARSE(app, argc, argv);
   if (!o.sumo_fcd.empty() && (o.sumo_net.empty() || o.vehicle.empty()))
     return Fail("--sumo-fcd needs --sumo-net and --vehicle (and --time)");
@@ -221,6 +225,13 @@ int main(int argc, char** argv) {
     if (!s.ok()) return Fail(mmst::wire::CodeName(s.error_code()) + " " + s.error_message(), 1);
     std::cout << grpc::health::v1::HealthCheckResponse::ServingStatus_Name(response.status()) << "\n";
     return response.status() == grpc::health::v1::HealthCheckResponse::SERVING ? 0 : 1;
+  }
+  if (*models) {
+    mmst::v1::ListModelsResponse response;
+    if (auto s = (*client)->ListModels(&response); !s.ok())
+      return Fail(mmst::wire::CodeName(s.error_code()) + " " + s.error_message(), 1);
+    std::cout << ToJson(response);
+    return 0;
   }
   if (*info) {
     mmst::v1::ModelInfo response;

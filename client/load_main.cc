@@ -66,6 +66,12 @@ int main(int argc, char** argv) {
   app.add_option("--mix", mix, "How many dataset samples in the mix")->check(CLI::Range(1, 1 << 20));
   app.add_option("--first", first, "First dataset sample of the mix");
   app.add_option("--json", json_path, "Write the report as JSON");
+  std::string calls_path;
+  app.add_option("--calls", calls_path,
+                 "Write every call as a CSV line: start (s from the first), latency ms, status code, the model and version "
+                 "that answered");
+  app.add_option("--model-name", options.model_name, "The served model to load (default: the server's default model)");
+  app.add_option("--model-version", options.model_version, "Its version (default: its newest)");
   app.add_flag("--modes", modes, "Ask for k weighted modes instead of k samples");
   app.add_option("--draws", draws, "With --modes: samples drawn per agent to find them (default: the server's)")
       ->check(CLI::Range(1, 1 << 16));
@@ -111,6 +117,11 @@ int main(int argc, char** argv) {
   std::mutex mu;
   std::vector<double> latencies_ms;
   std::map<std::string, long long> codes;
+  struct Call {
+    double start_s, ms;
+    std::string code, version;
+  };
+  std::vector<Call> calls;  // with --calls
   std::atomic<long long> trajectories{0};
   const auto start = Clock::now();
   const auto end = start + std::chrono::microseconds(static_cast<long long>(duration_s * 1e6));
@@ -120,6 +131,7 @@ int main(int argc, char** argv) {
     callers.emplace_back([&, c] {
       std::vector<double> mine;
       std::map<std::string, long long> my_codes;
+      std::vector<Call> my_calls;
       size_t turn = static_cast<size_t>(c);  // callers start at different requests of the mix
       auto next = start + std::chrono::microseconds(static_cast<long long>(per_caller_interval * 1e6 * c / concurrency));
       while (Clock::now() < end) {
@@ -132,16 +144,19 @@ int main(int argc, char** argv) {
         const auto t0 = Clock::now();
         const auto status = (*client)->Predict(requests[turn++ % requests.size()], &response);
         const double ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+        const std::string code = mmst::wire::CodeName(status.error_code());
         if (status.ok()) {
           mine.push_back(ms);
           trajectories += response.prediction().trajectories_size();
-          ++my_codes["OK"];
-        } else {
-          ++my_codes[mmst::wire::CodeName(status.error_code())];
         }
+        ++my_codes[code];
+        if (!calls_path.empty())
+          my_calls.push_back({std::chrono::duration<double>(t0 - start).count(), ms, code,
+                              status.ok() ? response.model_name() + "/" + response.model_version() : ""});
       }
       std::lock_guard<std::mutex> lock(mu);
       latencies_ms.insert(latencies_ms.end(), mine.begin(), mine.end());
+      calls.insert(calls.end(), my_calls.begin(), my_calls.end());
       for (const auto& [name, n] : my_codes) codes[name] += n;
     });
   }
@@ -175,5 +190,11 @@ int main(int argc, char** argv) {
             << "latency ms p50 " << pct(0.5) << " p90 " << pct(0.9) << " p99 " << pct(0.99) << " max "
             << report["latency_ms"]["max"].get<double>() << "\n";
   if (!json_path.empty()) std::ofstream(json_path) << report.dump(2) << "\n";
+  if (!calls_path.empty()) {
+    std::sort(calls.begin(), calls.end(), [](const Call& a, const Call& b) { return a.start_s < b.start_s; });
+    std::ofstream out(calls_path);
+    out << "start_s,latency_ms,code,model\n";
+    for (const auto& c : calls) out << c.start_s << "," << c.ms << "," << c.code << "," << c.version << "\n";
+  }
   return ok > 0 ? 0 : 1;
 }

@@ -76,7 +76,8 @@ kdir = deploy / "kubernetes"
 docs, by_kind = load_manifests(kdir)
 
 expected_api = {"Deployment": "apps/v1", "Service": "v1", "ConfigMap": "v1", "HorizontalPodAutoscaler": "autoscaling/v2",
-                "PodDisruptionBudget": "policy/v1", "PodMonitor": "monitoring.coreos.com/v1"}
+                "PodDisruptionBudget": "policy/v1", "PodMonitor": "monitoring.coreos.com/v1",
+                "PersistentVolumeClaim": "v1"}
 for kind, api in expected_api.items():
     if kind not in by_kind:
         err("deploy/kubernetes", f"no {kind}")
@@ -141,6 +142,25 @@ for where, d in by_kind.get("Deployment", []):
         grace = pod.get("terminationGracePeriodSeconds", 30)
         if grace <= drain + pause:
             err(where, f"terminationGracePeriodSeconds {grace} must exceed preStop {pause:g} s + drain {drain:g} s")
+        # Every mount is a volume of the pod; a volume claim is one of the manifests'; the model
+        # repository the server reads is mounted.
+        volumes = {v.get("name"): v for v in pod.get("volumes", [])}
+        claims = {d["metadata"]["name"] for _, d in by_kind.get("PersistentVolumeClaim", [])}
+        for v in volumes.values():
+            claim = (v.get("persistentVolumeClaim") or {}).get("claimName")
+            if claim is not None and claim not in claims:
+                err(where, f"volume {v.get('name')} claims {claim!r}, which is not in the manifests")
+        mounts = {}
+        for cc in containers + (pod.get("initContainers") or []):
+            for m in cc.get("volumeMounts", []):
+                if m.get("name") not in volumes:
+                    err(f"{where} container {cc.get('name')}", f"mounts {m.get('name')!r}, which is not a volume of the pod")
+                mounts[m.get("mountPath")] = m.get("name")
+        args = c.get("args", [])
+        if "--model-repository" in args:
+            repo = args[args.index("--model-repository") + 1]
+            if repo not in mounts:
+                err(cw, f"--model-repository {repo} is not a mounted volume")
     deployments[name] = (labels, ports)
 
 for where, d in by_kind.get("Service", []):

@@ -1,13 +1,15 @@
 // libFuzzer target: raw bytes as the body of a call to one of the service's methods (the first byte
 // picks which), through the real PredictorService's raw handlers on an in-process gRPC server:
 // parsing, validation, map rendering (in the map stage), scheduling and the answer. A stand-in worker answers each
-// scheduled task with zero trajectories, so no model is needed. Every call must end with a status
-// (never a crash or a hang); a refusal of a body must be INVALID_ARGUMENT or a limit's code.
+// scheduled task with zero trajectories, so no model is needed (the model manager serves one
+// stand-in version). Every call must end with a status (never a crash or a hang); a refusal of a
+// body must be INVALID_ARGUMENT, a limit's code, or NOT_FOUND for a model it names.
 #include <cstddef>
 #include <cstdint>
 #include <condition_variable>
 #include <cstdio>
 #include <cstdlib>
+#include <fstream>
 #include <mutex>
 #include <memory>
 #include <string>
@@ -23,17 +25,29 @@ namespace {
 
 using namespace mmst;
 
+// The manager serves one checkpoint; the stand-in's file only has to exist.
+server::ModelSource StandInSource() {
+  server::ModelSource source;
+  source.checkpoint = "/tmp/mmst-handler-fuzzer.stand-in";
+  std::ofstream(source.checkpoint) << "stand-in";
+  return source;
+}
+
 struct Harness {
   MmstConfig config = *Preset("cpu");
-  wire::RequestDecoder decoder{config.input, wire::ServerLimits{}};
-  server::RenderStage render{decoder, server::RenderStageOptions{}, nullptr};
-  server::PredictionScheduler scheduler{server::BatchSchedulerOptions{}};
-  server::PredictorService service{decoder, render, scheduler, nullptr, server::ModelIdentity{}};
+  std::shared_ptr<server::ServedVersion> version =
+      server::ServedVersion::Create(server::ModelIdentity{}, config.input, server::ServingOptions{}, nullptr);
+  server::ModelManager models{StandInSource(),
+                              [this](const std::string&, const std::string&, const std::string&)
+                                  -> absl::StatusOr<std::shared_ptr<server::ServedVersion>> { return version; },
+                              nullptr, [](const std::string&) {}};
+  server::PredictorService service{models, nullptr};
   std::unique_ptr<grpc::Server> server;
   std::unique_ptr<grpc::GenericStub> stub;
   std::thread worker;
 
   Harness() {
+    auto& scheduler = version->scheduler();
     grpc::ServerBuilder builder;
     builder.RegisterService(&service);
     server = builder.BuildAndStart();
@@ -55,6 +69,8 @@ struct Harness {
         }
       }
     });
+    version->AttachWorkers(nullptr, [this] { worker.join(); }, {-1});
+    if (!models.Reconcile().ok() || !models.Serving()) std::abort();
   }
 };
 
@@ -69,7 +85,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   if (size < 1) return 0;
   static const char* kMethods[] = {"/mmst.v1.TrajectoryPredictor/PredictTrajectories",
                                    "/mmst.v1.TrajectoryPredictor/PredictScene",
-                                   "/mmst.v1.TrajectoryPredictor/GetModelInfo"};
+                                   "/mmst.v1.TrajectoryPredictor/GetModelInfo",
+                                   "/mmst.v1.TrajectoryPredictor/ListModels"};
   auto& h = Get();
   grpc::Slice slice(data + 1, size - 1);
   grpc::ByteBuffer request(&slice, 1), response;
@@ -79,7 +96,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   bool done = false;
   std::mutex mu;
   std::condition_variable cv;
-  h.stub->UnaryCall(&context, kMethods[data[0] % 3], grpc::StubOptions(), &request, &response, [&](grpc::Status s) {
+  h.stub->UnaryCall(&context, kMethods[data[0] % 4], grpc::StubOptions(), &request, &response, [&](grpc::Status s) {
     std::lock_guard<std::mutex> lock(mu);
     status = std::move(s);
     done = true;
@@ -91,6 +108,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     case grpc::StatusCode::OK:
     case grpc::StatusCode::INVALID_ARGUMENT:
     case grpc::StatusCode::RESOURCE_EXHAUSTED:  // a limit, or a full queue
+    case grpc::StatusCode::NOT_FOUND:           // a model or version the body names
       break;
     default:
       std::fprintf(stderr, "unexpected status %d: %s\n", static_cast<int>(status.error_code()),

@@ -87,8 +87,10 @@ buildah run --isolation chroot "$ctr" -- /usr/local/bin/mmst-client predict --ta
   --request /usr/local/share/mmst/examples/request.json --k 8 >"$work/answer.json" || fail "PredictTrajectories"
 [[ $(grep -c '"probability"' "$work/answer.json") -eq 8 ]] || fail "not 8 trajectories: $(head -c 400 "$work/answer.json")"
 curl -sf "http://127.0.0.1:$m/metrics" >"$work/metrics.txt" || fail "scrape /metrics"
-grep -q '^mmst_trajectories_sampled_total{worker="0"} ' "$work/metrics.txt" || fail "metrics lack trajectories"
-grep -q 'mmst_requests_total{code="OK",method="PredictTrajectories"} 1' "$work/metrics.txt" || fail "request not counted"
+grep -q '^mmst_trajectories_sampled_total{model="MMST",version="[^"]*",worker="0"} ' "$work/metrics.txt" \
+  || fail "metrics lack trajectories"
+grep -q 'mmst_requests_total{code="OK",method="PredictTrajectories",model="MMST",version="[^"]*"} 1' "$work/metrics.txt" \
+  || fail "request not counted"
 # The server itself, not the `buildah run` wrapping it (whose command line contains the same words).
 pid=$(pgrep -f "^/usr/local/bin/mmst-server --host 127.0.0.1 --port $p" | head -1)
 [[ -n "$pid" ]] || fail "cannot find the server process"
@@ -99,6 +101,30 @@ server_pid=""
 [[ $rc -eq 0 ]] || { cat "$work/server.log"; fail "server exit code $rc after SIGTERM"; }
 grep -q "stopped" "$work/server.log" || fail "no drain message"
 echo "container: ran it: SERVING after ${ready_s} s, 8 trajectories, /metrics scraped, SIGTERM -> exit 0"
+
+# Its model repository: both models listed and served, each answering the calls that name it.
+p=$(port)
+buildah run --isolation chroot "$ctr" -- /usr/local/bin/mmst-server --host 127.0.0.1 --port "$p" --metrics-port 0 \
+  --model-repository /usr/local/share/mmst/models >"$work/repo.log" 2>&1 &
+server_pid=$!
+for _ in $(seq 1 600); do
+  status=$(buildah run --isolation chroot "$ctr" -- /usr/local/bin/mmst-client health --target "127.0.0.1:$p" \
+           --deadline-ms 500 2>/dev/null || true)
+  [[ "$status" == SERVING ]] && break
+  kill -0 "$server_pid" 2>/dev/null || { cat "$work/repo.log"; fail "the repository server exited"; }
+  sleep 0.2
+done
+buildah run --isolation chroot "$ctr" -- /usr/local/bin/mmst-client models --target "127.0.0.1:$p" >"$work/models.json" \
+  || fail "ListModels"
+[[ $(grep -c '"AVAILABLE"' "$work/models.json") -eq 2 ]] || fail "not two versions available: $(cat "$work/models.json")"
+buildah run --isolation chroot "$ctr" -- /usr/local/bin/mmst-client predict --target "127.0.0.1:$p" --model-name mmst-faithful \
+  --request /usr/local/share/mmst/examples/request.json --k 2 >"$work/faithful.json" || fail "a call naming mmst-faithful"
+grep -q '"model_name": "mmst-faithful"' "$work/faithful.json" || fail "not answered by mmst-faithful"
+pid=$(pgrep -f "^/usr/local/bin/mmst-server --host 127.0.0.1 --port $p" | head -1)
+kill -TERM "$pid"
+wait "$server_pid" || fail "repository server exit code after SIGTERM"
+server_pid=""
+echo "container: its model repository: 2 versions available, a call naming mmst-faithful answered by it"
 if [[ -n "${JSON:-}" ]]; then
   printf '{"base_image_s": %s, "build_s": %s, "ready_s": %s, "image_size": "%s"}\n' "$base_s" "$build_s" "$ready_s" \
     "$size" >"$JSON"

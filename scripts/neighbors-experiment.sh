@@ -11,7 +11,7 @@
 #   BENCH_DIR: scripts/make-sumo-benchmark.sh output (its datasets with scenes).
 #   Env: EPOCHS (6) x STEPS (500) steps per arm, ANNEAL (2) epochs of annealing, LR (3e-4), JOBS (2: both arms at once, 1 thread
 #   each), BASE (model/weights/mmst-cpu.mmst), ONROAD (4), EVAL_SAMPLES (0: every test window),
-#   MMST (build/bin/mmst). An arm whose checkpoint exists resumes (--resume) to EPOCHS.
+#   MMST (build/bin/mmst), NO_REPORT (set: no report.md). An arm whose checkpoint exists resumes (--resume) to EPOCHS.
 # Writes OUT_DIR/{control,neighbors}.mmst (+ .log.jsonl, .state), OUT_DIR/*.json, *.jsonl and
 # OUT_DIR/report.md.
 set -euo pipefail
@@ -56,6 +56,7 @@ done
 evaluate neighbors-hidden-samples --model "$out/neighbors-annealed.mmst" --k 1,5,10 --onroad "$onroad" --no-neighbors
 evaluate neighbors-hidden-modes --model "$out/neighbors-annealed.mmst" --k 1,6 --modes 200 --onroad "$onroad" --no-neighbors
 evaluate cv --baseline cv --k 1
+[[ -n "${NO_REPORT:-}" ]] && exit 0  # a caller adds arms of its own to the report
 machine="$(nproc) cores, $(lscpu | sed -n 's/^Model name: *//p' | head -1), $(date -u +%Y-%m-%d)"
 /usr/bin/python3 scripts/neighbors_report.py "$out" "$machine" >"$out/report.md"
 cat "$out/report.md"

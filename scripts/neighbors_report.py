@@ -1,6 +1,8 @@
 #!/usr/bin/env python3
 """The neighbours experiment's tables (scripts/neighbors-experiment.sh): both arms as served on the
-Berlin test split, and every window's figures split by the vehicle ahead in the lane."""
+Berlin test split, and every window's figures split by the vehicle ahead in the lane.
+Usage: neighbors_report.py OUT_DIR MACHINE [EXTRA_ARM...]: extra arms (OUT_DIR/ARM-samples.json and
+ARM-modes.json[l], e.g. another model scored on the same windows) join both tables."""
 import json
 import sys
 from pathlib import Path
@@ -27,7 +29,8 @@ def main():
     print(f"Berlin test split, {cv['samples']} windows, seed 7, on-road preference as served; {machine}.\n")
     print("| arm | samples minADE_1 / 5 / 10 | minADE_10 / CV | top mode minADE_1 / CV | modes minADE_6, minFDE_6, brier-minFDE_6 | top-mode ECE (p, best) | OffRoadRate (samples) |")
     print("|---|---|---|---|---|---|---|")
-    for arm in ("control", "neighbors", "neighbors-hidden"):
+    extra = sys.argv[3:]
+    for arm in ["control", "neighbors", "neighbors-hidden"] + extra:
         s, m = load(out, f"{arm}-samples"), load(out, f"{arm}-modes")
         top = m["topMode"]["6"]
         print(f"| {arm} | {s['minADE']['1']:.2f} / {s['minADE']['5']:.2f} / {s['minADE']['10']:.2f} | "
@@ -37,24 +40,27 @@ def main():
     print("\nSplit by the vehicle ahead in the lane at t (a neighbour within 1.75 m sideways, heading within 45 degrees):\n")
     cvw = {w["index"]: w for w in windows(out, "cv")}
     rows = {}
-    for arm in ("control", "neighbors"):
+    arms = ["control", "neighbors"] + extra
+    for arm in arms:
         for w in windows(out, f"{arm}-modes"):
             split = split_of(w["leader_m"])
-            r = rows.setdefault(split, {"n": 0, "cv": 0.0, "control": 0.0, "neighbors": 0.0})
+            r = rows.setdefault(split, {"n": 0, "cv": 0.0, **{a: 0.0 for a in arms}})
             if arm == "control":
                 r["n"] += 1
                 r["cv"] += cvw[w["index"]]["minADE"]["1"]
             r[arm] += w["minADE"]["1"]
     total = sum(r["n"] for r in rows.values())
-    print("| windows | share | CV minADE_1 | control top mode | neighbours top mode | control / CV | neighbours / CV |")
-    print("|---|---|---|---|---|---|---|")
+    print("| windows | share | CV minADE_1 | control top mode | neighbours top mode | control / CV | neighbours / CV |"
+          + "".join(f" {a} top mode (/ CV) |" for a in extra))
+    print("|---|---|---|---|---|---|---|" + "---|" * len(extra))
     for split in ("no vehicle ahead within 40 m", "vehicle ahead 15 - 40 m", "vehicle ahead under 15 m"):
         if split not in rows:
             continue
         r = rows[split]
         n = r["n"]
         print(f"| {split} | {100 * n / total:.0f} % | {r['cv'] / n:.2f} | {r['control'] / n:.2f} | "
-              f"{r['neighbors'] / n:.2f} | {r['control'] / r['cv']:.2f}x | {r['neighbors'] / r['cv']:.2f}x |")
+              f"{r['neighbors'] / n:.2f} | {r['control'] / r['cv']:.2f}x | {r['neighbors'] / r['cv']:.2f}x |"
+              + "".join(f" {r[a] / n:.2f} ({r[a] / r['cv']:.2f}x) |" for a in extra))
     print("\n(neighbors-hidden: the neighbours arm with every window built as if alone on the road.)")
     for arm in ("control", "neighbors"):
         log = [json.loads(line) for line in (out / f"{arm}.mmst.log.jsonl").read_text().splitlines() if line]

@@ -50,5 +50,5 @@ if command -v clang++-14 >/dev/null; then
   stage fuzz fuzz/run.sh --ci  # fixed seed and run counts: the same verdict every time
   # The sanitizer subset CI has time for: the torch-free suite (features, scene readers, datasets,
   # metrics) under ASan + UBSan. The whole suite: scripts/sanitize.sh (docs/RELIABILITY.md).
-  stage sanitize env TARGETS=features_tests LABEL=torch_free scripts/sanitize.sh
+  stage sanitize env TARGETS="features_tests server_tests" LABEL=torch_free scripts/sanitize.sh
 fi

@@ -1,10 +1,12 @@
-# mmst_server_core: the batch scheduler, the map stage, metrics, the service (no torch in the
-# service or scheduler); mmst_model_pool: the pinned workers (LibTorch); mmst-server: the binary.
-add_library(mmst_server_core STATIC metrics.cc metrics_http.cc render_stage.cc service.cc)
+# mmst_server_core: the batch scheduler, the map stage, metrics, the model repository and
+# manager, a served version's stages, the service (no torch); mmst_model_pool: the pinned workers
+# and loading a version from its checkpoint (LibTorch); mmst-server: the binary.
+add_library(mmst_server_core STATIC metrics.cc metrics_http.cc model_manager.cc model_repository.cc render_stage.cc
+  served_version.cc service.cc)
 target_link_libraries(mmst_server_core PUBLIC mmst::wire prometheus-cpp::core PRIVATE mmst::warnings)
 add_library(mmst::server_core ALIAS mmst_server_core)
 
-add_library(mmst_model_pool STATIC model_pool.cc)
+add_library(mmst_model_pool STATIC model_pool.cc version_loader.cc)
 target_link_libraries(mmst_model_pool PUBLIC mmst::server_core mmst::features_torch mmst::model PRIVATE mmst::warnings)
 add_library(mmst::model_pool ALIAS mmst_model_pool)
 

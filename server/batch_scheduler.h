@@ -42,7 +42,7 @@ struct BatchSchedulerOptions {
   size_t max_batch_size = 32;
   /// Most draws in one batch (0: no limit), so that small requests do not wait behind a large
   /// decode; a single larger task still runs, alone.
-  size_t max_batch_draws = 0;
+  size_t max_batch_draws = 65536;
   /// A draw's cost as a share of an agent's, until mixed traffic measures it (cost_model.h).
   double prior_draw_share = kPriorDrawShare;
   /// Longest a task waits for others to join its batch. 0: no waiting; whatever is queued when a

@@ -18,28 +18,23 @@ const prometheus::Histogram::BucketBoundaries& LatencyBuckets() {
 
 }  // namespace
 
-ServiceMetrics::ServiceMetrics(int workers, const std::string& model_name, const std::string& model_version,
-                               const std::string& preset)
-    : registry_(std::make_shared<prometheus::Registry>()) {
-  auto& requests = prometheus::BuildCounter().Name("mmst_requests_total").Help("RPCs answered, by method and status code").Register(*registry_);
-  auto& request_seconds = prometheus::BuildHistogram()
-                              .Name("mmst_request_duration_seconds")
-                              .Help("Time from receiving an RPC to answering it, by method")
-                              .Register(*registry_);
-  for (const auto& method : Methods()) {
-    for (int code = 0; code < kCodes; ++code)
-      requests_.push_back(&requests.Add({{"method", method}, {"code", wire::CodeName(code)}}));
-    request_seconds_.push_back(&request_seconds.Add({{"method", method}}, LatencyBuckets()));
-  }
-  auto& trajectories = prometheus::BuildCounter().Name("mmst_trajectories_sampled_total").Help("Trajectories the model drew: k per agent, or the modes' draws, times the on-road candidates").Register(*registry_);
-  auto& agents = prometheus::BuildCounter().Name("mmst_agents_predicted_total").Help("Agents predicted").Register(*registry_);
-  auto& busy = prometheus::BuildCounter().Name("mmst_worker_busy_seconds_total").Help("Seconds each worker spent computing").Register(*registry_);
-  for (int w = 0; w < workers; ++w) {
-    const std::string id = std::to_string(w);
-    trajectories_.push_back(&trajectories.Add({{"worker", id}}));
-    agents_.push_back(&agents.Add({{"worker", id}}));
-    busy_.push_back(&busy.Add({{"worker", id}}));
-  }
+ServiceMetrics::ServiceMetrics() : registry_(std::make_shared<prometheus::Registry>()) {
+  requests_ = &prometheus::BuildCounter().Name("mmst_requests_total")
+                   .Help("RPCs answered, by method, status code and the model version that answered").Register(*registry_);
+  request_seconds_ = &prometheus::BuildHistogram()
+                          .Name("mmst_request_duration_seconds")
+                          .Help("Time from receiving an RPC to answering it, by method and model version")
+                          .Register(*registry_);
+  trajectories_ = &prometheus::BuildCounter().Name("mmst_trajectories_sampled_total").Help("Trajectories the model drew: k per agent, or the modes' draws, times the on-road candidates").Register(*registry_);
+  agents_ = &prometheus::BuildCounter().Name("mmst_agents_predicted_total").Help("Agents predicted").Register(*registry_);
+  busy_ = &prometheus::BuildCounter().Name("mmst_worker_busy_seconds_total").Help("Seconds each worker spent computing").Register(*registry_);
+  queue_depth_ = &prometheus::BuildGauge().Name("mmst_queue_depth").Help("Requests waiting, per model version").Register(*registry_);
+  info_ = &prometheus::BuildGauge().Name("mmst_model_info").Help("The model versions served (1 while loaded)").Register(*registry_);
+  loads_ = &prometheus::BuildCounter().Name("mmst_model_loads_total").Help("Model versions loaded and warmed up").Register(*registry_);
+  load_failures_ = &prometheus::BuildCounter().Name("mmst_model_load_failures_total")
+                        .Help("Model versions refused at load (corrupt, wrong geometry, too large, warm-up failed)").Register(*registry_);
+  versions_loaded_ = &prometheus::BuildGauge().Name("mmst_model_versions_loaded").Help("Versions of each model loaded now").Register(*registry_);
+  unresolved_ = ForVersion("", "", "", 0);
   nonfinite_ = &prometheus::BuildCounter().Name("mmst_nonfinite_answers_total")
                     .Help("Requests refused (INTERNAL) because the model produced a non-finite trajectory")
                     .Register(*registry_).Add({});
@@ -58,16 +53,67 @@ ServiceMetrics::ServiceMetrics(int workers, const std::string& model_name, const
   stage_response_ = &stages.Add({{"stage", "response"}}, LatencyBuckets());
   batch_size_ = &prometheus::BuildHistogram().Name("mmst_batch_size_agents").Help("Agents per batch").Register(*registry_)
                      .Add({}, prometheus::Histogram::BucketBoundaries{1, 2, 4, 8, 16, 32, 64, 128, 256});
-  queue_depth_ = &prometheus::BuildGauge().Name("mmst_queue_depth").Help("Requests waiting").Register(*registry_).Add({});
   queue_capacity_ = &prometheus::BuildGauge().Name("mmst_queue_capacity").Help("Most requests that may wait (--max-queue)")
                          .Register(*registry_).Add({});
-  prometheus::BuildGauge().Name("mmst_model_info").Help("The served model").Register(*registry_)
-      .Add({{"name", model_name}, {"version", model_version}, {"preset", preset}}).Set(1);
+}
+
+std::shared_ptr<VersionMetrics> ServiceMetrics::ForVersion(const std::string& model, const std::string& version,
+                                                           const std::string& preset, int workers) {
+  std::lock_guard<std::mutex> lock(mu_);
+  const std::string key = absl::StrCat(model, "\n", version);
+  for (auto& [k, v] : versions_) {
+    if (k != key) continue;
+    // The same version loaded again (after a failed or dropped load): more workers may come.
+    for (int w = static_cast<int>(v->trajectories_.size()); w < workers; ++w) {
+      const prometheus::Labels labels = {{"model", model}, {"version", version}, {"worker", std::to_string(w)}};
+      v->trajectories_.push_back(&trajectories_->Add(labels));
+      v->agents_.push_back(&agents_->Add(labels));
+      v->busy_.push_back(&busy_->Add(labels));
+    }
+    return v;
+  }
+  auto v = std::make_shared<VersionMetrics>();
+  const prometheus::Labels labels = {{"model", model}, {"version", version}};
+  for (const auto& method : Methods()) {
+    for (int code = 0; code < kCodes; ++code) {
+      auto l = labels;
+      l["method"] = method;
+      l["code"] = wire::CodeName(code);
+      v->requests_.push_back(&requests_->Add(l));
+    }
+    auto l = labels;
+    l["method"] = method;
+    v->request_seconds_.push_back(&request_seconds_->Add(l, LatencyBuckets()));
+  }
+  for (int w = 0; w < workers; ++w) {
+    auto l = labels;
+    l["worker"] = std::to_string(w);
+    v->trajectories_.push_back(&trajectories_->Add(l));
+    v->agents_.push_back(&agents_->Add(l));
+    v->busy_.push_back(&busy_->Add(l));
+  }
+  if (!model.empty()) {  // a version, not the calls that reached none
+    v->queue_depth_ = &queue_depth_->Add(labels);
+    auto l = labels;
+    l["preset"] = preset;
+    v->info_ = &info_->Add(l);
+    v->info_->Set(1);
+  }
+  versions_.emplace_back(key, v);
+  return v;
+}
+
+void ServiceMetrics::RecordLoad(const std::string& model, bool ok) {
+  (ok ? loads_ : load_failures_)->Add({{"model", model}}).Increment();
+}
+
+void ServiceMetrics::SetVersionsLoaded(const std::string& model, int versions) {
+  versions_loaded_->Add({{"model", model}}).Set(versions);
 }
 
 
 const std::vector<std::string>& ServiceMetrics::Methods() {
-  static const std::vector<std::string> kMethods = {"PredictTrajectories", "PredictScene", "GetModelInfo"};
+  static const std::vector<std::string> kMethods = {"PredictTrajectories", "PredictScene", "GetModelInfo", "ListModels"};
   return kMethods;
 }
 
@@ -79,17 +125,19 @@ size_t ServiceMetrics::MethodIndex(const std::string& method) const {
 std::string ServiceMetrics::AnsweredSummary() const {
   std::string out;
   for (int code = 0; code < kCodes; ++code) {
-    double n = 0;
-    for (size_t m = 0; m < Methods().size(); ++m) n += requests_[m * kCodes + static_cast<size_t>(code)]->Value();
+    const long long n = answered_[static_cast<size_t>(code)].load();
     if (n > 0) out += (out.empty() ? "" : " ") + wire::CodeName(code) + " " + std::to_string(static_cast<long long>(n));
   }
   return out.empty() ? "none" : out;
 }
 
-void ServiceMetrics::RecordRequest(const std::string& method, int code, double seconds) {
+void ServiceMetrics::RecordRequest(VersionMetrics* version, const std::string& method, int code, double seconds) {
+  VersionMetrics* v = version ? version : unresolved_.get();
   const size_t m = MethodIndex(method);
-  requests_[m * kCodes + static_cast<size_t>(code >= 0 && code < kCodes ? code : 2)]->Increment();
-  request_seconds_[m]->Observe(seconds);
+  const size_t c = static_cast<size_t>(code >= 0 && code < kCodes ? code : 2);
+  v->requests_[m * kCodes + c]->Increment();
+  v->request_seconds_[m]->Observe(seconds);
+  answered_[c].fetch_add(1);
 }
 
 prometheus::Histogram& ServiceMetrics::Stage(const std::string& stage) {

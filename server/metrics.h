@@ -2,7 +2,10 @@
 // Prometheus metrics of the service (prometheus-cpp), named by Prometheus conventions. Workers get
 // their own children (no shared lock on the hot path beyond the library's atomics).
 
+#include <array>
+#include <atomic>
 #include <memory>
+#include <mutex>
 #include <string>
 #include <vector>
 
@@ -16,22 +19,52 @@
 
 namespace mmst::server {
 
-class ServiceMetrics {
- public:
-  /// Registry only (tests); Expose() serves it over HTTP.
-  ServiceMetrics(int workers, const std::string& model_name, const std::string& model_version, const std::string& preset);
+class ServiceMetrics;
 
-  /// The RPC methods counted, in the order of the children arrays.
-  static const std::vector<std::string>& Methods();
-  /// One answered RPC. `code` is a gRPC (= absl) status code, 0..16. Lock-free: every
-  /// (method, code) child exists from the start (and so every series is exported from 0).
-  void RecordRequest(const std::string& method, int code, double seconds);
-  /// The requests the handlers answered, by code ("OK 688 UNAVAILABLE 2"; "none"): what the
-  /// server logs when it stops, so a drain can be checked against what the callers saw.
-  std::string AnsweredSummary() const;
+/// The series of one served model version, labelled {model, version} (and worker): its calls,
+/// their latency, its workers' draws, agents and busy time, its queue. Made by
+/// ServiceMetrics::ForVersion; the series stay (at their last values) after the version goes.
+class VersionMetrics {
+ public:
   prometheus::Counter& Trajectories(int worker) { return *trajectories_[static_cast<size_t>(worker)]; }
   prometheus::Counter& Agents(int worker) { return *agents_[static_cast<size_t>(worker)]; }
   prometheus::Counter& BusySeconds(int worker) { return *busy_[static_cast<size_t>(worker)]; }
+  prometheus::Gauge& QueueDepth() { return *queue_depth_; }
+  /// 1 while the version is loaded (mmst_model_info), 0 once it is released.
+  void SetLoaded(bool loaded) {
+    if (info_) info_->Set(loaded ? 1 : 0);
+  }
+
+ private:
+  friend class ServiceMetrics;
+  std::vector<prometheus::Counter*> requests_;           // [method * kCodes + code]
+  std::vector<prometheus::Histogram*> request_seconds_;  // [method]
+  std::vector<prometheus::Counter*> trajectories_, agents_, busy_;
+  prometheus::Gauge* queue_depth_ = nullptr;
+  prometheus::Gauge* info_ = nullptr;
+};
+
+class ServiceMetrics {
+ public:
+  /// Registry only (tests); Expose() serves it over HTTP.
+  ServiceMetrics();
+
+  /// The RPC methods counted, in the order of the children arrays.
+  static const std::vector<std::string>& Methods();
+  /// The series of `model` `version` (created on first use, found again after): every (method,
+  /// code) child exists from then on, so every series is exported from 0.
+  std::shared_ptr<VersionMetrics> ForVersion(const std::string& model, const std::string& version,
+                                             const std::string& preset, int workers);
+  /// One answered RPC of `version` (null: a call that named no servable version: not parsed, not
+  /// found; labelled model="", version=""). `code` is a gRPC (= absl) status code, 0..16.
+  /// Lock-free.
+  void RecordRequest(VersionMetrics* version, const std::string& method, int code, double seconds);
+  /// The requests the handlers answered, by code ("OK 688 UNAVAILABLE 2"; "none"): what the
+  /// server logs when it stops, so a drain can be checked against what the callers saw.
+  std::string AnsweredSummary() const;
+  /// Model versions loaded (after warm-up), refused at load, and loaded now, by model.
+  void RecordLoad(const std::string& model, bool ok);
+  void SetVersionsLoaded(const std::string& model, int versions);
   /// Tasks refused because the model's output held a non-finite number (a model fault).
   prometheus::Counter& NonFiniteAnswers() { return *nonfinite_; }
   prometheus::Histogram& QueueWait() { return *queue_wait_; }
@@ -41,7 +74,6 @@ class ServiceMetrics {
   /// the answer messages).
   prometheus::Histogram& Stage(const std::string& stage);
   prometheus::Histogram& BatchSize() { return *batch_size_; }
-  prometheus::Gauge& QueueDepth() { return *queue_depth_; }
   /// The queue's bound (--max-queue): depth / capacity is the saturation alerts and scaling read.
   void SetQueueCapacity(double requests) { queue_capacity_->Set(requests); }
   std::shared_ptr<prometheus::Registry> registry() const { return registry_; }
@@ -49,12 +81,24 @@ class ServiceMetrics {
   std::string Serialize() const;
 
  private:
-  std::shared_ptr<prometheus::Registry> registry_;
+  friend class VersionMetrics;
   static constexpr int kCodes = 17;
   size_t MethodIndex(const std::string& method) const;
-  std::vector<prometheus::Counter*> requests_;              // [method * kCodes + code]
-  std::vector<prometheus::Histogram*> request_seconds_;     // [method]
-  std::vector<prometheus::Counter*> trajectories_, agents_, busy_;
+  std::shared_ptr<prometheus::Registry> registry_;
+  prometheus::Family<prometheus::Counter>* requests_;
+  prometheus::Family<prometheus::Histogram>* request_seconds_;
+  prometheus::Family<prometheus::Counter>* trajectories_;
+  prometheus::Family<prometheus::Counter>* agents_;
+  prometheus::Family<prometheus::Counter>* busy_;
+  prometheus::Family<prometheus::Gauge>* queue_depth_;
+  prometheus::Family<prometheus::Gauge>* info_;
+  prometheus::Family<prometheus::Counter>* loads_;
+  prometheus::Family<prometheus::Counter>* load_failures_;
+  prometheus::Family<prometheus::Gauge>* versions_loaded_;
+  std::mutex mu_;  // the versions' series (made and found under it)
+  std::vector<std::pair<std::string, std::shared_ptr<VersionMetrics>>> versions_;
+  std::shared_ptr<VersionMetrics> unresolved_;
+  std::array<std::atomic<long long>, kCodes> answered_{};
   prometheus::Counter* nonfinite_;
   prometheus::Histogram* queue_wait_;
   prometheus::Histogram* inference_;
@@ -63,7 +107,6 @@ class ServiceMetrics {
   prometheus::Histogram* stage_model_;
   prometheus::Histogram* stage_response_;
   prometheus::Histogram* batch_size_;
-  prometheus::Gauge* queue_depth_;
   prometheus::Gauge* queue_capacity_;
 };
 

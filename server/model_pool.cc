@@ -183,7 +183,7 @@ std::string Describe(std::exception_ptr e) {
 }
 
 void RunBatch(int worker, Mmst& model, const features::FeatureBuilder& builder,
-              std::vector<std::unique_ptr<PredictionTask>>& batch, ServiceMetrics* metrics,
+              std::vector<std::unique_ptr<PredictionTask>>& batch, ServiceMetrics* metrics, VersionMetrics* version,
               const ModelPoolOptions& options, const char* inject_fault) {
   const auto start = Clock::now();
   if (metrics)
@@ -210,13 +210,15 @@ void RunBatch(int worker, Mmst& model, const features::FeatureBuilder& builder,
     sampled += draws[i].size(0);
     results[agents[i].task].push_back(Answer(agents[i], draws[i], model->config.input.raster, options.mode_temperature));
   }
+  const double seconds = Seconds(Clock::now() - start).count();
   if (metrics) {
-    const double seconds = Seconds(Clock::now() - start).count();
     metrics->Inference().Observe(seconds);
     metrics->BatchSize().Observe(static_cast<double>(agents.size()));
-    metrics->Trajectories(worker).Increment(static_cast<double>(sampled));
-    metrics->Agents(worker).Increment(static_cast<double>(agents.size()));
-    metrics->BusySeconds(worker).Increment(seconds);
+  }
+  if (version) {
+    version->Trajectories(worker).Increment(static_cast<double>(sampled));
+    version->Agents(worker).Increment(static_cast<double>(agents.size()));
+    version->BusySeconds(worker).Increment(seconds);
   }
   RefuseNonFinite(batch, results, failed, metrics);
   // Answer last, so a caller that reads /metrics after its answer sees its work counted.
@@ -227,23 +229,31 @@ void RunBatch(int worker, Mmst& model, const features::FeatureBuilder& builder,
 }  // namespace
 
 absl::StatusOr<std::unique_ptr<ModelPool>> ModelPool::Start(const LoadedModel& loaded, PredictionScheduler& scheduler,
-                                                            ServiceMetrics* metrics, ModelPoolOptions options) {
+                                                            ServiceMetrics* metrics, VersionMetrics* version,
+                                                            ModelPoolOptions options) {
   auto device = ParseDevice(options.device);
   if (!device.ok()) return device.status();
   const auto cpus = AllowedCpus();
   const int n = options.workers > 0 ? options.workers : static_cast<int>(cpus.size());
   auto pool = std::unique_ptr<ModelPool>(new ModelPool());
   pool->pinned_.assign(static_cast<size_t>(n), -1);
-  std::mutex mu;
-  std::condition_variable cv;
-  int ready = 0;
-  std::string failure;
+  // Start-up state shared with the workers: a worker notifies after its last use of the lock,
+  // and Start may have returned by then, so the state lives as long as its last user.
+  struct StartUp {
+    std::mutex mu;
+    std::condition_variable cv;
+    int ready = 0;
+    std::string failure;
+    std::vector<int> pinned;
+  };
+  auto up = std::make_shared<StartUp>();
+  up->pinned.assign(static_cast<size_t>(n), -1);
   for (int w = 0; w < n; ++w) {
     Mmst replica = std::dynamic_pointer_cast<MmstImpl>(loaded.model->clone());
     replica->to(*device);
     replica->eval();
     // Each worker keeps its own copy of the options: Start's copy ends when the pool is ready.
-    pool->threads_.emplace_back([&mu, &cv, &ready, &failure, &pool, &scheduler, metrics, w, replica, options,
+    pool->threads_.emplace_back([up, &scheduler, metrics, version, w, replica, options,
                                   cpu = cpus[static_cast<size_t>(w) % cpus.size()]]() mutable {
       pthread_setname_np(pthread_self(), ("mmst-worker-" + std::to_string(w)).c_str());
       const int pinned = PinTo(cpu);
@@ -254,19 +264,19 @@ absl::StatusOr<std::unique_ptr<ModelPool>> ModelPool::Start(const LoadedModel& l
       } catch (const std::exception& e) {
         error = e.what();
       }
-      ModelPool* self = pool.get();
       {
-        std::lock_guard<std::mutex> lock(mu);
-        self->pinned_[static_cast<size_t>(w)] = pinned;
-        if (!error.empty()) failure = error;
-        ++ready;
+        std::lock_guard<std::mutex> lock(up->mu);
+        up->pinned[static_cast<size_t>(w)] = pinned;
+        if (!error.empty()) up->failure = error;
+        ++up->ready;
       }
-      cv.notify_all();
+      up->cv.notify_all();
+      up.reset();
       if (!error.empty()) return;
       for (long long batches = 1;; ++batches) {
         auto batch = scheduler.NextBatch();
         if (batch.empty()) return;
-        if (metrics) metrics->QueueDepth().Set(static_cast<double>(scheduler.queued_tasks()));
+        if (version) version->QueueDepth().Set(static_cast<double>(scheduler.queued_tasks()));
         const char* fault = options.inject_fault_every > 0 && batches % options.inject_fault_every == 0
                                 ? options.inject_fault_kind.c_str()
                                 : nullptr;
@@ -276,14 +286,16 @@ absl::StatusOr<std::unique_ptr<ModelPool>> ModelPool::Start(const LoadedModel& l
           draws += task->draws();
         }
         const auto t0 = Clock::now();
-        RunBatch(w, replica, builder, batch, metrics, options, fault);
+        RunBatch(w, replica, builder, batch, metrics, version, options, fault);
         scheduler.ReportBatch(units, draws, std::chrono::duration<double>(Clock::now() - t0).count());
       }
     });
   }
-  std::unique_lock<std::mutex> lock(mu);
-  cv.wait(lock, [&] { return ready == n; });
-  if (!failure.empty()) {
+  std::unique_lock<std::mutex> lock(up->mu);
+  up->cv.wait(lock, [&] { return up->ready == n; });
+  pool->pinned_ = up->pinned;
+  if (!up->failure.empty()) {
+    const std::string failure = up->failure;
     lock.unlock();
     scheduler.Stop();
     pool->Join();

@@ -36,8 +36,10 @@ class ModelPool {
  public:
   /// Clones the model per worker and warms every replica up at the real input shapes (oneDNN builds
   /// its kernels on the first pass); returns once all workers are ready.
+  /// `metrics` (the server's) and `version` (this model version's series) may be null.
   static absl::StatusOr<std::unique_ptr<ModelPool>> Start(const LoadedModel& model, PredictionScheduler& scheduler,
-                                                          ServiceMetrics* metrics, ModelPoolOptions options);
+                                                          ServiceMetrics* metrics, VersionMetrics* version,
+                                                          ModelPoolOptions options);
   ~ModelPool();
   /// Waits for the workers (they exit once the scheduler is stopped and drained).
   void Join();

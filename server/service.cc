@@ -1,5 +1,7 @@
 #include "server/service.h"
 
+#include <type_traits>
+
 #include <grpcpp/support/proto_buffer_reader.h>
 
 #include "absl/strings/str_cat.h"
@@ -47,22 +49,23 @@ Clock::time_point Deadline(grpc::CallbackServerContext* context) {
 
 }  // namespace
 
-PredictorService::PredictorService(const wire::RequestDecoder& decoder, RenderStage& render, PredictionScheduler& scheduler,
-                                   ServiceMetrics* metrics, ModelIdentity identity)
-    : decoder_(decoder), render_(render), scheduler_(scheduler), metrics_(metrics), identity_(std::move(identity)) {}
+PredictorService::PredictorService(const ModelManager& models, ServiceMetrics* metrics)
+    : models_(models), metrics_(metrics) {}
 
-grpc::ServerUnaryReactor* PredictorService::Run(grpc::CallbackServerContext* context, const char* method,
+grpc::ServerUnaryReactor* PredictorService::Run(grpc::CallbackServerContext* context, const char* method, Lease version,
                                                 absl::StatusOr<std::vector<wire::DecodedAgent>> agents,
                                                 absl::StatusOr<wire::DecodedMap> map,
                                                 std::function<absl::Status(std::vector<wire::AgentAnswer>)> fill) {
   auto* reactor = context->DefaultReactor();
   const auto start = Clock::now();
-  auto finish = [this, reactor, method, start](const absl::Status& status) {
+  ServedVersion* served = &**version;
+  auto finish = [this, reactor, method, start, version](const absl::Status& status) {
     if (metrics_) {
-      metrics_->RecordRequest(method, static_cast<int>(status.code()),
+      metrics_->RecordRequest((*version)->metrics(), method, static_cast<int>(status.code()),
                               std::chrono::duration<double>(Clock::now() - start).count());
     }
     reactor->Finish(ToGrpc(status));
+    version->Release();  // answered: the version may drain
   };
   if (!agents.ok()) {
     finish(agents.status());
@@ -74,7 +77,7 @@ grpc::ServerUnaryReactor* PredictorService::Run(grpc::CallbackServerContext* con
   }
   auto task = std::make_unique<PredictionTask>();
   task->agents = std::move(*agents);
-  task->total_draws = DrawsOf(task->agents, identity_.onroad_candidates);
+  task->total_draws = DrawsOf(task->agents, served->identity().onroad_candidates);
   task->deadline_at = Deadline(context);
   task->is_cancelled = [context] { return context->IsCancelled(); };
   task->done = [this, finish, fill = std::move(fill)](const absl::Status& status, std::vector<wire::AgentAnswer> results) {
@@ -93,7 +96,7 @@ grpc::ServerUnaryReactor* PredictorService::Run(grpc::CallbackServerContext* con
   }
   if (auto* raster = std::get_if<features::MapRaster>(&*map)) {
     task->map = std::make_shared<features::MapRaster>(std::move(*raster));
-    Enqueue(task, finish);
+    Enqueue(*served, task, finish);
     return reactor;
   }
   // A vector map: drawn in the map stage (deadline, cancellation, cost known), then queued.
@@ -102,79 +105,96 @@ grpc::ServerUnaryReactor* PredictorService::Run(grpc::CallbackServerContext* con
   render->deadline_at = task->deadline_at;
   render->is_cancelled = task->is_cancelled;
   auto pending = std::make_shared<std::unique_ptr<PredictionTask>>(std::move(task));
-  render->done = [this, pending, finish](absl::StatusOr<features::MapRaster> drawn) {
+  render->done = [this, served, pending, finish](absl::StatusOr<features::MapRaster> drawn) {
     if (!drawn.ok()) {  // refused, cut short, or past its deadline when drawn (render_stage.cc)
       finish(drawn.status());
       return;
     }
     (*pending)->map = std::make_shared<features::MapRaster>(std::move(*drawn));
-    Enqueue(*pending, finish);
+    Enqueue(*served, *pending, finish);
   };
-  if (auto s = render_.Schedule(render); !s.ok()) finish(s);  // not drawn, not queued
+  if (auto s = served->render().Schedule(render); !s.ok()) finish(s);  // not drawn, not queued
   return reactor;
 }
 
-void PredictorService::Enqueue(std::unique_ptr<PredictionTask>& task,
+void PredictorService::Enqueue(ServedVersion& version, std::unique_ptr<PredictionTask>& task,
                                const std::function<void(const absl::Status&)>& finish) {
-  if (auto s = scheduler_.Schedule(task); !s.ok()) finish(s);  // task still ours: not run
-  if (metrics_) metrics_->QueueDepth().Set(static_cast<double>(scheduler_.queued_tasks()));
+  auto& scheduler = version.scheduler();
+  if (auto s = scheduler.Schedule(task); !s.ok()) finish(s);  // task still ours: not run
+  if (version.metrics()) version.metrics()->QueueDepth().Set(static_cast<double>(scheduler.queued_tasks()));
 }
 
 grpc::ServerUnaryReactor* PredictorService::AnswerNow(grpc::CallbackServerContext* context, const char* method,
-                                                   const absl::Status& status) {
+                                                      const absl::Status& status, VersionMetrics* version) {
   auto* reactor = context->DefaultReactor();
-  if (metrics_) metrics_->RecordRequest(method, static_cast<int>(status.code()), 0);
+  if (metrics_) metrics_->RecordRequest(version, method, static_cast<int>(status.code()), 0);
   reactor->Finish(ToGrpc(status));
   return reactor;
+}
+
+namespace {
+
+absl::StatusOr<std::vector<wire::DecodedAgent>> DecodeAgents(const wire::RequestDecoder& d, const v1::PredictRequest& r) {
+  return d.DecodePredict(r);
+}
+absl::StatusOr<std::vector<wire::DecodedAgent>> DecodeAgents(const wire::RequestDecoder& d, const v1::PredictSceneRequest& r) {
+  return d.DecodeScene(r);
+}
+
+}  // namespace
+
+template <class Request, class Response>
+grpc::ServerUnaryReactor* PredictorService::Predict(grpc::CallbackServerContext* context, const char* method,
+                                                    const grpc::ByteBuffer* body, grpc::ByteBuffer* response_body) {
+  auto request = std::make_unique<Request>();
+  if (auto s = ParseBody(body, request.get()); !s.ok()) return AnswerNow(context, method, s);
+  auto lease = models_.Resolve(request->model().name(), request->model().version());
+  if (!lease.ok()) return AnswerNow(context, method, lease.status());
+  auto version = std::make_shared<VersionLease>(std::move(*lease));
+  const ServedVersion& served = **version;
+  const auto& decoder = served.decoder();
+  auto agents = DecodeAgents(decoder, *request);
+  absl::StatusOr<wire::DecodedMap> map = absl::InvalidArgumentError("map: not decoded");
+  if (agents.ok()) map = decoder.DecodeMapPatch(request->map(), "map", *agents);
+  std::vector<wire::DecodedAgent> copy = agents.ok() ? *agents : std::vector<wire::DecodedAgent>{};
+  const auto& input = decoder.config();
+  return Run(context, method, version, std::move(agents), std::move(map),
+             [response_body, copy, &served, &input](std::vector<wire::AgentAnswer> results) {
+               Response response;
+               response.set_model_name(served.identity().name);
+               response.set_model_version(served.identity().version);
+               for (size_t i = 0; i < results.size(); ++i) {
+                 v1::AgentPrediction* out = nullptr;
+                 if constexpr (std::is_same_v<Response, v1::PredictResponse>) {
+                   out = response.mutable_prediction();
+                 } else {
+                   out = response.add_predictions();
+                 }
+                 wire::EncodePrediction(copy[i].agent_id, results[i], input.future_steps, input.step_seconds, out);
+               }
+               return SerializeBody(response, response_body);
+             });
 }
 
 grpc::ServerUnaryReactor* PredictorService::PredictTrajectories(grpc::CallbackServerContext* context,
                                                                 const grpc::ByteBuffer* body,
                                                                 grpc::ByteBuffer* response_body) {
-  auto request = std::make_unique<v1::PredictRequest>();
-  if (auto s = ParseBody(body, request.get()); !s.ok()) return AnswerNow(context, "PredictTrajectories", s);
-  auto agents = decoder_.DecodePredict(*request);
-  absl::StatusOr<wire::DecodedMap> map = absl::InvalidArgumentError("map: not decoded");
-  if (agents.ok()) map = decoder_.DecodeMapPatch(request->map(), "map", *agents);
-  std::vector<wire::DecodedAgent> copy = agents.ok() ? *agents : std::vector<wire::DecodedAgent>{};
-  return Run(context, "PredictTrajectories", std::move(agents), std::move(map),
-             [this, response_body, copy](std::vector<wire::AgentAnswer> results) {
-               v1::PredictResponse response;
-               response.set_model_name(identity_.name);
-               response.set_model_version(identity_.version);
-               Encode(copy[0], results[0], response.mutable_prediction());
-               return SerializeBody(response, response_body);
-             });
+  return Predict<v1::PredictRequest, v1::PredictResponse>(context, "PredictTrajectories", body, response_body);
 }
 
 grpc::ServerUnaryReactor* PredictorService::PredictScene(grpc::CallbackServerContext* context,
                                                          const grpc::ByteBuffer* body, grpc::ByteBuffer* response_body) {
-  auto request = std::make_unique<v1::PredictSceneRequest>();
-  if (auto s = ParseBody(body, request.get()); !s.ok()) return AnswerNow(context, "PredictScene", s);
-  auto agents = decoder_.DecodeScene(*request);
-  absl::StatusOr<wire::DecodedMap> map = absl::InvalidArgumentError("map: not decoded");
-  if (agents.ok()) map = decoder_.DecodeMapPatch(request->map(), "map", *agents);
-  std::vector<wire::DecodedAgent> copy = agents.ok() ? *agents : std::vector<wire::DecodedAgent>{};
-  return Run(context, "PredictScene", std::move(agents), std::move(map),
-             [this, response_body, copy](std::vector<wire::AgentAnswer> results) {
-               v1::PredictSceneResponse response;
-               response.set_model_name(identity_.name);
-               response.set_model_version(identity_.version);
-               for (size_t i = 0; i < results.size(); ++i) Encode(copy[i], results[i], response.add_predictions());
-               return SerializeBody(response, response_body);
-             });
+  return Predict<v1::PredictSceneRequest, v1::PredictSceneResponse>(context, "PredictScene", body, response_body);
 }
 
-grpc::ServerUnaryReactor* PredictorService::GetModelInfo(grpc::CallbackServerContext* context, const grpc::ByteBuffer* body,
-                                                         grpc::ByteBuffer* response_body) {
-  v1::ModelInfoRequest request;
-  if (auto s = ParseBody(body, &request); !s.ok()) return AnswerNow(context, "GetModelInfo", s);
-  v1::ModelInfo response;
-  v1::ModelInfo* info = &response;
-  const auto& c = decoder_.config();
-  info->set_name(identity_.name);
-  info->set_version(identity_.version);
-  info->set_preset(identity_.preset);
+void FillModelInfo(const ServedVersion& version, v1::ModelInfo* info) {
+  const auto& identity = version.identity();
+  const auto& c = version.decoder().config();
+  const auto& limits = version.decoder().limits();
+  info->set_name(identity.name);
+  info->set_version(identity.version);
+  info->set_checkpoint(identity.checkpoint);
+  info->set_preset(identity.preset);
   info->set_history_steps(static_cast<uint32_t>(c.history_steps));
   info->set_future_steps(static_cast<uint32_t>(c.future_steps));
   info->set_step_seconds(c.step_seconds);
@@ -186,19 +206,60 @@ grpc::ServerUnaryReactor* PredictorService::GetModelInfo(grpc::CallbackServerCon
   info->set_global_ahead_m(c.raster.global_ahead_m);
   info->set_global_behind_m(c.raster.global_behind_m);
   info->set_global_half_width_m(c.raster.global_half_width_m);
-  info->set_parameters(identity_.parameters);
-  info->set_max_k(decoder_.limits().max_k);
-  info->set_max_agents_per_call(decoder_.limits().max_agents_per_call);
-  info->set_max_draws(decoder_.limits().max_draws);
-  info->set_default_draws(decoder_.limits().default_draws);
-  info->set_config_json(identity_.config_json);
-  info->set_onroad_candidates(static_cast<uint32_t>(identity_.onroad_candidates));
+  info->set_parameters(identity.parameters);
+  info->set_max_k(limits.max_k);
+  info->set_max_agents_per_call(limits.max_agents_per_call);
+  info->set_max_draws(limits.max_draws);
+  info->set_default_draws(limits.default_draws);
+  info->set_config_json(identity.config_json);
+  info->set_onroad_candidates(static_cast<uint32_t>(identity.onroad_candidates));
   info->set_reads_neighbors(c.raster.reads_neighbors());
-  info->set_mode_temperature(identity_.mode_temperature);
-  info->set_max_neighbors(decoder_.limits().max_neighbors);
-  info->set_max_neighbor_distance_m(decoder_.limits().max_neighbor_distance_m);
-  info->set_max_vehicle_size_m(decoder_.limits().max_vehicle_size_m);
-  return AnswerNow(context, "GetModelInfo", SerializeBody(response, response_body));  // OK unless serialising failed
+  info->set_mode_temperature(identity.mode_temperature);
+  info->set_max_neighbors(limits.max_neighbors);
+  info->set_max_neighbor_distance_m(limits.max_neighbor_distance_m);
+  info->set_max_vehicle_size_m(limits.max_vehicle_size_m);
+}
+
+grpc::ServerUnaryReactor* PredictorService::GetModelInfo(grpc::CallbackServerContext* context, const grpc::ByteBuffer* body,
+                                                         grpc::ByteBuffer* response_body) {
+  v1::ModelInfoRequest request;
+  if (auto s = ParseBody(body, &request); !s.ok()) return AnswerNow(context, "GetModelInfo", s);
+  auto lease = models_.Resolve(request.model().name(), request.model().version());
+  if (!lease.ok()) return AnswerNow(context, "GetModelInfo", lease.status());
+  v1::ModelInfo response;
+  FillModelInfo(**lease, &response);
+  // OK unless serialising failed
+  return AnswerNow(context, "GetModelInfo", SerializeBody(response, response_body), (*lease)->metrics());
+}
+
+grpc::ServerUnaryReactor* PredictorService::ListModels(grpc::CallbackServerContext* context, const grpc::ByteBuffer* body,
+                                                       grpc::ByteBuffer* response_body) {
+  v1::ListModelsRequest request;
+  if (auto s = ParseBody(body, &request); !s.ok()) return AnswerNow(context, "ListModels", s);
+  v1::ListModelsResponse response;
+  response.set_default_model(models_.default_model());
+  for (const auto& v : models_.List()) {
+    auto* out = response.add_versions();
+    out->set_name(v.model);
+    out->set_version(v.version);
+    out->set_checkpoint(v.checkpoint);
+    out->set_error(v.error);
+    switch (v.state) {
+      case VersionState::State::kLoading:
+        out->set_state(v1::ModelVersionStatus::LOADING);
+        break;
+      case VersionState::State::kAvailable:
+        out->set_state(v1::ModelVersionStatus::AVAILABLE);
+        break;
+      case VersionState::State::kDraining:
+        out->set_state(v1::ModelVersionStatus::DRAINING);
+        break;
+      case VersionState::State::kFailed:
+        out->set_state(v1::ModelVersionStatus::FAILED);
+        break;
+    }
+  }
+  return AnswerNow(context, "ListModels", SerializeBody(response, response_body));
 }
 
 }  // namespace mmst::server

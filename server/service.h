@@ -1,7 +1,9 @@
 #pragma once
-// The gRPC service (callback API): decodes and checks a request on the handler thread (work
-// linear in its size), has its vector map drawn in the map stage (render_stage.h), queues it for
-// the model, answers when a worker has run it. Knows nothing of tensors.
+// The gRPC service (callback API): finds the model version a request names (model_manager.h) and
+// holds it until the call is answered, decodes and checks the request on the handler thread with
+// that version's decoder (work linear in its size), has its vector map drawn in the version's map
+// stage (render_stage.h), queues it for the version's workers, answers when one has run it.
+// Knows nothing of tensors.
 //
 // The methods are registered raw (ByteBuffer in, ByteBuffer out) and parse their bodies here: with
 // generated message handlers gRPC answers a body that does not parse UNIMPLEMENTED with empty
@@ -14,30 +16,20 @@
 
 #include "mmst/v1/predictor.grpc.pb.h"
 #include "server/metrics.h"
+#include "server/model_manager.h"
 #include "server/prediction_task.h"
-#include "server/render_stage.h"
-#include "wire/request_decoder.h"
+#include "server/served_version.h"
 
 namespace mmst::server {
 
-struct ModelIdentity {
-  std::string name = "MMST";
-  std::string version;
-  long long parameters = 0;
-  std::string config_json;
-  int onroad_candidates = 1;  ///< the model pool's on-road preference (features/onroad.h), reported in ModelInfo
-  std::string preset = "custom";  ///< the model config's preset name
-  double mode_temperature = 1.0;  ///< OUTPUT_MODES probabilities' calibration, reported in ModelInfo
-};
-
 using RawPredictorService = v1::TrajectoryPredictor::WithRawCallbackMethod_PredictTrajectories<
-    v1::TrajectoryPredictor::WithRawCallbackMethod_PredictScene<
-        v1::TrajectoryPredictor::WithRawCallbackMethod_GetModelInfo<v1::TrajectoryPredictor::Service>>>;
+    v1::TrajectoryPredictor::WithRawCallbackMethod_PredictScene<v1::TrajectoryPredictor::WithRawCallbackMethod_GetModelInfo<
+        v1::TrajectoryPredictor::WithRawCallbackMethod_ListModels<v1::TrajectoryPredictor::Service>>>>;
 
 class PredictorService final : public RawPredictorService {
  public:
-  PredictorService(const wire::RequestDecoder& decoder, RenderStage& render, PredictionScheduler& scheduler,
-                   ServiceMetrics* metrics, ModelIdentity identity);
+  /// `models` and `metrics` (may be null) outlive the service.
+  PredictorService(const ModelManager& models, ServiceMetrics* metrics);
 
   grpc::ServerUnaryReactor* PredictTrajectories(grpc::CallbackServerContext* context, const grpc::ByteBuffer* request,
                                                 grpc::ByteBuffer* response) override;
@@ -45,27 +37,34 @@ class PredictorService final : public RawPredictorService {
                                          grpc::ByteBuffer* response) override;
   grpc::ServerUnaryReactor* GetModelInfo(grpc::CallbackServerContext* context, const grpc::ByteBuffer* request,
                                          grpc::ByteBuffer* response) override;
+  grpc::ServerUnaryReactor* ListModels(grpc::CallbackServerContext* context, const grpc::ByteBuffer* request,
+                                       grpc::ByteBuffer* response) override;
 
  private:
-  // Queues `agents` with `map` (a vector map through the map stage first); `fill` writes the
-  // answer into the response body. Finishes the reactor on every path.
-  grpc::ServerUnaryReactor* Run(grpc::CallbackServerContext* context, const char* method,
+  using Lease = std::shared_ptr<VersionLease>;  // shared by the call's callbacks
+  // Queues `agents` with `map` on `version` (a vector map through its map stage first); `fill`
+  // writes the answer into the response body. Finishes the reactor on every path and returns the
+  // lease once the call is answered.
+  grpc::ServerUnaryReactor* Run(grpc::CallbackServerContext* context, const char* method, Lease version,
                                 absl::StatusOr<std::vector<wire::DecodedAgent>> agents, absl::StatusOr<wire::DecodedMap> map,
                                 std::function<absl::Status(std::vector<wire::AgentAnswer>)> fill);
+  // Decodes a PredictRequest or PredictSceneRequest with the version it names and runs it.
+  template <class Request, class Response>
+  grpc::ServerUnaryReactor* Predict(grpc::CallbackServerContext* context, const char* method, const grpc::ByteBuffer* body,
+                                    grpc::ByteBuffer* response_body);
   // Queues a task whose map is ready; `finish` answers a refusal.
-  void Enqueue(std::unique_ptr<PredictionTask>& task, const std::function<void(const absl::Status&)>& finish);
+  void Enqueue(ServedVersion& version, std::unique_ptr<PredictionTask>& task,
+               const std::function<void(const absl::Status&)>& finish);
   // Answers `status` at once, without queueing (a refusal, or a reply that needs no model).
-  grpc::ServerUnaryReactor* AnswerNow(grpc::CallbackServerContext* context, const char* method, const absl::Status& status);
-  void Encode(const wire::DecodedAgent& agent, const wire::AgentAnswer& answer, v1::AgentPrediction* out) const {
-    wire::EncodePrediction(agent.agent_id, answer, decoder_.config().future_steps, decoder_.config().step_seconds, out);
-  }
+  grpc::ServerUnaryReactor* AnswerNow(grpc::CallbackServerContext* context, const char* method, const absl::Status& status,
+                                      VersionMetrics* version = nullptr);
 
-  const wire::RequestDecoder& decoder_;
-  RenderStage& render_;
-  PredictionScheduler& scheduler_;
+  const ModelManager& models_;
   ServiceMetrics* metrics_;
-  ModelIdentity identity_;
 };
+
+/// ModelInfo of a served version (what its requests must hold and what it answers).
+void FillModelInfo(const ServedVersion& version, v1::ModelInfo* info);
 
 /// absl::Status -> grpc::Status, once, at the edge; the details bounded and escaped (status_text.h).
 grpc::Status ToGrpc(const absl::Status& status);

@@ -43,6 +43,7 @@ namespace v1 = mmst::v1;
 
 struct SimOptions {
   std::string net, target, json, png_dir, on_failure = "continue";
+  std::string model_name, model_version;  // the served model asked (empty: the default, newest)
   std::vector<std::string> routes, sumo_args;
   double sim_seconds = 600, begin_s = 0, png_resolution_m = 1.0;
   uint32_t k = 10;
@@ -218,6 +219,8 @@ int Run(const SimOptions& o) {
   mmst::client::ClientOptions co;
   co.target = o.target;
   co.deadline = std::chrono::milliseconds(o.deadline_ms);
+  co.model_name = o.model_name;
+  co.model_version = o.model_version;
   co.max_attempts = 1;  // a failed call is counted, not retried into the next step
   auto client = mmst::client::PredictorClient::Create(co);
   if (!client.ok()) return Fail(std::string(client.status().message()), 2);
@@ -363,6 +366,8 @@ int main(int argc, char** argv) {
   app.add_option("--modes", o.mode_draws,
                  "Ask for k weighted modes clustered from this many draws (at least k) instead of k samples");
   app.add_option("--deadline-ms", o.deadline_ms, "Deadline per call");
+  app.add_option("--model-name", o.model_name, "The served model to ask (default: the server's default model)");
+  app.add_option("--model-version", o.model_version, "Its version (default: its newest)");
   app.add_option("--parallel", o.parallel, "Calls in flight per step")->check(CLI::Range(1, 256));
   app.add_option("--tile", o.scenes.tile_m, "Side of the tiles vehicles are grouped into scenes by, m")
       ->check(CLI::Range(10.0, 1e5));

@@ -4,9 +4,9 @@ include(GoogleTest)
 
 add_executable(model_tests
   capsules_test.cc space_to_depth_conv_test.cc losses_test.cc sps_test.cc model_test.cc config_test.cc tensors_test.cc training_test.cc
-  baselines_test.cc distributed_test.cc tool_process.cc)
+  baselines_test.cc distributed_test.cc model_pool_test.cc tool_process.cc)
 target_link_libraries(model_tests PRIVATE
-  mmst::model_testing mmst::features_torch mmst::training mmst::datasets_testing GTest::gtest GTest::gmock GTest::gtest_main mmst::tcmalloc mmst::warnings)
+  mmst::model_pool mmst::model_testing mmst::features_torch mmst::training mmst::datasets_testing GTest::gtest GTest::gmock GTest::gtest_main mmst::tcmalloc mmst::warnings)
 target_compile_definitions(model_tests PRIVATE MMST_FUZZ_DIR="${PROJECT_SOURCE_DIR}/fuzz" MMST_TOOL="$<TARGET_FILE:mmst>")
 add_dependencies(model_tests mmst)
 if(NOT (MMST_SANITIZE OR MMST_FUZZ))  # the sanitizers replace tcmalloc
@@ -22,6 +22,12 @@ target_link_libraries(features_tests PRIVATE
   mmst::evaluation mmst::datasets_testing mmst::datasets mmst::sources mmst::features mmst::model_config ZLIB::ZLIB GTest::gtest GTest::gmock GTest::gtest_main mmst::warnings)
 # Label torch_free: the sanitizer subset CI runs (scripts/test.sh, docs/RELIABILITY.md).
 gtest_discover_tests(features_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS torch_free)
+
+# The model repository and the manager of served versions, with stand-in workers: no torch, so
+# CI runs it under the sanitizers too (label torch_free).
+add_executable(server_tests model_manager_test.cc)
+target_link_libraries(server_tests PRIVATE mmst::server_core GTest::gtest GTest::gmock GTest::gtest_main mmst::warnings)
+gtest_discover_tests(server_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS torch_free)
 
 # The `mmst` tool end to end.
 add_test(NAME cli.mmst COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh $<TARGET_FILE:mmst> ${CMAKE_CURRENT_SOURCE_DIR}/data)

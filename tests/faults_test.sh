@@ -42,7 +42,7 @@ done
 [[ $ok -eq 3 && $internal -eq 3 ]] || fail "expected 3 OK and 3 INTERNAL, got $ok and $internal"
 [[ $("$bin/mmst-client" health --target "127.0.0.1:$p") == SERVING ]] || fail "not serving after faults"
 curl -sf "http://127.0.0.1:$m/metrics" >metrics.txt || fail "scrape /metrics"
-grep -q 'mmst_requests_total{code="INTERNAL",method="PredictTrajectories"} 3$' metrics.txt \
+grep -q 'mmst_requests_total{code="INTERNAL",method="PredictTrajectories",model="MMST",version="[^"]*"} 3$' metrics.txt \
   || fail "INTERNAL not counted: $(grep 'mmst_requests_total{.*PredictTrajectories' metrics.txt | grep -v ' 0$')"
 kill -TERM "$server"; wait "$server" || fail "exit code after faults"; server=""
 

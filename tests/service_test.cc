@@ -11,7 +11,11 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
+#include <map>
+#include <mutex>
+#include <set>
 #include <future>
 #include <sstream>
 #include <thread>
@@ -64,10 +68,10 @@ double MetricValue(const std::string& text, const std::string& series) {
   return 0;
 }
 
-// Starts the real server on loopback with the test model and `flags`.
-pid_t StartServer(int port, int metrics_port, std::vector<std::string> flags) {
-  std::vector<std::string> args = {MMST_SERVER_BINARY, "--model", MMST_TEST_MODEL, "--host", "127.0.0.1", "--port",
-                                   std::to_string(port), "--metrics-port", std::to_string(metrics_port)};
+// Starts the real server on loopback with `flags` (and no model of its own).
+pid_t StartServerWith(int port, int metrics_port, std::vector<std::string> flags) {
+  std::vector<std::string> args = {MMST_SERVER_BINARY, "--host", "127.0.0.1", "--port", std::to_string(port),
+                                   "--metrics-port", std::to_string(metrics_port)};
   args.insert(args.end(), flags.begin(), flags.end());
   const pid_t pid = ::fork();
   if (pid == 0) {
@@ -78,6 +82,12 @@ pid_t StartServer(int port, int metrics_port, std::vector<std::string> flags) {
     std::_Exit(127);
   }
   return pid;
+}
+
+// Starts the real server on loopback with the test model and `flags`.
+pid_t StartServer(int port, int metrics_port, std::vector<std::string> flags) {
+  flags.insert(flags.begin(), {"--model", MMST_TEST_MODEL});
+  return StartServerWith(port, metrics_port, flags);
 }
 
 bool Serving(grpc::health::v1::Health::Stub& health) {
@@ -754,22 +764,30 @@ TEST_F(Server, RasterPatchWorks) {
 TEST_F(Server, MetricsCountTheCalls) {
   const std::string before = HttpGet(metrics_port_, "/metrics");
   ASSERT_THAT(before, HasSubstr("HTTP/1.0 200"));
-  const std::string series = "mmst_requests_total{code=\"OK\",method=\"PredictTrajectories\"}";
+  v1::ModelInfo info;
+  ASSERT_TRUE(client_->GetModelInfo(&info).ok());
+  // Every series of a call carries the model and version that answered it.
+  const std::string labels = "model=\"MMST\",version=\"" + info.version() + "\"";
+  const std::string series = "mmst_requests_total{code=\"OK\",method=\"PredictTrajectories\"," + labels + "}";
+  const auto drawn = [&](const std::string& text) {
+    return MetricValue(text, "mmst_trajectories_sampled_total{" + labels + ",worker=\"0\"}") +
+           MetricValue(text, "mmst_trajectories_sampled_total{" + labels + ",worker=\"1\"}");
+  };
   const double ok_before = MetricValue(before, series);
-  double trajectories_before = MetricValue(before, "mmst_trajectories_sampled_total{worker=\"0\"}") +
-                               MetricValue(before, "mmst_trajectories_sampled_total{worker=\"1\"}");
+  ASSERT_THAT(before, HasSubstr(series + " "));
+  double trajectories_before = drawn(before);
   for (int i = 0; i < 3; ++i) {
     v1::PredictResponse r;
     ASSERT_TRUE(client_->Predict(Request(4, i), &r).ok());
   }
   const std::string after = HttpGet(metrics_port_, "/metrics");
   EXPECT_DOUBLE_EQ(MetricValue(after, series), ok_before + 3);
-  const double trajectories_after = MetricValue(after, "mmst_trajectories_sampled_total{worker=\"0\"}") +
-                                    MetricValue(after, "mmst_trajectories_sampled_total{worker=\"1\"}");
+  const double trajectories_after = drawn(after);
   // 3 calls of k = 4, each drawn from 4 on-road candidates per trajectory (the default).
   EXPECT_DOUBLE_EQ(trajectories_after, trajectories_before + 3 * 4 * 4);
   EXPECT_THAT(after, HasSubstr("# TYPE mmst_request_duration_seconds histogram"));
-  EXPECT_THAT(after, HasSubstr("mmst_model_info{"));
+  EXPECT_THAT(after, HasSubstr("mmst_model_info{model=\"MMST\",preset=\"cpu\",version=\"" + info.version() + "\"} 1"));
+  EXPECT_THAT(after, HasSubstr("mmst_model_versions_loaded{model=\"MMST\"} 1"));
   for (const char* stage : {"features", "model", "response"}) {
     EXPECT_GT(MetricValue(after, std::string("mmst_stage_duration_seconds_count{stage=\"") + stage + "\"}"), 0) << stage;
   }
@@ -871,6 +889,182 @@ TEST_F(HeavyMaps, AFloodOfHeavyMapsLeavesASmallRequestServed) {
             << took_ms.back() << " ms; heavy calls " << heavy_calls.load() << "\n";
   EXPECT_GT(ok, 0);
   ASSERT_TRUE(Serving(*health_));
+}
+
+
+// A model repository in a temporary folder: NAME/VERSION/model.mmst, each version written to a
+// staging folder and renamed into place (as deploy/README.md tells operators to).
+struct TempRepository {
+  std::filesystem::path root;
+  TempRepository() {
+    root = std::filesystem::temp_directory_path() / ("mmst-service-repo-" + std::to_string(::getpid()) + "-" +
+                                                     std::to_string(counter++));
+    std::filesystem::remove_all(root);
+    std::filesystem::create_directories(root);
+  }
+  ~TempRepository() { std::filesystem::remove_all(root); }
+  void Put(const std::string& name, int version, const std::string& checkpoint, size_t truncate_to = 0) {
+    const auto staging = root / name / ("." + std::to_string(version));
+    std::filesystem::create_directories(staging);
+    std::filesystem::copy_file(checkpoint, staging / "model.mmst", std::filesystem::copy_options::overwrite_existing);
+    if (truncate_to) std::filesystem::resize_file(staging / "model.mmst", truncate_to);
+    std::filesystem::rename(staging, root / name / std::to_string(version));
+  }
+  static inline int counter = 0;
+};
+
+std::map<std::string, v1::ModelVersionStatus::State> VersionStates(client::PredictorClient& c) {
+  v1::ListModelsResponse list;
+  std::map<std::string, v1::ModelVersionStatus::State> out;
+  if (!c.ListModels(&list).ok()) return out;
+  for (const auto& v : list.versions()) out[v.name() + "/" + v.version()] = v.state();
+  return out;
+}
+
+// Waits up to 60 s for `done`.
+template <class Pred>
+bool Eventually(Pred done) {
+  for (int i = 0; i < 600; ++i) {
+    if (done()) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  return done();
+}
+
+// The shipped model and the faithful one side by side, versions added while calls stream in.
+TEST(ModelRepository, VersionsComeAndGoUnderCallsAndACorruptOneIsRefused) {
+  TempRepository repo;
+  repo.Put("mmst", 1, MMST_TEST_MODEL);
+  repo.Put("faithful", 1, MMST_FAITHFUL_MODEL);
+  std::ofstream(repo.root / "repository.json") << R"({"default_model": "mmst"})";
+  const int port = FreePort(), metrics_port = FreePort();
+  const pid_t pid = StartServerWith(port, metrics_port,
+                                    {"--model-repository", repo.root.string(), "--repository-poll-s", "0.2", "--workers", "1"});
+  WaitServing(port);
+  auto c = Client(port, std::chrono::milliseconds(10000), 1);
+
+  // Each model answers the calls that name it; GetModelInfo per model.
+  EXPECT_EQ(VersionStates(*c), (std::map<std::string, v1::ModelVersionStatus::State>{
+                                   {"faithful/1", v1::ModelVersionStatus::AVAILABLE}, {"mmst/1", v1::ModelVersionStatus::AVAILABLE}}));
+  v1::ModelInfo shipped, faithful;
+  v1::ModelSpec spec;
+  ASSERT_TRUE(c->GetModelInfo(spec, &shipped).ok());
+  spec.set_name("faithful");
+  ASSERT_TRUE(c->GetModelInfo(spec, &faithful).ok());
+  EXPECT_EQ(shipped.name(), "mmst");
+  EXPECT_EQ(faithful.name(), "faithful");
+  EXPECT_EQ(faithful.version(), "1");
+  EXPECT_TRUE(shipped.reads_neighbors());
+  EXPECT_FALSE(faithful.reads_neighbors());
+  EXPECT_NE(shipped.checkpoint(), faithful.checkpoint());
+  auto named = SmallRequest(2, 1);
+  named.mutable_model()->set_name("faithful");
+  v1::PredictResponse r;
+  ASSERT_TRUE(c->Predict(named, &r).ok());
+  EXPECT_EQ(r.model_name(), "faithful");
+
+  // Unknown names and versions: NOT_FOUND naming them.
+  named.mutable_model()->set_name("nope");
+  auto s = c->Predict(named, &r);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::NOT_FOUND);
+  EXPECT_THAT(s.error_message(), AllOf(HasSubstr("'nope'"), HasSubstr("faithful, mmst")));
+  named.mutable_model()->set_name("mmst");
+  named.mutable_model()->set_version("9");
+  s = c->Predict(named, &r);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::NOT_FOUND);
+  EXPECT_THAT(s.error_message(), HasSubstr("no version '9'"));
+
+  // A stream of calls to the default model while version 2 arrives and a corrupt 3 is dropped in.
+  std::atomic<bool> stop{false};
+  std::atomic<int> ok{0}, failed{0};
+  std::mutex mu;
+  std::set<std::string> versions_seen;
+  std::string last_failure;
+  std::vector<std::thread> callers;
+  for (int t = 0; t < 3; ++t) {
+    callers.emplace_back([&, t] {
+      auto own = Client(port, std::chrono::milliseconds(10000), 1);
+      for (int i = 0; !stop; ++i) {
+        v1::PredictResponse answer;
+        const auto st = own->Predict(SmallRequest(2, i * 3 + t), &answer);
+        std::lock_guard<std::mutex> lock(mu);
+        if (st.ok()) {
+          ++ok;
+          versions_seen.insert(answer.model_version());
+        } else {
+          ++failed;
+          last_failure = st.error_message();
+        }
+      }
+    });
+  }
+  int checks_ok = 0;  // this thread's calls to the default model
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  repo.Put("mmst", 2, MMST_TEST_MODEL);
+  EXPECT_TRUE(Eventually([&] {
+    v1::PredictResponse answer;
+    if (!c->Predict(SmallRequest(1, 5), &answer).ok()) return false;
+    ++checks_ok;
+    return answer.model_version() == "2";
+  }));
+  // Version 1 drains and goes.
+  EXPECT_TRUE(Eventually([&] { return VersionStates(*c).count("mmst/1") == 0; }));
+  const auto size = std::filesystem::file_size(MMST_TEST_MODEL);
+  repo.Put("mmst", 3, MMST_TEST_MODEL, size / 2);
+  EXPECT_TRUE(Eventually([&] { return VersionStates(*c)["mmst/3"] == v1::ModelVersionStatus::FAILED; }));
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  stop = true;
+  for (auto& t : callers) t.join();
+  EXPECT_EQ(failed.load(), 0) << last_failure;
+  EXPECT_GT(ok.load(), 0);
+  EXPECT_EQ(versions_seen, (std::set<std::string>{"1", "2"}));
+  v1::PredictResponse answer;
+  ASSERT_TRUE(c->Predict(SmallRequest(1, 5), &answer).ok());
+  ++checks_ok;
+  EXPECT_EQ(answer.model_version(), "2");
+  v1::ListModelsResponse list;
+  ASSERT_TRUE(c->ListModels(&list).ok());
+  EXPECT_EQ(list.default_model(), "mmst");
+  for (const auto& v : list.versions())
+    if (v.version() == "3") {
+      EXPECT_THAT(v.error(), AllOf(HasSubstr("mmst/3/model.mmst"), HasSubstr("archive")));
+    }
+
+  // Counted on both sides: every call the callers saw answered is one the server counted.
+  const std::string metrics = HttpGet(metrics_port, "/metrics");
+  EXPECT_DOUBLE_EQ(MetricValue(metrics, "mmst_model_load_failures_total{model=\"mmst\"}"), 1);
+  EXPECT_DOUBLE_EQ(MetricValue(metrics, "mmst_model_loads_total{model=\"mmst\"}"), 2);
+  double served = 0;
+  for (const char* v : {"1", "2"}) {
+    served += MetricValue(metrics, std::string("mmst_requests_total{code=\"OK\",method=\"PredictTrajectories\",model=\"mmst\",version=\"") + v + "\"}");
+  }
+  EXPECT_DOUBLE_EQ(served, ok.load() + checks_ok);
+  ::kill(pid, SIGTERM);
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0);
+}
+
+// Without polling, SIGHUP makes the server look now.
+TEST(ModelRepository, SighupReloads) {
+  TempRepository repo;
+  repo.Put("m", 1, MMST_TEST_MODEL);
+  const int port = FreePort();
+  const pid_t pid = StartServerWith(port, 0, {"--model-repository", repo.root.string(), "--repository-poll-s", "0", "--workers", "1"});
+  WaitServing(port);
+  auto c = Client(port, std::chrono::milliseconds(10000), 1);
+  v1::PredictResponse r;
+  ASSERT_TRUE(c->Predict(SmallRequest(1, 1), &r).ok());
+  EXPECT_EQ(r.model_name(), "m");  // the repository's only model is the default
+  EXPECT_EQ(r.model_version(), "1");
+  repo.Put("m", 2, MMST_FAITHFUL_MODEL);
+  std::this_thread::sleep_for(std::chrono::milliseconds(700));
+  ASSERT_TRUE(c->Predict(SmallRequest(1, 1), &r).ok());
+  EXPECT_EQ(r.model_version(), "1");  // not polled
+  ::kill(pid, SIGHUP);
+  EXPECT_TRUE(Eventually([&] { return c->Predict(SmallRequest(1, 1), &r).ok() && r.model_version() == "2"; }));
+  ::kill(pid, SIGTERM);
+  ::waitpid(pid, nullptr, 0);
 }
 
 }  // namespace

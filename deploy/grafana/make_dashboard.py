@@ -12,12 +12,21 @@ PANELS = [
     ("Request latency p50 / p99", "s", [("mmst:request_duration_seconds:p50_1m", "p50"),
                                         ("mmst:request_duration_seconds:p99_1m", "p99"),
                                         ("mmst:queue_wait_seconds:p99_1m", "queue wait p99")]),
-    ("Queue depth", "short", [("sum by (instance) (mmst_queue_depth)", "{{instance}}"),
+    ("Queue depth", "short", [("sum by (instance, model, version) (mmst_queue_depth)", "{{instance}} {{model}} {{version}}"),
                               ("max(mmst_queue_capacity)", "capacity")]),
     ("Batch size (agents)", "short", [("mmst:batch_size_agents:mean1m", "mean agents per batch")]),
     ("Worker utilisation", "percentunit", [("mmst:worker_utilisation:rate1m", "all workers"),
-                                           ("rate(mmst_worker_busy_seconds_total[1m])", "{{instance}} worker {{worker}}")]),
+                                           ("rate(mmst_worker_busy_seconds_total[1m])",
+                                            "{{instance}} {{model}} {{version}} worker {{worker}}")]),
     ("Error ratio (server-side)", "percentunit", [("mmst:request_errors:ratio_rate1m", "errors")]),
+    ("Requests / s by model version", "reqps",
+     [("sum by (model, version) (mmst:requests_by_version:rate1m)", "{{model}} {{version}}")]),
+    ("Latency p99 by model version", "s",
+     [("mmst:request_duration_seconds_by_version:p99_1m", "{{model}} {{version}}")]),
+    ("Model versions loaded; loads and failures / 10 min", "short",
+     [("sum by (model) (mmst_model_versions_loaded)", "{{model}} loaded"),
+      ("sum by (model) (increase(mmst_model_loads_total[10m]))", "{{model}} loads"),
+      ("sum by (model) (increase(mmst_model_load_failures_total[10m]))", "{{model}} failures")]),
 ]
 
 

@@ -1,6 +1,9 @@
 # The prediction service. Integer CPU requests equal to limits put the pod in the Guaranteed QoS
 # class, so the kubelet's static CPU manager gives it exclusive CPUs; mmst-server then pins one
-# worker to each CPU of its cpuset (--workers 0 = every allowed CPU).
+# worker to each CPU of its cpuset (--workers 0 = every allowed CPU), per model version.
+# Models come from a model repository on a shared volume (models-pvc.yaml), watched every 30 s:
+# a new version folder is loaded, warmed up and takes calls without a restart (deploy/README.md,
+# "Shipping a model"). The first pod seeds an empty volume with the image's own repository.
 apiVersion: apps/v1
 kind: Deployment
 metadata:
@@ -34,11 +37,34 @@ spec:
         runAsGroup: 10001
         seccompProfile:
           type: RuntimeDefault
+      volumes:
+        - name: models
+          persistentVolumeClaim:
+            claimName: mmst-models
+      initContainers:
+        # An empty repository volume gets the image's (the shipped model and the faithful one).
+        - name: seed-models
+          image: mmst:latest
+          imagePullPolicy: IfNotPresent
+          command: ["/bin/sh", "-c", "[ -n \"$(ls -A /models)\" ] || cp -r /usr/local/share/mmst/models/. /models/"]
+          volumeMounts:
+            - name: models
+              mountPath: /models
+          volumeMounts:
+            - name: models
+              mountPath: /models
+              readOnly: true
+          securityContext:
+            allowPrivilegeEscalation: false
+            readOnlyRootFilesystem: true
+            capabilities:
+              drop: ["ALL"]
       containers:
         - name: mmst-server
           image: mmst:latest
           imagePullPolicy: IfNotPresent
-          args: ["--port", "50051", "--metrics-port", "9090", "--workers", "0"]
+          args: ["--port", "50051", "--metrics-port", "9090", "--workers", "0", "--model-repository", "/models",
+                 "--repository-poll-s", "30"]
           envFrom:
             - configMapRef:
                 name: mmst-server
@@ -80,6 +106,10 @@ spec:
               # Leave the endpoints before SIGTERM starts the drain.
               exec:
                 command: ["/bin/sleep", "5"]
+          volumeMounts:
+            - name: models
+              mountPath: /models
+              readOnly: true
           securityContext:
             allowPrivilegeEscalation: false
             readOnlyRootFilesystem: true

@@ -3,6 +3,7 @@ kind: Kustomization
 resources:
   - configmap.yaml
   - deployment.yaml
+  - models-pvc.yaml
   - service.yaml
   - hpa.yaml
   - pdb.yaml

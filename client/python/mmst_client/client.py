@@ -105,13 +105,18 @@ class Client:
 
     `target` is "host:port", or several comma-separated ("a:1,b:2"), balanced round robin (as the
     C++ client does). `deadline_s` bounds each attempt; UNAVAILABLE is retried up to `max_attempts`
-    times with exponential backoff.
+    times with exponential backoff. `model_name` / `model_version` choose the served model that
+    answers every call ("": the server's default model, its newest version; list_models() says
+    what is served).
     """
 
     def __init__(self, target: str, deadline_s: float = 2.0, tls: Optional[Tls] = None, max_attempts: int = 3,
-                 initial_backoff_s: float = 0.05, backoff_multiplier: float = 2.0):
+                 initial_backoff_s: float = 0.05, backoff_multiplier: float = 2.0, model_name: str = "",
+                 model_version: str = ""):
         if deadline_s <= 0:
             raise ValueError("deadline_s must be > 0")
+        self.model_name = model_name
+        self.model_version = model_version
         self.deadline_s = deadline_s
         self.max_attempts = max(1, int(max_attempts))
         self.initial_backoff_s = initial_backoff_s
@@ -156,6 +161,13 @@ class Client:
             backoff *= self.backoff_multiplier
         raise AssertionError("unreachable")
 
+    def _name_model(self, request):
+        """The client's model on a request that names none."""
+        if not request.HasField("model") and (self.model_name or self.model_version):
+            request.model.name = self.model_name
+            request.model.version = self.model_version
+        return request
+
     @staticmethod
     def _options(request, k, seed, modes, draws):
         if not 1 <= int(k) <= 2**32 - 1:
@@ -198,6 +210,7 @@ class Client:
         request.map.CopyFrom(map_to_proto(map_patch))
         request.neighbors.extend(histories_to_proto(neighbors, prefix="neighbor"))
         self._options(request, k, seed, modes, draws)
+        self._name_model(request)
         result: Future = Future()
         call = self._stub.PredictTrajectories.future(request, timeout=self.deadline_s)
 
@@ -214,6 +227,10 @@ class Client:
 
     def predict_raw(self, request: "pb.PredictRequest") -> "pb.PredictResponse":
         """Sends a ready-made PredictRequest; the PredictResponse message as it came."""
+        if not request.HasField("model") and (self.model_name or self.model_version):
+            named = pb.PredictRequest()
+            named.CopyFrom(request)
+            request = self._name_model(named)
         return self._call("PredictTrajectories", self._stub.PredictTrajectories, request)
 
     def predict_scene(self, histories, map_patch: MapLike, k: int = 10, seed: Optional[int] = None,
@@ -226,12 +243,22 @@ class Client:
         request.neighbors.extend(histories_to_proto(neighbors, prefix="neighbor"))
         request.map.CopyFrom(map_to_proto(map_patch))
         self._options(request, k, seed, modes, draws)
+        self._name_model(request)
         r = self._call("PredictScene", self._stub.PredictScene, request)
         return [Prediction.from_proto(p, r.model_name, r.model_version) for p in r.predictions]
 
-    def model_info(self) -> "pb.ModelInfo":
-        """The served model: name, version, time axis, raster geometry, limits (an mmst.v1 ModelInfo)."""
-        return self._call("GetModelInfo", self._stub.GetModelInfo, pb.ModelInfoRequest())
+    def model_info(self, model_name: Optional[str] = None, model_version: Optional[str] = None) -> "pb.ModelInfo":
+        """The served model: name, version, time axis, raster geometry, limits (an mmst.v1 ModelInfo);
+        of the client's model unless named here."""
+        request = pb.ModelInfoRequest()
+        request.model.name = self.model_name if model_name is None else model_name
+        request.model.version = self.model_version if model_version is None else model_version
+        return self._call("GetModelInfo", self._stub.GetModelInfo, request)
+
+    def list_models(self) -> "pb.ListModelsResponse":
+        """Every model version the server knows of, with its state (LOADING, AVAILABLE, DRAINING,
+        FAILED and why), and the default model."""
+        return self._call("ListModels", self._stub.ListModels, pb.ListModelsRequest())
 
     def health(self, service: str = "") -> str:
         """grpc.health.v1 status: "SERVING", "NOT_SERVING", ... ("" asks about the whole server)."""

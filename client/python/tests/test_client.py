@@ -18,6 +18,7 @@ from google.protobuf import json_format
 
 import mmst_client
 from mmst_client import Client, Polygon, Polyline, PredictionError, RasterPatch, VectorPatch
+from mmst_client._proto.mmst.v1 import predictor_pb2 as pb
 
 ROAD = [(-20.0, 0.0), (140.0, 0.0)]
 
@@ -196,6 +197,23 @@ class AgainstTheServer(unittest.TestCase):
         self.assertEqual((info.history_steps, info.future_steps), (5, 12))
         self.assertIn("drivable_area", list(info.layers))
         self.assertGreater(info.max_draws, 0)
+
+    def test_models_are_listed_and_chosen_by_name_and_version(self):
+        with self.client() as c:
+            listed = c.list_models()
+            info = c.model_info()
+            p = c.predict(straight_track(), straight_road(), k=2, seed=1)
+        self.assertEqual(listed.default_model, "MMST")
+        self.assertEqual([(v.name, v.version, v.state) for v in listed.versions],
+                         [("MMST", info.version, pb.ModelVersionStatus.AVAILABLE)])
+        self.assertEqual((p.model_name, p.model_version), ("MMST", info.version))
+        with self.client(model_name="MMST", model_version=info.version) as c:
+            self.assertEqual(c.predict(straight_track(), straight_road(), k=1).model_version, info.version)
+            self.assertEqual(c.model_info().checkpoint, info.checkpoint)
+        with self.client(model_name="MMST", model_version="no-such") as c, self.assertRaises(PredictionError) as e:
+            c.predict(straight_track(), straight_road(), k=1)
+        self.assertEqual(e.exception.code, grpc.StatusCode.NOT_FOUND)
+        self.assertIn("'no-such'", e.exception.details)
 
     def test_unreachable_server_is_unavailable_after_retries(self):
         started = time.monotonic()
