@@ -24,7 +24,11 @@ absl::StatusOr<RepositoryScan> ModelManager::Scan() const {
   v.dir = std::filesystem::path(source_.checkpoint).parent_path().string();
   v.checkpoint = source_.checkpoint;
   v.stamp = FileStamp(source_.checkpoint);
-  if (v.stamp.empty()) v.problem = absl::StrCat("'", source_.checkpoint, "': cannot be read");
+  if (v.stamp.empty()) {
+    std::error_code ec;
+    v.problem = absl::StrCat("checkpoint '", source_.checkpoint, "' ",
+                             std::filesystem::exists(source_.checkpoint, ec) ? "cannot be read" : "does not exist");
+  }
   scan.models[source_.model_name].push_back(v);
   scan.default_model = source_.model_name;
   return scan;

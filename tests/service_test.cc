@@ -99,10 +99,18 @@ bool Serving(grpc::health::v1::Health::Stub& health) {
 }
 
 // Health turns SERVING once the model is loaded and warm.
+// A fresh channel per try: one that failed to connect before the port opened waits out gRPC's
+// reconnect backoff (1 s, then longer).
 std::unique_ptr<grpc::health::v1::Health::Stub> WaitServing(int port) {
-  auto health = grpc::health::v1::Health::NewStub(
-      grpc::CreateChannel("127.0.0.1:" + std::to_string(port), grpc::InsecureChannelCredentials()));
-  for (int i = 0; i < 600 && !Serving(*health); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  std::unique_ptr<grpc::health::v1::Health::Stub> health;
+  grpc::ChannelArguments own;
+  own.SetInt(GRPC_ARG_USE_LOCAL_SUBCHANNEL_POOL, 1);  // not one shared with an earlier try
+  for (int i = 0; i < 600; ++i) {
+    health = grpc::health::v1::Health::NewStub(
+        grpc::CreateCustomChannel("127.0.0.1:" + std::to_string(port), grpc::InsecureChannelCredentials(), own));
+    if (Serving(*health)) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
   return health;
 }
 
@@ -179,6 +187,8 @@ struct OwnServer {
       : port(FreePort()), pid(StartServer(port, 0, flags)), health(WaitServing(port)),
         client(Client(port, std::chrono::milliseconds(10000))) {}
   ~OwnServer() {
+    client.reset();  // an open channel holds the server's shutdown for its grace period
+    health.reset();
     ::kill(pid, SIGTERM);
     ::waitpid(pid, nullptr, 0);
   }
@@ -199,6 +209,8 @@ class Server : public ::testing::Test {
     health_ = WaitServing(port_);
   }
   static void TearDownTestSuite() {
+    client_.reset();  // an open channel holds the server's shutdown for its grace period
+    health_.reset();
     if (pid_ > 0) {
       ::kill(pid_, SIGTERM);
       int status = 0;
@@ -835,6 +847,7 @@ class HeavyMaps : public ::testing::Test {
     health_ = WaitServing(port_);
   }
   static void TearDownTestSuite() {
+    health_.reset();  // an open channel holds the server's shutdown for its grace period
     ::kill(pid_, SIGTERM);
     int status = 0;
     ::waitpid(pid_, &status, 0);
@@ -1039,6 +1052,7 @@ TEST(ModelRepository, VersionsComeAndGoUnderCallsAndACorruptOneIsRefused) {
     served += MetricValue(metrics, std::string("mmst_requests_total{code=\"OK\",method=\"PredictTrajectories\",model=\"mmst\",version=\"") + v + "\"}");
   }
   EXPECT_DOUBLE_EQ(served, ok.load() + checks_ok);
+  c.reset();
   ::kill(pid, SIGTERM);
   int status = 0;
   ::waitpid(pid, &status, 0);
@@ -1063,6 +1077,7 @@ TEST(ModelRepository, SighupReloads) {
   EXPECT_EQ(r.model_version(), "1");  // not polled
   ::kill(pid, SIGHUP);
   EXPECT_TRUE(Eventually([&] { return c->Predict(SmallRequest(1, 1), &r).ok() && r.model_version() == "2"; }));
+  c.reset();
   ::kill(pid, SIGTERM);
   ::waitpid(pid, nullptr, 0);
 }

@@ -50,10 +50,6 @@ spec:
           volumeMounts:
             - name: models
               mountPath: /models
-          volumeMounts:
-            - name: models
-              mountPath: /models
-              readOnly: true
           securityContext:
             allowPrivilegeEscalation: false
             readOnlyRootFilesystem: true

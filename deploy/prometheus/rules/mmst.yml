@@ -13,7 +13,9 @@ groups:
         # Which model version answers how much: a rollout or an A/B split, per model and version.
         expr: sum by (model, version, code) (rate(mmst_requests_total{model!=""}[1m]))
       - record: mmst:request_duration_seconds_by_version:p99_1m
-        expr: histogram_quantile(0.99, sum by (model, version, le) (rate(mmst_request_duration_seconds_bucket{method!~"GetModelInfo|ListModels",model!=""}[1m])))
+        expr: |
+          histogram_quantile(0.99, sum by (model, version, le)
+            (rate(mmst_request_duration_seconds_bucket{method!~"GetModelInfo|ListModels",model!=""}[1m])))
       - record: mmst:request_errors:ratio_rate1m
         # Server-side failures only: a caller's INVALID_ARGUMENT is not the service's error rate.
         expr: |
