@@ -1,6 +1,8 @@
 #include "server/metrics.h"
 
 #include <algorithm>
+#include <cstdio>
+#include <cstdlib>
 
 #include <prometheus/text_serializer.h>
 
@@ -14,6 +16,13 @@ const prometheus::Histogram::BucketBoundaries& LatencyBuckets() {
   static const prometheus::Histogram::BucketBoundaries kBuckets = {0.0005, 0.001, 0.002, 0.005, 0.01, 0.02, 0.05,
                                                                    0.1,    0.2,   0.5,   1,     2,    5,    10};
   return kBuckets;
+}
+
+// A series name the code does not define: a bug, never a request's doing, so it stops the process
+// where a test sees it rather than counting under another name.
+[[noreturn]] void Unknown(const char* what, const std::string& name) {
+  std::fprintf(stderr, "mmst metrics: unknown %s '%s'\n", what, name.c_str());
+  std::abort();
 }
 
 }  // namespace
@@ -119,7 +128,9 @@ const std::vector<std::string>& ServiceMetrics::Methods() {
 
 size_t ServiceMetrics::MethodIndex(const std::string& method) const {
   const auto& m = Methods();
-  return static_cast<size_t>(std::find(m.begin(), m.end(), method) - m.begin()) % m.size();
+  const auto it = std::find(m.begin(), m.end(), method);
+  if (it == m.end()) Unknown("method", method);
+  return static_cast<size_t>(it - m.begin());
 }
 
 std::string ServiceMetrics::AnsweredSummary() const {
@@ -144,7 +155,8 @@ prometheus::Histogram& ServiceMetrics::Stage(const std::string& stage) {
   if (stage == "render") return *stage_render_;
   if (stage == "features") return *stage_features_;
   if (stage == "model") return *stage_model_;
-  return *stage_response_;
+  if (stage == "response") return *stage_response_;
+  Unknown("stage", stage);
 }
 
 std::string ServiceMetrics::Serialize() const {

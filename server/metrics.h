@@ -46,7 +46,7 @@ class VersionMetrics {
 
 class ServiceMetrics {
  public:
-  /// Registry only (tests); Expose() serves it over HTTP.
+  /// The registry and the server's series (metrics_http.h serves Serialize() on /metrics).
   ServiceMetrics();
 
   /// The RPC methods counted, in the order of the children arrays.
@@ -56,8 +56,8 @@ class ServiceMetrics {
   std::shared_ptr<VersionMetrics> ForVersion(const std::string& model, const std::string& version,
                                              const std::string& preset, int workers);
   /// One answered RPC of `version` (null: a call that named no servable version: not parsed, not
-  /// found; labelled model="", version=""). `code` is a gRPC (= absl) status code, 0..16.
-  /// Lock-free.
+  /// found; labelled model="", version=""). `code` is a gRPC (= absl) status code, 0..16; a
+  /// method not in Methods() is a programming error and aborts. Lock-free.
   void RecordRequest(VersionMetrics* version, const std::string& method, int code, double seconds);
   /// The requests the handlers answered, by code ("OK 688 UNAVAILABLE 2"; "none"): what the
   /// server logs when it stops, so a drain can be checked against what the callers saw.
@@ -71,7 +71,7 @@ class ServiceMetrics {
   prometheus::Histogram& Inference() { return *inference_; }
   /// Per stage: "render" (drawing a request's vector map, in the map stage), and of a batch:
   /// "features" (cutting rasters), "model" (encoder + sampling + decoder), "response" (building
-  /// the answer messages).
+  /// the answer messages). Another name is a programming error and aborts.
   prometheus::Histogram& Stage(const std::string& stage);
   prometheus::Histogram& BatchSize() { return *batch_size_; }
   /// The queue's bound (--max-queue): depth / capacity is the saturation alerts and scaling read.

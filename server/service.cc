@@ -170,7 +170,9 @@ grpc::ServerUnaryReactor* PredictorService::Predict(grpc::CallbackServerContext*
                  } else {
                    out = response.add_predictions();
                  }
-                 wire::EncodePrediction(copy[i].agent_id, results[i], input.future_steps, input.step_seconds, out);
+                 if (auto s = wire::EncodePrediction(copy[i].agent_id, results[i], input.future_steps, input.step_seconds, out);
+                     !s.ok())
+                   return s;
                }
                return SerializeBody(response, response_body);
              });

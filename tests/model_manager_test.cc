@@ -22,6 +22,14 @@ using ::testing::AllOf;
 using ::testing::ElementsAre;
 using ::testing::HasSubstr;
 
+TEST(ServiceMetricsDeathTest, AnUnknownStageOrMethodIsAProgrammingError) {
+  ServiceMetrics metrics;
+  metrics.Stage("render").Observe(0.1);
+  metrics.RecordRequest(nullptr, "ListModels", 0, 0.1);
+  EXPECT_DEATH(metrics.Stage("rendering"), "unknown stage 'rendering'");
+  EXPECT_DEATH(metrics.RecordRequest(nullptr, "Predict", 0, 0.1), "unknown method 'Predict'");
+}
+
 TEST(VersionPolicy, ParsesTheThreeKindsAndRefusesTheRestNamingThem) {
   EXPECT_EQ(VersionPolicy::Parse("latest")->ToString(), "latest:1");
   EXPECT_EQ(VersionPolicy::Parse("latest:3")->latest, 3);
@@ -364,6 +372,11 @@ TEST_F(Manager, VersionsLoadedAndReleasedInALoopWhileCallsGoOnLoseNone) {
   for (int c = 0; c < 3; ++c) {
     callers.emplace_back([&] {
       while (!stop) {
+        // A bounded number in flight, as real callers are: not a queue of millions to drain.
+        if (sent - answered > 64) {
+          std::this_thread::sleep_for(std::chrono::microseconds(200));
+          continue;
+        }
         auto lease = m->Resolve("", "");
         if (!lease.ok()) {
           ++refused;

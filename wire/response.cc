@@ -1,16 +1,26 @@
 #include "wire/response.h"
 
+#include <algorithm>
+
+#include "absl/strings/str_cat.h"
+#include "wire/status_text.h"
+
 namespace mmst::wire {
 
-void EncodePrediction(const std::string& agent_id, const AgentAnswer& r, int future_steps, double step_seconds,
-                      v1::AgentPrediction* out) {
+absl::Status EncodePrediction(const std::string& agent_id, const AgentAnswer& r, int future_steps,
+                              double step_seconds, v1::AgentPrediction* out) {
+  const size_t per = static_cast<size_t>(std::max(0, future_steps)) * 2;
+  const size_t k = per ? r.agent_frame.size() / per : 0;
+  if (per == 0 || k == 0 || k * per != r.agent_frame.size() || (!r.probabilities.empty() && r.probabilities.size() != k)) {
+    return absl::InternalError(absl::StrCat("the answer for agent ", QuoteClient(agent_id), " has ", r.agent_frame.size(),
+                                            " numbers and ", r.probabilities.size(), " probabilities, not k x ",
+                                            future_steps, " x 2 and k or none (a server fault)"));
+  }
   out->set_agent_id(agent_id);
   out->mutable_agent_pose()->set_x(r.origin.x);
   out->mutable_agent_pose()->set_y(r.origin.y);
   out->mutable_agent_pose()->set_heading(r.origin.heading);
   const features::AgentFrame frame(r.origin);
-  const size_t per = static_cast<size_t>(future_steps) * 2;
-  const size_t k = per ? r.agent_frame.size() / per : 0;
   for (size_t j = 0; j < k; ++j) {
     auto* t = out->add_trajectories();
     t->set_probability(r.probabilities.empty() ? 1.0 / static_cast<double>(k) : r.probabilities[j]);
@@ -29,6 +39,7 @@ void EncodePrediction(const std::string& agent_id, const AgentAnswer& r, int fut
       p->set_y(w.y);
     }
   }
+  return absl::OkStatus();
 }
 
 std::vector<std::vector<features::Vec2>> WorldTrajectories(const v1::AgentPrediction& prediction) {

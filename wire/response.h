@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include "absl/status/status.h"
 #include "features/geometry.h"
 #include "mmst/v1/predictor.pb.h"
 
@@ -19,9 +20,11 @@ struct AgentAnswer {
 };
 
 /// Fills `out`: the agent's id and pose, and each trajectory in the agent frame and the world
-/// frame, timed t + (i + 1) * step_seconds.
-void EncodePrediction(const std::string& agent_id, const AgentAnswer& answer, int future_steps, double step_seconds,
-                      v1::AgentPrediction* out);
+/// frame, timed t + (i + 1) * step_seconds. The answer's shape is checked first (k x future_steps
+/// x 2 numbers, k >= 1, and k probabilities or none): INTERNAL naming the shape otherwise, a
+/// server fault rather than a truncated answer.
+absl::Status EncodePrediction(const std::string& agent_id, const AgentAnswer& answer, int future_steps,
+                              double step_seconds, v1::AgentPrediction* out);
 
 /// Each trajectory of `prediction` as world-frame points.
 std::vector<std::vector<features::Vec2>> WorldTrajectories(const v1::AgentPrediction& prediction);
