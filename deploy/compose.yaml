@@ -10,7 +10,13 @@ services:
     build:
       context: ..
       dockerfile: Dockerfile
-    command: ["--port", "50051", "--metrics-port", "9090"]
+    # The image's model repository on a named volume (filled from the image on first use): add a
+    # version with `docker cp` into a staging folder and a rename (deploy/README.md, "Shipping a
+    # model"); the server scans it every 10 s.
+    command: ["--port", "50051", "--metrics-port", "9090", "--model-repository", "/usr/local/share/mmst/models",
+              "--repository-poll-s", "10"]
+    volumes:
+      - models:/usr/local/share/mmst/models
     ports:
       - "50051:50051"
     healthcheck:
@@ -38,3 +44,5 @@ services:
     ports:
       - "3000:3000"
     depends_on: [prometheus]
+volumes:
+  models:

@@ -369,6 +369,19 @@ TEST(ServerFlags, OnRoadCandidatesOutOfRangeIsRefusedAtStart) {
 
 // The modes' calibration: a temperature above 1 flattens their probabilities (the ranking and the
 // trajectories stay), ModelInfo reports it, and a bad one is refused at start.
+// MMST_<FLAG> in the environment sets a flag (the Kubernetes ConfigMap's way); the command line wins.
+TEST(ServerFlags, EnvironmentOverridesAFlagAndTheCommandLineWins) {
+  ::setenv("MMST_MAX_K", "5", 1);
+  ::setenv("MMST_MAX_AGENTS", "4", 1);
+  OwnServer server({"--workers", "1", "--max_agents", "3"});
+  ::unsetenv("MMST_MAX_K");
+  ::unsetenv("MMST_MAX_AGENTS");
+  v1::ModelInfo info;
+  ASSERT_TRUE(server.client->GetModelInfo(&info).ok());
+  EXPECT_EQ(info.max_k(), 5u);
+  EXPECT_EQ(info.max_agents_per_call(), 3u);
+}
+
 TEST(ServerFlags, ModeTemperatureFlattensTheModesProbabilities) {
   for (const char* bad : {"-1", "101"}) {
     const pid_t pid = StartServer(FreePort(), 0, {"--mode-temperature", bad});
