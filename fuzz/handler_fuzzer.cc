@@ -47,12 +47,11 @@ struct Harness {
   std::thread worker;
 
   Harness() {
-    auto& scheduler = version->scheduler();
     grpc::ServerBuilder builder;
     builder.RegisterService(&service);
     server = builder.BuildAndStart();
     stub = std::make_unique<grpc::GenericStub>(server->InProcessChannel(grpc::ChannelArguments()));
-    worker = std::thread([this] {
+    worker = std::thread([this, &scheduler = version->scheduler()] {
       for (;;) {
         auto batch = scheduler.NextBatch();
         if (batch.empty()) return;
