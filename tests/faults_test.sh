@@ -128,7 +128,8 @@ for f in m.mmst m.mmst.state; do "$bin/mmst" info --model "$f" >/dev/null || fai
 echo garbage >m.mmst.state.tmp.12345
 "$bin/mmst" train --data ds --preset cpu --out m.mmst --epochs 3 --max-steps 12 --batch 8 --n 4 --threads 1 \
   --loader-threads 1 --seed 3 --resume >train2.log 2>&1 || { cat train2.log; fail "resume"; }
-grep -q "removed 1 temporary file" train2.log || fail "stale temporary not removed: $(cat train2.log)"
+# The planted one, and any the kill itself left (it may land while the run writes a checkpoint).
+grep -Eq "removed [1-9][0-9]* temporary file" train2.log || fail "stale temporary not removed: $(cat train2.log)"
 [[ ! -e m.mmst.state.tmp.12345 ]] || fail "stale temporary still there"
 [[ $(wc -l <m.mmst.log.jsonl) -eq 3 ]] || fail "resumed run should have 3 epochs: $(cat m.mmst.log.jsonl)"
 /usr/bin/python3 - m.mmst.log.jsonl <<'PY' || fail "epoch numbering after resume"
