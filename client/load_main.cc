@@ -19,6 +19,7 @@
 
 #include "client/client.h"
 #include "client/inputs.h"
+#include "client/percentiles.h"
 #include "wire/request_encoder.h"
 #include "wire/status_text.h"
 
@@ -163,10 +164,7 @@ int main(int argc, char** argv) {
   for (auto& t : callers) t.join();
   const double elapsed = std::chrono::duration<double>(Clock::now() - start).count();
   std::sort(latencies_ms.begin(), latencies_ms.end());
-  auto pct = [&](double q) {
-    if (latencies_ms.empty()) return 0.0;
-    return latencies_ms[std::min(latencies_ms.size() - 1, static_cast<size_t>(q * static_cast<double>(latencies_ms.size())))];
-  };
+  auto pct = [&](double q) { return latencies_ms.empty() ? 0.0 : mmst::client::Percentile(latencies_ms, q); };
   long long total = 0;
   for (const auto& [name, n] : codes) total += n;
   const long long ok = codes.count("OK") ? codes["OK"] : 0;

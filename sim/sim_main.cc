@@ -32,6 +32,7 @@
 #include "sim/tracker.h"
 #include "sources/sumo_fcd.h"
 #include "sources/sumo_net.h"
+#include "client/percentiles.h"
 #include "tools/progress.h"
 #include "wire/response.h"
 #include "wire/status_text.h"
@@ -58,8 +59,9 @@ struct SimOptions {
 nlohmann::json Percentiles(std::vector<double> v) {
   if (v.empty()) return nullptr;
   std::sort(v.begin(), v.end());
-  auto at = [&](double q) { return v[std::min(v.size() - 1, static_cast<size_t>(q * static_cast<double>(v.size())))]; };
-  return {{"p50", at(0.5)}, {"p90", at(0.9)}, {"p99", at(0.99)}, {"max", v.back()}, {"count", v.size()}};
+  using mmst::client::Percentile;
+  return {{"p50", Percentile(v, 0.5)}, {"p90", Percentile(v, 0.9)}, {"p99", Percentile(v, 0.99)}, {"max", v.back()},
+          {"count", v.size()}};
 }
 
 /// Constant velocity and heading from the history's motion state (the evaluation's baseline), world frame.
@@ -97,8 +99,9 @@ absl::StatusOr<std::vector<size_t>> ScoredKs(const SimOptions& o) {
   return ks;
 }
 
-absl::Status StartSumo(const SimOptions& o) {
-  std::vector<std::string> args = {"-n", o.net, "--step-length", "0.5", "--begin", absl::StrCat(o.begin_s),
+// SUMO steps at the served model's step (ModelInfo.step_seconds), so each step is one history pose.
+absl::Status StartSumo(const SimOptions& o, double step_s) {
+  std::vector<std::string> args = {"-n", o.net, "--step-length", absl::StrCat(step_s), "--begin", absl::StrCat(o.begin_s),
                                    "--seed", std::to_string(o.sumo_seed), "--no-step-log", "--no-warnings",
                                    "--ignore-route-errors", "--time-to-teleport", "120"};
   if (!o.routes.empty()) {
@@ -189,9 +192,9 @@ nlohmann::json Summary(const SimOptions& o, const v1::ModelInfo& info, const Tal
       {"k", o.k},
       {"mode_draws", o.mode_draws},  // 0: k samples; else k weighted modes of this many draws
       {"steps", t.steps},
-      {"simulated_seconds", t.steps * 0.5},
+      {"simulated_seconds", t.steps * info.step_seconds()},
       {"wall_seconds", wall},
-      {"realtime_factor", wall > 0 ? t.steps * 0.5 / wall : 0.0},
+      {"realtime_factor", wall > 0 ? t.steps * info.step_seconds() / wall : 0.0},
       {"vehicles_seen", tracker.vehicles_seen()},
       // agent_steps = agents_predicted + agents_failed; agents_predicted = scored + unscored + pending.
       {"agent_steps_with_full_history", t.agent_steps},
@@ -230,24 +233,25 @@ int Run(const SimOptions& o) {
                              " ", s.error_message()),
                 2);
   }
-  if (info.step_seconds() != 0.5)
-    return Fail(absl::StrCat("the served model steps ", info.step_seconds(), " s; the bridge runs SUMO at 0.5 s"), 2);
+  const double step_s = info.step_seconds();
+  if (!(step_s > 0 && step_s <= 10)) return Fail(absl::StrCat("the served model steps ", step_s, " s"), 2);
   auto network = mmst::sources::LoadSumoNet(o.net);
   if (!network.ok()) return Fail(std::string(network.status().message()), 2);
   const int future_steps = static_cast<int>(info.future_steps());
   const auto extent = mmst::client::PatchExtent::FromModelInfo(info);
   const auto ks = ScoredKs(o);
   if (!ks.ok()) return Fail(std::string(ks.status().message()), 2);
-  if (auto s = StartSumo(o); !s.ok()) return Fail(std::string(s.message()), 2);
+  if (auto s = StartSumo(o, step_s); !s.ok()) return Fail(std::string(s.message()), 2);
 
   mmst::features::WindowOptions window;
   window.history_steps = static_cast<int>(info.history_steps());
+  window.step_s = step_s;
   mmst::sim::VehicleTracker tracker(window);
   mmst::sim::OnlineScorer scorer(*ks, future_steps);
   Tally t;
   std::unique_ptr<mmst::features::MapRaster> picture_map;
   if (o.png_every > 0) std::filesystem::create_directories(o.png_dir);
-  const long long planned = static_cast<long long>(std::llround(o.sim_seconds / 0.5));
+  const long long planned = static_cast<long long>(std::llround(o.sim_seconds / step_s));
   mmst::tools::ProgressBar progress("sim");
   const auto wall_start = Clock::now();
   bool stop = false;
@@ -322,7 +326,7 @@ int Run(const SimOptions& o) {
           for (const auto& p : history) d.past.push_back({p.pose.x, p.pose.y});
           d.futures = world;
         }
-        scorer.Add(prediction.agent_id(), time_s, std::move(model), ConstantVelocity(history, future_steps, 0.5));
+        scorer.Add(prediction.agent_id(), time_s, std::move(model), ConstantVelocity(history, future_steps, step_s));
       }
     }
     if (!drawn.empty()) DrawStep(o, info, *network, time_s, t.steps, drawn, picture_map);

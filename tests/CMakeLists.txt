@@ -25,7 +25,7 @@ gtest_discover_tests(features_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS torch
 
 # The model repository and the manager of served versions, with stand-in workers: no torch, so
 # CI runs it under the sanitizers too (label torch_free).
-add_executable(server_tests model_manager_test.cc wire_response_test.cc)
+add_executable(server_tests model_manager_test.cc percentiles_test.cc wire_response_test.cc)
 target_link_libraries(server_tests PRIVATE mmst::server_core GTest::gtest GTest::gmock GTest::gtest_main mmst::warnings)
 gtest_discover_tests(server_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS torch_free)
 
