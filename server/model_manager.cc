@@ -101,28 +101,36 @@ absl::Status ModelManager::Reconcile() {
         const auto t0 = std::chrono::steady_clock::now();
         auto served = loader_(name, VersionName(name, v), v.checkpoint);
         const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-        std::lock_guard<std::mutex> lock(mu_);
-        loading_[name].erase(n);
-        if (!served.ok()) {
-          failed_[name][n] = {v.stamp, std::to_string(n), std::string(served.status().message())};
-          if (metrics_) metrics_->RecordLoad(name, false);
-          log_(absl::StrCat("model ", name, " version ", n, " refused: ", served.status().message()));
-          if (!models_[name].count(n)) {
-            candidates.erase(n);
-            refused = true;
+        std::string serving_line;
+        {
+          std::lock_guard<std::mutex> lock(mu_);
+          loading_[name].erase(n);
+          if (!served.ok()) {
+            failed_[name][n] = {v.stamp, std::to_string(n), std::string(served.status().message())};
+            if (metrics_) metrics_->RecordLoad(name, false);
+            log_(absl::StrCat("model ", name, " version ", n, " refused: ", served.status().message()));
+            if (!models_[name].count(n)) {
+              candidates.erase(n);
+              refused = true;
+            }
+            continue;
           }
-          continue;
+          failed_[name].erase(n);
+          auto& entry = models_[name][n];
+          if (entry.served) draining_.push_back(std::move(entry.served));  // its checkpoint was replaced
+          entry = {n, v.stamp, std::move(*served)};
+          if (metrics_) metrics_->RecordLoad(name, true);
+          const auto& id = entry.served->identity();
+          serving_line = absl::StrCat("serving model ", name, " version ", id.version, " (", v.checkpoint, ", ",
+                                      id.checkpoint, ") after ", static_cast<int>(seconds * 1000),
+                                      " ms of load and warm-up, ", entry.served->workers(), " workers on CPUs ",
+                                      absl::StrJoin(entry.served->pinned_cpus(), " "));
+          changed = true;
         }
-        failed_[name].erase(n);
-        auto& entry = models_[name][n];
-        if (entry.served) draining_.push_back(std::move(entry.served));  // its checkpoint was replaced
-        entry = {n, v.stamp, std::move(*served)};
-        if (metrics_) metrics_->RecordLoad(name, true);
-        const auto& id = entry.served->identity();
-        log_(absl::StrCat("serving model ", name, " version ", id.version, " (", v.checkpoint, ", ", id.checkpoint, ") after ",
-                          static_cast<int>(seconds * 1000), " ms of load and warm-up, ", entry.served->workers(),
-                          " workers on CPUs ", absl::StrJoin(entry.served->pinned_cpus(), " ")));
-        changed = true;
+        // Health first, then the log line: a reader of the log that sees "serving" finds health
+        // SERVING (tests/client_cli_test.sh relies on that order).
+        Changed();
+        log_(serving_line);
       }
     }
     // Then retirements: what the policy wants among the versions that could be loaded.
