@@ -1,12 +1,9 @@
 #!/usr/bin/env bash
 # The `mmst` tool end to end: info, data (nuScenes fixture; SUMO when installed), viz, and clear
 # non-zero exits on bad input. Usage: cli_test.sh MMST_BINARY TEST_DATA_DIR
-set -euo pipefail
+source "$(dirname "$0")/test_lib.sh"
 mmst=$1
 data=$2
-work=$(mktemp -d)
-trap 'rm -rf "$work"' EXIT
-fail() { echo "FAIL: $*" >&2; exit 1; }
 
 "$mmst" info --preset paper | grep -q '^parameters: 7483192 (29231 KiB as float32)$' || fail "paper preset count"
 "$mmst" info --preset cpu --json | grep -q '"parameters"' || fail "info --json"

@@ -3,16 +3,10 @@
 # warm-up and SERVING after; requests built from a dataset sample, a nuScenes key and a SUMO
 # vehicle; PNG output; a saved request replays to the same answer; the load tester's request mix
 # from a dataset. Usage: client_cli_test.sh BIN_DIR MODEL TEST_DATA_DIR
-set -euo pipefail
+source "$(dirname "$0")/test_lib.sh"
 bin=$(cd "$1" && pwd)
 model=$(realpath "$2")
 data=$(realpath "$3")
-work=$(mktemp -d)
-server=""
-cleanup() { [[ -n "$server" ]] && kill -TERM "$server" 2>/dev/null && wait "$server" 2>/dev/null; rm -rf "$work"; }
-trap cleanup EXIT
-fail() { echo "FAIL: $*" >&2; exit 1; }
-port() { /usr/bin/python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])'; }
 cd "$work"
 
 # Not running: a clear failure, not a hang.

@@ -3,11 +3,8 @@
 # and the rules, the manifest checker (schemas, cross-references, metric names against
 # server/metrics.cc), the dashboard is what its generator writes; and a broken manifest fails.
 # Usage: deploy_test.sh REPO_ROOT
-set -euo pipefail
+source "$(dirname "$0")/test_lib.sh"
 root=$(cd "$1" && pwd)
-work=$(mktemp -d)
-trap 'rm -rf "$work"' EXIT
-fail() { echo "FAIL: $*" >&2; exit 1; }
 cd "$root"
 yamllint -c deploy/.yamllint deploy/ || fail "yamllint"
 promtool check config deploy/prometheus/prometheus.yml >/dev/null || fail "promtool check config"

@@ -9,15 +9,13 @@
 #     under a final name is ever half-written, and the killed writer's temporaries are cleaned up;
 #   - --device cuda on a LibTorch without CUDA stops the trainer, eval and the server, naming it.
 # Usage: faults_test.sh BIN_DIR MODEL
-set -euo pipefail
+source "$(dirname "$0")/test_lib.sh"
 bin=$(cd "$1" && pwd)
 model=$(realpath "$2")
-work=$(mktemp -d)
-server=""
-cleanup() { [[ -n "$server" ]] && kill -9 "$server" 2>/dev/null; rm -rf "$work"; }
-trap cleanup EXIT
-fail() { echo "FAIL: $*" >&2; exit 1; }
-port() { /usr/bin/python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])'; }
+cleanup() {  # a server left by a failed check is killed outright (the faults here include hung ones)
+  if [[ -n "$server" ]]; then kill -9 "$server" 2>/dev/null || true; fi
+  rm -rf "$work"
+}
 start() {  # start EXTRA_FLAGS...
   p=$(port); m=$(port)
   "$bin/mmst-server" --model "$model" --host 127.0.0.1 --port "$p" --metrics-port "$m" "$@" >server.log 2>&1 &

@@ -3,16 +3,10 @@
 # running mmst-server under a short load from mmst-load: through Prometheus's HTTP API the
 # recording rules give a non-zero trajectories/s and a finite p99, and the rule groups are healthy.
 # Usage: prometheus_live_test.sh BIN_DIR MODEL REPO_ROOT
-set -euo pipefail
+source "$(dirname "$0")/test_lib.sh"
 bin=$(cd "$1" && pwd)
 model=$(realpath "$2")
 root=$(cd "$3" && pwd)
-work=$(mktemp -d)
-pids=()
-cleanup() { for p in "${pids[@]}"; do kill -TERM "$p" 2>/dev/null || true; done; wait 2>/dev/null || true; rm -rf "$work"; }
-trap cleanup EXIT
-fail() { echo "FAIL: $*" >&2; exit 1; }
-port() { /usr/bin/python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])'; }
 command -v prometheus >/dev/null || fail "prometheus is not installed (scripts/install-deps.sh)"
 
 p=$(port); m=$(port); q=$(port)

@@ -3,15 +3,9 @@
 # mmst-server on loopback. Every vehicle-step with a full history gets a prediction, the scores are
 # finite, the summary's counts add up; without a server the run fails clearly.
 # Usage: sim_closed_loop_test.sh BIN_DIR MODEL
-set -euo pipefail
+source "$(dirname "$0")/test_lib.sh"
 bin=$(cd "$1" && pwd)
 model=$(realpath "$2")
-work=$(mktemp -d)
-server=""
-cleanup() { [[ -n "$server" ]] && kill -TERM "$server" 2>/dev/null && wait "$server" 2>/dev/null; rm -rf "$work"; }
-trap cleanup EXIT
-fail() { echo "FAIL: $*" >&2; exit 1; }
-port() { /usr/bin/python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])'; }
 export SUMO_HOME=${SUMO_HOME:-/usr/share/sumo}
 cd "$work"
 

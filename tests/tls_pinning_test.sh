@@ -1,15 +1,9 @@
 #!/usr/bin/env bash
 # mmst-server with TLS and mutual TLS (certificates made here with openssl), and its workers pinned
 # to distinct CPUs of the allowed set (read back from /proc). Usage: tls_pinning_test.sh BIN_DIR MODEL
-set -euo pipefail
+source "$(dirname "$0")/test_lib.sh"
 bin=$(cd "$1" && pwd)
 model=$(realpath "$2")
-work=$(mktemp -d)
-server=""
-cleanup() { [[ -n "$server" ]] && kill -TERM "$server" 2>/dev/null && wait "$server" 2>/dev/null; rm -rf "$work"; }
-trap cleanup EXIT
-fail() { echo "FAIL: $*" >&2; exit 1; }
-port() { /usr/bin/python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])'; }
 
 cd "$work"
 openssl req -x509 -newkey rsa:2048 -nodes -keyout ca.key -out ca.pem -days 2 -subj "/CN=mmst-test-ca" 2>/dev/null
