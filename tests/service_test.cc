@@ -966,7 +966,7 @@ TEST(ModelRepository, VersionsComeAndGoUnderCallsAndACorruptOneIsRefused) {
   const int port = FreePort(), metrics_port = FreePort();
   const pid_t pid = StartServerWith(port, metrics_port,
                                     {"--model-repository", repo.root.string(), "--repository-poll-s", "0.2", "--workers", "1"});
-  WaitServing(port);
+  auto health = WaitServing(port);
   auto c = Client(port, std::chrono::milliseconds(10000), 1);
 
   // Each model answers the calls that name it; GetModelInfo per model.
@@ -1024,6 +1024,14 @@ TEST(ModelRepository, VersionsComeAndGoUnderCallsAndACorruptOneIsRefused) {
       }
     });
   }
+  std::atomic<int> health_checks{0}, not_serving{0};  // health SERVING throughout the reloads
+  callers.emplace_back([&] {
+    while (!stop) {
+      ++health_checks;
+      if (!Serving(*health)) ++not_serving;
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+  });
   int checks_ok = 0;  // this thread's calls to the default model
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
   repo.Put("mmst", 2, MMST_TEST_MODEL);
@@ -1042,6 +1050,8 @@ TEST(ModelRepository, VersionsComeAndGoUnderCallsAndACorruptOneIsRefused) {
   stop = true;
   for (auto& t : callers) t.join();
   EXPECT_EQ(failed.load(), 0) << last_failure;
+  EXPECT_GT(health_checks.load(), 0);
+  EXPECT_EQ(not_serving.load(), 0) << "health was not SERVING in " << not_serving << " of " << health_checks << " checks";
   EXPECT_GT(ok.load(), 0);
   EXPECT_EQ(versions_seen, (std::set<std::string>{"1", "2"}));
   v1::PredictResponse answer;
@@ -1066,6 +1076,7 @@ TEST(ModelRepository, VersionsComeAndGoUnderCallsAndACorruptOneIsRefused) {
   }
   EXPECT_DOUBLE_EQ(served, ok.load() + checks_ok);
   c.reset();
+  health.reset();
   ::kill(pid, SIGTERM);
   int status = 0;
   ::waitpid(pid, &status, 0);
