@@ -70,45 +70,40 @@ std::shared_ptr<VersionMetrics> ServiceMetrics::ForVersion(const std::string& mo
                                                            const std::string& preset, int workers) {
   std::lock_guard<std::mutex> lock(mu_);
   const std::string key = absl::StrCat(model, "\n", version);
-  for (auto& [k, v] : versions_) {
-    if (k != key) continue;
-    // The same version loaded again (after a failed or dropped load): more workers may come.
-    for (int w = static_cast<int>(v->trajectories_.size()); w < workers; ++w) {
-      const prometheus::Labels labels = {{"model", model}, {"version", version}, {"worker", std::to_string(w)}};
-      v->trajectories_.push_back(&trajectories_->Add(labels));
-      v->agents_.push_back(&agents_->Add(labels));
-      v->busy_.push_back(&busy_->Add(labels));
-    }
-    return v;
-  }
-  auto v = std::make_shared<VersionMetrics>();
   const prometheus::Labels labels = {{"model", model}, {"version", version}};
-  for (const auto& method : Methods()) {
-    for (int code = 0; code < kCodes; ++code) {
+  const auto known = std::find_if(versions_.begin(), versions_.end(), [&](const auto& e) { return e.first == key; });
+  std::shared_ptr<VersionMetrics> v;
+  if (known != versions_.end()) {
+    v = known->second;  // the same version loaded again (after a failed load, or its checkpoint replaced)
+  } else {
+    v = std::make_shared<VersionMetrics>();
+    for (const auto& method : Methods()) {
+      for (int code = 0; code < kCodes; ++code) {
+        auto l = labels;
+        l["method"] = method;
+        l["code"] = wire::CodeName(code);
+        v->requests_.push_back(&requests_->Add(l));
+      }
       auto l = labels;
       l["method"] = method;
-      l["code"] = wire::CodeName(code);
-      v->requests_.push_back(&requests_->Add(l));
+      v->request_seconds_.push_back(&request_seconds_->Add(l, LatencyBuckets()));
     }
-    auto l = labels;
-    l["method"] = method;
-    v->request_seconds_.push_back(&request_seconds_->Add(l, LatencyBuckets()));
+    if (!model.empty()) {  // a version, not the calls that reached none
+      v->queue_depth_ = &queue_depth_->Add(labels);
+      auto l = labels;
+      l["preset"] = preset;
+      v->info_ = &info_->Add(l);  // 0 until a load of it serves (VersionMetrics::Loaded)
+    }
+    versions_.emplace_back(key, v);
   }
-  for (int w = 0; w < workers; ++w) {
+  // A worker's children, for workers a load of this version has that none before had.
+  for (int w = static_cast<int>(v->trajectories_.size()); w < workers; ++w) {
     auto l = labels;
     l["worker"] = std::to_string(w);
     v->trajectories_.push_back(&trajectories_->Add(l));
     v->agents_.push_back(&agents_->Add(l));
     v->busy_.push_back(&busy_->Add(l));
   }
-  if (!model.empty()) {  // a version, not the calls that reached none
-    v->queue_depth_ = &queue_depth_->Add(labels);
-    auto l = labels;
-    l["preset"] = preset;
-    v->info_ = &info_->Add(l);
-    v->info_->Set(1);
-  }
-  versions_.emplace_back(key, v);
   return v;
 }
 

@@ -30,10 +30,11 @@ class VersionMetrics {
   prometheus::Counter& Agents(int worker) { return *agents_[static_cast<size_t>(worker)]; }
   prometheus::Counter& BusySeconds(int worker) { return *busy_[static_cast<size_t>(worker)]; }
   prometheus::Gauge& QueueDepth() { return *queue_depth_; }
-  /// 1 while the version is loaded (mmst_model_info), 0 once it is released.
-  void SetLoaded(bool loaded) {
-    if (info_) info_->Set(loaded ? 1 : 0);
-  }
+  /// A load of the version serves / was released: mmst_model_info is 1 while any load of it
+  /// serves (a checkpoint replaced in place is a second load under the same name, serving before
+  /// the first is released).
+  void Loaded() { SetInfo(loads_.fetch_add(1) + 1); }
+  void Released() { SetInfo(loads_.fetch_sub(1) - 1); }
 
  private:
   friend class ServiceMetrics;
@@ -42,6 +43,10 @@ class VersionMetrics {
   std::vector<prometheus::Counter*> trajectories_, agents_, busy_;
   prometheus::Gauge* queue_depth_ = nullptr;
   prometheus::Gauge* info_ = nullptr;
+  std::atomic<int> loads_{0};
+  void SetInfo(int loads) {
+    if (info_) info_->Set(loads > 0 ? 1 : 0);
+  }
 };
 
 class ServiceMetrics {

@@ -34,7 +34,7 @@ absl::StatusOr<RepositoryScan> ModelManager::Scan() const {
   return scan;
 }
 
-std::string ModelManager::VersionName(const std::string&, const VersionOnDisk& v) const {
+std::string ModelManager::VersionName(const VersionOnDisk& v) const {
   // A repository's versions are their folders; one checkpoint's is its identity (ServedVersion).
   return source_.repository.empty() ? "" : std::to_string(v.version);
 }
@@ -96,10 +96,10 @@ absl::Status ModelManager::Reconcile() {
           if (e != loaded.end() && e->second.stamp == v.stamp) continue;
           const auto f = failed_[name].find(n);
           if (f != failed_[name].end() && f->second.stamp == v.stamp) continue;  // the old load serves on
-          loading_[name][n] = VersionName(name, v).empty() ? "(loading)" : VersionName(name, v);
+          loading_[name][n] = VersionName(v).empty() ? "(loading)" : VersionName(v);
         }
         const auto t0 = std::chrono::steady_clock::now();
-        auto served = loader_(name, VersionName(name, v), v.checkpoint);
+        auto served = loader_(name, VersionName(v), v.checkpoint);
         const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
         std::string serving_line;
         {

@@ -90,7 +90,7 @@ class ModelManager {
   absl::StatusOr<RepositoryScan> Scan() const;
   void Watch(std::chrono::milliseconds poll);
   void Changed();
-  std::string VersionName(const std::string& model, const VersionOnDisk& v) const;
+  std::string VersionName(const VersionOnDisk& v) const;
 
   const ModelSource source_;
   const Loader loader_;

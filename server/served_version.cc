@@ -20,7 +20,7 @@ void ServedVersion::AttachWorkers(std::shared_ptr<void> owner, std::function<voi
   workers_ = std::move(owner);
   join_ = std::move(join);
   pinned_ = std::move(pinned_cpus);
-  if (version_metrics_) version_metrics_->SetLoaded(true);
+  if (version_metrics_) version_metrics_->Loaded();
 }
 
 void ServedVersion::Shutdown() {
@@ -29,8 +29,9 @@ void ServedVersion::Shutdown() {
   render_->Stop();
   render_->Join();
   scheduler_.Stop();
-  if (join_) join_();
-  if (version_metrics_) version_metrics_->SetLoaded(false);
+  if (!join_) return;  // never served: no workers, not counted as loaded
+  join_();
+  if (version_metrics_) version_metrics_->Released();
 }
 
 ServedVersion::~ServedVersion() {

@@ -10,9 +10,12 @@
 namespace mmst::server {
 namespace {
 
+// The status naming `path`, unless its message already does (the checkpoint reader's do).
 absl::Status AtPath(const std::string& path, const absl::Status& s) {
   const auto m = s.message();
-  return absl::Status(s.code(), absl::StrCat("'", path, "': ", std::string(m.data(), m.size())));
+  const std::string message(m.data(), m.size());
+  if (message.find(path) != std::string::npos) return s;
+  return absl::Status(s.code(), absl::StrCat("'", path, "': ", message));
 }
 
 }  // namespace

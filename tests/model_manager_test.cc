@@ -286,6 +286,24 @@ TEST_F(Manager, OneCheckpointIsReplacedWhenTheFileChangesAndKeptWhenItsReplaceme
   EXPECT_EQ(Served(*m), "file-bb");
 }
 
+// A checkpoint replaced in place is a second load under the same version name: the old one drains
+// and goes while the new one serves, and the version's series still say it is loaded.
+TEST_F(Manager, ACheckpointReplacedInPlaceServesOnUnderItsName) {
+  Repo repo;
+  repo.Put("m", 1, "one");
+  auto m = Make(Source(repo));
+  ASSERT_TRUE(m->Reconcile().ok());
+  std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  repo.Put("m", 1, "uno, replaced");
+  ASSERT_TRUE(m->Reconcile().ok());
+  EXPECT_EQ(m->ReapDrained(), 0);
+  auto lease = m->Resolve("m", "1");
+  ASSERT_TRUE(lease.ok());
+  EXPECT_EQ((*lease)->identity().checkpoint, "stand-in-uno, replaced");
+  EXPECT_THAT(metrics.Serialize(), AllOf(HasSubstr("mmst_model_loads_total{model=\"m\"} 2"),
+                                         HasSubstr("mmst_model_info{model=\"m\",preset=\"custom\",version=\"1\"} 1")));
+}
+
 TEST_F(Manager, UnknownModelsAndVersionsAreNotFoundNamingThem) {
   Repo repo;
   repo.Put("a", 1, "x");
