@@ -12,6 +12,7 @@
 #include "datasets/loader.h"
 #include "evaluation/physics.h"
 #include "features/neighbors.h"
+#include "features/answer.h"
 #include "features/onroad.h"
 #include "model/mmst/config.h"
 #include "model/mmst/modes.h"
@@ -51,17 +52,21 @@ std::vector<Trajectory> RankedModes(const std::vector<Trajectory>& draws, size_t
   if (probabilities) probabilities->clear();
   if (draws.empty()) return {};
   const size_t points = draws[0].size();
-  const std::vector<float> flat = Flatten(draws);
+  features::AnswerSpec spec;
+  spec.k = static_cast<int64_t>(k);
+  spec.modes = true;
+  spec.cluster_seed = DeriveSeed(seed, kModesSeedStream);
+  spec.temperature = temperature;
+  const auto answer = features::AnswerFrom(Flatten(draws), static_cast<int64_t>(points), spec);
   std::vector<Trajectory> out;
-  ModeOptions mode_options;
-  mode_options.temperature = temperature;
-  for (const auto& m : ClusterModes(flat.data(), static_cast<int64_t>(draws.size()), static_cast<int64_t>(points),
-                                    static_cast<int64_t>(k), DeriveSeed(seed, kModesSeedStream), mode_options)) {
+  for (size_t m = 0; m * points * 2 < answer.trajectories.size(); ++m) {
     auto& t = out.emplace_back();
-    for (size_t j = 0; j < points; ++j) t.push_back({m.trajectory[2 * j], m.trajectory[2 * j + 1]});
-    if (probabilities) probabilities->push_back(m.probability);
+    for (size_t j = 0; j < points; ++j)
+      t.push_back({answer.trajectories[(m * points + j) * 2], answer.trajectories[(m * points + j) * 2 + 1]});
   }
-  // Fewer distinct draws than k: min over k is the min over what there is.
+  if (probabilities) *probabilities = answer.probabilities;
+  // Fewer distinct draws than k: min over k is the min over what there is (a metric's padding,
+  // not part of the answer).
   while (out.size() < k) {
     out.push_back(out.back());
     if (probabilities) probabilities->push_back(0);
@@ -71,21 +76,25 @@ std::vector<Trajectory> RankedModes(const std::vector<Trajectory>& draws, size_t
 
 std::vector<std::vector<Trajectory>> DrawFor(Predictor& predictor, const std::vector<const features::FeatureSample*>& samples,
                                              size_t needed, const std::vector<uint64_t>& seeds, int onroad_candidates,
-                                             const features::RasterConfig& raster) {
-  if (predictor.modes() != 0 || onroad_candidates <= 1) return predictor.Predict(samples, needed, seeds);
-  const auto candidates = features::CandidateDraws(static_cast<int64_t>(needed), onroad_candidates, kMaxSamplesPerAgent);
-  auto draws = predictor.Predict(samples, static_cast<size_t>(candidates), seeds);
-  for (size_t i = 0; i < samples.size(); ++i) {
-    if (draws[i].empty()) continue;
-    const std::vector<float> flat = Flatten(draws[i]);
-    std::vector<Trajectory> chosen;
-    for (int64_t j : features::PreferOnRoad(flat.data(), static_cast<int64_t>(draws[i].size()),
-                                            static_cast<int64_t>(draws[i][0].size()), static_cast<int64_t>(needed),
-                                            features::DrivableLayer(*samples[i], raster), raster))
-      chosen.push_back(std::move(draws[i][static_cast<size_t>(j)]));
-    draws[i] = std::move(chosen);
+                                             const features::RasterConfig& raster, features::OnRoadSearch search) {
+  if (predictor.modes() != 0 || onroad_candidates <= 1 || samples.empty()) return predictor.Predict(samples, needed, seeds);
+  const auto limit = features::CandidateDraws(static_cast<int64_t>(needed), onroad_candidates, kMaxSamplesPerAgent);
+  auto stream = predictor.Stream(samples, static_cast<size_t>(limit), seeds);
+  if (!stream.rows) return predictor.Predict(samples, needed, seeds);
+  std::vector<features::DrawSpec> specs;
+  for (const auto* s : samples) specs.push_back({static_cast<int64_t>(needed), limit, features::DrivableLayer(*s, raster)});
+  const int64_t points = stream.points;
+  std::vector<std::vector<Trajectory>> out;
+  for (const auto& c : features::ChooseDraws(specs, points, raster, stream.rows, search)) {
+    auto& set = out.emplace_back();
+    for (size_t m = 0; m * static_cast<size_t>(points) * 2 < c.trajectories.size(); ++m) {
+      auto& t = set.emplace_back();
+      for (int64_t j = 0; j < points; ++j)
+        t.push_back({c.trajectories[(m * static_cast<size_t>(points) + static_cast<size_t>(j)) * 2],
+                     c.trajectories[(m * static_cast<size_t>(points) + static_cast<size_t>(j)) * 2 + 1]});
+    }
   }
-  return draws;
+  return out;
 }
 
 absl::StatusOr<nlohmann::json> Evaluate(Predictor& predictor, const datasets::Dataset& dataset,
@@ -156,7 +165,8 @@ absl::StatusOr<nlohmann::json> Evaluate(Predictor& predictor, const datasets::Da
       seeds.push_back(DeriveSeed(options.seed, indices[i]));
     }
     if (samples.empty()) break;
-    auto predictions = DrawFor(predictor, samples, draw, seeds, options.onroad_candidates, builder.config().raster);
+    auto predictions = DrawFor(predictor, samples, draw, seeds, options.onroad_candidates, builder.config().raster,
+                               options.onroad_search);
     for (size_t i = 0; i < samples.size(); ++i) {
       const auto& s = dataset.samples()[indices[i]];
       const auto& map = dataset.maps()[static_cast<size_t>(s.map)];

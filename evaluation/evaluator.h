@@ -29,6 +29,8 @@ struct EvalOptions {
   /// an answer is built from (k_max samples, or the mode draws) and build it from the first ones
   /// that stay on the global chunk's drivable layer.
   int onroad_candidates = 1;
+  /// How the preference searches its candidates (the same draws either way; features/answer.h).
+  features::OnRoadSearch onroad_search = features::OnRoadSearch::kAdaptive;
   /// Data-parallel evaluation: this process scores only its shard of those samples
   /// (datasets::LoaderOptions' shards, nothing dropped); the shards' metrics, weighted by their
   /// samples, make the whole set's (training/trainer.cc gathers them).
@@ -55,9 +57,11 @@ std::vector<Trajectory> RankedModes(const std::vector<Trajectory>& draws, size_t
 /// the on-road preference (a sampler and onroad_candidates > 1), the first `needed` that stay on
 /// the sample's drivable layer among onroad_candidates x `needed` (features::PreferOnRoad), in
 /// draw order. A baseline with fixed modes gives min(needed, modes) of them, ranked.
+/// The search is the server's (features/answer.h): the same draws either way.
 std::vector<std::vector<Trajectory>> DrawFor(Predictor& predictor, const std::vector<const features::FeatureSample*>& samples,
                                              size_t needed, const std::vector<uint64_t>& seeds, int onroad_candidates,
-                                             const features::RasterConfig& raster);
+                                             const features::RasterConfig& raster,
+                                             features::OnRoadSearch search = features::OnRoadSearch::kAdaptive);
 
 /// {"model", "parameters", "samples", "minADE", "minFDE", "missRate", "offRoadRate", "seed", "ks", "seconds"}
 absl::StatusOr<nlohmann::json> Evaluate(Predictor& predictor, const datasets::Dataset& dataset,

@@ -1,5 +1,7 @@
 #include "evaluation/mmst_predictor.h"
 
+#include <memory>
+
 #include "evaluation/trajectory_tensor.h"
 #include "features/tensors.h"
 #include "model/mmst/sampling.h"
@@ -20,6 +22,22 @@ std::vector<std::vector<Trajectory>> MmstPredictor::Predict(const std::vector<co
   std::vector<std::vector<Trajectory>> out;
   for (const auto& t : per_agent) out.push_back(ToTrajectories(t));
   return out;
+}
+
+Predictor::Streams MmstPredictor::Stream(const std::vector<const features::FeatureSample*>& samples, size_t length,
+                                         const std::vector<uint64_t>& seeds) {
+  std::vector<SampleSpec> specs;
+  for (size_t i = 0; i < samples.size(); ++i) specs.push_back({static_cast<int64_t>(length), seeds.at(i)});
+  auto draws = std::make_shared<PriorDraws>(model_, features::ToAgentBatch(samples, model_->config.input), specs, sampling_);
+  auto rows = [draws](const std::vector<std::pair<int64_t, int64_t>>& ranges) {
+    std::vector<std::vector<float>> out;
+    for (auto& t : draws->Decode(ranges)) {
+      auto c = t.contiguous();
+      out.emplace_back(c.data_ptr<float>(), c.data_ptr<float>() + c.numel());
+    }
+    return out;
+  };
+  return {rows, model_->config.input.future_steps};
 }
 
 }  // namespace mmst::evaluation

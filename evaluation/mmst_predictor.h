@@ -14,7 +14,9 @@ class MmstPredictor final : public Predictor {
   size_t modes() const override { return 0; }
   long long parameters() const override { return model_->ParameterCount(); }
   std::vector<std::vector<Trajectory>> Predict(const std::vector<const features::FeatureSample*>& samples, size_t k,
-                                               const std::vector<uint64_t>& seeds) override;
+                                    const std::vector<uint64_t>& seeds) override;
+  Streams Stream(const std::vector<const features::FeatureSample*>& samples, size_t length,
+                 const std::vector<uint64_t>& seeds) override;
 
  private:
   Mmst model_;

@@ -7,9 +7,9 @@ target_link_libraries(mmst_features_input
 add_library(mmst::features_input ALIAS mmst_features_input)
 
 # mmst_features: agent frame, motion state, track windows, map geometry, rasteriser, the feature
-# builder (plain C++ + OpenCV). mmst_features_torch: the edge to the model's tensors.
+# builder, the on-road preference and the answer builder (plain C++ + OpenCV). mmst_features_torch: the edge to the model's tensors.
 add_library(mmst_features STATIC
-  geometry.cc track.cc motion_state.cc map_geometry.cc raster.cc neighbors.cc feature_builder.cc layer_style.cc onroad.cc)
+  geometry.cc track.cc motion_state.cc map_geometry.cc raster.cc neighbors.cc feature_builder.cc layer_style.cc onroad.cc answer.cc)
 target_include_directories(mmst_features PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(mmst_features PUBLIC mmst::features_input mmst::model_config mmst::opencv PRIVATE mmst::warnings)
 add_library(mmst::features ALIAS mmst_features)

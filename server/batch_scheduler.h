@@ -50,8 +50,16 @@ struct BatchSchedulerOptions {
   std::chrono::microseconds max_queue_delay{0};
   /// Most tasks waiting; beyond it Schedule answers RESOURCE_EXHAUSTED.
   size_t max_queue_tasks = 256;
-  /// Workers taking batches in parallel (the estimate of when a new task would finish).
+  /// Workers taking batches in parallel (the estimate of when a new task would finish, and the
+  /// queue's share each takes).
   size_t workers = 1;
+  /// A worker takes at most its share of the queue: the queued agents over the workers, rounded
+  /// up (a single larger task still runs). Batches still form when the queue is deep, but one
+  /// worker never takes, into one long batch, the work a second worker about to be free would
+  /// share: every task of a batch waits for all of it, so a batch of the whole queue makes the
+  /// tail. A queue of one task is one batch of it (nothing waits for company). false: greedy, up to
+  /// the limits above.
+  bool share_queue = true;
   /// Refuse / drop tasks that cannot finish before their deadline (see above).
   bool deadline_aware = true;
   /// The clock (tests drive time through it).
@@ -217,7 +225,8 @@ class BatchScheduler {
     }
   }
 
-  // Up to max_batch_size units and max_batch_draws draws from the front (one larger task alone).
+  // Up to max_batch_size units (and the worker's share of the queue) and max_batch_draws draws from
+// the front (one larger task alone).
   // A task joins only if the batch it makes still finishes before every deadline in it, its own
   // included: otherwise it stays at the front for the next free worker (a small request is not
   // made late by a large decode, nor a large one by the small ones already taken).
@@ -226,11 +235,16 @@ class BatchScheduler {
     Work work;
     const auto now = options_.now();
     const bool judge = options_.deadline_aware && cost_.known();
+    size_t share = options_.max_batch_size;
+    if (options_.share_queue) {
+      const size_t workers = std::max<size_t>(1, options_.workers);
+      share = std::min(share, (QueuedLocked().agents + workers - 1) / workers);
+    }
     auto earliest = Clock::time_point::max();  // the earliest deadline in the batch
     while (!queue_.empty()) {
       const Task& candidate = *queue_.front().task;
       const Work next = Of(candidate);
-      const bool too_many = work.agents + next.agents > options_.max_batch_size ||
+      const bool too_many = work.agents + next.agents > share ||
                             (options_.max_batch_draws > 0 && work.draws + next.draws > options_.max_batch_draws);
       if (!batch.empty() && too_many) break;
       if (!batch.empty() && judge && std::min(earliest, candidate.deadline()) < now + EstimateLocked(work + next)) break;

@@ -34,7 +34,7 @@ ServiceMetrics::ServiceMetrics() : registry_(std::make_shared<prometheus::Regist
                           .Name("mmst_request_duration_seconds")
                           .Help("Time from receiving an RPC to answering it, by method and model version")
                           .Register(*registry_);
-  trajectories_ = &prometheus::BuildCounter().Name("mmst_trajectories_sampled_total").Help("Trajectories the model drew: k per agent, or the modes' draws, times the on-road candidates").Register(*registry_);
+  trajectories_ = &prometheus::BuildCounter().Name("mmst_trajectories_sampled_total").Help("Trajectories the model drew: k per agent, or the modes' draws, and the on-road preference's further draws").Register(*registry_);
   agents_ = &prometheus::BuildCounter().Name("mmst_agents_predicted_total").Help("Agents predicted").Register(*registry_);
   busy_ = &prometheus::BuildCounter().Name("mmst_worker_busy_seconds_total").Help("Seconds each worker spent computing").Register(*registry_);
   queue_depth_ = &prometheus::BuildGauge().Name("mmst_queue_depth").Help("Requests waiting, per model version").Register(*registry_);

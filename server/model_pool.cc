@@ -98,60 +98,60 @@ std::vector<BatchAgent> BuildFeatures(const features::FeatureBuilder& builder,
   return agents;
 }
 
-// The model's draws for every agent (candidates for the on-road preference included). Throws
-// what the model throws.
-std::vector<torch::Tensor> Draw(Mmst& model, const std::vector<BatchAgent>& agents, const ModelPoolOptions& options,
-                                const char* inject_fault) {
-  std::vector<const features::FeatureSample*> ptrs;
-  std::vector<SampleSpec> specs;
-  for (const auto& a : agents) {
-    ptrs.push_back(&a.sample);
-    specs.push_back({features::CandidateDraws(a.needed, options.onroad_candidates, kMaxSamplesPerAgent), a.request->seed});
-  }
+// Every agent's answer: its draws decoded from the model (the on-road preference's search
+// decoding more only where an answer is short of on-road draws), then samples or weighted modes
+// (features/answer.h, the builder the evaluator uses too). `decoded` counts the draws the model
+// made. Throws what the model throws.
+std::vector<wire::AgentAnswer> Answers(Mmst& model, const std::vector<BatchAgent>& agents, const ModelPoolOptions& options,
+                                       const char* inject_fault, long long& decoded) {
   const std::string fault = inject_fault ? inject_fault : "";
   if (fault == "throw") throw std::runtime_error("injected fault (--inject-model-fault-every)");
-  auto draws = SampleTrajectories(model, features::ToAgentBatch(ptrs, model->config.input), specs);
-  if (fault == "nonfinite") {
-    c10::InferenceMode inference;  // the samples are inference tensors
-    draws[0][0].fill_(std::numeric_limits<float>::quiet_NaN());
+  const auto& raster = model->config.input.raster;
+  std::vector<const features::FeatureSample*> ptrs;
+  std::vector<SampleSpec> streams;
+  std::vector<features::DrawSpec> specs;
+  for (const auto& a : agents) {
+    ptrs.push_back(&a.sample);
+    const int64_t limit = features::CandidateDraws(a.needed, options.onroad_candidates, kMaxSamplesPerAgent);
+    streams.push_back({limit, a.request->seed});
+    specs.push_back({a.needed, limit, limit > a.needed ? features::DrivableLayer(a.sample, raster) : nullptr});
   }
-  return draws;
-}
-
-// One agent's answer from its draws: the on-road preference picks the draws it is built from,
-// then they are the k samples, or are clustered into k weighted modes.
-wire::AgentAnswer Answer(const BatchAgent& agent, const torch::Tensor& draws, const features::RasterConfig& raster,
-                         double mode_temperature) {
-  wire::AgentAnswer r;
-  r.origin = agent.sample.origin;
-  r.time_s = agent.request->history.back().time_s;
-  auto c = draws.contiguous();
-  const int64_t points = c.size(1);
-  const float* data = c.data_ptr<float>();
-  std::vector<float> chosen;
-  if (c.size(0) > agent.needed) {
-    for (int64_t i : features::PreferOnRoad(data, c.size(0), points, agent.needed,
-                                            features::DrivableLayer(agent.sample, raster), raster))
-      chosen.insert(chosen.end(), data + i * points * 2, data + (i + 1) * points * 2);
-  } else {
-    chosen.assign(data, data + c.numel());
-  }
-  const int64_t n = static_cast<int64_t>(chosen.size()) / (points * 2);
-  const auto& request = *agent.request;
-  if (request.draws && AllFinite(chosen)) {
+  PriorDraws draws(model, features::ToAgentBatch(ptrs, model->config.input), streams);
+  bool first = true;
+  const auto chosen = features::ChooseDraws(
+      specs, model->config.input.future_steps, raster,
+      [&](const std::vector<std::pair<int64_t, int64_t>>& rows) {
+        auto decoded_rows = draws.Decode(rows);
+        std::vector<std::vector<float>> out;
+        for (auto& t : decoded_rows) {
+          auto c = t.contiguous();
+          out.emplace_back(c.data_ptr<float>(), c.data_ptr<float>() + c.numel());
+        }
+        if (fault == "nonfinite" && first && !out.empty() && !out[0].empty()) out[0][0] = std::numeric_limits<float>::quiet_NaN();
+        first = false;
+        return out;
+      },
+      options.onroad_search);
+  std::vector<wire::AgentAnswer> answers;
+  decoded = 0;
+  for (size_t i = 0; i < agents.size(); ++i) {
+    const auto& request = *agents[i].request;
+    decoded += chosen[i].decoded;
+    features::AnswerSpec spec;
+    spec.k = request.k;
+    spec.modes = request.draws > 0;
     // The clustering is seeded from the request's seed, so a seeded request keeps its answer.
-    // Non-finite draws are not clustered: the output check refuses them.
-    const uint64_t seed = request.seed ? DeriveSeed(*request.seed, kModesSeedStream) : FreshSeed();
-    ModeOptions mode_options;
-    mode_options.temperature = mode_temperature;
-    for (const auto& m : ClusterModes(chosen.data(), n, points, request.k, seed, mode_options)) {
-      r.agent_frame.insert(r.agent_frame.end(), m.trajectory.begin(), m.trajectory.end());
-      r.probabilities.push_back(m.probability);
-    }
-  } else {
-    r.agent_frame = std::move(chosen);
+    spec.cluster_seed = request.seed ? DeriveSeed(*request.seed, kModesSeedStream) : FreshSeed();
+    spec.temperature = options.mode_temperature;
+    auto built = features::AnswerFrom(chosen[i].trajectories, model->config.input.future_steps, spec);
+    wire::AgentAnswer r;
+    r.origin = agents[i].sample.origin;
+    r.time_s = request.history.back().time_s;
+    r.agent_frame = std::move(built.trajectories);
+    r.probabilities = std::move(built.probabilities);
+    answers.push_back(std::move(r));
   }
-  return r;
+  return answers;
 }
 
 // No answer may hold a non-finite number: a model that produced one fails that task (INTERNAL,
@@ -193,9 +193,10 @@ void RunBatch(int worker, Mmst& model, const features::FeatureBuilder& builder,
   if (agents.empty()) return;
   const auto features_done = Clock::now();
   if (metrics) metrics->Stage("features").Observe(Seconds(features_done - start).count());
-  std::vector<torch::Tensor> draws;
+  std::vector<wire::AgentAnswer> answers;
+  long long sampled = 0;
   try {
-    draws = Draw(model, agents, options, inject_fault);
+    answers = Answers(model, agents, options, inject_fault, sampled);
   } catch (...) {
     // A failure inside the model answers this batch with INTERNAL; the worker keeps serving.
     const auto status = absl::InternalError(absl::StrCat("model failure: ", Describe(std::current_exception())));
@@ -205,11 +206,7 @@ void RunBatch(int worker, Mmst& model, const features::FeatureBuilder& builder,
   }
   if (metrics) metrics->Stage("model").Observe(Seconds(Clock::now() - features_done).count());
   std::vector<std::vector<wire::AgentAnswer>> results(batch.size());
-  long long sampled = 0;
-  for (size_t i = 0; i < agents.size(); ++i) {
-    sampled += draws[i].size(0);
-    results[agents[i].task].push_back(Answer(agents[i], draws[i], model->config.input.raster, options.mode_temperature));
-  }
+  for (size_t i = 0; i < agents.size(); ++i) results[agents[i].task].push_back(std::move(answers[i]));
   const double seconds = Seconds(Clock::now() - start).count();
   if (metrics) {
     metrics->Inference().Observe(seconds);

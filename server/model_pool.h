@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "features/answer.h"
 #include "model/checkpoint/checkpoint.h"
 #include "server/metrics.h"
 #include "server/prediction_task.h"
@@ -26,6 +27,8 @@ struct ModelPoolOptions {
   /// On-road preference (features/onroad.h): each answer is built from the first on-road draws
   /// among this many times the draws it needs (k samples, or the modes' draws). 1: off.
   int onroad_candidates = 1;
+  /// How the candidates are searched (features/answer.h): adaptive decodes more only where needed.
+  features::OnRoadSearch onroad_search = features::OnRoadSearch::kAdaptive;
   /// OUTPUT_MODES: the probabilities' calibration (mmst::ModeOptions::temperature).
   double mode_temperature = 1.0;
   /// Where the replicas run (mmst::ParseDevice): cpu, cuda, cuda:i. Answers come back on the CPU.

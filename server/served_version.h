@@ -22,6 +22,7 @@
 #include "server/prediction_task.h"
 #include "server/render_stage.h"
 #include "wire/limits.h"
+#include "features/answer.h"
 #include "wire/request_decoder.h"
 
 namespace mmst::server {
@@ -34,6 +35,7 @@ struct ServingOptions {
   int workers = 0;  ///< per version; 0: one per allowed CPU
   int warmup_passes = 3;
   int onroad_candidates = 4;
+  features::OnRoadSearch onroad_search = features::OnRoadSearch::kAdaptive;
   double mode_temperature = 0;  ///< 0: the checkpoint's fitted one (mmst calibrate), else 1
   std::string device = "cpu";
   int inject_fault_every = 0;

@@ -50,6 +50,9 @@ void AddFlags(CLI::App& app, ServerFlags& f) {
   add("max-queue-delay-us", f.max_queue_delay_us,
       "Longest a request waits for others to join its batch; 0: no waiting, whatever is queued still joins (measured best "
       "on 2 CPUs, bench/README.md)");
+  add("share-queue", f.share_queue,
+      "Each worker takes at most its share of the queue (queued agents over the workers) into a batch, so batches form "
+      "when the queue is deep without one worker taking the whole queue into one long batch (false: greedy)");
   add("max-queue", f.max_queue, "Most requests waiting per model version; beyond it RESOURCE_EXHAUSTED");
   add("max-k", f.max_k, "Most trajectories per agent");
   add("max-draws", f.max_draws, "OUTPUT_MODES: most samples drawn per agent to find its modes");
@@ -57,6 +60,9 @@ void AddFlags(CLI::App& app, ServerFlags& f) {
   add("onroad-candidates", f.onroad_candidates,
       "On-road preference: build each answer from the first draws that stay on the map's drivable layer among this many "
       "times the draws it needs (1: off: the model's own draws; docs/DIAGNOSIS.md)");
+  add("onroad-search", f.onroad_search,
+      "How the on-road preference searches its candidates: adaptive (decode the draws an answer needs, then more only "
+      "for the answers short of on-road draws) or exhaustive (decode every candidate at once); the same answers");
   add("mode-temperature", f.mode_temperature,
       "OUTPUT_MODES: calibration of the modes' probabilities, members^(1/T) normalised (1: the clusters' shares of the "
       "draws); 0: each checkpoint's fitted mode_temperature (mmst calibrate), else 1");
@@ -95,6 +101,7 @@ absl::StatusOr<ServingOptions> ServingOptionsFromFlags(const ServerFlags& f) {
   so.max_queue_tasks = static_cast<size_t>(std::max(1, f.max_queue));
   so.workers = static_cast<size_t>(o.workers);
   so.deadline_aware = f.deadline_aware_queue;
+  so.share_queue = f.share_queue;
   auto& ro = o.render;
   ro.threads = std::max(1, f.render_threads);
   ro.max_queue_tasks = static_cast<size_t>(std::max(1, f.max_render_queue));
@@ -113,6 +120,9 @@ absl::StatusOr<ServingOptions> ServingOptionsFromFlags(const ServerFlags& f) {
     return absl::InvalidArgumentError(absl::StrCat("--onroad-candidates must be in [1, ",
                                                    features::kMaxOnRoadCandidates, "], got ", o.onroad_candidates));
   }
+  auto search = features::ParseOnRoadSearch(f.onroad_search);
+  if (!search.ok()) return absl::InvalidArgumentError(absl::StrCat("--onroad-search: ", search.status().message()));
+  o.onroad_search = *search;
   o.mode_temperature = f.mode_temperature;
   if (!(o.mode_temperature >= 0 && o.mode_temperature <= 100)) {
     return absl::InvalidArgumentError(

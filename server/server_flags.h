@@ -30,10 +30,12 @@ struct ServerFlags {
   int64_t max_batch_draws = static_cast<int64_t>(defaults.scheduler.max_batch_draws);
   int max_queue_delay_us = static_cast<int>(defaults.scheduler.max_queue_delay.count());
   int max_queue = static_cast<int>(defaults.scheduler.max_queue_tasks);
+  bool share_queue = defaults.scheduler.share_queue;
   int max_k = static_cast<int>(defaults.limits.max_k);
   int max_draws = static_cast<int>(defaults.limits.max_draws);
   int default_draws = static_cast<int>(defaults.limits.default_draws);
   int onroad_candidates = defaults.onroad_candidates;
+  std::string onroad_search = features::OnRoadSearchName(defaults.onroad_search);
   double mode_temperature = defaults.mode_temperature;
   int max_agents = static_cast<int>(defaults.limits.max_agents_per_call);
   int render_threads = defaults.render.threads;

@@ -38,6 +38,7 @@ absl::StatusOr<std::shared_ptr<ServedVersion>> LoadServedVersion(const std::stri
   po.inject_fault_every = options.inject_fault_every;
   po.inject_fault_kind = options.inject_fault_kind;
   po.onroad_candidates = options.onroad_candidates;
+  po.onroad_search = options.onroad_search;
   po.device = options.device;
   po.mode_temperature =
       options.mode_temperature > 0 ? options.mode_temperature : loaded->metadata.value("mode_temperature", 1.0);

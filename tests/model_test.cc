@@ -371,6 +371,33 @@ TEST(Sampling, SeededAgentIsIndependentOfItsBatch) {
   EXPECT_TRUE(torch::allclose(alone[0], batched[0], 1e-5, 1e-5));
 }
 
+TEST(Sampling, AStreamDecodedInRoundsIsTheStreamDecodedAtOnce) {
+  const auto c = PresetConfig("cpu");
+  torch::manual_seed(2);
+  Mmst model(c);
+  model->eval();
+  auto s = testing::MakeSyntheticBatch(c, 3, 3);
+  // Streams of 400, 40 and 4 draws: the first decodes through the per-agent context, as all of
+  // them would at once (444 rows >= 64 x 3), and keeps that path for every round.
+  const std::vector<SampleSpec> specs = {{400, 7}, {40, 8}, {4, 9}};
+  const auto whole = SampleTrajectories(model, s.batch, specs);
+  PriorDraws draws(model, s.batch, specs);
+  const auto first = draws.Decode({{0, 100}, {0, 10}, {0, 4}});
+  const auto second = draws.Decode({{100, 130}, {10, 10}, {4, 4}});
+  const auto third = draws.Decode({{130, 400}, {10, 40}, {4, 4}});
+  EXPECT_EQ(second[1].sizes(), (Shape{0, c.input.future_steps, 2}));
+  // The same latents through the same path; the matrix products' blocking follows the rows in
+  // the call, so the last bits may differ (measured: at most 4e-7 m here), as they do between an
+  // agent alone and in a batch (SeededAgentIsIndependentOfItsBatch).
+  for (size_t a = 0; a < specs.size(); ++a) {
+    const auto rounds = torch::cat({first[a], second[a], third[a]}, 0);
+    EXPECT_TRUE(torch::allclose(rounds, whole[a], 1e-5, 1e-5)) << "agent " << a << ": max difference "
+                                                               << (rounds - whole[a]).abs().max().item<float>();
+  }
+  EXPECT_THROW(draws.Decode({{0, 401}, {0, 1}, {0, 1}}), c10::Error);
+  EXPECT_THROW(draws.Decode({{0, 1}, {0, 1}}), c10::Error);
+}
+
 TEST(Sampling, LargeKInChunks) {
   const auto c = PresetConfig("cpu");
   Mmst model(c);

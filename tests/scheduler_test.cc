@@ -63,6 +63,46 @@ TEST(Scheduler, BatchesUpToMaxUnitsInArrivalOrder) {
 // A dropped task's callback answers its caller and records metrics; it runs outside the
 // scheduler's lock, so it may call the scheduler (here: schedule again, as a retry would) without
 // deadlocking, and it holds up no other caller.
+// Each worker takes its share of the queue: under a queue of one no task waits for company, under
+// a deep one batches form, split over the workers; greedy takes what the limits allow.
+TEST(Scheduler, AWorkerTakesItsShareOfTheQueue) {
+  TestClock clock;
+  auto options = Options(clock, 32, 100, std::chrono::microseconds(0));
+  options.workers = 2;
+  BatchScheduler<FakeTask> s(options);
+  auto add = [](BatchScheduler<FakeTask>& to, size_t n) {
+    for (size_t i = 0; i < n; ++i) {
+      auto t = std::make_unique<FakeTask>();
+      ASSERT_TRUE(to.Schedule(t).ok());
+    }
+  };
+  add(s, 1);
+  EXPECT_EQ(s.NextBatch().size(), 1u);
+  add(s, 9);
+  EXPECT_EQ(s.NextBatch().size(), 5u);  // ceil(9 / 2)
+  EXPECT_EQ(s.NextBatch().size(), 2u);  // ceil(4 / 2)
+  EXPECT_EQ(s.NextBatch().size(), 1u);
+  EXPECT_EQ(s.NextBatch().size(), 1u);
+  add(s, 80);
+  EXPECT_EQ(s.NextBatch().size(), 32u);  // the share (40) above the batch limit
+  EXPECT_EQ(s.NextBatch().size(), 24u);  // ceil(48 / 2)
+  EXPECT_EQ(s.NextBatch().size(), 12u);
+  s.Stop();
+  while (!s.NextBatch().empty()) {
+  }
+  // A task larger than the share still runs, alone.
+  BatchScheduler<FakeTask> big(options);
+  auto t = std::make_unique<FakeTask>();
+  t->units = 8;
+  ASSERT_TRUE(big.Schedule(t).ok());
+  add(big, 1);
+  EXPECT_EQ(big.NextBatch().size(), 1u);  // 8 units; the share is ceil(9 / 2) = 5
+  options.share_queue = false;
+  BatchScheduler<FakeTask> greedy(options);
+  add(greedy, 9);
+  EXPECT_EQ(greedy.NextBatch().size(), 9u);
+}
+
 TEST(Scheduler, DroppedTasksAreFailedOutsideTheLock) {
   TestClock clock;
   BatchScheduler<FakeTask> s(Options(clock, 4, 10, std::chrono::microseconds(0)));

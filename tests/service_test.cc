@@ -358,6 +358,49 @@ TEST_F(Server, OnRoadPreferenceAnswersFromDrawsOnTheRoad) {
   ::waitpid(off, nullptr, 0);
 }
 
+// The adaptive search (the default) decodes the first draws and more only where an answer is
+// short of on-road ones; the exhaustive one decodes every candidate at once. They choose the same
+// draws, so the answers agree (to the last bits of the matrix products, which follow the rows in a
+// call), samples and modes alike.
+TEST_F(Server, AdaptiveOnRoadSearchAnswersAsTheExhaustiveOne) {
+  const int port = FreePort();
+  const pid_t exhaustive = StartServer(port, 0, {"--workers", "1", "--onroad-search", "exhaustive"});
+  auto health = WaitServing(port);
+  auto other = Client(port, std::chrono::milliseconds(10000));
+  for (uint64_t seed : {1, 2, 3}) {
+    for (bool modes : {false, true}) {
+      auto request = CornerRequest(modes ? 6 : 20, seed);
+      if (modes) {
+        request.set_output(v1::OUTPUT_MODES);
+        request.set_draws(200);
+      }
+      v1::PredictResponse a, b;
+      ASSERT_TRUE(client_->Predict(request, &a).ok());
+      ASSERT_TRUE(other->Predict(request, &b).ok());
+      ASSERT_EQ(a.prediction().trajectories_size(), b.prediction().trajectories_size());
+      for (int t = 0; t < a.prediction().trajectories_size(); ++t) {
+        const auto& x = a.prediction().trajectories(t);
+        const auto& y = b.prediction().trajectories(t);
+        EXPECT_NEAR(x.probability(), y.probability(), 1e-9) << "seed " << seed << " trajectory " << t;
+        ASSERT_EQ(x.world_size(), y.world_size());
+        for (int j = 0; j < x.world_size(); ++j) {
+          EXPECT_NEAR(x.world(j).x(), y.world(j).x(), 1e-3) << "seed " << seed << " trajectory " << t;
+          EXPECT_NEAR(x.world(j).y(), y.world(j).y(), 1e-3) << "seed " << seed << " trajectory " << t;
+        }
+      }
+    }
+  }
+  ::kill(exhaustive, SIGTERM);
+  ::waitpid(exhaustive, nullptr, 0);
+}
+
+TEST(ServerFlags, AnUnknownOnRoadSearchIsRefusedAtStart) {
+  const pid_t pid = StartServer(FreePort(), 0, {"--onroad-search", "greedy"});
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 2);
+}
+
 TEST(ServerFlags, OnRoadCandidatesOutOfRangeIsRefusedAtStart) {
   for (const char* bad : {"0", "65"}) {
     const pid_t pid = StartServer(FreePort(), 0, {"--onroad-candidates", bad});
@@ -587,7 +630,18 @@ TEST_F(Server, AStoppedCarAheadChangesTheShippedModelsAnswer) {
   v1::PredictSceneResponse both;
   ASSERT_TRUE(client_->PredictScene(SceneOf(plain, {StoppedCar(10)}, {}), &both).ok());
   ASSERT_EQ(both.predictions_size(), 2);
-  EXPECT_EQ(queued.prediction().SerializeAsString(), both.predictions(0).SerializeAsString());
+  // The same draws; decoded beside another agent's, their last bits may differ (the matrix
+  // products' blocking follows the rows decoded together).
+  const auto& x = queued.prediction();
+  const auto& y = both.predictions(0);
+  ASSERT_EQ(x.trajectories_size(), y.trajectories_size());
+  for (int t = 0; t < x.trajectories_size(); ++t) {
+    ASSERT_EQ(x.trajectories(t).world_size(), y.trajectories(t).world_size());
+    for (int j = 0; j < x.trajectories(t).world_size(); ++j) {
+      EXPECT_NEAR(x.trajectories(t).world(j).x(), y.trajectories(t).world(j).x(), 1e-4) << "trajectory " << t;
+      EXPECT_NEAR(x.trajectories(t).world(j).y(), y.trajectories(t).world(j).y(), 1e-4) << "trajectory " << t;
+    }
+  }
 }
 
 // Bytes that are not the method's message, sent through a generic stub to every method:
@@ -808,8 +862,10 @@ TEST_F(Server, MetricsCountTheCalls) {
   const std::string after = HttpGet(metrics_port_, "/metrics");
   EXPECT_DOUBLE_EQ(MetricValue(after, series), ok_before + 3);
   const double trajectories_after = drawn(after);
-  // 3 calls of k = 4, each drawn from 4 on-road candidates per trajectory (the default).
-  EXPECT_DOUBLE_EQ(trajectories_after, trajectories_before + 3 * 4 * 4);
+  // 3 calls of k = 4: the model decodes the 4 draws each needs, and more, up to 4 on-road
+  // candidates per trajectory (the default), only where some left the road.
+  EXPECT_GE(trajectories_after, trajectories_before + 3 * 4);
+  EXPECT_LE(trajectories_after, trajectories_before + 3 * 4 * 4);
   EXPECT_THAT(after, HasSubstr("# TYPE mmst_request_duration_seconds histogram"));
   EXPECT_THAT(after, HasSubstr("mmst_model_info{model=\"MMST\",preset=\"cpu\",version=\"" + info.version() + "\"} 1"));
   EXPECT_THAT(after, HasSubstr("mmst_model_versions_loaded{model=\"MMST\"} 1"));

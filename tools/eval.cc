@@ -3,6 +3,7 @@
 #include <iomanip>
 #include <iostream>
 #include <memory>
+#include <map>
 
 #include <nlohmann/json.hpp>
 
@@ -81,6 +82,12 @@ void RegisterEval(CLI::App& app) {
                   "MMST: draw this many candidates per draw an answer needs and build it from the first that stay on "
                   "the drivable layer (1: off)")
       ->check(CLI::Range(1, features::kMaxOnRoadCandidates));
+  cmd->add_option("--onroad-search", f->options.onroad_search,
+                  "MMST with --onroad: adaptive (decode what an answer needs, then more only where it is short of "
+                  "on-road draws) or exhaustive (every candidate at once); the same draws either way")
+      ->transform(CLI::CheckedTransformer(
+          std::map<std::string, features::OnRoadSearch>{{"adaptive", features::OnRoadSearch::kAdaptive},
+                                                         {"exhaustive", features::OnRoadSearch::kExhaustive}}));
   cmd->add_option("--latent-scale", f->latent_scale,
                   "MMST: draw z from N(0, s^2 I); 1 is the prior, 0 fixes z at its mean (one trajectory per agent)")
       ->check(CLI::NonNegativeNumber);

@@ -160,7 +160,12 @@ torch::Tensor MmstImpl::Decode(const torch::Tensor& z, const AgentEncoding& enco
 torch::Tensor MmstImpl::Decode(const torch::Tensor& z, const AgentEncoding& encoding, const torch::Tensor& rows) {
   // The per-agent context pays when agents have many rows each (k = 8192: 0.79x the time, 1 agent,
   // bench/README.md); with a few (k = 10, training's n = 32) repeating the inputs takes fewer ops.
-  if (z.size(0) >= kContextRowsPerAgent * encoding.condition.size(0)) {
+  return Decode(z, encoding, rows, ContextPays(z.size(0), encoding.condition.size(0)));
+}
+
+torch::Tensor MmstImpl::Decode(const torch::Tensor& z, const AgentEncoding& encoding, const torch::Tensor& rows,
+                               bool per_agent_context) {
+  if (per_agent_context) {
     return generator->Decode(z, generator->Context(encoding.condition, encoding.state_summary), rows);
   }
   return generator->forward(z, encoding.condition.index_select(0, rows), encoding.state_summary.index_select(0, rows));

@@ -102,6 +102,12 @@ class MmstImpl : public torch::nn::Cloneable<MmstImpl> {
   /// Generator on latents z [N, latent] of agents rows [N] (int64) of a per-agent encoding: through
   /// the generator's per-agent context when there are at least kContextRowsPerAgent rows per agent.
   torch::Tensor Decode(const torch::Tensor& z, const AgentEncoding& encoding, const torch::Tensor& rows);
+  /// The same with the path fixed by the caller (per_agent_context: the context path), so that a
+  /// stream decoded in several calls takes one path for all its rows (ContextPays decides it).
+  torch::Tensor Decode(const torch::Tensor& z, const AgentEncoding& encoding, const torch::Tensor& rows,
+                       bool per_agent_context);
+  /// Whether `rows` rows over `agents` agents go through the per-agent context.
+  static bool ContextPays(int64_t rows, int64_t agents) { return rows >= kContextRowsPerAgent * agents; }
   static constexpr int64_t kContextRowsPerAgent = 64;
   /// Training pass: encode, z ~ Q by reparameterisation, n samples per agent, decode all at once.
   TrainForward ForwardTrain(const AgentBatch& batch, const torch::Tensor& future, int64_t n, GroupRows rows = {});

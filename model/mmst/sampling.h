@@ -30,6 +30,30 @@ struct SamplingOptions {
   double latent_scale = 1.0;
 };
 
+/// Several agents' draws, decoded in as many calls as the caller needs: the agents are encoded
+/// once and each agent's stream (spec.k latents from its seed) is drawn once, at construction; Decode
+/// decodes any rows of the streams. Every call takes the path the whole streams would
+/// (MmstImpl::ContextPays), so row j of an agent is the same trajectory however the rows are split
+/// into calls (the adaptive on-road preference decodes the first rows, then more only where needed).
+class PriorDraws {
+ public:
+  PriorDraws(Mmst model, const AgentBatch& batch, const std::vector<SampleSpec>& specs,
+             const SamplingOptions& options = {});
+  int64_t agents() const { return static_cast<int64_t>(streams_.size()); }
+  /// The length of agent i's stream (its spec's k).
+  int64_t stream_length(int64_t agent) const { return streams_[static_cast<size_t>(agent)].size(0); }
+  /// Per agent i, rows [from_i, to_i) of its stream: [to_i - from_i, F, 2] on the CPU (an empty
+  /// range gives an empty tensor). Runs under InferenceMode.
+  std::vector<torch::Tensor> Decode(const std::vector<std::pair<int64_t, int64_t>>& rows);
+
+ private:
+  Mmst model_;
+  SamplingOptions options_;
+  AgentEncoding encoding_;
+  std::vector<torch::Tensor> streams_;  ///< per agent [k, latent], on the model's device
+  bool per_agent_context_ = false;
+};
+
 /// Per agent i, trajectories [k_i, F, 2] in the agent frame at t. Runs under InferenceMode.
 /// Agents without a seed draw from a random seed.
 std::vector<torch::Tensor> SampleTrajectories(Mmst& model, const AgentBatch& batch,

@@ -1,0 +1,38 @@
+#!/usr/bin/env bash
+# The served defaults against what they replaced, at one load: mmst-server (shipped model) in four
+# configurations, ROUNDS rounds that alternate them, each round a fresh server and one closed-loop
+# mmst-load run on loopback. The configurations:
+#   before      the earlier defaults: exhaustive on-road search, greedy batching
+#   adaptive    the adaptive on-road search, greedy batching
+#   defaults    today's defaults: adaptive search, each worker its share of the queue
+#   unbatched   today's defaults with --max-batch 1 (the tail batching must not make worse)
+# Prints every run, the medians, and each configuration's per-round throughput and p99 ratios to
+# `unbatched`. Usage: bench/served_defaults.sh [CONCURRENCY] [K] [ROUNDS] [SECONDS] (16 100 3 10)
+# Env: WORKERS (default: all CPUs), OUT_DIR (reports; default a temporary folder).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+concurrency=${1:-16}
+k=${2:-100}
+rounds=${3:-3}
+seconds=${4:-10}
+bin=build/bin
+out=${OUT_DIR:-$(mktemp -d)}
+mkdir -p "$out"
+port=$((20000 + RANDOM % 20000))
+. bench/serve_lib.sh
+run() {  # run MODE ROUND SERVER_ARGS...
+  local mode=$1 round=$2
+  shift 2
+  serve_start "$mode-$round" "$@" ${WORKERS:+--workers $WORKERS}
+  "$bin/mmst-load" --target "127.0.0.1:$port" --concurrency "$concurrency" --duration "$seconds" --k "$k" \
+    --deadline-ms 10000 --json "$out/$mode-$round.json" >/dev/null
+  serve_stop
+}
+for r in $(seq 1 "$rounds"); do
+  run before "$r" --onroad-search exhaustive --share-queue false
+  run adaptive "$r" --share-queue false
+  run defaults "$r"
+  run unbatched "$r" --max-batch 1
+done
+/usr/bin/python3 bench/alternated_report.py "$out" "$rounds" before adaptive defaults unbatched \
+  "concurrency $concurrency, k $k; the earlier defaults, the adaptive on-road search, today's defaults, --max-batch 1"
