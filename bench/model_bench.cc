@@ -132,16 +132,18 @@ void BM_TrainBatch(benchmark::State& state, const std::string& preset, mmst::Rou
   RunTrainSteps(state, PresetOrDie(preset), state.range(0));
 }
 
-void BM_Inference(benchmark::State& state, const std::string& preset) {
+void BM_Inference(benchmark::State& state, const std::string& preset, mmst::Precision precision) {
   const auto config = PresetOrDie(preset);
   const int64_t agents = state.range(0), k = state.range(1);
   torch::manual_seed(0);
   mmst::Mmst model(config);
   model->eval();
   auto sample = mmst::testing::MakeSyntheticBatch(config, agents, 2);
-  for (int i = 0; i < 3; ++i) mmst::SampleTrajectories(model, sample.batch, k, 7);  // warm-up
+  mmst::SamplingOptions options;
+  options.precision = precision;
+  for (int i = 0; i < 3; ++i) mmst::SampleTrajectories(model, sample.batch, k, 7, options);  // warm-up
   for (auto _ : state) {
-    auto out = mmst::SampleTrajectories(model, sample.batch, k, 7);
+    auto out = mmst::SampleTrajectories(model, sample.batch, k, 7, options);
     benchmark::DoNotOptimize(out.data_ptr());
   }
   state.counters["trajectories/s"] =
@@ -176,8 +178,17 @@ void InferenceArgs(benchmark::internal::Benchmark* b) {
 
 BENCHMARK_CAPTURE(BM_TrainStep, cpu, std::string("cpu"))->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);
 BENCHMARK_CAPTURE(BM_TrainStep, paper, std::string("paper"))->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(3);
-BENCHMARK_CAPTURE(BM_Inference, cpu, std::string("cpu"))->Apply(InferenceArgs);
-BENCHMARK_CAPTURE(BM_Inference, paper, std::string("paper"))->Apply(InferenceArgs);
+BENCHMARK_CAPTURE(BM_Inference, cpu, std::string("cpu"), mmst::Precision::kFloat32)->Apply(InferenceArgs);
+BENCHMARK_CAPTURE(BM_Inference, paper, std::string("paper"), mmst::Precision::kFloat32)->Apply(InferenceArgs);
+// The generator in bf16 (model/util/precision.h), where the CPU has AVX512-BF16; skipped elsewhere.
+void BM_InferenceBf16(benchmark::State& state, const std::string& preset) {
+  if (!mmst::CpuHasBf16()) {
+    state.SkipWithError("this CPU has no AVX512-BF16");
+    return;
+  }
+  BM_Inference(state, preset, mmst::Precision::kBFloat16);
+}
+BENCHMARK_CAPTURE(BM_InferenceBf16, cpu, std::string("cpu"))->Apply(InferenceArgs);
 BENCHMARK(BM_Sgemm)->Arg(2048)->Unit(benchmark::kMillisecond)->UseRealTime();
 // Batches of 1, 8 and 64 agents (training: 2, 8, 64; batch norm needs two agents to train).
 BENCHMARK_CAPTURE(BM_Encode, cpu, std::string("cpu"), mmst::RoutingPath::kFused)->ArgName("agents")->Arg(1)->Arg(8)->Arg(64)->Unit(benchmark::kMillisecond)->UseRealTime();
@@ -201,7 +212,7 @@ int main(int argc, char** argv) {
   if (std::getenv("MMST_BENCH_CONFIG")) {
     benchmark::RegisterBenchmark("BM_TrainStep/custom", BM_TrainStep, std::string("custom"))
         ->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);
-    benchmark::RegisterBenchmark("BM_Inference/custom", BM_Inference, std::string("custom"))
+    benchmark::RegisterBenchmark("BM_Inference/custom", BM_Inference, std::string("custom"), mmst::Precision::kFloat32)
         ->Apply(InferenceArgs);
   }
   benchmark::Initialize(&argc, argv);

@@ -1,10 +1,12 @@
 #!/usr/bin/env bash
-# The served defaults against what they replaced, at one load: mmst-server (shipped model) in four
+# The served defaults against what they replaced, at one load: mmst-server (shipped model) in five
 # configurations, ROUNDS rounds that alternate them, each round a fresh server and one closed-loop
 # mmst-load run on loopback. The configurations:
-#   before      the earlier defaults: exhaustive on-road search, greedy batching
-#   adaptive    the adaptive on-road search, greedy batching
-#   defaults    today's defaults: adaptive search, each worker its share of the queue
+#   before      the earlier defaults: exhaustive on-road search, greedy batching, fp32 generator
+#   adaptive    the adaptive on-road search, greedy batching, fp32
+#   fp32        the adaptive search, each worker its share of the queue, fp32
+#   defaults    today's defaults: the same with the generator's precision picked by the CPU (auto:
+#               bf16 where it has AVX512-BF16)
 #   unbatched   today's defaults with --max-batch 1 (the tail batching must not make worse)
 # Prints every run, the medians, and each configuration's per-round throughput and p99 ratios to
 # `unbatched`. Usage: bench/served_defaults.sh [CONCURRENCY] [K] [ROUNDS] [SECONDS] (16 100 3 10)
@@ -29,10 +31,11 @@ run() {  # run MODE ROUND SERVER_ARGS...
   serve_stop
 }
 for r in $(seq 1 "$rounds"); do
-  run before "$r" --onroad-search exhaustive --share-queue false
-  run adaptive "$r" --share-queue false
+  run before "$r" --onroad-search exhaustive --share-queue false --generator-precision fp32
+  run adaptive "$r" --share-queue false --generator-precision fp32
+  run fp32 "$r" --generator-precision fp32
   run defaults "$r"
   run unbatched "$r" --max-batch 1
 done
-/usr/bin/python3 bench/alternated_report.py "$out" "$rounds" before adaptive defaults unbatched \
-  "concurrency $concurrency, k $k; the earlier defaults, the adaptive on-road search, today's defaults, --max-batch 1"
+/usr/bin/python3 bench/alternated_report.py "$out" "$rounds" before adaptive fp32 defaults unbatched \
+  "concurrency $concurrency, k $k; the earlier defaults, the adaptive on-road search, its share of the queue, today's defaults (auto precision), --max-batch 1"

@@ -9,7 +9,8 @@
 
 namespace mmst::evaluation {
 
-absl::StatusOr<LoadedPredictor> LoadPredictor(const std::string& path, double latent_scale, const std::string& device_name) {
+absl::StatusOr<LoadedPredictor> LoadPredictor(const std::string& path, double latent_scale, const std::string& device_name,
+                                              Precision precision) {
   auto device = ParseDevice(device_name);
   if (!device.ok()) return device.status();
   auto format = checkpoint_io::ReadFormat(path);
@@ -29,6 +30,7 @@ absl::StatusOr<LoadedPredictor> LoadPredictor(const std::string& path, double la
   out.mode_temperature = loaded->metadata.value("mode_temperature", 1.0);
   SamplingOptions sampling;
   sampling.latent_scale = latent_scale;
+  sampling.precision = precision;
   loaded->model->to(*device);
   out.predictor = std::make_unique<MmstPredictor>(loaded->model, "MMST (" + loaded->config.preset + ")", sampling);
   return out;

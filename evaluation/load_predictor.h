@@ -8,6 +8,7 @@
 #include "absl/status/statusor.h"
 #include "evaluation/predictor.h"
 #include "features/input_geometry.h"
+#include "model/util/precision.h"
 
 namespace mmst::evaluation {
 
@@ -19,9 +20,11 @@ struct LoadedPredictor {
   double mode_temperature = 1.0;
 };
 
-/// `latent_scale` applies to MMST only (model/mmst/sampling.h: 1 is the prior, 0 fixes z).
-/// `device`: where the model runs (mmst::ParseDevice: cpu, cuda, cuda:i); answers come back on the CPU.
+/// `latent_scale` and `precision` apply to MMST only (model/mmst/sampling.h: 1 is the prior, 0
+/// fixes z; the generator's arithmetic, resolved for the device). `device`: where the model runs
+/// (mmst::ParseDevice: cpu, cuda, cuda:i); answers come back on the CPU.
 absl::StatusOr<LoadedPredictor> LoadPredictor(const std::string& path, double latent_scale = 1.0,
-                                              const std::string& device = "cpu");
+                                              const std::string& device = "cpu",
+                                              Precision precision = Precision::kFloat32);
 
 }  // namespace mmst::evaluation

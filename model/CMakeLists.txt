@@ -12,7 +12,7 @@ add_library(mmst_model_config STATIC
   mmst/config.cc mmst/loss_config.cc mmst/modes.cc mmst/flops.cc
   baselines/baseline_config.cc baselines/trajectory_set.cc
   checkpoint/archive_check.cc
-  util/atomic_file.cc util/digest.cc)
+  util/atomic_file.cc util/digest.cc util/precision.cc)
 target_include_directories(mmst_model_config PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(mmst_model_config
   PUBLIC mmst::features_input absl::status absl::statusor absl::strings nlohmann_json::nlohmann_json

@@ -54,12 +54,13 @@ ServiceMetrics::ServiceMetrics() : registry_(std::make_shared<prometheus::Regist
                     .Add({}, LatencyBuckets());
   auto& stages = prometheus::BuildHistogram()
                      .Name("mmst_stage_duration_seconds")
-                     .Help("Time per stage: render (a request's vector map), and per batch: features, model, response")
+                     .Help("Time per stage: per request decode (the body parsed and checked) and render (its "
+                           "vector map); per batch features, model (= encode + generator + answer: the "
+                           "on-road search, samples or modes); per request batch (its batch's time up to its "
+                           "answer) and response (the answer encoded)")
                      .Register(*registry_);
-  stage_render_ = &stages.Add({{"stage", "render"}}, LatencyBuckets());
-  stage_features_ = &stages.Add({{"stage", "features"}}, LatencyBuckets());
-  stage_model_ = &stages.Add({{"stage", "model"}}, LatencyBuckets());
-  stage_response_ = &stages.Add({{"stage", "response"}}, LatencyBuckets());
+  for (const char* stage : {"decode", "render", "features", "encode", "generator", "answer", "model", "batch", "response"})
+    stages_[stage] = &stages.Add({{"stage", stage}}, LatencyBuckets());
   batch_size_ = &prometheus::BuildHistogram().Name("mmst_batch_size_agents").Help("Agents per batch").Register(*registry_)
                      .Add({}, prometheus::Histogram::BucketBoundaries{1, 2, 4, 8, 16, 32, 64, 128, 256});
   queue_capacity_ = &prometheus::BuildGauge().Name("mmst_queue_capacity").Help("Most requests that may wait (--max-queue)")
@@ -147,11 +148,9 @@ void ServiceMetrics::RecordRequest(VersionMetrics* version, const std::string& m
 }
 
 prometheus::Histogram& ServiceMetrics::Stage(const std::string& stage) {
-  if (stage == "render") return *stage_render_;
-  if (stage == "features") return *stage_features_;
-  if (stage == "model") return *stage_model_;
-  if (stage == "response") return *stage_response_;
-  Unknown("stage", stage);
+  const auto it = stages_.find(stage);
+  if (it == stages_.end()) Unknown("stage", stage);
+  return *it->second;
 }
 
 std::string ServiceMetrics::Serialize() const {

@@ -4,6 +4,7 @@
 
 #include <array>
 #include <atomic>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -107,10 +108,7 @@ class ServiceMetrics {
   prometheus::Counter* nonfinite_;
   prometheus::Histogram* queue_wait_;
   prometheus::Histogram* inference_;
-  prometheus::Histogram* stage_render_;
-  prometheus::Histogram* stage_features_;
-  prometheus::Histogram* stage_model_;
-  prometheus::Histogram* stage_response_;
+  std::map<std::string, prometheus::Histogram*> stages_;
   prometheus::Histogram* batch_size_;
   prometheus::Gauge* queue_capacity_;
 };

@@ -40,7 +40,7 @@ int PinTo(int cpu) {
 }
 
 // A straight road and a car on it: warm-up input of the real shapes.
-void WarmUp(Mmst& model, const features::FeatureBuilder& builder, int passes) {
+void WarmUp(Mmst& model, const features::FeatureBuilder& builder, int passes, Precision precision) {
   features::MapGeometry map;
   map.name = "warm-up";
   const auto layers = model->config.input.raster.map_layers();
@@ -55,7 +55,9 @@ void WarmUp(Mmst& model, const features::FeatureBuilder& builder, int passes) {
   for (int pass = 0; pass < passes; ++pass) {
     for (int agents : {1, 8}) {
       std::vector<const features::FeatureSample*> ptrs(static_cast<size_t>(agents), &*sample);
-      SampleTrajectories(model, features::ToAgentBatch(ptrs, model->config.input), 10, 1);
+      SamplingOptions sampling;
+      sampling.precision = precision;
+      SampleTrajectories(model, features::ToAgentBatch(ptrs, model->config.input), 10, 1, sampling);
     }
   }
 }
@@ -102,8 +104,14 @@ std::vector<BatchAgent> BuildFeatures(const features::FeatureBuilder& builder,
 // decoding more only where an answer is short of on-road draws), then samples or weighted modes
 // (features/answer.h, the builder the evaluator uses too). `decoded` counts the draws the model
 // made. Throws what the model throws.
+// Seconds of one batch's model step by part (the per-request profile, bench/request_profile.sh).
+struct ModelTimes {
+  double encode = 0, generator = 0, answer = 0;
+};
+
 std::vector<wire::AgentAnswer> Answers(Mmst& model, const std::vector<BatchAgent>& agents, const ModelPoolOptions& options,
-                                       const char* inject_fault, long long& decoded) {
+                                       const char* inject_fault, long long& decoded, ModelTimes& times) {
+  const auto start = Clock::now();
   const std::string fault = inject_fault ? inject_fault : "";
   if (fault == "throw") throw std::runtime_error("injected fault (--inject-model-fault-every)");
   const auto& raster = model->config.input.raster;
@@ -116,12 +124,17 @@ std::vector<wire::AgentAnswer> Answers(Mmst& model, const std::vector<BatchAgent
     streams.push_back({limit, a.request->seed});
     specs.push_back({a.needed, limit, limit > a.needed ? features::DrivableLayer(a.sample, raster) : nullptr});
   }
-  PriorDraws draws(model, features::ToAgentBatch(ptrs, model->config.input), streams);
+  SamplingOptions sampling;
+  sampling.precision = options.generator_precision;
+  PriorDraws draws(model, features::ToAgentBatch(ptrs, model->config.input), streams, sampling);
+  times.encode = Seconds(Clock::now() - start).count();
   bool first = true;
   const auto chosen = features::ChooseDraws(
       specs, model->config.input.future_steps, raster,
       [&](const std::vector<std::pair<int64_t, int64_t>>& rows) {
+        const auto t0 = Clock::now();
         auto decoded_rows = draws.Decode(rows);
+        times.generator += Seconds(Clock::now() - t0).count();
         std::vector<std::vector<float>> out;
         for (auto& t : decoded_rows) {
           auto c = t.contiguous();
@@ -151,6 +164,7 @@ std::vector<wire::AgentAnswer> Answers(Mmst& model, const std::vector<BatchAgent
     r.probabilities = std::move(built.probabilities);
     answers.push_back(std::move(r));
   }
+  times.answer = Seconds(Clock::now() - start).count() - times.encode - times.generator;
   return answers;
 }
 
@@ -195,8 +209,9 @@ void RunBatch(int worker, Mmst& model, const features::FeatureBuilder& builder,
   if (metrics) metrics->Stage("features").Observe(Seconds(features_done - start).count());
   std::vector<wire::AgentAnswer> answers;
   long long sampled = 0;
+  ModelTimes times;
   try {
-    answers = Answers(model, agents, options, inject_fault, sampled);
+    answers = Answers(model, agents, options, inject_fault, sampled, times);
   } catch (...) {
     // A failure inside the model answers this batch with INTERNAL; the worker keeps serving.
     const auto status = absl::InternalError(absl::StrCat("model failure: ", Describe(std::current_exception())));
@@ -204,7 +219,12 @@ void RunBatch(int worker, Mmst& model, const features::FeatureBuilder& builder,
       if (!failed[t]) batch[t]->Fail(status);
     return;
   }
-  if (metrics) metrics->Stage("model").Observe(Seconds(Clock::now() - features_done).count());
+  if (metrics) {
+    metrics->Stage("model").Observe(Seconds(Clock::now() - features_done).count());
+    metrics->Stage("encode").Observe(times.encode);
+    metrics->Stage("generator").Observe(times.generator);
+    metrics->Stage("answer").Observe(times.answer);
+  }
   std::vector<std::vector<wire::AgentAnswer>> results(batch.size());
   for (size_t i = 0; i < agents.size(); ++i) results[agents[i].task].push_back(std::move(answers[i]));
   const double seconds = Seconds(Clock::now() - start).count();
@@ -218,6 +238,12 @@ void RunBatch(int worker, Mmst& model, const features::FeatureBuilder& builder,
     version->BusySeconds(worker).Increment(seconds);
   }
   RefuseNonFinite(batch, results, failed, metrics);
+  if (metrics) {
+    // Per request: its batch's time up to its answer, which it waits out whatever its own share.
+    const double in_batch = Seconds(Clock::now() - start).count();
+    for (size_t t = 0; t < batch.size(); ++t)
+      if (!failed[t]) metrics->Stage("batch").Observe(in_batch);
+  }
   // Answer last, so a caller that reads /metrics after its answer sees its work counted.
   for (size_t t = 0; t < batch.size(); ++t)
     if (!failed[t]) batch[t]->done(absl::OkStatus(), std::move(results[t]));
@@ -257,7 +283,7 @@ absl::StatusOr<std::unique_ptr<ModelPool>> ModelPool::Start(const LoadedModel& l
       features::FeatureBuilder builder(replica->config.input);
       std::string error;
       try {
-        WarmUp(replica, builder, options.warmup_passes);
+        WarmUp(replica, builder, options.warmup_passes, options.generator_precision);
       } catch (const std::exception& e) {
         error = e.what();
       }

@@ -29,6 +29,8 @@ struct ModelPoolOptions {
   int onroad_candidates = 1;
   /// How the candidates are searched (features/answer.h): adaptive decodes more only where needed.
   features::OnRoadSearch onroad_search = features::OnRoadSearch::kAdaptive;
+  /// The generator's arithmetic (model/util/precision.h), already resolved for the device.
+  Precision generator_precision = Precision::kFloat32;
   /// OUTPUT_MODES: the probabilities' calibration (mmst::ModeOptions::temperature).
   double mode_temperature = 1.0;
   /// Where the replicas run (mmst::ParseDevice): cpu, cuda, cuda:i. Answers come back on the CPU.

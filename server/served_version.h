@@ -23,6 +23,7 @@
 #include "server/render_stage.h"
 #include "wire/limits.h"
 #include "features/answer.h"
+#include "model/util/precision.h"
 #include "wire/request_decoder.h"
 
 namespace mmst::server {
@@ -36,6 +37,7 @@ struct ServingOptions {
   int warmup_passes = 3;
   int onroad_candidates = 4;
   features::OnRoadSearch onroad_search = features::OnRoadSearch::kAdaptive;
+  Precision generator_precision = Precision::kFloat32;  ///< resolved for the device (precision.h)
   double mode_temperature = 0;  ///< 0: the checkpoint's fitted one (mmst calibrate), else 1
   std::string device = "cpu";
   int inject_fault_every = 0;
@@ -55,6 +57,7 @@ struct ModelIdentity {
   int onroad_candidates = 1;  ///< the model pool's on-road preference (features/onroad.h)
   std::string preset = "custom";  ///< the model config's preset name
   double mode_temperature = 1.0;  ///< OUTPUT_MODES probabilities' calibration
+  Precision generator_precision = Precision::kFloat32;
 };
 
 class ServedVersion {

@@ -63,6 +63,9 @@ void AddFlags(CLI::App& app, ServerFlags& f) {
   add("onroad-search", f.onroad_search,
       "How the on-road preference searches its candidates: adaptive (decode the draws an answer needs, then more only "
       "for the answers short of on-road draws) or exhaustive (decode every candidate at once); the same answers");
+  add("generator-precision", f.generator_precision,
+      "The generator's arithmetic: fp32, bf16 (its hidden layers at the CPU's bf16 rate; refused on a CPU without "
+      "AVX512-BF16) or auto (bf16 where the CPU has it)");
   add("mode-temperature", f.mode_temperature,
       "OUTPUT_MODES: calibration of the modes' probabilities, members^(1/T) normalised (1: the clusters' shares of the "
       "draws); 0: each checkpoint's fitted mode_temperature (mmst calibrate), else 1");
@@ -123,6 +126,11 @@ absl::StatusOr<ServingOptions> ServingOptionsFromFlags(const ServerFlags& f) {
   auto search = features::ParseOnRoadSearch(f.onroad_search);
   if (!search.ok()) return absl::InvalidArgumentError(absl::StrCat("--onroad-search: ", search.status().message()));
   o.onroad_search = *search;
+  auto precision = ResolvePrecision(f.generator_precision, o.device);
+  if (!precision.ok()) {
+    return absl::Status(precision.status().code(), absl::StrCat("--generator-precision: ", precision.status().message()));
+  }
+  o.generator_precision = *precision;
   o.mode_temperature = f.mode_temperature;
   if (!(o.mode_temperature >= 0 && o.mode_temperature <= 100)) {
     return absl::InvalidArgumentError(

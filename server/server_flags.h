@@ -36,6 +36,7 @@ struct ServerFlags {
   int default_draws = static_cast<int>(defaults.limits.default_draws);
   int onroad_candidates = defaults.onroad_candidates;
   std::string onroad_search = features::OnRoadSearchName(defaults.onroad_search);
+  std::string generator_precision = "auto";
   double mode_temperature = defaults.mode_temperature;
   int max_agents = static_cast<int>(defaults.limits.max_agents_per_call);
   int render_threads = defaults.render.threads;

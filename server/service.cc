@@ -146,6 +146,7 @@ absl::StatusOr<std::vector<wire::DecodedAgent>> DecodeAgents(const wire::Request
 template <class Request, class Response>
 grpc::ServerUnaryReactor* PredictorService::Predict(grpc::CallbackServerContext* context, const char* method,
                                                     const grpc::ByteBuffer* body, grpc::ByteBuffer* response_body) {
+  const auto received = Clock::now();
   auto request = std::make_unique<Request>();
   if (auto s = ParseBody(body, request.get()); !s.ok()) return AnswerNow(context, method, s);
   auto lease = models_.Resolve(request->model().name(), request->model().version());
@@ -156,6 +157,7 @@ grpc::ServerUnaryReactor* PredictorService::Predict(grpc::CallbackServerContext*
   auto agents = DecodeAgents(decoder, *request);
   absl::StatusOr<wire::DecodedMap> map = absl::InvalidArgumentError("map: not decoded");
   if (agents.ok()) map = decoder.DecodeMapPatch(request->map(), "map", *agents);
+  if (metrics_) metrics_->Stage("decode").Observe(std::chrono::duration<double>(Clock::now() - received).count());
   std::vector<wire::DecodedAgent> copy = agents.ok() ? *agents : std::vector<wire::DecodedAgent>{};
   const auto& input = decoder.config();
   return Run(context, method, version, std::move(agents), std::move(map),
@@ -215,6 +217,7 @@ void FillModelInfo(const ServedVersion& version, v1::ModelInfo* info) {
   info->set_default_draws(limits.default_draws);
   info->set_config_json(identity.config_json);
   info->set_onroad_candidates(static_cast<uint32_t>(identity.onroad_candidates));
+  info->set_generator_precision(PrecisionName(identity.generator_precision));
   info->set_reads_neighbors(c.raster.reads_neighbors());
   info->set_mode_temperature(identity.mode_temperature);
   info->set_max_neighbors(limits.max_neighbors);

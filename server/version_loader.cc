@@ -39,6 +39,7 @@ absl::StatusOr<std::shared_ptr<ServedVersion>> LoadServedVersion(const std::stri
   po.inject_fault_kind = options.inject_fault_kind;
   po.onroad_candidates = options.onroad_candidates;
   po.onroad_search = options.onroad_search;
+  po.generator_precision = options.generator_precision;
   po.device = options.device;
   po.mode_temperature =
       options.mode_temperature > 0 ? options.mode_temperature : loaded->metadata.value("mode_temperature", 1.0);
@@ -57,6 +58,7 @@ absl::StatusOr<std::shared_ptr<ServedVersion>> LoadServedVersion(const std::stri
   id.onroad_candidates = po.onroad_candidates;
   id.preset = loaded->config.preset;
   id.mode_temperature = po.mode_temperature;
+  id.generator_precision = po.generator_precision;
   ServingOptions own = options;
   own.scheduler.workers = static_cast<size_t>(po.workers);
   auto served = ServedVersion::Create(std::move(id), loaded->config.input, own, metrics);

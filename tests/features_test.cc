@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <random>
 
 #include "features/feature_builder.h"
 #include "features/geometry.h"
@@ -257,6 +258,47 @@ TEST(Raster, FillCostPricesCanvasPixelsEdgesAndSegments) {
   EXPECT_DOUBLE_EQ(MapRaster::FillCost(line, {"lane"}, 1.0, area), 484 + 2 + 30000 + 96.0);
   // Only the layers asked for are priced (and drawn).
   EXPECT_DOUBLE_EQ(MapRaster::FillCost(line, {"drivable_area"}, 1.0, area), 484.0);
+}
+
+// The price bounds the work, for shapes of every kind: random polygons (crossing themselves, some
+// with holes, some reaching beyond the area) and random strips, priced and drawn alone at three
+// resolutions; every pixel the drawing sets, and the canvas it zeroes, is within the price.
+TEST(Raster, FillCostBoundsThePixelsOfRandomShapes) {
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> coordinate(-10, 40), unit(0, 1);
+  Bounds area;
+  area.Extend({0, 0});
+  area.Extend({30, 30});
+  int drawn = 0;
+  for (int trial = 0; trial < 300; ++trial) {
+    MapGeometry g;
+    g.name = "random";
+    Area polygon;
+    const int vertices = 3 + static_cast<int>(unit(rng) * 8);
+    for (int v = 0; v < vertices; ++v) polygon.exterior.push_back({coordinate(rng), coordinate(rng)});
+    if (unit(rng) < 0.3) {
+      const Vec2 c{coordinate(rng), coordinate(rng)};
+      polygon.holes.push_back({{c.x, c.y}, {c.x + 4 * unit(rng), c.y}, {c.x, c.y + 4 * unit(rng)}});
+    }
+    g.layer("drivable_area").polygons.push_back(polygon);
+    Strip strip;
+    const int points = 2 + static_cast<int>(unit(rng) * 4);
+    for (int v = 0; v < points; ++v) strip.line.push_back({coordinate(rng), coordinate(rng)});
+    strip.width_m = 0.3 + 8 * unit(rng);
+    g.layer("lane").strips.push_back(strip);
+    for (const char* layer : {"drivable_area", "lane"}) {
+      for (double r : {0.25, 0.5, 1.0}) {
+        auto raster = MapRaster::RenderArea(g, {layer}, r, area);
+        ASSERT_TRUE(raster.ok()) << raster.status();
+        const cv::Mat& bitmap = raster->bitmap(0);
+        const double work = static_cast<double>(bitmap.total()) + cv::countNonZero(bitmap);
+        const double price = MapRaster::FillCost(g, {layer}, r, area);
+        EXPECT_LE(work, price) << "trial " << trial << ", " << layer << " at " << r << " m/px";
+        drawn += cv::countNonZero(bitmap) > 0;
+      }
+    }
+  }
+  EXPECT_GT(drawn, 1000);  // most shapes reach into the area
 }
 
 TEST(Raster, RenderingStopsWhenTheCheckSaysSo) {

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <iostream>
 #include <fstream>
 
 #include "model/checkpoint/checkpoint.h"
@@ -396,6 +397,36 @@ TEST(Sampling, AStreamDecodedInRoundsIsTheStreamDecodedAtOnce) {
   }
   EXPECT_THROW(draws.Decode({{0, 401}, {0, 1}, {0, 1}}), c10::Error);
   EXPECT_THROW(draws.Decode({{0, 1}, {0, 1}}), c10::Error);
+}
+
+// The generator in bf16 against fp32: the same latents, trajectories within a stated bound (fc1 -
+// fc3 in bf16, fc4 and the head in fp32), and bf16 weights remade when the weights change.
+TEST(Sampling, Bf16GeneratorIsFp32WithinItsBound) {
+  const auto c = PresetConfig("cpu");
+  torch::manual_seed(2);
+  Mmst model(c);
+  model->eval();
+  auto s = testing::MakeSyntheticBatch(c, 3, 3);
+  SamplingOptions bf16;
+  bf16.precision = Precision::kBFloat16;
+  const auto exact = SampleTrajectories(model, s.batch, 200, 5);
+  const auto reduced = SampleTrajectories(model, s.batch, 200, 5, bf16);
+  ASSERT_EQ(reduced.sizes(), exact.sizes());
+  ASSERT_EQ(reduced.scalar_type(), torch::kFloat32);
+  const double scale = exact.abs().max().item<double>();
+  const double error = (reduced - exact).abs().max().item<double>();
+  std::cout << "bf16 generator: largest difference " << error << " m of trajectories up to " << scale << " m\n";
+  EXPECT_GT(error, 0);  // it is bf16
+  EXPECT_LT(error, 0.02 * scale + 1e-3);
+  EXPECT_LT((reduced - exact).abs().mean().item<double>(), 0.005 * scale + 1e-4);
+  {
+    torch::NoGradGuard no_grad;
+    model->generator->fc3->weight.mul_(0.5);
+  }
+  const auto after = SampleTrajectories(model, s.batch, 200, 5);
+  const auto reduced_after = SampleTrajectories(model, s.batch, 200, 5, bf16);
+  EXPECT_LT((reduced_after - after).abs().max().item<double>(), 0.02 * after.abs().max().item<double>() + 1e-3);
+  EXPECT_GT((reduced_after - reduced).abs().max().item<double>(), 10 * error);
 }
 
 TEST(Sampling, LargeKInChunks) {

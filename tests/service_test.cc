@@ -24,6 +24,7 @@
 
 #include "client/client.h"
 #include "grpc/health/v1/health.grpc.pb.h"
+#include "model/util/precision.h"
 #include "wire/request_encoder.h"
 
 namespace mmst {
@@ -399,6 +400,58 @@ TEST(ServerFlags, AnUnknownOnRoadSearchIsRefusedAtStart) {
   int status = 0;
   ::waitpid(pid, &status, 0);
   EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 2);
+}
+
+// bf16 for the generator: refused at start on a CPU without AVX512-BF16 (the detection
+// overridden), `auto` falls back to fp32 there, and ModelInfo says which runs.
+TEST(ServerFlags, Bf16IsRefusedOnACpuWithoutItAndAutoFallsBackToFp32) {
+  ::setenv("MMST_CPU_BF16", "0", 1);
+  const pid_t refused = StartServer(FreePort(), 0, {"--generator-precision", "bf16"});
+  int status = 0;
+  ::waitpid(refused, &status, 0);
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 2);
+  const int port = FreePort();
+  const pid_t fallback = StartServer(port, 0, {"--workers", "1", "--generator-precision", "auto"});
+  ::unsetenv("MMST_CPU_BF16");
+  auto health = WaitServing(port);
+  v1::ModelInfo info;
+  ASSERT_TRUE(Client(port, std::chrono::milliseconds(10000))->GetModelInfo(&info).ok());
+  EXPECT_EQ(info.generator_precision(), "fp32");
+  ::kill(fallback, SIGTERM);
+  ::waitpid(fallback, nullptr, 0);
+}
+
+// Where the CPU has it: bf16 answers within a few centimetres of fp32 for the same seed (the
+// preference off on both, so that the same draws are answered).
+TEST(ServerFlags, Bf16AnswersNearFp32WhereTheCpuHasIt) {
+  if (!CpuHasBf16()) GTEST_SKIP() << "this CPU has no AVX512-BF16";
+  const int bf16_port = FreePort(), fp32_port = FreePort();
+  const pid_t bf16 = StartServer(bf16_port, 0, {"--workers", "1", "--onroad-candidates", "1", "--generator-precision", "bf16"});
+  const pid_t fp32 = StartServer(fp32_port, 0, {"--workers", "1", "--onroad-candidates", "1", "--generator-precision", "fp32"});
+  auto h1 = WaitServing(bf16_port);
+  auto h2 = WaitServing(fp32_port);
+  auto a = Client(bf16_port, std::chrono::milliseconds(10000));
+  auto b = Client(fp32_port, std::chrono::milliseconds(10000));
+  v1::ModelInfo info;
+  ASSERT_TRUE(a->GetModelInfo(&info).ok());
+  EXPECT_EQ(info.generator_precision(), "bf16");
+  v1::PredictResponse x, y;
+  ASSERT_TRUE(a->Predict(SmallRequest(20, 3, 0), &x).ok());
+  ASSERT_TRUE(b->Predict(SmallRequest(20, 3, 0), &y).ok());
+  ASSERT_EQ(x.prediction().trajectories_size(), y.prediction().trajectories_size());
+  double largest = 0;
+  for (int t = 0; t < x.prediction().trajectories_size(); ++t)
+    for (int j = 0; j < x.prediction().trajectories(t).agent_size(); ++j) {
+      largest = std::max({largest, std::abs(x.prediction().trajectories(t).agent(j).x() - y.prediction().trajectories(t).agent(j).x()),
+                          std::abs(x.prediction().trajectories(t).agent(j).y() - y.prediction().trajectories(t).agent(j).y())});
+    }
+  std::cout << "bf16 against fp32, largest difference: " << largest << " m\n";
+  EXPECT_GT(largest, 0);
+  EXPECT_LT(largest, 0.5);
+  for (pid_t pid : {bf16, fp32}) {
+    ::kill(pid, SIGTERM);
+    ::waitpid(pid, nullptr, 0);
+  }
 }
 
 TEST(ServerFlags, OnRoadCandidatesOutOfRangeIsRefusedAtStart) {

@@ -26,6 +26,7 @@ struct EvalFlags {
   evaluation::EvalOptions options;
   double latent_scale = 1.0;
   std::string device = "cpu";
+  std::string precision = "auto";  // as the server
   int threads = 0;
   bool no_neighbors = false;
   double mode_temperature = 0;
@@ -91,6 +92,9 @@ void RegisterEval(CLI::App& app) {
   cmd->add_option("--latent-scale", f->latent_scale,
                   "MMST: draw z from N(0, s^2 I); 1 is the prior, 0 fixes z at its mean (one trajectory per agent)")
       ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--generator-precision", f->precision,
+                  "MMST: the generator's arithmetic: fp32, bf16 (refused on a CPU without AVX512-BF16) or auto (bf16 where "
+                  "the CPU has it, as the server's default)");
   cmd->add_option("--max-samples", f->options.max_samples, "Evaluate the first N samples only");
   cmd->add_option("--mode-temperature", f->mode_temperature,
                   "Modes: their probabilities' calibration T (members^(1/T)); 0 (default): the checkpoint's fitted one, else 1")
@@ -123,7 +127,9 @@ void RegisterEval(CLI::App& app) {
     std::unique_ptr<evaluation::Predictor> predictor;
     features::InputGeometry config;
     if (!f->model.empty()) {
-      auto loaded = evaluation::LoadPredictor(f->model, f->latent_scale, f->device);
+      auto precision = ResolvePrecision(f->precision, f->device);
+      if (!precision.ok()) throw CLI::ValidationError("--generator-precision", std::string(precision.status().message()));
+      auto loaded = evaluation::LoadPredictor(f->model, f->latent_scale, f->device, *precision);
       if (!loaded.ok()) {
         std::cerr << "mmst eval: " << loaded.status().message() << "\n";
         throw CLI::RuntimeError(1);
@@ -145,7 +151,10 @@ void RegisterEval(CLI::App& app) {
       std::cerr << "mmst eval: " << result.status().message() << "\n";
       throw CLI::RuntimeError(1);
     }
-    if (!f->model.empty()) (*result)["checkpoint"] = f->model;
+    if (!f->model.empty()) {
+      (*result)["checkpoint"] = f->model;
+      (*result)["generatorPrecision"] = PrecisionName(*ResolvePrecision(f->precision, f->device));
+    }
     PrintTable(*result);
     if (!f->json_out.empty()) {
       std::ofstream out(f->json_out);

@@ -92,6 +92,34 @@ torch::Tensor GeneratorImpl::Decode(const torch::Tensor& z, const GeneratorConte
   return Output(Leaky(fc3->forward(h), slope));
 }
 
+const GeneratorImpl::Bf16Weights& GeneratorImpl::Bf16() {
+  const void* source = fc1->weight.data_ptr();
+  const int64_t versions = fc1->weight._version() + fc2->weight._version() + fc3->weight._version() +
+                           fc3->bias._version();
+  if (bf16_.source != source || bf16_.versions != versions) {
+    const int64_t l = config.latent_dim, hidden = config.generator_hidden;
+    const auto bf16 = torch::kBFloat16;
+    // Contiguous transposes: oneDNN's bf16 product reads them without a copy per call.
+    bf16_.w1z_t = fc1->weight.narrow(1, 0, l).t().contiguous().to(bf16);
+    bf16_.w2h_t = fc2->weight.narrow(1, 0, hidden).t().contiguous().to(bf16);
+    bf16_.w3 = fc3->weight.to(bf16);
+    bf16_.b3 = fc3->bias.to(bf16);
+    bf16_.source = source;
+    bf16_.versions = versions;
+  }
+  return bf16_;
+}
+
+torch::Tensor GeneratorImpl::DecodeBf16(const torch::Tensor& z, const GeneratorContext& context, const torch::Tensor& rows) {
+  const double slope = config.leaky_slope;
+  const auto& w = Bf16();
+  const auto bf16 = torch::kBFloat16;
+  auto h = Leaky(torch::addmm(context.first.to(bf16).index_select(0, rows), z.to(bf16), w.w1z_t), slope);
+  h = Leaky(torch::addmm(context.second.to(bf16).index_select(0, rows), h, w.w2h_t), slope);
+  h = Leaky(torch::nn::functional::linear(h, w.w3, w.b3), slope);
+  return Output(h.to(torch::kFloat32));
+}
+
 torch::Tensor GeneratorImpl::Output(const torch::Tensor& h) {
   // fc4 and the output head: [N, hidden] -> [N, F, 2].
   auto out = (fc4->forward(h) * config.position_scale_m).view({h.size(0), config.input.future_steps, 2});
@@ -164,7 +192,10 @@ torch::Tensor MmstImpl::Decode(const torch::Tensor& z, const AgentEncoding& enco
 }
 
 torch::Tensor MmstImpl::Decode(const torch::Tensor& z, const AgentEncoding& encoding, const torch::Tensor& rows,
-                               bool per_agent_context) {
+                               bool per_agent_context, Precision precision) {
+  if (precision == Precision::kBFloat16) {
+    return generator->DecodeBf16(z, generator->Context(encoding.condition, encoding.state_summary), rows);
+  }
   if (per_agent_context) {
     return generator->Decode(z, generator->Context(encoding.condition, encoding.state_summary), rows);
   }

@@ -12,6 +12,7 @@
 #include "model/mmst/map_encoders.h"
 #include "model/util/feature_stats_buffers.h"
 #include "model/util/group_rows.h"
+#include "model/util/precision.h"
 
 namespace mmst {
 
@@ -79,10 +80,24 @@ class GeneratorImpl : public torch::nn::Cloneable<GeneratorImpl> {
   /// z [N, latent], row i of z belonging to agent rows[i] (int64 [N]) -> Y_hat [N, F, 2]: the
   /// same function as forward on the agents' repeated inputs.
   torch::Tensor Decode(const torch::Tensor& z, const GeneratorContext& context, const torch::Tensor& rows);
+  /// The same with fc1 - fc3 in bf16 (oneDNN's products accumulate in fp32; the activations are
+  /// rounded to bf16 between layers) and fc4 and the output head in fp32, so the positions keep
+  /// fp32's resolution. Inference only; the bf16 weights are made on first use and again whenever
+  /// the weights change.
+  torch::Tensor DecodeBf16(const torch::Tensor& z, const GeneratorContext& context, const torch::Tensor& rows);
   torch::Tensor Output(const torch::Tensor& h);
 
   MmstConfig config;
   torch::nn::Linear fc1{nullptr}, fc2{nullptr}, fc3{nullptr}, fc4{nullptr};
+
+ private:
+  struct Bf16Weights {
+    torch::Tensor w1z_t, w2h_t, w3, b3;
+    const void* source = nullptr;  ///< fc1's weight storage they were made from
+    int64_t versions = -1;         ///< fc1 - fc3 weights' version counters then
+  };
+  const Bf16Weights& Bf16();
+  Bf16Weights bf16_;
 };
 TORCH_MODULE(Generator);
 
@@ -103,9 +118,10 @@ class MmstImpl : public torch::nn::Cloneable<MmstImpl> {
   /// the generator's per-agent context when there are at least kContextRowsPerAgent rows per agent.
   torch::Tensor Decode(const torch::Tensor& z, const AgentEncoding& encoding, const torch::Tensor& rows);
   /// The same with the path fixed by the caller (per_agent_context: the context path), so that a
-  /// stream decoded in several calls takes one path for all its rows (ContextPays decides it).
+  /// stream decoded in several calls takes one path for all its rows (ContextPays decides it). bf16
+  /// decodes through the context path (GeneratorImpl::DecodeBf16) whatever per_agent_context says.
   torch::Tensor Decode(const torch::Tensor& z, const AgentEncoding& encoding, const torch::Tensor& rows,
-                       bool per_agent_context);
+                       bool per_agent_context, Precision precision = Precision::kFloat32);
   /// Whether `rows` rows over `agents` agents go through the per-agent context.
   static bool ContextPays(int64_t rows, int64_t agents) { return rows >= kContextRowsPerAgent * agents; }
   static constexpr int64_t kContextRowsPerAgent = 64;

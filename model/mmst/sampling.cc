@@ -66,12 +66,13 @@ std::vector<torch::Tensor> PriorDraws::Decode(const std::vector<std::pair<int64_
   const int64_t total = z.size(0);
   torch::Tensor trajectories;
   if (total <= options_.max_decode_rows) {
-    trajectories = model_->Decode(z, encoding_, agent_of_row, per_agent_context_);
+    trajectories = model_->Decode(z, encoding_, agent_of_row, per_agent_context_, options_.precision);
   } else {
     std::vector<torch::Tensor> parts;
     for (int64_t start = 0; start < total; start += options_.max_decode_rows) {
       const int64_t end = std::min(total, start + options_.max_decode_rows);
-      parts.push_back(model_->Decode(z.slice(0, start, end), encoding_, agent_of_row.slice(0, start, end), per_agent_context_));
+      parts.push_back(model_->Decode(z.slice(0, start, end), encoding_, agent_of_row.slice(0, start, end),
+                                     per_agent_context_, options_.precision));
     }
     trajectories = torch::cat(parts, 0);
   }

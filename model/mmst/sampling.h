@@ -28,6 +28,9 @@ struct SamplingOptions {
   /// the prior's mean (one trajectory per agent, however many are asked for), which shows how
   /// much of the samples' spread comes from z.
   double latent_scale = 1.0;
+  /// The generator's arithmetic (model/util/precision.h; resolve "auto" before): bf16 runs fc1 -
+  /// fc3 at oneDNN's bf16 rate where the CPU has the instructions.
+  Precision precision = Precision::kFloat32;
 };
 
 /// Several agents' draws, decoded in as many calls as the caller needs: the agents are encoded
