@@ -36,14 +36,12 @@ bool AllFinite(const std::vector<float>& v) {
 }  // namespace
 
 absl::StatusOr<OnRoadSearch> ParseOnRoadSearch(const std::string& name) {
-  if (name == "adaptive") return OnRoadSearch::kAdaptive;
-  if (name == "exhaustive") return OnRoadSearch::kExhaustive;
-  return absl::InvalidArgumentError(absl::StrCat("the on-road search must be adaptive or exhaustive, got '", name, "'"));
+  auto search = ParseChoice<OnRoadSearch>(name);
+  if (!search.ok()) return absl::InvalidArgumentError(absl::StrCat("the on-road search ", search.status().message()));
+  return search;
 }
 
-std::string OnRoadSearchName(OnRoadSearch search) {
-  return search == OnRoadSearch::kExhaustive ? "exhaustive" : "adaptive";
-}
+std::string OnRoadSearchName(OnRoadSearch search) { return ChoiceName(search); }
 
 std::vector<ChosenDraws> ChooseDraws(const std::vector<DrawSpec>& specs, int64_t points, const RasterConfig& raster,
                                      const DrawRows& draw, OnRoadSearch search) {

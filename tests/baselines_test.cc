@@ -218,7 +218,7 @@ TEST(BaselineTraining, MtpAndCoverNetTrainAndResume) {
     o.baseline.epsilon_m = 2;
     o.train.epochs = 1;
     o.train.batch_size = 8;
-    o.train.optimizer = "adam";
+    o.train.optimizer = training::Optimizer::kAdam;
     o.train.max_steps_per_epoch = 2;
     o.train.val_k = 2;
     o.train.val_max_samples = 8;

@@ -172,7 +172,7 @@ TEST(Flops, CpuPresetByHand) {
   EXPECT_DOUBLE_EQ(f.TrainForward(32), f.encode() + f.recognition + 32 * f.generator);
   // The CNN ablation has no routing.
   auto cnn = *Preset("cpu");
-  cnn.map_encoder = "cnn";
+  cnn.map_encoder = MapEncoder::kCnn;
   EXPECT_EQ(CountFlops(cnn).local_routing + CountFlops(cnn).global_routing, 0);
 }
 

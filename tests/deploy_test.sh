@@ -17,8 +17,9 @@ cmp -s "$work/grafana/dashboards/mmst.json" deploy/grafana/dashboards/mmst.json 
 
 # Broken copies must fail, naming the problem.
 broken() {  # broken NAME SED_EXPR FILE EXPECTED_MESSAGE
-  rm -rf "$work/repo" && mkdir -p "$work/repo/server" "$work/repo/tools"
+  rm -rf "$work/repo" && mkdir -p "$work/repo/server" "$work/repo/tools" "$work/repo/training" "$work/repo/model/mmst"
   cp -r deploy "$work/repo/deploy" && cp server/metrics.cc "$work/repo/server/" && cp tools/train.cc "$work/repo/tools/"
+  cp training/train_config.h "$work/repo/training/" && cp model/mmst/loss_config.h "$work/repo/model/mmst/"
   sed -i "$2" "$work/repo/$3"
   if /usr/bin/python3 deploy/check_manifests.py "$work/repo" 2>"$work/err"; then fail "$1 passed the checks"; fi
   grep -q "$4" "$work/err" || fail "$1: message was: $(cat "$work/err")"

@@ -6,6 +6,8 @@
 #include <iostream>
 #include <fstream>
 
+#include <nlohmann/json.hpp>
+
 #include "model/checkpoint/checkpoint.h"
 #include "model/mmst/capsules.h"
 #include "model/mmst/grow.h"
@@ -152,7 +154,7 @@ TEST(Checkpoint, RoundTripGivesIdenticalOutputs) {
 // bias (dx, dy) per step, point f is (f + 1) * (dx, dy) * position_scale_m.
 TEST(Generator, DisplacementHeadIntegratesSteps) {
   auto c = PresetConfig("cpu");
-  c.output_head = "displacements";
+  c.output_head = OutputHead::kDisplacements;
   Mmst model(c);
   model->eval();
   {
@@ -167,15 +169,18 @@ TEST(Generator, DisplacementHeadIntegratesSteps) {
     EXPECT_NEAR(y[1][2][f][0].item<float>(), (f + 1) * 0.1 * c.position_scale_m, 1e-4) << f;
     EXPECT_NEAR(y[1][2][f][1].item<float>(), (f + 1) * -0.05 * c.position_scale_m, 1e-4) << f;
   }
-  c.output_head = "velocity";
-  EXPECT_THAT(std::string(Validate(c).message()), HasSubstr("output_head"));
+  // A head the model does not have is refused where a config is read, naming the field.
+  auto j = nlohmann::json::parse(ToJsonString(c));
+  j["output_head"] = "velocity";
+  EXPECT_THAT(std::string(MmstConfigFromJsonString(j.dump()).status().message()),
+              HasSubstr("'output_head' must be positions or displacements, got 'velocity'"));
 }
 
 // The generator applies the condition's and the state's columns of its first two layers once per
 // agent: the same outputs and gradients as the paper's layers on inputs repeated per sample.
 TEST(Generator, ContextOncePerAgentIsThePapersLayersOnRepeatedInputs) {
   for (const char* preset : {"cpu", "paper"}) {
-    for (const char* head : {"positions", "displacements"}) {
+    for (OutputHead head : {OutputHead::kPositions, OutputHead::kDisplacements}) {
       auto c = PresetConfig(preset);
       c.output_head = head;
       torch::manual_seed(11);
@@ -192,7 +197,7 @@ TEST(Generator, ContextOncePerAgentIsThePapersLayersOnRepeatedInputs) {
       h = leaky(reference->fc2->forward(torch::cat({h, state.index_select(0, rows)}, 1)));
       h = leaky(reference->fc3->forward(h));
       auto expected = (reference->fc4->forward(h) * c.position_scale_m).view({8, c.input.future_steps, 2});
-      if (std::string(head) == "displacements") expected = expected.cumsum(1);
+      if (head == OutputHead::kDisplacements) expected = expected.cumsum(1);
       EXPECT_TRUE(torch::allclose(y, expected, 1e-5, 1e-4)) << preset << " " << head;
       const auto weights = torch::randn(y.sizes());
       (y * weights).sum().backward();
@@ -253,10 +258,10 @@ TEST(FusedRouting, EncodingsAndTrainingGradientsAreTheReferences) {
   }
 }
 
-// The map ablation: with map_input "none" the samples do not depend on the map chunks.
+// The map ablation: with map_input none the samples do not depend on the map chunks.
 TEST(MapInput, NoneIgnoresTheMaps) {
   auto c = PresetConfig("cpu");
-  c.map_input = "none";
+  c.map_input = MapInput::kNone;
   torch::manual_seed(3);
   Mmst model(c);
   model->eval();
@@ -265,7 +270,7 @@ TEST(MapInput, NoneIgnoresTheMaps) {
   s.batch.global_map = torch::rand_like(s.batch.global_map);
   s.batch.local_maps = torch::rand_like(s.batch.local_maps);
   EXPECT_TRUE(torch::equal(a, SampleTrajectories(model, s.batch, 3, 11)));
-  c.map_input = "rasters";
+  c.map_input = MapInput::kRasters;
   torch::manual_seed(3);
   Mmst with_maps(c);
   with_maps->eval();
@@ -277,7 +282,7 @@ TEST(MapInput, NoneIgnoresTheMaps) {
 TEST(MapEncoder, CnnHasTheCapsulesShapesPlusBiases) {
   auto c = PresetConfig("cpu");
   Mmst capsules(c);
-  c.map_encoder = "cnn";
+  c.map_encoder = MapEncoder::kCnn;
   torch::manual_seed(4);
   Mmst cnn(c);
   const int64_t biases = c.input.raster.num_layers() * c.local_caps.higher_caps * c.local_caps.higher_dim +
@@ -289,8 +294,9 @@ TEST(MapEncoder, CnnHasTheCapsulesShapesPlusBiases) {
   EXPECT_EQ(a.sizes(), (Shape{2, 3, c.input.future_steps, 2}));
   s.batch.global_map = torch::rand_like(s.batch.global_map);
   EXPECT_FALSE(torch::equal(a, SampleTrajectories(cnn, s.batch, 3, 11)));  // it reads the map
-  c.map_encoder = "mlp";
-  EXPECT_THAT(std::string(Validate(c).message()), HasSubstr("map_encoder"));
+  auto j = nlohmann::json::parse(ToJsonString(c));
+  j["map_encoder"] = "mlp";
+  EXPECT_THAT(std::string(MmstConfigFromJsonString(j.dump()).status().message()), HasSubstr("map_encoder"));
 }
 
 // latent_scale 0 fixes z at the prior's mean: every sample is the generator's output at z = 0.
@@ -520,7 +526,7 @@ TEST(GrowByLayer, KeepsTheFunctionUntilTheNewWeightsMove) {
   // A layer the model has, or a model without capsule encoders, is refused.
   EXPECT_FALSE(GrowByLayer(*grown, features::kNeighborsLayer).ok());
   auto cnn = c;
-  cnn.map_encoder = "cnn";
+  cnn.map_encoder = MapEncoder::kCnn;
   Mmst plain(cnn);
   EXPECT_FALSE(GrowByLayer(plain, features::kNeighborsLayer).ok());
 }

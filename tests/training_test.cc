@@ -2,13 +2,18 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <functional>
 #include <fstream>
+#include <set>
+#include <type_traits>
 
 #include "datasets/testing/synthetic_dataset.h"
 #include "model/checkpoint/checkpoint.h"
+#include "model/util/option_json.h"
+#include "training/train_flags.h"
 #include "training/trainer.h"
 
 namespace mmst::training {
@@ -78,16 +83,16 @@ TEST(Trainer, ModelOptionsTrainAndRoundTrip) {
     std::function<void(TrainOptions&)> set;
   };
   const std::vector<Option> options = {
-      {"displacements", [](TrainOptions& o) { o.model.output_head = "displacements"; }},
+      {"displacements", [](TrainOptions& o) { o.model.output_head = OutputHead::kDisplacements; }},
       {"elbo", [](TrainOptions& o) { o.train.loss.elbo_weight = 1.0; }},
-      {"no-map", [](TrainOptions& o) { o.model.map_input = "none"; }},
+      {"no-map", [](TrainOptions& o) { o.model.map_input = MapInput::kNone; }},
       {"offroad", [](TrainOptions& o) { o.train.loss.offroad_weight = 1.0; }},
-      {"cnn-encoder", [](TrainOptions& o) { o.model.map_encoder = "cnn"; }},
+      {"cnn-encoder", [](TrainOptions& o) { o.model.map_encoder = MapEncoder::kCnn; }},
       {"position-scale", [](TrainOptions& o) { o.model.position_scale_m = 1.0; }},
       {"neighbors", [](TrainOptions& o) { o.add_neighbors = true; }},
       {"cosine", [](TrainOptions& o) {
-         o.train.optimizer = "adam";
-         o.train.lr_schedule = "cosine";
+         o.train.optimizer = Optimizer::kAdam;
+         o.train.lr_schedule = LrSchedule::kCosine;
        }},
   };
   for (const auto& option : options) {
@@ -122,14 +127,14 @@ TEST(Trainer, CosineScheduleFollowsHalfACosine) {
   fs::remove(out + ".state");
   auto o = SmallRun(data, out, 2);
   o.train.max_steps_per_epoch = 2;
-  o.train.optimizer = "adam";
+  o.train.optimizer = Optimizer::kAdam;
   o.train.adam_lr = 1e-3;
-  o.train.lr_schedule = "cosine";
+  o.train.lr_schedule = LrSchedule::kCosine;
   auto log = Train(o);
   ASSERT_TRUE(log.ok()) << log.status();
   EXPECT_NEAR((*log)[0]["lr"].get<double>(), 5e-4, 1e-12);
   EXPECT_NEAR((*log)[1]["lr"].get<double>(), 0.0, 1e-12);
-  o.train.optimizer = "sps";
+  o.train.optimizer = Optimizer::kSps;
   EXPECT_THAT(std::string(Train(o).status().message()), HasSubstr("lr_schedule"));
 }
 
@@ -161,11 +166,11 @@ TEST(Trainer, InitFromStartsFromTheCheckpointsWeights) {
   const auto base = (Dir() / "base.mmst").string(), tuned = (Dir() / "tuned.mmst").string();
   for (const auto& f : {base, tuned}) fs::remove(f + ".state");
   auto a = SmallRun(data, base, 1);
-  a.model.output_head = "displacements";
+  a.model.output_head = OutputHead::kDisplacements;
   ASSERT_TRUE(Train(a).ok());
   auto b = SmallRun(data, tuned, 1);  // its own model config says "positions": the checkpoint's wins
   b.init_from = base;
-  b.train.optimizer = "adam";
+  b.train.optimizer = Optimizer::kAdam;
   b.train.adam_lr = 1e-12;  // Adam moves every weight by about lr: the weights stay the base's
   b.train.max_steps_per_epoch = 1;
   b.train.loss.offroad_weight = 2.0;
@@ -174,7 +179,7 @@ TEST(Trainer, InitFromStartsFromTheCheckpointsWeights) {
   EXPECT_TRUE((*log)[0].contains("offroad"));
   auto from = LoadCheckpoint(base), to = LoadCheckpoint(tuned);
   ASSERT_TRUE(from.ok() && to.ok());
-  EXPECT_EQ(to->config.output_head, "displacements");
+  EXPECT_EQ(to->config.output_head, OutputHead::kDisplacements);
   EXPECT_EQ(to->metadata["init_from"].get<std::string>(), base);
   EXPECT_DOUBLE_EQ(to->metadata["train"]["loss"]["offroad_weight"].get<double>(), 2.0);
   auto pa = from->model->parameters(), pb = to->model->parameters();
@@ -195,7 +200,7 @@ TEST(Trainer, InitFromWithNeighborsGrowsTheModel) {
     auto o = SmallRun(data, out, 1);
     o.init_from = base;
     o.add_neighbors = neighbors;
-    o.train.optimizer = "adam";
+    o.train.optimizer = Optimizer::kAdam;
     double first = NAN;
     auto log = Train(o, [&](const StepReport& r) {
       if (std::isnan(first)) first = r.loss;
@@ -220,10 +225,109 @@ TEST(Trainer, CorruptStateIsRefusedClearly) {
   EXPECT_THAT(std::string(r.status().message()), HasSubstr(out + ".state"));
 }
 
+// The one list of training options: every entry has its own flag and key, and the JSON holds
+// exactly the listed keys.
+TEST(TrainOptions, EveryOptionHasOneFlagAndOneKey) {
+  TrainConfig c;
+  std::set<std::string> keys, flags;
+  int options = 0;
+  VisitOptions(c, [&](const std::string& key, const char* flag, const char* help, const auto&) {
+    ++options;
+    EXPECT_TRUE(keys.insert(key).second) << key;
+    ASSERT_NE(flag, nullptr) << key;
+    EXPECT_TRUE(flags.insert(flag).second) << flag;
+    EXPECT_GT(std::string(help).size(), 3u) << key;
+  });
+  std::set<std::string> in_json;
+  const auto j = nlohmann::json(c);
+  for (const auto& item : j.items()) {
+    if (item.value().is_object()) {
+      for (const auto& sub : item.value().items()) in_json.insert(item.key() + "." + sub.key());
+    } else {
+      in_json.insert(item.key());
+    }
+  }
+  EXPECT_EQ(in_json, keys);
+  EXPECT_EQ(options, 20);  // a new option: add it to the list, then here
+}
+
+// Each option changed alone: the JSON round-trips it, its flag sets it, and merged onto a
+// --config file's config the flag given wins and nothing else moves.
+TEST(TrainOptions, EachOptionRoundTripsAndItsFlagSetsItAndWinsOverTheFile) {
+  TrainConfig base;
+  base.optimizer = Optimizer::kAdam;  // so that a cosine schedule is valid
+  TrainConfig file = base;
+  file.epochs = 7;
+  file.loss.alpha = 0.5;
+  int index = 0;
+  VisitOptions(base, [&](const std::string& key, const char* flag, const char*, const auto&) {
+    const int mine = index++;
+    TrainConfig changed = base;
+    std::string word;  // the flag's value; empty for a bool flag
+    int at = 0;
+    VisitOptions(changed, [&](const std::string&, const char*, const char*, auto& field) {
+      if (at++ != mine) return;
+      using T = std::decay_t<decltype(field)>;
+      if constexpr (std::is_same_v<T, bool>) {
+        field = !field;
+      } else if constexpr (kIsChoice<T>) {
+        for (size_t i = 0; i < Choices<T>::names.size(); ++i)
+          if (Choices<T>::names[i].first == field) {
+            field = Choices<T>::names[(i + 1) % Choices<T>::names.size()].first;
+            break;
+          }
+        word = ChoiceName(field);
+      } else if constexpr (std::is_floating_point_v<T>) {
+        field = field * 2 + 0.25;
+        word = nlohmann::json(field).dump();
+      } else {
+        field = field + 3;
+        word = std::to_string(field);
+      }
+    });
+    const auto expected = nlohmann::json(changed);
+    ASSERT_NE(expected, nlohmann::json(base)) << key;
+    auto back = TrainConfigFromJson(expected);
+    ASSERT_TRUE(back.ok()) << key << ": " << back.status();
+    EXPECT_EQ(nlohmann::json(*back), expected) << key;
+    // Its flag, parsed onto the defaults as `mmst train` does.
+    TrainConfig parsed = base;
+    CLI::App app;
+    AddTrainFlags(app, parsed);
+    std::vector<std::string> args = {std::string("--") + flag};
+    if (!word.empty()) args.push_back(word);
+    std::reverse(args.begin(), args.end());  // CLI11 takes them last first
+    ASSERT_NO_THROW(app.parse(args)) << key;
+    EXPECT_EQ(nlohmann::json(parsed), expected) << key;
+    // Merged onto the file's config: this option from the flag, the rest from the file.
+    auto merged = MergeGivenFlags(app, parsed, file);
+    ASSERT_TRUE(merged.ok()) << key << ": " << merged.status();
+    auto want = nlohmann::json(file);
+    nlohmann::json* into = &want;
+    const nlohmann::json* from = &expected;
+    for (size_t start = 0;;) {
+      const size_t dot = key.find('.', start);
+      const std::string part = key.substr(start, dot == std::string::npos ? std::string::npos : dot - start);
+      into = &(*into)[part];
+      from = &from->at(part);
+      if (dot == std::string::npos) break;
+      start = dot + 1;
+    }
+    *into = *from;
+    EXPECT_EQ(nlohmann::json(*merged), want) << key;
+  });
+  EXPECT_EQ(index, 20);
+}
+
 TEST(Trainer, BadConfigIsNamed) {
   auto o = SmallRun("/nonexistent", "/tmp/x.mmst", 1);
-  o.train.optimizer = "rmsprop";
-  EXPECT_THAT(std::string(Train(o).status().message()), HasSubstr("optimizer"));
+  // An optimiser the trainer does not have is refused where the config is read, naming the field.
+  auto j = nlohmann::json(o.train);
+  j["optimizer"] = "rmsprop";
+  EXPECT_THAT(std::string(TrainConfigFromJson(j).status().message()),
+              HasSubstr("'optimizer' must be sps or adam, got 'rmsprop'"));
+  o.train.epochs = 0;
+  EXPECT_THAT(std::string(Train(o).status().message()), HasSubstr("epochs"));
 }
 
 TEST(Trainer, OffRoadTermWithoutADrivableLayerIsRefusedBeforeTraining) {

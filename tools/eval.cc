@@ -86,9 +86,8 @@ void RegisterEval(CLI::App& app) {
   cmd->add_option("--onroad-search", f->options.onroad_search,
                   "MMST with --onroad: adaptive (decode what an answer needs, then more only where it is short of "
                   "on-road draws) or exhaustive (every candidate at once); the same draws either way")
-      ->transform(CLI::CheckedTransformer(
-          std::map<std::string, features::OnRoadSearch>{{"adaptive", features::OnRoadSearch::kAdaptive},
-                                                         {"exhaustive", features::OnRoadSearch::kExhaustive}}));
+      ->transform(CLI::CheckedTransformer(ChoiceMap<features::OnRoadSearch>()).description(""))
+      ->type_name("{" + ChoiceWords<features::OnRoadSearch>() + "}");
   cmd->add_option("--latent-scale", f->latent_scale,
                   "MMST: draw z from N(0, s^2 I); 1 is the prior, 0 fixes z at its mean (one trajectory per agent)")
       ->check(CLI::NonNegativeNumber);

@@ -3,12 +3,14 @@
 #include <cstdlib>
 #include <iostream>
 #include <memory>
+#include <optional>
 
 #include <nlohmann/json.hpp>
 
 #include "model/util/threads.h"
 #include "tools/commands.h"
 #include "tools/progress.h"
+#include "training/train_flags.h"
 #include "training/trainer.h"
 
 namespace mmst::tools {
@@ -16,7 +18,10 @@ namespace {
 
 struct TrainFlags {
   training::TrainOptions options;
-  std::string preset = "cpu", model_config, train_config, distance, backbone = "resnet18", output_head, map_input, map_encoder;
+  std::string preset = "cpu", model_config, train_config, backbone = "resnet18";
+  std::optional<OutputHead> output_head;
+  std::optional<MapInput> map_input;
+  std::optional<MapEncoder> map_encoder;
   double position_scale = 0;
   int threads = 0;
 };
@@ -52,11 +57,14 @@ void RegisterTrain(CLI::App& app) {
       ->excludes(preset)->check(CLI::ExistingFile);
   cmd->add_option("--output-head", f->output_head,
                   "MMST generator output: positions (the paper) or displacements (summed steps)")
-      ->check(CLI::IsMember({"positions", "displacements"}));
+      ->transform(CLI::CheckedTransformer(ChoiceMap<OutputHead>()).description(""))
+      ->type_name("{" + ChoiceWords<OutputHead>() + "}");
   cmd->add_option("--map-input", f->map_input, "Ablation: rasters (default) or none (the encoders see blank maps)")
-      ->check(CLI::IsMember({"rasters", "none"}));
+      ->transform(CLI::CheckedTransformer(ChoiceMap<MapInput>()).description(""))
+      ->type_name("{" + ChoiceWords<MapInput>() + "}");
   cmd->add_option("--map-encoder", f->map_encoder, "Map encoders: capsules (the paper) or cnn (same shapes, no routing)")
-      ->check(CLI::IsMember({"capsules", "cnn"}));
+      ->transform(CLI::CheckedTransformer(ChoiceMap<MapEncoder>()).description(""))
+      ->type_name("{" + ChoiceWords<MapEncoder>() + "}");
   cmd->add_option("--position-scale", f->position_scale, "Metres per unit of the networks' position inputs and outputs")
       ->check(CLI::PositiveNumber);
   cmd->add_option("--init-from", f->options.init_from,
@@ -68,29 +76,10 @@ void RegisterTrain(CLI::App& app) {
   cmd->add_option("--max-minutes", f->options.max_minutes,
                   "Wall-clock budget of this run: stop (validated and checkpointed) once it is spent")
       ->check(CLI::NonNegativeNumber);
-  cmd->add_option("--lr-schedule", t.lr_schedule, "Adam learning rate: constant or cosine (to 0 over the epochs)")
-      ->check(CLI::IsMember({"constant", "cosine"}));
   cmd->add_option("--config", f->train_config, "Training config JSON (flags given too override it)")->check(CLI::ExistingFile);
   cmd->add_flag("--resume", f->options.resume, "Continue from FILE.state if it exists");
-  cmd->add_option("--epochs", t.epochs, "Epochs in all (a resumed run goes on to this many)");
-  cmd->add_option("--batch", t.batch_size, "Agents per step");
-  cmd->add_option("--optimizer", t.optimizer, "sps or adam")->check(CLI::IsMember({"sps", "adam"}));
-  cmd->add_option("--gamma-b", t.sps_gamma_b, "SPS step bound gamma_b");
-  cmd->add_option("--sps-c", t.sps_c, "SPS constant c");
-  cmd->add_flag("--smooth", t.sps_smooth, "SPS smooth variant");
-  cmd->add_option("--lr", t.adam_lr, "Adam learning rate");
-  cmd->add_option("--n", t.loss.n_samples, "MoN samples per agent");
-  cmd->add_option("--distance", f->distance, "MoN distance: l2, l1, mix")->check(CLI::IsMember({"l2", "l1", "mix"}));
-  cmd->add_option("--alpha", t.loss.alpha, "KL weight");
-  cmd->add_option("--beta", t.loss.beta, "MoN weight");
-  cmd->add_option("--lambda", t.loss.lambda, "Weight of the mixed distance");
-  cmd->add_option("--offroad-weight", t.loss.offroad_weight,
-                  "Weight of the off-road term on every sample (0: the paper's objective)");
-  cmd->add_option("--elbo-weight", t.loss.elbo_weight,
-                  "Weight of the ELBO reconstruction term beside MoN (0: the paper's MoN only)");
-  cmd->add_option("--seed", t.seed, "Seed (epoch e uses (seed, e))");
-  cmd->add_option("--loader-threads", t.loader_threads, "Feature-building threads");
-  cmd->add_option("--max-steps", t.max_steps_per_epoch, "Steps per epoch at most (0: whole epochs)");
+  // Every training option's flag, from the one list of them (training/train_config.h).
+  training::AddTrainFlags(*cmd, t);
   cmd->add_option("--threads", f->threads, "LibTorch threads (default: CPUs allowed)");
   auto& g = f->options.group;
   cmd->add_option("--world-size", g.world_size, "Data-parallel ranks in all (default: WORLD_SIZE, else 1)")
@@ -112,31 +101,10 @@ void RegisterTrain(CLI::App& app) {
       auto parsed = training::TrainConfigFromJson(j, from_file);
       if (!parsed.ok()) throw CLI::ValidationError("--config", std::string(parsed.status().message()));
       // Flags given on the command line win over the file.
-      training::TrainConfig merged = *parsed;
-      for (const auto* opt : cmd->get_options()) {
-        if (opt->count() == 0) continue;
-        const auto& n = opt->get_name();
-        if (n == "--epochs") merged.epochs = o.train.epochs;
-        if (n == "--batch") merged.batch_size = o.train.batch_size;
-        if (n == "--optimizer") merged.optimizer = o.train.optimizer;
-        if (n == "--gamma-b") merged.sps_gamma_b = o.train.sps_gamma_b;
-        if (n == "--sps-c") merged.sps_c = o.train.sps_c;
-        if (n == "--smooth") merged.sps_smooth = o.train.sps_smooth;
-        if (n == "--lr") merged.adam_lr = o.train.adam_lr;
-        if (n == "--lr-schedule") merged.lr_schedule = o.train.lr_schedule;
-        if (n == "--n") merged.loss.n_samples = o.train.loss.n_samples;
-        if (n == "--alpha") merged.loss.alpha = o.train.loss.alpha;
-        if (n == "--beta") merged.loss.beta = o.train.loss.beta;
-        if (n == "--lambda") merged.loss.lambda = o.train.loss.lambda;
-        if (n == "--elbo-weight") merged.loss.elbo_weight = o.train.loss.elbo_weight;
-        if (n == "--offroad-weight") merged.loss.offroad_weight = o.train.loss.offroad_weight;
-        if (n == "--seed") merged.seed = o.train.seed;
-        if (n == "--loader-threads") merged.loader_threads = o.train.loader_threads;
-        if (n == "--max-steps") merged.max_steps_per_epoch = o.train.max_steps_per_epoch;
-      }
-      o.train = merged;
+      auto merged = training::MergeGivenFlags(*cmd, o.train, *parsed);
+      if (!merged.ok()) throw CLI::ValidationError("--config", std::string(merged.status().message()));
+      o.train = *merged;
     }
-    if (!f->distance.empty()) o.train.loss.distance = *ParseDistance(f->distance);
     if (!o.init_from.empty()) {
       for (const char* flag : {"--preset", "--model-config", "--output-head", "--map-input", "--map-encoder",
                                "--position-scale", "--kind"}) {
@@ -151,9 +119,9 @@ void RegisterTrain(CLI::App& app) {
       throw CLI::RuntimeError(1);
     }
     o.model = *config;
-    if (!f->output_head.empty()) o.model.output_head = f->output_head;
-    if (!f->map_input.empty()) o.model.map_input = f->map_input;
-    if (!f->map_encoder.empty()) o.model.map_encoder = f->map_encoder;
+    if (f->output_head) o.model.output_head = *f->output_head;
+    if (f->map_input) o.model.map_input = *f->map_input;
+    if (f->map_encoder) o.model.map_encoder = *f->map_encoder;
     if (f->position_scale > 0) o.model.position_scale_m = f->position_scale;
     o.baseline.backbone_depth = f->backbone == "resnet50" ? 50 : 18;
     auto group = training::ResolveGroupConfig(

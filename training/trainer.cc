@@ -32,7 +32,7 @@ using Clock = std::chrono::steady_clock;
 
 std::unique_ptr<torch::optim::Optimizer> MakeOptimizer(const TrainConfig& c, torch::nn::Module& model,
                                                        long long steps_per_epoch) {
-  if (c.optimizer == "adam") {
+  if (c.optimizer == Optimizer::kAdam) {
     return std::make_unique<torch::optim::Adam>(model.parameters(), torch::optim::AdamOptions(c.adam_lr));
   }
   return std::make_unique<SPS>(model.parameters(), SPSOptions(c.sps_gamma_b)
@@ -43,7 +43,7 @@ std::unique_ptr<torch::optim::Optimizer> MakeOptimizer(const TrainConfig& c, tor
 
 // Adam's learning rate at global step `step` of `total`.
 double LearningRate(const TrainConfig& c, long long step, long long total) {
-  if (c.lr_schedule != "cosine" || total <= 0) return c.adam_lr;
+  if (c.lr_schedule != LrSchedule::kCosine || total <= 0) return c.adam_lr;
   const double progress = std::min(1.0, static_cast<double>(step) / static_cast<double>(total));
   return c.adam_lr * 0.5 * (1.0 + std::cos(M_PI * progress));
 }
@@ -507,7 +507,7 @@ absl::StatusOr<json> TrainInGroup(const TrainOptions& options, c10::Device devic
                {"loader_wait_share", train_seconds > 0 ? load_seconds / train_seconds : 0}};
     if (run.averager) entry["allreduce_share"] = train_seconds > 0 ? (run.averager->seconds() - reduce_before) / train_seconds : 0;
     for (const auto& [name, sum] : sum_terms) entry[name] = done ? sum / done : 0;
-    if (run.tc.optimizer == "adam") entry["lr"] = LearningRate(run.tc, epoch * steps + done, run.tc.epochs * steps);
+    if (run.tc.optimizer == Optimizer::kAdam) entry["lr"] = LearningRate(run.tc, epoch * steps + done, run.tc.epochs * steps);
     if (stop) entry["stopped"] = "time budget";
     if (auto* sps = dynamic_cast<SPS*>(run.optimizer.get())) entry["last_step_size"] = sps->last_step_size();
     if (val) {

@@ -86,6 +86,8 @@ struct Writer {
   void operator()(const char* key, T& field) {
     if constexpr (kIsStruct<T>) {
       out[key] = ToJson(field);
+    } else if constexpr (kIsChoice<T>) {
+      out[key] = ChoiceName(field);
     } else {
       out[key] = field;
     }
@@ -116,6 +118,16 @@ struct Reader {
     const std::string where = path.empty() ? key : absl::StrCat(path, ".", key);
     if constexpr (kIsStruct<T>) {
       status = FromJson(in.at(key), where, field);
+    } else if constexpr (kIsChoice<T>) {
+      const auto& word = in.at(key);
+      auto choice = word.is_string() ? ParseChoice<T>(word.get<std::string>())
+                                     : absl::StatusOr<T>(absl::InvalidArgumentError(
+                                           absl::StrCat("must be ", ChoiceWords<T>(), ", got ", word.dump())));
+      if (choice.ok()) {
+        field = *choice;
+      } else {
+        status = absl::InvalidArgumentError(absl::StrCat("config field '", where, "' ", choice.status().message()));
+      }
     } else {
       try {
         field = in.at(key).get<T>();
@@ -230,18 +242,6 @@ absl::Status Validate(const MmstConfig& c) {
   }
   if (!(c.leaky_slope >= 0 && c.leaky_slope < 1)) {
     return absl::InvalidArgumentError("config field 'leaky_slope' must be in [0, 1)");
-  }
-  if (c.output_head != "positions" && c.output_head != "displacements") {
-    return absl::InvalidArgumentError(absl::StrCat("config field 'output_head' must be positions or displacements, got '",
-                                                   c.output_head, "'"));
-  }
-  if (c.map_input != "rasters" && c.map_input != "none") {
-    return absl::InvalidArgumentError(absl::StrCat("config field 'map_input' must be rasters or none, got '",
-                                                   c.map_input, "'"));
-  }
-  if (c.map_encoder != "capsules" && c.map_encoder != "cnn") {
-    return absl::InvalidArgumentError(absl::StrCat("config field 'map_encoder' must be capsules or cnn, got '",
-                                                   c.map_encoder, "'"));
   }
   if (auto s = ValidateCaps("local_caps", c.local_caps, c.input.raster.local_size_px, c.input.raster.local_size_px);
       !s.ok())

@@ -9,6 +9,7 @@
 
 #include "absl/status/statusor.h"
 #include "features/input_geometry.h"
+#include "model/util/choice.h"
 #include <nlohmann/json_fwd.hpp>
 
 namespace mmst {
@@ -34,6 +35,27 @@ struct CapsNetConfig {
   int PrimaryGrid(int in) const;
 };
 
+/// The model's choices (MmstConfig), by the words its JSON uses (model/util/choice.h).
+enum class OutputHead { kPositions, kDisplacements };
+enum class MapInput { kRasters, kNone };
+enum class MapEncoder { kCapsules, kCnn };
+
+template <>
+struct Choices<OutputHead> {
+  static constexpr std::array<std::pair<OutputHead, const char*>, 2> names{
+      {{OutputHead::kPositions, "positions"}, {OutputHead::kDisplacements, "displacements"}}};
+};
+template <>
+struct Choices<MapInput> {
+  static constexpr std::array<std::pair<MapInput, const char*>, 2> names{
+      {{MapInput::kRasters, "rasters"}, {MapInput::kNone, "none"}}};
+};
+template <>
+struct Choices<MapEncoder> {
+  static constexpr std::array<std::pair<MapEncoder, const char*>, 2> names{
+      {{MapEncoder::kCapsules, "capsules"}, {MapEncoder::kCnn, "cnn"}}};
+};
+
 /// The whole MMST model. One struct, saved inside every checkpoint.
 struct MmstConfig {
   std::string preset = "custom";
@@ -57,18 +79,18 @@ struct MmstConfig {
   /// multiplied by it, so the network works with numbers near 1 while trajectories span ~100 m.
   double position_scale_m = 10.0;
   /// What the generator's last layer outputs (beyond the paper, which gives absolute positions):
-  ///   "positions"      the 12 (x, y) points themselves (the paper)
-  ///   "displacements"  the step from each point to the next, summed from the agent's position, so
-  ///                    a trajectory is continuous by construction and its steps share one scale
-  std::string output_head = "positions";
-  /// An ablation, to measure what the map is worth: "rasters" (the model reads its map chunks) or
-  /// "none" (the encoders see all-zero chunks, so only the motion history informs the prediction).
-  std::string map_input = "rasters";
+  ///   positions      the 12 (x, y) points themselves (the paper)
+  ///   displacements  the step from each point to the next, summed from the agent's position, so
+  ///                  a trajectory is continuous by construction and its steps share one scale
+  OutputHead output_head = OutputHead::kPositions;
+  /// An ablation, to measure what the map is worth: rasters (the model reads its map chunks) or
+  /// none (the encoders see all-zero chunks, so only the motion history informs the prediction).
+  MapInput map_input = MapInput::kRasters;
   /// How the map chunks are encoded (beyond the paper, to measure what the capsules are worth):
-  ///   "capsules"  the paper's CapsNets: primary capsules, routing by agreement
-  ///   "cnn"       the same two convolutions with LeakyReLU, then fully connected layers of the
-  ///               same shapes as the capsule layers' transforms (same parameter count, no routing)
-  std::string map_encoder = "capsules";
+  ///   capsules  the paper's CapsNets: primary capsules, routing by agreement
+  ///   cnn       the same two convolutions with LeakyReLU, then fully connected layers of the
+  ///             same shapes as the capsule layers' transforms (same parameter count, no routing)
+  MapEncoder map_encoder = MapEncoder::kCapsules;
 
   /// l_t width: flattened final local capsules.
   int local_embedding() const { return local_final_caps * local_final_dim; }

@@ -44,7 +44,7 @@ FlopCount CountFlops(const MmstConfig& c) {
   FlopCount f;
   const auto& in = c.input;
   const double t = in.history_steps, layers = in.raster.num_layers();
-  const bool capsules = c.map_encoder == "capsules";
+  const bool capsules = c.map_encoder == MapEncoder::kCapsules;
 
   // Local chunks: every history step's every layer through the base (1 channel), then per layer a
   // capsule layer (or the CNN ablation's FC) and the final capsule layer over the layers' capsules.

@@ -10,7 +10,7 @@ absl::StatusOr<Mmst> GrowByLayer(Mmst& model, const std::string& layer) {
   const auto& layers = model->config.input.raster.layers;
   if (std::find(layers.begin(), layers.end(), layer) != layers.end())
     return absl::InvalidArgumentError(absl::StrCat("the model already reads layer '", layer, "'"));
-  if (model->config.map_encoder != "capsules")
+  if (model->config.map_encoder != MapEncoder::kCapsules)
     return absl::InvalidArgumentError("growing by a layer needs the capsule map encoders");
   MmstConfig config = model->config;
   config.input.raster.layers.push_back(layer);

@@ -3,8 +3,10 @@
 // Plain C++; saved in training checkpoints next to the model config.
 
 #include <string>
+#include <type_traits>
 
 #include "absl/status/statusor.h"
+#include "model/util/choice.h"
 #include <nlohmann/json_fwd.hpp>
 
 namespace mmst {
@@ -16,6 +18,11 @@ namespace mmst {
 ///   kL1:  mean_t ||y_t - y_hat_t||_1
 ///   kMix: lambda * (L1 + L2)
 enum class Distance { kL2, kL1, kMix };
+template <>
+struct Choices<Distance> {
+  static constexpr std::array<std::pair<Distance, const char*>, 3> names{
+      {{Distance::kL2, "l2"}, {Distance::kL1, "l1"}, {Distance::kMix, "mix"}}};
+};
 
 absl::StatusOr<Distance> ParseDistance(const std::string& name);  // "l2", "l1", "mix"
 std::string DistanceName(Distance d);
@@ -41,6 +48,21 @@ struct LossConfig {
   /// layer. Points outside M are not counted.
   double offroad_weight = 0.0;
 };
+
+/// Every loss option once: its JSON key, its `mmst train` flag and help (model/util/option_json.h:
+/// the JSON mapping and the flags come from this list).
+template <class C, class V, class = std::enable_if_t<std::is_same_v<std::remove_const_t<C>, LossConfig>>>
+void VisitOptions(C& c, V&& v) {
+  v("alpha", "alpha", "KL weight", c.alpha);
+  v("beta", "beta", "MoN weight", c.beta);
+  v("n_samples", "n", "MoN samples per agent", c.n_samples);
+  v("distance", "distance", "MoN distance: l2, l1 or mix", c.distance);
+  v("lambda", "lambda", "Weight of the mixed distance", c.lambda);
+  v("elbo_weight", "elbo-weight", "Weight of the ELBO reconstruction term beside MoN (0: the paper's MoN only)",
+    c.elbo_weight);
+  v("offroad_weight", "offroad-weight", "Weight of the off-road term on every sample (0: the paper's objective)",
+    c.offroad_weight);
+}
 
 absl::Status Validate(const LossConfig& c);
 void to_json(nlohmann::json& j, const LossConfig& c);

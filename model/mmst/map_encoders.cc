@@ -52,7 +52,7 @@ torch::Tensor CapsuleBaseImpl::PlainFeatures(const torch::Tensor& x) {
 }
 
 namespace {
-bool Plain(const MmstConfig& c) { return c.map_encoder == "cnn"; }
+bool Plain(const MmstConfig& c) { return c.map_encoder == MapEncoder::kCnn; }
 }  // namespace
 
 LocalMapEncoderImpl::LocalMapEncoderImpl(const MmstConfig& config_) : config(config_) { reset(); }

@@ -1,6 +1,6 @@
 #pragma once
 // MMST's two map encoders (docs/DESIGN.md section 2): the local CapsNet over the per-step chunks D and
-// the global CapsNet over the chunk M. With config.map_encoder "cnn" the same modules hold a plain
+// the global CapsNet over the chunk M. With config.map_encoder cnn the same modules hold a plain
 // CNN of the same shapes instead (the capsule ablation): the two convolutions with LeakyReLU, and
 // fully connected layers where the capsule layers' transforms were, without squash or routing.
 
@@ -46,7 +46,7 @@ class LocalMapEncoderImpl : public torch::nn::Cloneable<LocalMapEncoderImpl> {
   CapsuleBase base{nullptr};
   CapsuleLayer per_layer{nullptr};  ///< L groups: one higher capsule layer per semantic layer
   CapsuleLayer final_caps{nullptr};
-  // map_encoder "cnn": per-layer FC [L, in, higher_caps * higher_dim] (+ bias), then one FC.
+  // map_encoder cnn: per-layer FC [L, in, higher_caps * higher_dim] (+ bias), then one FC.
   torch::Tensor per_layer_weight, per_layer_bias;
   torch::nn::Linear final_fc{nullptr};
 };
@@ -62,7 +62,7 @@ class GlobalMapEncoderImpl : public torch::nn::Cloneable<GlobalMapEncoderImpl> {
   MmstConfig config;
   CapsuleBase base{nullptr};
   CapsuleLayer higher{nullptr};
-  torch::nn::Linear higher_fc{nullptr};  ///< map_encoder "cnn"
+  torch::nn::Linear higher_fc{nullptr};  ///< map_encoder cnn
 };
 TORCH_MODULE(GlobalMapEncoder);
 

@@ -124,7 +124,7 @@ torch::Tensor GeneratorImpl::Output(const torch::Tensor& h) {
   // fc4 and the output head: [N, hidden] -> [N, F, 2].
   auto out = (fc4->forward(h) * config.position_scale_m).view({h.size(0), config.input.future_steps, 2});
   // Displacement head: point f is the sum of the first f + 1 steps from the origin (the agent).
-  if (config.output_head == "displacements") out = out.cumsum(1);
+  if (config.output_head == OutputHead::kDisplacements) out = out.cumsum(1);
   return out;
 }
 
@@ -161,7 +161,7 @@ AgentEncoding MmstImpl::Encode(const AgentBatch& batch) {
   const auto b = batch.size();
   // Local chunks -> l_t; state -> Phi_state(s_t); LSTM over s_hat_t = concat(l_t, Phi_state(s_t)).
   // The "none" ablation: the same network on blank chunks.
-  const bool blank = config.map_input == "none";
+  const bool blank = config.map_input == MapInput::kNone;
   auto l = local_encoder->forward(blank ? torch::zeros_like(batch.local_maps) : batch.local_maps);  // [B, T, E_l]
   auto s = Leaky(state_fc->forward(feature_stats.Standardise(batch.state)), slope);  // [B, T, S]
   auto lstm_out = state_lstm->forward(torch::cat({l, s}, 2));

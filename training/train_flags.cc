@@ -1,0 +1,45 @@
+#include "training/train_flags.h"
+
+#include <string>
+#include <type_traits>
+
+#include <nlohmann/json.hpp>
+
+#include "absl/strings/str_split.h"
+#include "model/util/option_json.h"
+
+namespace mmst::training {
+
+void AddTrainFlags(CLI::App& app, TrainConfig& config) {
+  VisitOptions(config, [&](const std::string&, const char* flag, const char* help, auto& field) {
+    using T = std::decay_t<decltype(field)>;
+    const std::string name = std::string("--") + flag;
+    if constexpr (std::is_same_v<T, bool>) {
+      app.add_flag(name, field, help);
+    } else if constexpr (kIsChoice<T>) {
+      app.add_option(name, field, help)
+          ->transform(CLI::CheckedTransformer(ChoiceMap<T>()).description(""))
+          ->type_name("{" + ChoiceWords<T>() + "}");
+    } else {
+      app.add_option(name, field, help);
+    }
+  });
+}
+
+absl::StatusOr<TrainConfig> MergeGivenFlags(const CLI::App& app, const TrainConfig& flags, const TrainConfig& base) {
+  const nlohmann::json given = OptionsToJson(flags);
+  nlohmann::json merged = OptionsToJson(base);
+  VisitOptions(flags, [&](const std::string& key, const char* flag, const char*, const auto&) {
+    if (app.count(std::string("--") + flag) == 0) return;
+    const nlohmann::json* from = &given;
+    nlohmann::json* into = &merged;
+    for (const auto part : absl::StrSplit(key, '.')) {
+      from = &from->at(std::string(part));
+      into = &(*into)[std::string(part)];
+    }
+    *into = *from;
+  });
+  return TrainConfigFromJson(merged);
+}
+
+}  // namespace mmst::training
