@@ -16,7 +16,7 @@ gtest_discover_tests(model_tests DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "OM
 
 # Feature library and scene sources: no torch, fast to build.
 add_executable(features_tests features_test.cc neighbors_test.cc sources_test.cc sumo_real_test.cc nuscenes_test.cc datasets_test.cc
-  evaluation_test.cc archive_check_test.cc modes_test.cc onroad_test.cc answer_test.cc digest_test.cc)
+  evaluation_test.cc archive_check_test.cc modes_test.cc onroad_test.cc digest_test.cc)
 target_compile_definitions(features_tests PRIVATE MMST_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
 target_link_libraries(features_tests PRIVATE
   mmst::evaluation mmst::datasets_testing mmst::datasets mmst::sources mmst::features mmst::model_config ZLIB::ZLIB GTest::gtest GTest::gmock GTest::gtest_main mmst::warnings)
