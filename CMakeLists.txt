@@ -37,6 +37,7 @@ endif()
 include(cmake/Dependencies.cmake)
 include(cmake/Warnings.cmake)
 
+add_subdirectory(console)
 add_subdirectory(model)
 add_subdirectory(features)
 add_subdirectory(sources)

@@ -11,11 +11,7 @@ concurrency=${1:-16}
 k=${2:-100}
 rounds=${3:-3}
 seconds=${4:-8}
-bin=build/bin
-out=${OUT_DIR:-$(mktemp -d)}
-mkdir -p "$out"
-port=$((20000 + RANDOM % 20000))
-. bench/serve_lib.sh
+. bench/serve_lib.sh  # bin, out (OUT_DIR or a temporary folder), port
 run() {  # run MODE MAX_BATCH ROUND
   serve_start "$1-$3" --max-queue-delay-us 0 --max-batch "$2" ${WORKERS:+--workers $WORKERS}
   "$bin/mmst-load" --target "127.0.0.1:$port" --concurrency "$concurrency" --duration "$seconds" --k "$k" \

@@ -12,11 +12,7 @@ with=${1:?usage: neighbors_cost.sh WITH.mmst WITHOUT.mmst DATASET [C] [K] [ROUND
 without=${2:?usage: neighbors_cost.sh WITH.mmst WITHOUT.mmst DATASET}
 dataset=${3:?usage: neighbors_cost.sh WITH.mmst WITHOUT.mmst DATASET}
 concurrency=${4:-16} k=${5:-100} rounds=${6:-3} seconds=${7:-15}
-bin=build/bin
-out=${OUT_DIR:-$(mktemp -d)}
-mkdir -p "$out"
-port=$((20000 + RANDOM % 20000))
-. bench/serve_lib.sh
+. bench/serve_lib.sh  # bin, out (OUT_DIR or a temporary folder), port
 run() {  # run NAME MODEL ROUND
   serve_start "$1-$3" --model "$2"
   "$bin/mmst-load" --target "127.0.0.1:$port" --concurrency "$concurrency" --duration "$seconds" --k "$k" \

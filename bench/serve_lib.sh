@@ -1,5 +1,10 @@
 # Sourced by the benchmarks that alternate servers: start one mmst-server on loopback, wait until
-# it answers, stop it. Needs $bin (build/bin), $port and $out (the report folder).
+# it answers, stop it. Sets $bin (build/bin), $out (OUT_DIR, else a temporary folder: the reports)
+# and $port (a random one) for them.
+bin=build/bin
+out=${OUT_DIR:-$(mktemp -d)}
+mkdir -p "$out"
+port=$((20000 + RANDOM % 20000))
 server=
 trap '[ -n "$server" ] && kill -TERM "$server" 2>/dev/null || true' EXIT
 serve_start() {  # serve_start LOG_NAME SERVER_ARGS...: the server, answering GetModelInfo

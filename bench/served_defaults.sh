@@ -17,11 +17,7 @@ concurrency=${1:-16}
 k=${2:-100}
 rounds=${3:-3}
 seconds=${4:-10}
-bin=build/bin
-out=${OUT_DIR:-$(mktemp -d)}
-mkdir -p "$out"
-port=$((20000 + RANDOM % 20000))
-. bench/serve_lib.sh
+. bench/serve_lib.sh  # bin, out (OUT_DIR or a temporary folder), port
 run() {  # run MODE ROUND SERVER_ARGS...
   local mode=$1 round=$2
   shift 2

@@ -14,5 +14,5 @@ if(NOT SUMOCPP_LIBRARY OR NOT SUMOCPP_INCLUDE_DIR)
 endif()
 add_executable(mmst-sim sim_main.cc)
 target_include_directories(mmst-sim SYSTEM PRIVATE ${SUMOCPP_INCLUDE_DIR})
-target_link_libraries(mmst-sim PRIVATE mmst::sim ${SUMOCPP_LIBRARY} CLI11::CLI11 nlohmann_json::nlohmann_json
+target_link_libraries(mmst-sim PRIVATE mmst::sim mmst::console ${SUMOCPP_LIBRARY} CLI11::CLI11 nlohmann_json::nlohmann_json
   Threads::Threads mmst::warnings)

@@ -33,7 +33,7 @@
 #include "sources/sumo_fcd.h"
 #include "sources/sumo_net.h"
 #include "client/percentiles.h"
-#include "tools/progress.h"
+#include "console/progress_bar.h"
 #include "wire/response.h"
 #include "wire/status_text.h"
 
@@ -252,7 +252,7 @@ int Run(const SimOptions& o) {
   std::unique_ptr<mmst::features::MapRaster> picture_map;
   if (o.png_every > 0) std::filesystem::create_directories(o.png_dir);
   const long long planned = static_cast<long long>(std::llround(o.sim_seconds / step_s));
-  mmst::tools::ProgressBar progress("sim");
+  mmst::console::ProgressBar progress("sim");
   const auto wall_start = Clock::now();
   bool stop = false;
   int rc = 0;

@@ -18,7 +18,7 @@
 #include "model/mmst/modes.h"
 #include "model/util/threads.h"
 #include "tools/commands.h"
-#include "tools/progress.h"
+#include "console/progress_bar.h"
 
 namespace mmst::tools {
 namespace {
@@ -59,7 +59,7 @@ int RunCalibrate(const CalibrateFlags& f) {
   options.mode_temperature = 1.0;  // the shares themselves; temperatures are applied below
   options.per_window_path =
       (std::filesystem::temp_directory_path() / ("mmst_calibrate_" + std::to_string(::getpid()) + ".jsonl")).string();
-  ProgressBar bar("calibrate");
+  console::ProgressBar bar("calibrate");
   auto result = evaluation::Evaluate(*loaded->predictor, **dataset, features::FeatureBuilder(loaded->input), options,
                                      [&](long long done, long long total) { bar.Update(done, total); });
   if (!result.ok()) {

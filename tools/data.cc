@@ -6,7 +6,7 @@
 
 #include "datasets/builders.h"
 #include "tools/commands.h"
-#include "tools/progress.h"
+#include "console/progress_bar.h"
 
 namespace mmst::tools {
 namespace {
@@ -65,7 +65,7 @@ void RegisterData(CLI::App& app) {
     for (size_t i = 0; i < o->nets.size(); ++i) inputs.push_back({o->nets[i], o->fcds[i]});
     sources::FcdOptions fcd;
     fcd.default_length_m = o->vehicle_length_m;
-    ProgressBar bar("tracks");
+    console::ProgressBar bar("tracks");
     Report(datasets::BuildSumoDataset(inputs, o->out, o->window, o->render, fcd,
                                       [&](const std::string&, long long done, long long total) { bar.Update(done, total); }),
            o->out);
@@ -80,7 +80,7 @@ void RegisterData(CLI::App& app) {
       ->check(CLI::ExistingFile);
   AddCommon(nuscenes, *o);
   nuscenes->callback([o] {
-    ProgressBar bar("keys");
+    console::ProgressBar bar("keys");
     Report(datasets::BuildNuScenesDataset(o->dataroot, o->version, o->split, o->splits_file, o->out, o->window, o->render,
                                           [&](const std::string&, long long done, long long total) { bar.Update(done, total); }),
            o->out);

@@ -15,7 +15,7 @@
 #include "model/util/device.h"
 #include "model/util/threads.h"
 #include "tools/commands.h"
-#include "tools/progress.h"
+#include "console/progress_bar.h"
 
 namespace mmst::tools {
 namespace {
@@ -143,7 +143,7 @@ void RegisterEval(CLI::App& app) {
       predictor = evaluation::PhysicsBaseline::FromName(f->baseline, config.future_steps, config.step_seconds);
     }
     f->options.ks = f->ks;
-    ProgressBar bar("eval");
+    console::ProgressBar bar("eval");
     auto result = evaluation::Evaluate(*predictor, **dataset, features::FeatureBuilder(config), f->options,
                                        [&](long long done, long long total) { bar.Update(done, total); });
     if (!result.ok()) {

@@ -9,7 +9,7 @@
 
 #include "model/util/threads.h"
 #include "tools/commands.h"
-#include "tools/progress.h"
+#include "console/progress_bar.h"
 #include "training/train_flags.h"
 #include "training/trainer.h"
 
@@ -133,13 +133,13 @@ void RegisterTrain(CLI::App& app) {
     }
     o.group = *group;
     ConfigureTorchThreads(f->threads);
-    std::unique_ptr<ProgressBar> bar;
+    std::unique_ptr<console::ProgressBar> bar;
     int bar_epoch = -1;
     auto result = training::Train(
         o,
         [&](const training::StepReport& r) {
           if (r.epoch != bar_epoch) {
-            bar = std::make_unique<ProgressBar>("epoch " + std::to_string(r.epoch + 1) + "/" + std::to_string(o.train.epochs));
+            bar = std::make_unique<console::ProgressBar>("epoch " + std::to_string(r.epoch + 1) + "/" + std::to_string(o.train.epochs));
             bar_epoch = r.epoch;
           }
           std::string extra = "loss " + Fixed(r.loss, 4);

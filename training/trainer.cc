@@ -378,6 +378,147 @@ absl::Status ResumeGroup(Group& group, const std::string& state_path, bool resum
   return s;
 }
 
+// The datasets a run reads, checked before any work.
+struct Inputs {
+  std::unique_ptr<datasets::Dataset> data, val;
+};
+
+absl::StatusOr<Inputs> OpenInputs(const TrainOptions& options, const TrainConfig& tc, int world) {
+  Inputs in;
+  auto data = datasets::Dataset::Open(options.data_dir);
+  if (!data.ok()) return data.status();
+  in.data = std::move(*data);
+  if (in.data->size() < 2) {
+    return absl::InvalidArgumentError(absl::StrCat(options.data_dir, " has ", in.data->size(),
+                                                   " samples; training needs at least 2 (batch norm)"));
+  }
+  if (world > 1 && in.data->size() < static_cast<size_t>(tc.batch_size) * static_cast<size_t>(world)) {
+    return absl::InvalidArgumentError(absl::StrCat(options.data_dir, " has ", in.data->size(), " samples, fewer than one group batch (",
+                                                   tc.batch_size, " x ", world, " ranks)"));
+  }
+  if (!options.val_dir.empty()) {
+    auto v = datasets::Dataset::Open(options.val_dir);
+    if (!v.ok()) return v.status();
+    in.val = std::move(*v);
+  }
+  return in;
+}
+
+// The run's model and optimiser: resumed from `state_path` (the group's rank 0 reads it and the
+// others take it from there), else started fresh; then, in a group, the ranks agree on the
+// weights and share the gradient averaging. Returns the steps per epoch (of the resumed config).
+absl::StatusOr<long long> PrepareRun(const TrainOptions& options, const datasets::Dataset& data,
+                                     const std::string& state_path, Run& run) {
+  // A run killed while writing leaves a temporary beside the files it was replacing: the files
+  // under their final names are always whole; the temporaries are garbage.
+  if (run.lead()) {
+    if (const int stale = RemoveStaleTemporaries(options.out); stale > 0)
+      std::fprintf(stderr, "train: removed %d temporary file(s) a killed run left beside %s\n", stale, options.out.c_str());
+  }
+  bool resumed = false;
+  if (run.group != nullptr) {
+    if (auto s = ResumeGroup(*run.group, state_path, options.resume, data.size(), run, resumed); !s.ok()) return s;
+  } else if (options.resume && std::filesystem::exists(state_path)) {
+    if (auto s = Resume(state_path, data.size(), run); !s.ok()) return s;
+    resumed = true;
+  }
+  if (!resumed) {
+    if (options.resume && run.lead()) std::fprintf(stderr, "train: no %s yet; starting a new run\n", state_path.c_str());
+    if (auto s = Start(options, data, run); !s.ok()) return s;
+  }
+  // Said before the first step, not from inside it.
+  if (const auto& layers = run.model->input().raster.layers;
+      run.tc.loss.offroad_weight > 0 && std::find(layers.begin(), layers.end(), "drivable_area") == layers.end()) {
+    return absl::InvalidArgumentError("loss field 'offroad_weight' needs a drivable_area layer in the model's raster");
+  }
+  const long long steps = StepsPerEpoch(run.tc, data.size(), run.lo);
+  if (!run.optimizer) run.optimizer = MakeOptimizer(run.tc, run.model->module(), steps);
+  if (run.group == nullptr) return steps;
+  Group& group = *run.group;
+  if (auto s = AgreeOnModel(group, run.model->module()); !s.ok()) return s;
+  run.averager = std::make_unique<GradientAverager>(run.model->module().parameters(), group);
+  // Each rank draws the group batch's noise and keeps its own rows: the draws of one process.
+  run.model->ShareNoise(group.rank(), group.size());
+  if (run.lead()) {
+    std::fprintf(stderr, "train: rank 0 of %d at %s: %lld steps per epoch of %d x %d agents, gradients in %zu bucket(s) of %.2f MB in all\n",
+                 group.size(), options.group.rendezvous.c_str(), steps, run.tc.batch_size, group.size(), run.averager->buckets(),
+                 static_cast<double>(run.averager->gradient_bytes()) / 1e6);
+  }
+  return steps;
+}
+
+// One epoch's steps: its log entry (without validation), and whether the time budget stopped it.
+struct EpochResult {
+  json entry;
+  bool stopped = false;
+};
+
+absl::StatusOr<EpochResult> TrainEpoch(Run& run, datasets::BatchLoader& loader, int epoch, long long steps,
+                                       const std::function<bool()>& budget_spent,
+                                       const std::function<void(const StepReport&)>& on_step) {
+  const int world = run.group != nullptr ? run.group->size() : 1;
+  const auto epoch_start = Clock::now();
+  torch::manual_seed(DeriveSeed(run.tc.seed, static_cast<uint64_t>(epoch)));
+  run.model->module().train();
+  loader.StartEpoch(epoch);
+  double sum_loss = 0, load_seconds = 0;
+  const double reduce_before = run.averager ? run.averager->seconds() : 0;
+  std::map<std::string, double> sum_terms;
+  long long done = 0, samples = 0;
+  bool stop = false;
+  for (; done < steps; ++done) {
+    if (run.group == nullptr && done > 0 && budget_spent()) {
+      stop = true;
+      break;
+    }
+    const auto wait = Clock::now();
+    auto batch = loader.Next();
+    load_seconds += std::chrono::duration<double>(Clock::now() - wait).count();
+    if (!batch.ok()) return batch.status();
+    if (batch->empty()) break;
+    if (batch->size() < 2) continue;  // a trailing batch of one: batch norm cannot train on it
+    std::vector<const features::FeatureSample*> ptrs;
+    for (const auto& s : *batch) ptrs.push_back(&s);
+    double votes = 0;
+    // In a group the ranks vote in the step (any rank's clock may say stop), so all stop at one step.
+    auto r = Step(run, ptrs, epoch, done, steps, budget_spent() ? 1.0 : 0.0, &votes);
+    if (!r.ok()) return r.status();
+    sum_loss += r->loss;
+    for (const auto& [name, value] : r->terms) sum_terms[name] += value;
+    samples += static_cast<long long>(ptrs.size()) * world;
+    if (on_step && run.lead()) on_step(*r);
+    if (run.group != nullptr && votes > 0) {
+      ++done;
+      stop = true;
+      break;
+    }
+  }
+  const double train_seconds = std::chrono::duration<double>(Clock::now() - epoch_start).count();
+  json entry{{"epoch", epoch + 1},
+             {"steps", done},
+             {"loss", done ? sum_loss / done : 0},
+             {"seconds", train_seconds},
+             {"samples_per_second", train_seconds > 0 ? samples / train_seconds : 0},
+             {"loader_wait_share", train_seconds > 0 ? load_seconds / train_seconds : 0}};
+  if (run.averager) entry["allreduce_share"] = train_seconds > 0 ? (run.averager->seconds() - reduce_before) / train_seconds : 0;
+  for (const auto& [name, sum] : sum_terms) entry[name] = done ? sum / done : 0;
+  if (run.tc.optimizer == Optimizer::kAdam) entry["lr"] = LearningRate(run.tc, epoch * steps + done, run.tc.epochs * steps);
+  if (stop) entry["stopped"] = "time budget";
+  if (auto* sps = dynamic_cast<SPS*>(run.optimizer.get())) entry["last_step_size"] = sps->last_step_size();
+  return EpochResult{std::move(entry), stop};
+}
+
+// In a group the ranks decide together (any rank's clock may say stop), so all stop at one epoch;
+// one process decides alone.
+absl::StatusOr<bool> GroupAgrees(Group* group, bool mine) {
+  if (group == nullptr) return mine;
+  std::vector<torch::Tensor> vote{torch::tensor({mine ? 1.0f : 0.0f})};
+  if (auto s = group->AllReduceMax(vote); !s.ok()) return s;
+  return vote[0].item<float>() > 0;
+}
+
+// The run, one path for one process (group null) and for a rank of a group: open the data,
+// prepare the model, then epochs of steps, each validated, checkpointed and logged.
 absl::StatusOr<json> TrainInGroup(const TrainOptions& options, c10::Device device, Group* group,
                                   const std::function<void(const StepReport&)>& on_step,
                                   const std::function<void(const json&)>& on_epoch) {
@@ -387,131 +528,34 @@ absl::StatusOr<json> TrainInGroup(const TrainOptions& options, c10::Device devic
   run.group = group;
   run.device = device;
   if (auto s = Validate(run.tc); !s.ok()) return s;
-  auto data = datasets::Dataset::Open(options.data_dir);
-  if (!data.ok()) return data.status();
-  if ((*data)->size() < 2) {
-    return absl::InvalidArgumentError(absl::StrCat(options.data_dir, " has ", (*data)->size(),
-                                                   " samples; training needs at least 2 (batch norm)"));
-  }
   const int world = group != nullptr ? group->size() : 1;
-  if (world > 1 && (*data)->size() < static_cast<size_t>(run.tc.batch_size) * static_cast<size_t>(world)) {
-    return absl::InvalidArgumentError(absl::StrCat(options.data_dir, " has ", (*data)->size(), " samples, fewer than one group batch (",
-                                                   run.tc.batch_size, " x ", world, " ranks)"));
-  }
-  std::unique_ptr<datasets::Dataset> val;
-  if (!options.val_dir.empty()) {
-    auto v = datasets::Dataset::Open(options.val_dir);
-    if (!v.ok()) return v.status();
-    val = std::move(*v);
-  }
+  auto inputs = OpenInputs(options, run.tc, world);
+  if (!inputs.ok()) return inputs.status();
+  const datasets::Dataset& data = *inputs->data;
   const std::string state_path = options.out + ".state";
-  // A run killed while writing leaves a temporary beside the files it was replacing: the files
-  // under their final names are always whole; the temporaries are garbage.
-  if (run.lead()) {
-    if (const int stale = RemoveStaleTemporaries(options.out); stale > 0)
-      std::fprintf(stderr, "train: removed %d temporary file(s) a killed run left beside %s\n", stale, options.out.c_str());
-  }
-
-  run.lo = LoaderOptionsFor(run.tc, (*data)->size());
+  run.lo = LoaderOptionsFor(run.tc, data.size());
   ShardLoader(run.lo, group);
-  bool resumed = false;
-  if (group != nullptr) {
-    if (auto s = ResumeGroup(*group, state_path, options.resume, (*data)->size(), run, resumed); !s.ok()) return s;
-  } else if (options.resume && std::filesystem::exists(state_path)) {
-    if (auto s = Resume(state_path, (*data)->size(), run); !s.ok()) return s;
-    resumed = true;
-  }
-  if (!resumed) {
-    if (options.resume && run.lead()) std::fprintf(stderr, "train: no %s yet; starting a new run\n", state_path.c_str());
-    if (auto s = Start(options, **data, run); !s.ok()) return s;
-  }
-
-  // Said before the first step, not from inside it.
-  if (const auto& layers = run.model->input().raster.layers;
-      run.tc.loss.offroad_weight > 0 && std::find(layers.begin(), layers.end(), "drivable_area") == layers.end()) {
-    return absl::InvalidArgumentError("loss field 'offroad_weight' needs a drivable_area layer in the model's raster");
-  }
+  auto prepared = PrepareRun(options, data, state_path, run);
+  if (!prepared.ok()) return prepared.status();
+  const long long steps = *prepared;
   const features::FeatureBuilder builder(run.model->input());
-  datasets::BatchLoader loader(**data, builder, run.lo);
-  const long long steps = StepsPerEpoch(run.tc, (*data)->size(), run.lo);
-  if (!run.optimizer) run.optimizer = MakeOptimizer(run.tc, run.model->module(), steps);
-  if (group != nullptr) {
-    if (auto s = AgreeOnModel(*group, run.model->module()); !s.ok()) return s;
-    run.averager = std::make_unique<GradientAverager>(run.model->module().parameters(), *group);
-    // Each rank draws the group batch's noise and keeps its own rows: the draws of one process.
-    run.model->ShareNoise(group->rank(), group->size());
-    if (run.lead()) {
-      std::fprintf(stderr, "train: rank 0 of %d at %s: %lld steps per epoch of %d x %d agents, gradients in %zu bucket(s) of %.2f MB in all\n",
-                   world, options.group.rendezvous.c_str(), steps, run.tc.batch_size, world, run.averager->buckets(),
-                   static_cast<double>(run.averager->gradient_bytes()) / 1e6);
-    }
-  }
+  datasets::BatchLoader loader(data, builder, run.lo);
   json meta_base{{"train", json(run.tc)}, {"kind", run.kind}, {"data", options.data_dir}, {"val", options.val_dir}};
   if (world > 1) meta_base["world_size"] = world;
   if (!run.init_from.empty()) meta_base["init_from"] = run.init_from;
   const auto run_start = Clock::now();
-  const auto budget_spent = [&] {
+  const std::function<bool()> budget_spent = [&] {
     return options.max_minutes > 0 &&
            std::chrono::duration<double>(Clock::now() - run_start).count() >= options.max_minutes * 60.0;
   };
-  // In a group the ranks decide together (any rank's clock may say stop), so all stop at one step.
-  const auto group_agrees = [&](bool mine) -> absl::StatusOr<bool> {
-    if (group == nullptr) return mine;
-    std::vector<torch::Tensor> vote{torch::tensor({mine ? 1.0f : 0.0f})};
-    if (auto s = group->AllReduceMax(vote); !s.ok()) return s;
-    return vote[0].item<float>() > 0;
-  };
   bool stop = false;
-
   for (int epoch = run.start_epoch; epoch < run.tc.epochs && !stop; ++epoch) {
-    const auto epoch_start = Clock::now();
-    torch::manual_seed(DeriveSeed(run.tc.seed, static_cast<uint64_t>(epoch)));
-    run.model->module().train();
-    loader.StartEpoch(epoch);
-    double sum_loss = 0, load_seconds = 0;
-    const double reduce_before = run.averager ? run.averager->seconds() : 0;
-    std::map<std::string, double> sum_terms;
-    long long done = 0, samples = 0;
-    for (; done < steps; ++done) {
-      if (group == nullptr && done > 0 && budget_spent()) {
-        stop = true;
-        break;
-      }
-      const auto wait = Clock::now();
-      auto batch = loader.Next();
-      load_seconds += std::chrono::duration<double>(Clock::now() - wait).count();
-      if (!batch.ok()) return batch.status();
-      if (batch->empty()) break;
-      if (batch->size() < 2) continue;  // a trailing batch of one: batch norm cannot train on it
-      std::vector<const features::FeatureSample*> ptrs;
-      for (const auto& s : *batch) ptrs.push_back(&s);
-      double votes = 0;
-      auto r = Step(run, ptrs, epoch, done, steps, budget_spent() ? 1.0 : 0.0, &votes);
-      if (!r.ok()) return r.status();
-      sum_loss += r->loss;
-      for (const auto& [name, value] : r->terms) sum_terms[name] += value;
-      samples += static_cast<long long>(ptrs.size()) * world;
-      if (on_step && run.lead()) on_step(*r);
-      if (group != nullptr && votes > 0) {
-        ++done;
-        stop = true;
-        break;
-      }
-    }
-    const double train_seconds = std::chrono::duration<double>(Clock::now() - epoch_start).count();
-    json entry{{"epoch", epoch + 1},
-               {"steps", done},
-               {"loss", done ? sum_loss / done : 0},
-               {"seconds", train_seconds},
-               {"samples_per_second", train_seconds > 0 ? samples / train_seconds : 0},
-               {"loader_wait_share", train_seconds > 0 ? load_seconds / train_seconds : 0}};
-    if (run.averager) entry["allreduce_share"] = train_seconds > 0 ? (run.averager->seconds() - reduce_before) / train_seconds : 0;
-    for (const auto& [name, sum] : sum_terms) entry[name] = done ? sum / done : 0;
-    if (run.tc.optimizer == Optimizer::kAdam) entry["lr"] = LearningRate(run.tc, epoch * steps + done, run.tc.epochs * steps);
-    if (stop) entry["stopped"] = "time budget";
-    if (auto* sps = dynamic_cast<SPS*>(run.optimizer.get())) entry["last_step_size"] = sps->last_step_size();
-    if (val) {
-      auto v = Validation(run, *val, builder);
+    auto trained = TrainEpoch(run, loader, epoch, steps, budget_spent, on_step);
+    if (!trained.ok()) return trained.status();
+    stop = trained->stopped;
+    json& entry = trained->entry;
+    if (inputs->val) {
+      auto v = Validation(run, *inputs->val, builder);
       if (!v.ok()) return v.status();
       entry["val"] = *v;
     }
@@ -520,7 +564,7 @@ absl::StatusOr<json> TrainInGroup(const TrainOptions& options, c10::Device devic
       if (auto s = SaveEpoch(run, options, state_path, epoch + 1, meta_base); !s.ok()) return s;
       if (on_epoch) on_epoch(entry);
     }
-    auto spent = group_agrees(budget_spent());
+    auto spent = GroupAgrees(group, budget_spent());
     if (!spent.ok()) return spent.status();
     if (*spent) stop = true;
   }

@@ -7,7 +7,7 @@
 
 #include <unistd.h>
 
-namespace mmst::tools {
+namespace mmst::console {
 
 class ProgressBar {
  public:
@@ -46,4 +46,4 @@ class ProgressBar {
   int last_decile_ = -1;
 };
 
-}  // namespace mmst::tools
+}  // namespace mmst::console
