@@ -218,7 +218,13 @@ int Fail(const std::string& what, int rc) {
   return rc;
 }
 
-int Run(const SimOptions& o) {
+// The service and the served model it answers with.
+struct Service {
+  std::unique_ptr<mmst::client::PredictorClient> client;
+  v1::ModelInfo info;
+};
+
+absl::StatusOr<Service> Connect(const SimOptions& o) {
   mmst::client::ClientOptions co;
   co.target = o.target;
   co.deadline = std::chrono::milliseconds(o.deadline_ms);
@@ -226,47 +232,37 @@ int Run(const SimOptions& o) {
   co.model_version = o.model_version;
   co.max_attempts = 1;  // a failed call is counted, not retried into the next step
   auto client = mmst::client::PredictorClient::Create(co);
-  if (!client.ok()) return Fail(std::string(client.status().message()), 2);
-  v1::ModelInfo info;
-  if (auto s = (*client)->GetModelInfo(&info); !s.ok()) {
-    return Fail(absl::StrCat("cannot reach the prediction service at ", o.target, ": ", mmst::wire::CodeName(s.error_code()),
-                             " ", s.error_message()),
-                2);
+  if (!client.ok()) return client.status();
+  Service service{std::move(*client), {}};
+  if (auto s = service.client->GetModelInfo(&service.info); !s.ok()) {
+    return absl::UnavailableError(absl::StrCat("cannot reach the prediction service at ", o.target, ": ",
+                                               mmst::wire::CodeName(s.error_code()), " ", s.error_message()));
   }
-  const double step_s = info.step_seconds();
-  if (!(step_s > 0 && step_s <= 10)) return Fail(absl::StrCat("the served model steps ", step_s, " s"), 2);
-  auto network = mmst::sources::LoadSumoNet(o.net);
-  if (!network.ok()) return Fail(std::string(network.status().message()), 2);
-  const int future_steps = static_cast<int>(info.future_steps());
-  const auto extent = mmst::client::PatchExtent::FromModelInfo(info);
-  const auto ks = ScoredKs(o);
-  if (!ks.ok()) return Fail(std::string(ks.status().message()), 2);
-  if (auto s = StartSumo(o, step_s); !s.ok()) return Fail(std::string(s.message()), 2);
+  const double step_s = service.info.step_seconds();
+  if (!(step_s > 0 && step_s <= 10)) return absl::FailedPreconditionError(absl::StrCat("the served model steps ", step_s, " s"));
+  return service;
+}
 
-  mmst::features::WindowOptions window;
-  window.history_steps = static_cast<int>(info.history_steps());
-  window.step_s = step_s;
-  mmst::sim::VehicleTracker tracker(window);
-  mmst::sim::OnlineScorer scorer(*ks, future_steps);
-  Tally t;
-  std::unique_ptr<mmst::features::MapRaster> picture_map;
-  if (o.png_every > 0) std::filesystem::create_directories(o.png_dir);
-  const long long planned = static_cast<long long>(std::llround(o.sim_seconds / step_s));
-  mmst::console::ProgressBar progress("sim");
-  const auto wall_start = Clock::now();
-  bool stop = false;
-  int rc = 0;
-  std::map<std::string, std::pair<double, double>> sizes;  // vehicle boxes, read once each
+// The closed loop's state across steps: the vehicles followed, the predictions waiting for their
+// futures, the tally, and what the pictures need.
+struct Loop {
+  Loop(const SimOptions& o, Service& service, const mmst::features::MapGeometry& network, std::vector<size_t> ks)
+      : o(o), service(service), network(network), step_s(service.info.step_seconds()),
+        future_steps(static_cast<int>(service.info.future_steps())),
+        extent(mmst::client::PatchExtent::FromModelInfo(service.info)), tracker(Window(service.info)),
+        scorer(std::move(ks), future_steps) {}
 
-  while (t.steps < planned && !stop) {
-    // Step SUMO, and follow its vehicles.
-    double time_s = 0;
-    std::map<std::string, mmst::features::Pose2> now;
-    if (auto s = StepSumo(time_s, now, sizes); !s.ok()) {
-      std::cerr << "mmst-sim: SUMO failed at step " << t.steps << ": " << s.message() << "\n";
-      rc = 2;
-      break;
-    }
+  static mmst::features::WindowOptions Window(const v1::ModelInfo& info) {
+    mmst::features::WindowOptions window;
+    window.history_steps = static_cast<int>(info.history_steps());
+    window.step_s = info.step_seconds();
+    return window;
+  }
+
+  // One SUMO step followed: the vehicles that left or jumped are dropped, the others observed.
+  absl::Status Follow() {
+    now.clear();
+    if (auto s = StepSumo(time_s, now, sizes); !s.ok()) return s;
     ++t.steps;
     const auto changes = tracker.Step(time_s, now);
     for (const auto& id : changes.left) {
@@ -275,25 +271,32 @@ int Run(const SimOptions& o) {
     }
     for (const auto& id : changes.jumped) scorer.Drop(id, "jumped");
     for (const auto& [id, pose] : now) scorer.Observe(id, pose);
+    return absl::OkStatus();
+  }
 
-    // Ask the service about every vehicle with a full history, one call per scene.
+  // Every vehicle with a full history asked about, one call per scene, the others as context.
+  void Ask() {
     const auto ready = tracker.Ready();
     t.agent_steps += static_cast<long long>(ready.size());
-    std::map<std::string, std::vector<mmst::features::TrackPoint>> histories;
+    histories.clear();
     for (const auto& id : ready) histories[id] = tracker.History(id);
-    const auto scenes = mmst::sim::GroupIntoScenes(ready, histories, o.scenes);
-    std::vector<v1::PredictSceneRequest> requests;
+    scenes = mmst::sim::GroupIntoScenes(ready, histories, o.scenes);
+    requests.clear();
     for (size_t s = 0; s < scenes.size(); ++s) {
-      requests.push_back(mmst::sim::BuildSceneRequest(scenes[s], histories, *network, extent, o.k,
+      requests.push_back(mmst::sim::BuildSceneRequest(scenes[s], histories, network, extent, o.k,
                                                       mmst::DeriveSeed(o.seed, static_cast<uint64_t>(t.steps) * 4096 + s),
-                                                      o.mode_draws, {&tracker.tracks(), &sizes, info.max_neighbors()}));
+                                                      o.mode_draws, {&tracker.tracks(), &sizes, service.info.max_neighbors()}));
     }
     const auto step_start = Clock::now();
-    const Calls calls = CallService(**client, requests, o.parallel);
+    calls = CallService(*service.client, requests, o.parallel);
     if (!requests.empty()) t.step_ms.push_back(std::chrono::duration<double, std::milli>(Clock::now() - step_start).count());
+  }
 
-    // Count failures; score the answers once their futures have happened.
+  // The answers counted and handed to the scorer (scored once their futures have happened), and
+  // drawn on the steps that are drawn. False when a failed call stops the run (--on-failure stop).
+  bool Score() {
     std::vector<mmst::client::DrawnAgent> drawn;
+    bool go_on = true;
     for (size_t i = 0; i < requests.size(); ++i) {
       ++t.calls;
       t.call_ms.push_back(calls.latency_ms[i]);
@@ -306,8 +309,7 @@ int Run(const SimOptions& o) {
         t.agents_failed += n;
         if (o.on_failure == "stop") {
           std::cerr << "mmst-sim: call failed at t = " << time_s << " s: " << status.error_message() << "\n";
-          stop = true;
-          rc = 1;
+          go_on = false;
         }
         continue;
       }
@@ -329,20 +331,42 @@ int Run(const SimOptions& o) {
         scorer.Add(prediction.agent_id(), time_s, std::move(model), ConstantVelocity(history, future_steps, step_s));
       }
     }
-    if (!drawn.empty()) DrawStep(o, info, *network, time_s, t.steps, drawn, picture_map);
+    if (!drawn.empty()) DrawStep(o, service.info, network, time_s, t.steps, drawn, picture_map);
+    return go_on;
+  }
+
+  // The progress line: where the run is and how the model scores so far.
+  void Report(mmst::console::ProgressBar& progress, long long planned) const {
     const auto ade = scorer.model().MinAde(o.k);
     const auto cv = scorer.baseline().MinAde(1);
     progress.Update(t.steps, planned,
                     absl::StrCat("t=", time_s, "s vehicles ", now.size(), " predicted ", t.agents_predicted, " scored ",
                                  scorer.scored(), ade ? absl::StrCat(" minADE_", o.k, " ", *ade) : "",
                                  cv ? absl::StrCat(" (cv ", *cv, ")") : ""));
-    if (libsumo::Simulation::getMinExpectedNumber() == 0 && now.empty()) break;  // the demand is over
   }
-  try {
-    libsumo::Simulation::close();
-  } catch (const std::exception&) {
-  }
-  const auto summary = Summary(o, info, t, tracker, scorer, std::chrono::duration<double>(Clock::now() - wall_start).count());
+
+  const SimOptions& o;
+  Service& service;
+  const mmst::features::MapGeometry& network;
+  const double step_s;
+  const int future_steps;
+  const mmst::client::PatchExtent extent;
+  mmst::sim::VehicleTracker tracker;
+  mmst::sim::OnlineScorer scorer;
+  Tally t;
+  double time_s = 0;
+  std::map<std::string, mmst::features::Pose2> now;
+  std::map<std::string, std::pair<double, double>> sizes;  // vehicle boxes, read once each
+  std::map<std::string, std::vector<mmst::features::TrackPoint>> histories;
+  std::vector<std::vector<std::string>> scenes;
+  std::vector<v1::PredictSceneRequest> requests;
+  Calls calls;
+  std::unique_ptr<mmst::features::MapRaster> picture_map;
+};
+
+// The summary, printed and written to --json.
+int WriteSummary(const SimOptions& o, const Loop& loop, double wall_seconds, int rc) {
+  const auto summary = Summary(o, loop.service.info, loop.t, loop.tracker, loop.scorer, wall_seconds);
   std::cout << summary.dump(2) << "\n";
   if (!o.json.empty()) {
     std::ofstream out(o.json);
@@ -350,6 +374,44 @@ int Run(const SimOptions& o) {
     if (!out) return Fail(absl::StrCat("cannot write '", o.json, "'"), 2);
   }
   return rc;
+}
+
+int Run(const SimOptions& o) {
+  auto service = Connect(o);
+  if (!service.ok()) return Fail(std::string(service.status().message()), 2);
+  auto network = mmst::sources::LoadSumoNet(o.net);
+  if (!network.ok()) return Fail(std::string(network.status().message()), 2);
+  const auto ks = ScoredKs(o);
+  if (!ks.ok()) return Fail(std::string(ks.status().message()), 2);
+  const double step_s = service->info.step_seconds();
+  if (auto s = StartSumo(o, step_s); !s.ok()) return Fail(std::string(s.message()), 2);
+  if (o.png_every > 0) std::filesystem::create_directories(o.png_dir);
+
+  Loop loop(o, *service, *network, *ks);
+  const long long planned = static_cast<long long>(std::llround(o.sim_seconds / step_s));
+  mmst::console::ProgressBar progress("sim");
+  const auto wall_start = Clock::now();
+  int rc = 0;
+  while (loop.t.steps < planned) {
+    if (auto s = loop.Follow(); !s.ok()) {
+      std::cerr << "mmst-sim: SUMO failed at step " << loop.t.steps << ": " << s.message() << "\n";
+      rc = 2;
+      break;
+    }
+    loop.Ask();
+    const bool go_on = loop.Score();
+    loop.Report(progress, planned);
+    if (!go_on) {
+      rc = 1;
+      break;
+    }
+    if (libsumo::Simulation::getMinExpectedNumber() == 0 && loop.now.empty()) break;  // the demand is over
+  }
+  try {
+    libsumo::Simulation::close();
+  } catch (const std::exception&) {
+  }
+  return WriteSummary(o, loop, std::chrono::duration<double>(Clock::now() - wall_start).count(), rc);
 }
 
 }  // namespace
