@@ -12,19 +12,10 @@ k=${1:-100}
 seconds=${2:-10}
 shift $(( $# > 2 ? 2 : $# ))
 levels=${*:-1 16}
-bin=build/bin
-out=${OUT_DIR:-$(mktemp -d)}
-mkdir -p "$out"
-port=$((20000 + RANDOM % 20000))
+. bench/serve_lib.sh  # bin, out (OUT_DIR or a temporary folder), port, serve_start / serve_stop
 metrics_port=$((port + 1))
-server=
-trap '[ -n "$server" ] && kill -TERM "$server" 2>/dev/null || true' EXIT
-"$bin/mmst-server" --host 127.0.0.1 --port "$port" --metrics-port "$metrics_port" ${SERVER_ARGS:-} >"$out/server.log" 2>&1 &
-server=$!
-for _ in $(seq 1 300); do
-  "$bin/mmst-client" info --target "127.0.0.1:$port" --deadline-ms 300 --attempts 1 >"$out/info.json" 2>/dev/null && break
-  sleep 0.2
-done
+serve_start profile --metrics-port "$metrics_port" ${SERVER_ARGS:-}  # the later --metrics-port wins
+"$bin/mmst-client" info --target "127.0.0.1:$port" >"$out/info.json"
 snapshot() {  # snapshot NAME: /metrics and the server's CPU seconds
   /usr/bin/python3 - "$metrics_port" "$server" "$out/$1" <<'PY'
 import json, os, sys, urllib.request
@@ -44,9 +35,7 @@ for c in $levels; do
     --deadline-ms 10000 --json "$out/load-c$c.json" >/dev/null
   snapshot "after-c$c"
 done
-kill -TERM "$server"
-wait "$server" || true
-server=
+serve_stop
 MMST_BENCH_THREADS=2 "$bin/model_bench" --benchmark_filter=BM_Sgemm --benchmark_repetitions=3 \
   --benchmark_report_aggregates_only=true --benchmark_format=json >"$out/sgemm.json" 2>/dev/null
 "$bin/mmst" info --model model/weights/mmst-cpu.mmst --json >"$out/model.json"

@@ -31,6 +31,16 @@ std::vector<float> Flatten(const std::vector<Trajectory>& draws) {
   return flat;
 }
 
+// The inverse: [n, points, 2] floats as n trajectories.
+std::vector<Trajectory> Unflatten(const std::vector<float>& flat, size_t points) {
+  std::vector<Trajectory> out;
+  for (size_t m = 0; m * points * 2 < flat.size(); ++m) {
+    auto& t = out.emplace_back();
+    for (size_t j = 0; j < points; ++j) t.push_back({flat[(m * points + j) * 2], flat[(m * points + j) * 2 + 1]});
+  }
+  return out;
+}
+
 }  // namespace
 
 bool LeavesLayer(const Trajectory& t, const features::Pose2& origin, const features::MapRaster& map, size_t layer) {
@@ -58,12 +68,7 @@ std::vector<Trajectory> RankedModes(const std::vector<Trajectory>& draws, size_t
   spec.cluster_seed = DeriveSeed(seed, kModesSeedStream);
   spec.temperature = temperature;
   const auto answer = features::AnswerFrom(Flatten(draws), static_cast<int64_t>(points), spec);
-  std::vector<Trajectory> out;
-  for (size_t m = 0; m * points * 2 < answer.trajectories.size(); ++m) {
-    auto& t = out.emplace_back();
-    for (size_t j = 0; j < points; ++j)
-      t.push_back({answer.trajectories[(m * points + j) * 2], answer.trajectories[(m * points + j) * 2 + 1]});
-  }
+  auto out = Unflatten(answer.trajectories, points);
   if (probabilities) *probabilities = answer.probabilities;
   // Fewer distinct draws than k: min over k is the min over what there is (a metric's padding,
   // not part of the answer).
@@ -83,17 +88,9 @@ std::vector<std::vector<Trajectory>> DrawFor(Predictor& predictor, const std::ve
   if (!stream.rows) return predictor.Predict(samples, needed, seeds);
   std::vector<features::DrawSpec> specs;
   for (const auto* s : samples) specs.push_back({static_cast<int64_t>(needed), limit, features::DrivableLayer(*s, raster)});
-  const int64_t points = stream.points;
   std::vector<std::vector<Trajectory>> out;
-  for (const auto& c : features::ChooseDraws(specs, points, raster, stream.rows, search)) {
-    auto& set = out.emplace_back();
-    for (size_t m = 0; m * static_cast<size_t>(points) * 2 < c.trajectories.size(); ++m) {
-      auto& t = set.emplace_back();
-      for (int64_t j = 0; j < points; ++j)
-        t.push_back({c.trajectories[(m * static_cast<size_t>(points) + static_cast<size_t>(j)) * 2],
-                     c.trajectories[(m * static_cast<size_t>(points) + static_cast<size_t>(j)) * 2 + 1]});
-    }
-  }
+  for (const auto& c : features::ChooseDraws(specs, stream.points, raster, stream.rows, search))
+    out.push_back(Unflatten(c.trajectories, static_cast<size_t>(stream.points)));
   return out;
 }
 

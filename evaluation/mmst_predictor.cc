@@ -29,14 +29,7 @@ Predictor::Streams MmstPredictor::Stream(const std::vector<const features::Featu
   std::vector<SampleSpec> specs;
   for (size_t i = 0; i < samples.size(); ++i) specs.push_back({static_cast<int64_t>(length), seeds.at(i)});
   auto draws = std::make_shared<PriorDraws>(model_, features::ToAgentBatch(samples, model_->config.input), specs, sampling_);
-  auto rows = [draws](const std::vector<std::pair<int64_t, int64_t>>& ranges) {
-    std::vector<std::vector<float>> out;
-    for (auto& t : draws->Decode(ranges)) {
-      auto c = t.contiguous();
-      out.emplace_back(c.data_ptr<float>(), c.data_ptr<float>() + c.numel());
-    }
-    return out;
-  };
+  auto rows = [draws](const std::vector<std::pair<int64_t, int64_t>>& ranges) { return draws->DecodeFloats(ranges); };
   return {rows, model_->config.input.future_steps};
 }
 

@@ -29,11 +29,11 @@ int64_t NextTarget(const Search& s, int64_t needed, int64_t limit) {
   return std::min(limit, s.decoded + static_cast<int64_t>(std::ceil(more)));
 }
 
+}  // namespace
+
 bool AllFinite(const std::vector<float>& v) {
   return std::all_of(v.begin(), v.end(), [](float x) { return std::isfinite(x); });
 }
-
-}  // namespace
 
 absl::StatusOr<OnRoadSearch> ParseOnRoadSearch(const std::string& name) {
   auto search = ParseChoice<OnRoadSearch>(name);

@@ -79,6 +79,9 @@ struct AnswerSpec {
   double temperature = 1;    ///< the modes' probabilities' temperature (model/mmst/modes.h)
 };
 
+/// Whether every number of `v` is finite (no answer may hold a NaN or an infinity).
+bool AllFinite(const std::vector<float>& v);
+
 /// The answer from an agent's chosen draws. Draws with a non-finite number are not clustered:
 /// they come back as they are, for the caller's output check to refuse.
 AgentTrajectories AnswerFrom(const std::vector<float>& chosen, int64_t points, const AnswerSpec& spec);

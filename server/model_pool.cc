@@ -62,10 +62,6 @@ void WarmUp(Mmst& model, const features::FeatureBuilder& builder, int passes, Pr
   }
 }
 
-bool AllFinite(const std::vector<float>& v) {
-  return std::all_of(v.begin(), v.end(), [](float x) { return std::isfinite(x); });
-}
-
 // One agent of a batch: where its answer goes and the features the model reads.
 struct BatchAgent {
   size_t task = 0;  ///< index in the batch
@@ -100,14 +96,15 @@ std::vector<BatchAgent> BuildFeatures(const features::FeatureBuilder& builder,
   return agents;
 }
 
-// Every agent's answer: its draws decoded from the model (the on-road preference's search
-// decoding more only where an answer is short of on-road draws), then samples or weighted modes
-// (features/answer.h, the builder the evaluator uses too). `decoded` counts the draws the model
-// made. Throws what the model throws.
 // Seconds of one batch's model step by part (the per-request profile, bench/request_profile.sh).
 struct ModelTimes {
   double encode = 0, generator = 0, answer = 0;
 };
+
+// Every agent's answer: its draws decoded from the model (the on-road preference's search
+// decoding more only where an answer is short of on-road draws), then samples or weighted modes
+// (features/answer.h, the builder the evaluator uses too). `decoded` counts the draws the model
+// made. Throws what the model throws.
 
 std::vector<wire::AgentAnswer> Answers(Mmst& model, const std::vector<BatchAgent>& agents, const ModelPoolOptions& options,
                                        const char* inject_fault, long long& decoded, ModelTimes& times) {
@@ -133,13 +130,8 @@ std::vector<wire::AgentAnswer> Answers(Mmst& model, const std::vector<BatchAgent
       specs, model->config.input.future_steps, raster,
       [&](const std::vector<std::pair<int64_t, int64_t>>& rows) {
         const auto t0 = Clock::now();
-        auto decoded_rows = draws.Decode(rows);
+        auto out = draws.DecodeFloats(rows);
         times.generator += Seconds(Clock::now() - t0).count();
-        std::vector<std::vector<float>> out;
-        for (auto& t : decoded_rows) {
-          auto c = t.contiguous();
-          out.emplace_back(c.data_ptr<float>(), c.data_ptr<float>() + c.numel());
-        }
         if (fault == "nonfinite" && first && !out.empty() && !out[0].empty()) out[0][0] = std::numeric_limits<float>::quiet_NaN();
         first = false;
         return out;
@@ -175,7 +167,7 @@ void RefuseNonFinite(std::vector<std::unique_ptr<PredictionTask>>& batch, const 
   for (size_t t = 0; t < batch.size(); ++t) {
     if (failed[t]) continue;
     for (size_t a = 0; a < results[t].size(); ++a) {
-      if (AllFinite(results[t][a].agent_frame)) continue;
+      if (features::AllFinite(results[t][a].agent_frame)) continue;
       failed[t] = true;
       if (metrics) metrics->NonFiniteAnswers().Increment();
       batch[t]->Fail(absl::InternalError(absl::StrCat(

@@ -13,6 +13,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <mutex>
 #include <set>
@@ -332,14 +333,27 @@ int OffTheCorner(const v1::AgentPrediction& p) {
   return off;
 }
 
+// The largest difference between two answers' coordinates, trajectory by trajectory and point by
+// point, in the world frame or the agent frame; infinity when their shapes differ.
+double LargestDifference(const v1::AgentPrediction& a, const v1::AgentPrediction& b, bool world = true) {
+  if (a.trajectories_size() != b.trajectories_size()) return std::numeric_limits<double>::infinity();
+  double largest = 0;
+  for (int t = 0; t < a.trajectories_size(); ++t) {
+    const auto& x = world ? a.trajectories(t).world() : a.trajectories(t).agent();
+    const auto& y = world ? b.trajectories(t).world() : b.trajectories(t).agent();
+    if (x.size() != y.size()) return std::numeric_limits<double>::infinity();
+    for (int j = 0; j < x.size(); ++j)
+      largest = std::max({largest, std::abs(x[j].x() - y[j].x()), std::abs(x[j].y() - y[j].y())});
+  }
+  return largest;
+}
+
 // The on-road preference (on by default, 4 candidates per trajectory) answers from draws that stay
 // on the road; with it off (1), from the model's own first draws. Both seeded: the same seed, the
 // same answer.
 TEST_F(Server, OnRoadPreferenceAnswersFromDrawsOnTheRoad) {
-  const int port = FreePort();
-  const pid_t off = StartServer(port, 0, {"--workers", "1", "--onroad-candidates", "1"});
-  auto health = WaitServing(port);
-  auto raw = Client(port, std::chrono::milliseconds(10000));
+  OwnServer off({"--workers", "1", "--onroad-candidates", "1"});
+  auto& raw = off.client;
   int raw_off = 0, preferred_off = 0;
   for (uint64_t seed : {1, 2, 3}) {
     v1::PredictResponse a, b, c;
@@ -355,8 +369,6 @@ TEST_F(Server, OnRoadPreferenceAnswersFromDrawsOnTheRoad) {
             << " with the on-road preference\n";
   EXPECT_GT(raw_off, 0);
   EXPECT_LT(preferred_off, raw_off);
-  ::kill(off, SIGTERM);
-  ::waitpid(off, nullptr, 0);
 }
 
 // The adaptive search (the default) decodes the first draws and more only where an answer is
@@ -364,10 +376,7 @@ TEST_F(Server, OnRoadPreferenceAnswersFromDrawsOnTheRoad) {
 // draws, so the answers agree (to the last bits of the matrix products, which follow the rows in a
 // call), samples and modes alike.
 TEST_F(Server, AdaptiveOnRoadSearchAnswersAsTheExhaustiveOne) {
-  const int port = FreePort();
-  const pid_t exhaustive = StartServer(port, 0, {"--workers", "1", "--onroad-search", "exhaustive"});
-  auto health = WaitServing(port);
-  auto other = Client(port, std::chrono::milliseconds(10000));
+  OwnServer exhaustive({"--workers", "1", "--onroad-search", "exhaustive"});
   for (uint64_t seed : {1, 2, 3}) {
     for (bool modes : {false, true}) {
       auto request = CornerRequest(modes ? 6 : 20, seed);
@@ -377,22 +386,15 @@ TEST_F(Server, AdaptiveOnRoadSearchAnswersAsTheExhaustiveOne) {
       }
       v1::PredictResponse a, b;
       ASSERT_TRUE(client_->Predict(request, &a).ok());
-      ASSERT_TRUE(other->Predict(request, &b).ok());
+      ASSERT_TRUE(exhaustive.client->Predict(request, &b).ok());
       ASSERT_EQ(a.prediction().trajectories_size(), b.prediction().trajectories_size());
       for (int t = 0; t < a.prediction().trajectories_size(); ++t) {
-        const auto& x = a.prediction().trajectories(t);
-        const auto& y = b.prediction().trajectories(t);
-        EXPECT_NEAR(x.probability(), y.probability(), 1e-9) << "seed " << seed << " trajectory " << t;
-        ASSERT_EQ(x.world_size(), y.world_size());
-        for (int j = 0; j < x.world_size(); ++j) {
-          EXPECT_NEAR(x.world(j).x(), y.world(j).x(), 1e-3) << "seed " << seed << " trajectory " << t;
-          EXPECT_NEAR(x.world(j).y(), y.world(j).y(), 1e-3) << "seed " << seed << " trajectory " << t;
-        }
+        EXPECT_NEAR(a.prediction().trajectories(t).probability(), b.prediction().trajectories(t).probability(), 1e-9)
+            << "seed " << seed << " trajectory " << t;
       }
+      EXPECT_LE(LargestDifference(a.prediction(), b.prediction()), 1e-3) << "seed " << seed << " modes " << modes;
     }
   }
-  ::kill(exhaustive, SIGTERM);
-  ::waitpid(exhaustive, nullptr, 0);
 }
 
 TEST(ServerFlags, AnUnknownOnRoadSearchIsRefusedAtStart) {
@@ -410,48 +412,30 @@ TEST(ServerFlags, Bf16IsRefusedOnACpuWithoutItAndAutoFallsBackToFp32) {
   int status = 0;
   ::waitpid(refused, &status, 0);
   EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 2);
-  const int port = FreePort();
-  const pid_t fallback = StartServer(port, 0, {"--workers", "1", "--generator-precision", "auto"});
+  OwnServer fallback({"--workers", "1", "--generator-precision", "auto"});
   ::unsetenv("MMST_CPU_BF16");
-  auto health = WaitServing(port);
   v1::ModelInfo info;
-  ASSERT_TRUE(Client(port, std::chrono::milliseconds(10000))->GetModelInfo(&info).ok());
+  ASSERT_TRUE(fallback.client->GetModelInfo(&info).ok());
   EXPECT_EQ(info.generator_precision(), "fp32");
-  ::kill(fallback, SIGTERM);
-  ::waitpid(fallback, nullptr, 0);
 }
 
 // Where the CPU has it: bf16 answers within a few centimetres of fp32 for the same seed (the
 // preference off on both, so that the same draws are answered).
 TEST(ServerFlags, Bf16AnswersNearFp32WhereTheCpuHasIt) {
   if (!CpuHasBf16()) GTEST_SKIP() << "this CPU has no AVX512-BF16";
-  const int bf16_port = FreePort(), fp32_port = FreePort();
-  const pid_t bf16 = StartServer(bf16_port, 0, {"--workers", "1", "--onroad-candidates", "1", "--generator-precision", "bf16"});
-  const pid_t fp32 = StartServer(fp32_port, 0, {"--workers", "1", "--onroad-candidates", "1", "--generator-precision", "fp32"});
-  auto h1 = WaitServing(bf16_port);
-  auto h2 = WaitServing(fp32_port);
-  auto a = Client(bf16_port, std::chrono::milliseconds(10000));
-  auto b = Client(fp32_port, std::chrono::milliseconds(10000));
+  OwnServer bf16({"--workers", "1", "--onroad-candidates", "1", "--generator-precision", "bf16"});
+  OwnServer fp32({"--workers", "1", "--onroad-candidates", "1", "--generator-precision", "fp32"});
   v1::ModelInfo info;
-  ASSERT_TRUE(a->GetModelInfo(&info).ok());
+  ASSERT_TRUE(bf16.client->GetModelInfo(&info).ok());
   EXPECT_EQ(info.generator_precision(), "bf16");
   v1::PredictResponse x, y;
-  ASSERT_TRUE(a->Predict(SmallRequest(20, 3, 0), &x).ok());
-  ASSERT_TRUE(b->Predict(SmallRequest(20, 3, 0), &y).ok());
+  ASSERT_TRUE(bf16.client->Predict(SmallRequest(20, 3, 0), &x).ok());
+  ASSERT_TRUE(fp32.client->Predict(SmallRequest(20, 3, 0), &y).ok());
   ASSERT_EQ(x.prediction().trajectories_size(), y.prediction().trajectories_size());
-  double largest = 0;
-  for (int t = 0; t < x.prediction().trajectories_size(); ++t)
-    for (int j = 0; j < x.prediction().trajectories(t).agent_size(); ++j) {
-      largest = std::max({largest, std::abs(x.prediction().trajectories(t).agent(j).x() - y.prediction().trajectories(t).agent(j).x()),
-                          std::abs(x.prediction().trajectories(t).agent(j).y() - y.prediction().trajectories(t).agent(j).y())});
-    }
+  const double largest = LargestDifference(x.prediction(), y.prediction(), /*world=*/false);
   std::cout << "bf16 against fp32, largest difference: " << largest << " m\n";
   EXPECT_GT(largest, 0);
   EXPECT_LT(largest, 0.5);
-  for (pid_t pid : {bf16, fp32}) {
-    ::kill(pid, SIGTERM);
-    ::waitpid(pid, nullptr, 0);
-  }
 }
 
 TEST(ServerFlags, OnRoadCandidatesOutOfRangeIsRefusedAtStart) {
@@ -685,16 +669,8 @@ TEST_F(Server, AStoppedCarAheadChangesTheShippedModelsAnswer) {
   ASSERT_EQ(both.predictions_size(), 2);
   // The same draws; decoded beside another agent's, their last bits may differ (the matrix
   // products' blocking follows the rows decoded together).
-  const auto& x = queued.prediction();
-  const auto& y = both.predictions(0);
-  ASSERT_EQ(x.trajectories_size(), y.trajectories_size());
-  for (int t = 0; t < x.trajectories_size(); ++t) {
-    ASSERT_EQ(x.trajectories(t).world_size(), y.trajectories(t).world_size());
-    for (int j = 0; j < x.trajectories(t).world_size(); ++j) {
-      EXPECT_NEAR(x.trajectories(t).world(j).x(), y.trajectories(t).world(j).x(), 1e-4) << "trajectory " << t;
-      EXPECT_NEAR(x.trajectories(t).world(j).y(), y.trajectories(t).world(j).y(), 1e-4) << "trajectory " << t;
-    }
-  }
+  ASSERT_EQ(queued.prediction().trajectories_size(), both.predictions(0).trajectories_size());
+  EXPECT_LE(LargestDifference(queued.prediction(), both.predictions(0)), 1e-4);
 }
 
 // Bytes that are not the method's message, sent through a generic stub to every method:

@@ -303,17 +303,9 @@ TEST(TrainOptions, EachOptionRoundTripsAndItsFlagSetsItAndWinsOverTheFile) {
     auto merged = MergeGivenFlags(app, parsed, file);
     ASSERT_TRUE(merged.ok()) << key << ": " << merged.status();
     auto want = nlohmann::json(file);
-    nlohmann::json* into = &want;
-    const nlohmann::json* from = &expected;
-    for (size_t start = 0;;) {
-      const size_t dot = key.find('.', start);
-      const std::string part = key.substr(start, dot == std::string::npos ? std::string::npos : dot - start);
-      into = &(*into)[part];
-      from = &from->at(part);
-      if (dot == std::string::npos) break;
-      start = dot + 1;
-    }
-    *into = *from;
+    const auto* from = FindOption(expected, key);
+    ASSERT_NE(from, nullptr) << key;
+    OptionSlot(want, key) = *from;
     EXPECT_EQ(nlohmann::json(*merged), want) << key;
   });
   EXPECT_EQ(index, 20);

@@ -5,7 +5,6 @@
 
 #include <nlohmann/json.hpp>
 
-#include "absl/strings/str_split.h"
 #include "model/util/option_json.h"
 
 namespace mmst::training {
@@ -30,14 +29,7 @@ absl::StatusOr<TrainConfig> MergeGivenFlags(const CLI::App& app, const TrainConf
   const nlohmann::json given = OptionsToJson(flags);
   nlohmann::json merged = OptionsToJson(base);
   VisitOptions(flags, [&](const std::string& key, const char* flag, const char*, const auto&) {
-    if (app.count(std::string("--") + flag) == 0) return;
-    const nlohmann::json* from = &given;
-    nlohmann::json* into = &merged;
-    for (const auto part : absl::StrSplit(key, '.')) {
-      from = &from->at(std::string(part));
-      into = &(*into)[std::string(part)];
-    }
-    *into = *from;
+    if (app.count(std::string("--") + flag) > 0) OptionSlot(merged, key) = *FindOption(given, key);
   });
   return TrainConfigFromJson(merged);
 }

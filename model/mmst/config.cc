@@ -8,6 +8,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
+#include "model/util/option_json.h"
 
 namespace mmst {
 namespace {
@@ -119,10 +120,7 @@ struct Reader {
     if constexpr (kIsStruct<T>) {
       status = FromJson(in.at(key), where, field);
     } else if constexpr (kIsChoice<T>) {
-      const auto& word = in.at(key);
-      auto choice = word.is_string() ? ParseChoice<T>(word.get<std::string>())
-                                     : absl::StatusOr<T>(absl::InvalidArgumentError(
-                                           absl::StrCat("must be ", ChoiceWords<T>(), ", got ", word.dump())));
+      auto choice = ChoiceFromJson<T>(in.at(key));
       if (choice.ok()) {
         field = *choice;
       } else {

@@ -79,6 +79,15 @@ std::vector<torch::Tensor> PriorDraws::Decode(const std::vector<std::pair<int64_
   return trajectories.to(torch::kCPU).split_with_sizes(counts, 0);
 }
 
+std::vector<std::vector<float>> PriorDraws::DecodeFloats(const std::vector<std::pair<int64_t, int64_t>>& rows) {
+  std::vector<std::vector<float>> out;
+  for (auto& t : Decode(rows)) {
+    auto c = t.contiguous();
+    out.emplace_back(c.data_ptr<float>(), c.data_ptr<float>() + c.numel());
+  }
+  return out;
+}
+
 std::vector<torch::Tensor> SampleTrajectories(Mmst& model, const AgentBatch& batch,
                                               const std::vector<SampleSpec>& specs,
                                               const SamplingOptions& options) {

@@ -48,6 +48,8 @@ class PriorDraws {
   /// Per agent i, rows [from_i, to_i) of its stream: [to_i - from_i, F, 2] on the CPU (an empty
   /// range gives an empty tensor). Runs under InferenceMode.
   std::vector<torch::Tensor> Decode(const std::vector<std::pair<int64_t, int64_t>>& rows);
+  /// The same as plain floats per agent, [to_i - from_i, F, 2] each (features::DrawRows' form).
+  std::vector<std::vector<float>> DecodeFloats(const std::vector<std::pair<int64_t, int64_t>>& rows);
 
  private:
   Mmst model_;

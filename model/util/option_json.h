@@ -18,18 +18,40 @@
 
 namespace mmst {
 
+/// The value at a dotted key of `j` ("loss.n": j["loss"]["n"]), made (null) where absent.
+inline nlohmann::json& OptionSlot(nlohmann::json& j, const std::string& key) {
+  nlohmann::json* at = &j;
+  for (const auto part : absl::StrSplit(key, '.')) at = &(*at)[std::string(part)];
+  return *at;
+}
+
+/// The value at a dotted key of `j`, or null where absent.
+inline const nlohmann::json* FindOption(const nlohmann::json& j, const std::string& key) {
+  const nlohmann::json* at = &j;
+  for (const auto part : absl::StrSplit(key, '.')) {
+    if (!at->is_object() || !at->contains(std::string(part))) return nullptr;
+    at = &at->at(std::string(part));
+  }
+  return at;
+}
+
+/// A choice from its word in JSON; else "must be a or b, got X" (X as JSON: a non-string too).
+template <class E>
+absl::StatusOr<E> ChoiceFromJson(const nlohmann::json& word) {
+  if (word.is_string()) return ParseChoice<E>(word.get<std::string>());
+  return absl::InvalidArgumentError(absl::StrCat("must be ", ChoiceWords<E>(), ", got ", word.dump()));
+}
+
 /// The JSON object of every option `c` lists.
 template <class C>
 nlohmann::json OptionsToJson(const C& c) {
   nlohmann::json j = nlohmann::json::object();
   VisitOptions(c, [&](const std::string& key, const char*, const char*, const auto& field) {
-    nlohmann::json* at = &j;
-    for (const auto part : absl::StrSplit(key, '.')) at = &(*at)[std::string(part)];
     using T = std::decay_t<decltype(field)>;
     if constexpr (kIsChoice<T>) {
-      *at = ChoiceName(field);
+      OptionSlot(j, key) = ChoiceName(field);
     } else {
-      *at = field;
+      OptionSlot(j, key) = field;
     }
   });
   return j;
@@ -46,16 +68,11 @@ absl::Status OptionsFromJson(const nlohmann::json& j, C& c, const std::string& w
     keys.insert(key);
     for (size_t dot = key.find('.'); dot != std::string::npos; dot = key.find('.', dot + 1)) objects.insert(key.substr(0, dot));
     if (!status.ok()) return;
-    const nlohmann::json* at = &j;
-    for (const auto part : absl::StrSplit(key, '.')) {
-      if (!at->is_object() || !at->contains(std::string(part))) return;
-      at = &at->at(std::string(part));
-    }
+    const nlohmann::json* at = FindOption(j, key);
+    if (at == nullptr) return;
     using T = std::decay_t<decltype(field)>;
     if constexpr (kIsChoice<T>) {
-      auto choice = at->is_string() ? ParseChoice<T>(at->get<std::string>())
-                                    : absl::StatusOr<T>(absl::InvalidArgumentError(
-                                          absl::StrCat("must be ", ChoiceWords<T>(), ", got ", at->dump())));
+      auto choice = ChoiceFromJson<T>(*at);
       if (choice.ok()) {
         field = *choice;
       } else {
