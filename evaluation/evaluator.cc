@@ -58,7 +58,7 @@ bool LeavesLayer(const Trajectory& t, const features::Pose2& origin, const featu
 }
 
 std::vector<Trajectory> RankedModes(const std::vector<Trajectory>& draws, size_t k, uint64_t seed,
-                                    std::vector<double>* probabilities, double temperature) {
+                                    std::vector<double>* probabilities, const ModeOptions& mode) {
   if (probabilities) probabilities->clear();
   if (draws.empty()) return {};
   const size_t points = draws[0].size();
@@ -66,7 +66,7 @@ std::vector<Trajectory> RankedModes(const std::vector<Trajectory>& draws, size_t
   spec.k = static_cast<int64_t>(k);
   spec.modes = true;
   spec.cluster_seed = DeriveSeed(seed, kModesSeedStream);
-  spec.temperature = temperature;
+  spec.mode = mode;
   const auto answer = features::AnswerFrom(Flatten(draws), static_cast<int64_t>(points), spec);
   auto out = Unflatten(answer.trajectories, points);
   if (probabilities) *probabilities = answer.probabilities;
@@ -131,6 +131,7 @@ absl::StatusOr<nlohmann::json> Evaluate(Predictor& predictor, const datasets::Da
     const double leader = features::LeaderDistance(
         s.window.history, dataset.Neighbors(index, builder.config().raster, builder.tolerance_s()), builder.tolerance_s());
     nlohmann::json line = {{"index", index}, {"key", s.key}, {"leader_m", leader < 0 ? nlohmann::json(nullptr) : nlohmann::json(leader)}};
+    line["speed_mps"] = features::SpeedAtEnd(s.window.history);  // at t, from the history
     for (size_t k : options.ks) {
       const auto& set = set_for(k);
       if (k > set.size()) continue;
@@ -187,7 +188,7 @@ absl::StatusOr<nlohmann::json> Evaluate(Predictor& predictor, const datasets::Da
       std::map<size_t, std::vector<double>> set_probabilities;
       for (auto& [k, acc] : per_k) {
         std::vector<double> probabilities;
-        auto set = RankedModes(predictions[i], k, seeds[i], &probabilities, options.mode_temperature);
+        auto set = RankedModes(predictions[i], k, seeds[i], &probabilities, options.modes);
         // OffRoadRate: over the modes of the largest k.
         acc.Add(set, FutureOf(*samples[i]), k == max_k ? off_road_of(set) : std::vector<bool>{}, probabilities);
         if (per_window) {
@@ -213,7 +214,9 @@ absl::StatusOr<nlohmann::json> Evaluate(Predictor& predictor, const datasets::Da
     if (!top.empty()) out["topMode"] = top;
     out["output"] = "modes";
     out["draws"] = draw;
-    out["modeTemperature"] = options.mode_temperature;
+    out["modeTemperature"] = options.modes.temperature;
+    out["modeRestarts"] = options.modes.restarts;
+    out["oneMode"] = ChoiceName(options.modes.one_mode);
   }
   if (onroad) out["onroadCandidates"] = options.onroad_candidates;
   out["model"] = predictor.name();

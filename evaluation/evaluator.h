@@ -11,6 +11,7 @@
 #include "absl/status/statusor.h"
 #include "datasets/dataset.h"
 #include "evaluation/predictor.h"
+#include "model/mmst/modes.h"
 
 namespace mmst::evaluation {
 
@@ -23,8 +24,8 @@ struct EvalOptions {
   /// Samplers only: 0 scores the first k samples; else k weighted modes for each k, clustered from
   /// max(mode_draws, k_max) draws (model/mmst/modes.h, as the server answers OUTPUT_MODES), ranked.
   size_t mode_draws = 0;
-  /// Modes: their probabilities' calibration (mmst::ModeOptions::temperature).
-  double mode_temperature = 1.0;
+  /// Modes: the clustering, one mode's form and the probabilities' calibration, as served.
+  ModeOptions modes;
   /// Samplers only: on-road preference (features/onroad.h). 1: off; c > 1: draw c times the draws
   /// an answer is built from (k_max samples, or the mode draws) and build it from the first ones
   /// that stay on the global chunk's drivable layer.
@@ -38,7 +39,8 @@ struct EvalOptions {
   int shard_count = 1;
   /// When set, one JSON line per window is written here: {"index", "key", "leader_m" (the
   /// distance to the vehicle ahead in the lane at t, features::LeaderDistance; null: none within
-  /// 40 m), "minADE": {k: x}, "minFDE": {k: x}}, for splitting the metrics by traffic.
+  /// 40 m), "speed_mps" (at t, features::SpeedAtEnd), "minADE": {k: x}, "minFDE": {k: x}; with modes
+  /// "modes": {k: {"p", "bestADE", "bestFDE"}}}, for splitting the metrics by traffic and fitting calibration.
   std::string per_window_path;
 };
 
@@ -51,7 +53,7 @@ bool LeavesLayer(const Trajectory& t, const features::Pose2& origin, const featu
 /// derived from `seed` as the server derives it; repeated to k when the draws hold fewer distinct
 /// trajectories (the repeats with probability 0). `probabilities`, when given, gets each mode's.
 std::vector<Trajectory> RankedModes(const std::vector<Trajectory>& draws, size_t k, uint64_t seed,
-                                    std::vector<double>* probabilities = nullptr, double temperature = 1.0);
+                                    std::vector<double>* probabilities = nullptr, const ModeOptions& mode = {});
 
 /// For each sample, the draws its answer is built from: `needed` of `predictor`'s draws, or, with
 /// the on-road preference (a sampler and onroad_candidates > 1), the first `needed` that stay on

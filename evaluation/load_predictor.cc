@@ -5,6 +5,7 @@
 #include "model/checkpoint/baseline_checkpoint.h"
 #include "model/checkpoint/checkpoint.h"
 #include "model/checkpoint/checkpoint_io.h"
+#include "model/mmst/mode_metadata.h"
 #include "model/util/device.h"
 
 namespace mmst::evaluation {
@@ -27,7 +28,9 @@ absl::StatusOr<LoadedPredictor> LoadPredictor(const std::string& path, double la
   auto loaded = LoadCheckpoint(path);
   if (!loaded.ok()) return loaded.status();
   out.input = loaded->config.input;
-  out.mode_temperature = loaded->metadata.value("mode_temperature", 1.0);
+  auto modes = ModeCalibrationOf(loaded->metadata, path);
+  if (!modes.ok()) return modes.status();
+  out.modes = *modes;
   SamplingOptions sampling;
   sampling.latent_scale = latent_scale;
   sampling.precision = precision;

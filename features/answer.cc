@@ -109,10 +109,8 @@ AgentTrajectories AnswerFrom(const std::vector<float>& chosen, int64_t points, c
     answer.trajectories = chosen;
     return answer;
   }
-  ModeOptions options;
-  options.temperature = spec.temperature;
   const int64_t n = static_cast<int64_t>(chosen.size()) / (points * 2);
-  for (const auto& m : ClusterModes(chosen.data(), n, points, spec.k, spec.cluster_seed, options)) {
+  for (const auto& m : ClusterModes(chosen.data(), n, points, spec.k, spec.cluster_seed, spec.mode)) {
     answer.trajectories.insert(answer.trajectories.end(), m.trajectory.begin(), m.trajectory.end());
     answer.probabilities.push_back(m.probability);
   }

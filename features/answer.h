@@ -19,6 +19,7 @@
 
 #include "absl/status/statusor.h"
 #include "features/raster.h"
+#include "model/mmst/modes.h"
 #include "model/util/choice.h"
 
 namespace mmst::features {
@@ -76,7 +77,7 @@ struct AnswerSpec {
   int64_t k = 1;
   bool modes = false;        ///< cluster the draws into k modes (fewer where fewer distinct draws)
   uint64_t cluster_seed = 0;  ///< the clustering's seed (the same seed, the same modes)
-  double temperature = 1;    ///< the modes' probabilities' temperature (model/mmst/modes.h)
+  ModeOptions mode;          ///< the clustering, one mode's form, the probabilities' temperature
 };
 
 /// Whether every number of `v` is finite (no answer may hold a NaN or an infinity).

@@ -91,4 +91,12 @@ std::vector<TrackWindow> CutWindows(const Track& track, const WindowOptions& o, 
   return windows;
 }
 
+double SpeedAtEnd(const std::vector<TrackPoint>& history) {
+  if (history.size() < 2) return 0;
+  const auto& a = history[history.size() - 2];
+  const auto& b = history.back();
+  const double dt = b.time_s - a.time_s;
+  return dt > 0 ? std::hypot(b.pose.x - a.pose.x, b.pose.y - a.pose.y) / dt : 0;
+}
+
 }  // namespace mmst::features

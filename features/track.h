@@ -66,4 +66,8 @@ std::vector<std::vector<TrackPoint>> SplitIntoRuns(const Track& track, const Win
 std::vector<TrackWindow> CutWindows(const Track& track, const WindowOptions& options,
                                     RefusalCounts* refusals);
 
+/// The speed at t of a history (oldest first): the last step's distance over its time, m/s; 0 with
+/// fewer than two points or no time between them.
+double SpeedAtEnd(const std::vector<TrackPoint>& history);
+
 }  // namespace mmst::features

@@ -5,6 +5,9 @@
 #          junctions, turn lanes, irregular angles) and procedural towns of scripts/gen_city_net.py
 #          (jittered lattices, curved roads, arterials, roundabouts); sidewalks and crossings on all
 #   val:   grid and random networks with other seeds (unchanged, so validation stays comparable)
+#   calib: two procedural towns with seeds no training network has (the modes' probability
+#          temperature is fitted here: `mmst calibrate`, docs/DIAGNOSIS.md "Modes and their
+#          probabilities"; netgenerate's validation networks calibrate real cities worse)
 #   test:  the Berlin network shipped in sumo-tools (real OpenStreetMap geometry, held out)
 # No real-world network goes into training.
 # Usage: scripts/make-sumo-benchmark.sh OUT_DIR [SIM_SECONDS]   (default 600 simulated s per val and
@@ -73,6 +76,8 @@ town town-d 44 --nx 8 --ny 8 --spacing 100 --jitter 0.35 --drop 0.2; add town-d 
 town town-e 45 --nx 5 --ny 7 --spacing 140 --curved 0.8 --roundabouts 0.2; add town-e 2.0
 town town-f 46 --nx 10 --ny 4 --spacing 110 --drop 0.05; add town-f 1.5
 town town-g 47 --nx 6 --ny 5 --spacing 200 --jitter 0.15 --curved 0.3; add town-g 1.2
+town town-v1 61 --nx 7 --ny 6 --spacing 130 --curved 0.5
+town town-v2 62 --nx 8 --ny 5 --spacing 110 --roundabouts 0.2 --jitter 0.3
 net grid-v 21 --grid --grid.x-number 5 --grid.y-number 4 --grid.length 130 --tls.guess
 net rand-v 23 --rand --rand.iterations 100 --rand.min-distance 100 --rand.max-distance 250 --tls.guess
 # Two simulations at a time (one per core); each is seeded, so the order does not matter.
@@ -83,15 +88,19 @@ for n in "${train[@]}"; do
 done
 for n in grid-v rand-v; do simulate "$n" "$out/sumo/$n.net.xml" 201 3.0 & done
 wait
+for n in town-v1 town-v2; do simulate "$n" "$out/sumo/$n.net.xml" 201 1.5 & done
+wait
 simulate berlin "$berlin" 301 1.5
 sim_done=$(date +%s)
 
 pairs() { for n in "$@"; do printf -- '--net %s --fcd %s ' "$out/sumo/$n.net.xml" "$out/sumo/$n.fcd.xml.gz"; done; }
-rm -rf "$out/train" "$out/val" "$out/test"
+rm -rf "$out/train" "$out/val" "$out/calib" "$out/test"
 # shellcheck disable=SC2046
 "$mmst" data sumo $(pairs "${train[@]}") --stride-steps 6 --min-travel 0.5 --out "$out/train" | tee "$out/train.txt"
 # shellcheck disable=SC2046
 "$mmst" data sumo $(pairs grid-v rand-v) --stride-steps 10 --min-travel 0.5 --out "$out/val" | tee "$out/val.txt"
+# shellcheck disable=SC2046
+"$mmst" data sumo $(pairs town-v1 town-v2) --stride-steps 10 --min-travel 0.5 --out "$out/calib" | tee "$out/calib.txt"
 "$mmst" data sumo --net "$berlin" --fcd "$out/sumo/berlin.fcd.xml.gz" --stride-steps 10 --min-travel 0.5 --out "$out/test" | tee "$out/test.txt"
 end=$(date +%s)
 echo "simulation: $((sim_done - start)) s, datasets: $((end - sim_done)) s, total: $((end - start)) s" | tee "$out/timing.txt"

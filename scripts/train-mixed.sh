@@ -3,7 +3,7 @@
 # benchmark's 19 generated training networks and the dense simulations of
 # scripts/dense-traffic-experiment.sh, every window kept (queues and stopped cars in), then the
 # shipped model's recipe (Adam, constant lr, ELBO and off-road 2 terms), a half-cosine anneal, the
-# modes' temperature fitted on validation, and both Berlin test splits scored as served.
+# modes' temperature fitted on the benchmark's calib split, and both Berlin test splits scored as served.
 # No real-world network goes into training.
 # Usage: scripts/train-mixed.sh BENCH_DIR DENSE_DIR OUT_DIR
 #   BENCH_DIR: scripts/make-sumo-benchmark.sh output; DENSE_DIR: dense-traffic-experiment.sh output.
@@ -42,7 +42,7 @@ fi
   --threads "$threads" --loader-threads 1 --resume --out "$out/mixed-annealed.mmst" >"$out/mixed-annealed.train.txt" \
   2>"$out/mixed-annealed.train.err"
 [[ -f "$out/calibrated" ]] || {
-  "$mmst" calibrate --model "$out/mixed-annealed.mmst" --data "$bench/val" --out "$out/mixed-annealed.mmst" \
+  "$mmst" calibrate --model "$out/mixed-annealed.mmst" --data "$bench/calib" --out "$out/mixed-annealed.mmst" \
     --threads "$threads" >"$out/calibrate.txt" && touch "$out/calibrated"; }
 
 score() {  # score NAME MODEL DATA OUT: as served (on-road preference 4), seed 7, every window

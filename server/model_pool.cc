@@ -147,7 +147,7 @@ std::vector<wire::AgentAnswer> Answers(Mmst& model, const std::vector<BatchAgent
     spec.modes = request.draws > 0;
     // The clustering is seeded from the request's seed, so a seeded request keeps its answer.
     spec.cluster_seed = request.seed ? DeriveSeed(*request.seed, kModesSeedStream) : FreshSeed();
-    spec.temperature = options.mode_temperature;
+    spec.mode = options.modes;
     auto built = features::AnswerFrom(chosen[i].trajectories, model->config.input.future_steps, spec);
     wire::AgentAnswer r;
     r.origin = agents[i].sample.origin;

@@ -31,8 +31,8 @@ struct ModelPoolOptions {
   features::OnRoadSearch onroad_search = features::OnRoadSearch::kAdaptive;
   /// The generator's arithmetic (model/util/precision.h), already resolved for the device.
   Precision generator_precision = Precision::kFloat32;
-  /// OUTPUT_MODES: the probabilities' calibration (mmst::ModeOptions::temperature).
-  double mode_temperature = 1.0;
+  /// OUTPUT_MODES: how modes are built and their probabilities calibrated (model/mmst/modes.h).
+  ModeOptions modes;
   /// Where the replicas run (mmst::ParseDevice): cpu, cuda, cuda:i. Answers come back on the CPU.
   std::string device = "cpu";
 };

@@ -4,6 +4,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "model/checkpoint/checkpoint.h"
+#include "model/mmst/mode_metadata.h"
 #include "model/util/threads.h"
 #include "server/model_pool.h"
 
@@ -41,12 +42,9 @@ absl::StatusOr<std::shared_ptr<ServedVersion>> LoadServedVersion(const std::stri
   po.onroad_search = options.onroad_search;
   po.generator_precision = options.generator_precision;
   po.device = options.device;
-  po.mode_temperature =
-      options.mode_temperature > 0 ? options.mode_temperature : loaded->metadata.value("mode_temperature", 1.0);
-  if (!(po.mode_temperature > 0 && po.mode_temperature <= 100)) {
-    return absl::InvalidArgumentError(absl::StrCat("'", checkpoint, "': its mode_temperature ", po.mode_temperature,
-                                                   " is outside (0, 100]"));
-  }
+  auto modes = ModeCalibrationOf(loaded->metadata, checkpoint, options.mode_temperature);
+  if (!modes.ok()) return modes.status();
+  po.modes = *modes;
 
   ModelIdentity id;
   id.name = name;
@@ -57,7 +55,7 @@ absl::StatusOr<std::shared_ptr<ServedVersion>> LoadServedVersion(const std::stri
   id.config_json = ToJsonString(loaded->config, -1);
   id.onroad_candidates = po.onroad_candidates;
   id.preset = loaded->config.preset;
-  id.mode_temperature = po.mode_temperature;
+  id.modes = po.modes;
   id.generator_precision = po.generator_precision;
   ServingOptions own = options;
   own.scheduler.workers = static_cast<size_t>(po.workers);

@@ -8,6 +8,7 @@
 
 #include "evaluation/evaluator.h"
 #include "evaluation/metrics.h"
+#include "evaluation/mode_calibration.h"
 #include "evaluation/physics.h"
 
 namespace mmst::evaluation {
@@ -150,6 +151,28 @@ TEST(OffRoad, KnownMask) {
   // The agent frame is applied: facing north at (0, -5), 5 m ahead is (0, 0) on the road.
   EXPECT_FALSE(LeavesLayer({{5, 0}}, {0, -5, M_PI / 2}, *raster, 0));
   EXPECT_TRUE(LeavesLayer({{8, 0}}, {0, -5, M_PI / 2}, *raster, 0));
+}
+
+// The modes' temperature is fitted by the likelihood of the best mode. Five windows of shares
+// (0.8, 0.2), the first mode best in three: -log p(best) at T = 1 is
+// (3 (-log 0.8) + 2 (-log 0.2)) / 5 = (0.66943 + 3.21888) / 5 = 0.77766; the top-mode ECE is
+// |0.8 - 0.6| = 0.2. The likelihood is greatest where the top mode's probability is 0.6:
+// 0.8^a / (0.8^a + 0.2^a) = 0.6, 4^a = 1.5, a = 1 / T = ln 1.5 / ln 4, T = 3.419.
+TEST(ModeCalibration, FitsTheTemperatureOfGreatestLikelihood) {
+  std::vector<ModeOutcome> w(5, ModeOutcome{{0.8, 0.2}, 0});
+  w[3].best = w[4].best = 1;
+  EXPECT_NEAR(BestModeNll(w, 1.0), (3 * -std::log(0.8) + 2 * -std::log(0.2)) / 5, 1e-12);
+  EXPECT_NEAR(TopModeEce(w, 1.0), 0.2, 1e-12);
+  const double t = FitModeTemperature(w);
+  EXPECT_NEAR(t, std::log(4.0) / std::log(1.5), 0.05 / 2 + 1e-9);  // the grid's step is 0.05
+  EXPECT_LT(BestModeNll(w, t), BestModeNll(w, 1.0));
+  EXPECT_NEAR(TopModeEce(w, t), 0.0, 0.01);
+  // A best mode of probability 0 (a padded repeat) is floored, not infinite.
+  EXPECT_NEAR(BestModeNll({ModeOutcome{{1.0, 0.0}, 1}}, 1.0), -std::log(1e-12), 1e-9);
+  // Over-confident: the top mode is best only as often as chance, so the fit flattens (T > 1).
+  std::vector<ModeOutcome> flat(4, ModeOutcome{{0.7, 0.1, 0.1, 0.1}, 0});
+  for (size_t i = 1; i < 4; ++i) flat[i].best = i;
+  EXPECT_GT(FitModeTemperature(flat), 7.9);  // the grid's top: uniform is the limit
 }
 
 }  // namespace

@@ -73,6 +73,14 @@ TEST(MotionStats, MeanAndStd) {
   EXPECT_EQ(stats.state_std[1], 1.0);         // no spread: identity
 }
 
+// The speed at t: the last step's distance over its time (3-4-5: 5 m in 0.5 s); none without a step.
+TEST(Windows, SpeedAtEndIsTheLastStepsSpeed) {
+  std::vector<TrackPoint> h = {{0.0, {9, 9, 0}}, {0.5, {0, 0, 0}}, {1.0, {3, 4, 0}}};
+  EXPECT_DOUBLE_EQ(SpeedAtEnd(h), 10.0);
+  EXPECT_DOUBLE_EQ(SpeedAtEnd({h[0]}), 0.0);
+  EXPECT_DOUBLE_EQ(SpeedAtEnd({{1.0, {0, 0, 0}}, {1.0, {1, 0, 0}}}), 0.0);  // no time between them
+}
+
 TEST(Windows, SplitAtGapsAndCountRefusals) {
   Track track{"veh", {}};
   for (int i = 0; i < 20; ++i) track.points.push_back({0.5 * i, {1.0 * i, 0, 0}});

@@ -126,5 +126,87 @@ TEST(Modes, MoreThanKDistinctDrawsAlwaysGiveKModes) {
   EXPECT_EQ(short_answers, 0);
 }
 
+// One mode: each point the geometric median of the draws' points (the least summed distance), not
+// their mean. Draws ending at x = 0, 1 and 10 (each point t of draw i at (x_i * t / kPoints, 0)):
+// the median is the middle draw (1 m at the end), the mean 11 / 3 m.
+TEST(Modes, OneModeIsThePointwiseGeometricMedian) {
+  std::vector<float> x;
+  for (float end : {0.f, 1.f, 10.f}) {
+    for (int64_t p = 1; p <= kPoints; ++p) {
+      x.push_back(end * static_cast<float>(p) / kPoints);
+      x.push_back(0.f);
+    }
+  }
+  const auto median = ClusterModes(x.data(), 3, kPoints, 1, 4);
+  ASSERT_EQ(median.size(), 1u);
+  EXPECT_DOUBLE_EQ(median[0].probability, 1.0);
+  EXPECT_EQ(median[0].members, 3);
+  EXPECT_NEAR(median[0].trajectory[2 * kPoints - 2], 1.f, 1e-3);
+  EXPECT_NEAR(median[0].trajectory[2 * kPoints - 1], 0.f, 1e-6);
+  EXPECT_NEAR(median[0].trajectory[0], 1.f / kPoints, 1e-3);
+  ModeOptions mean;
+  mean.one_mode = OneMode::kMean;
+  const auto m = ClusterModes(x.data(), 3, kPoints, 1, 4, mean);
+  ASSERT_EQ(m.size(), 1u);
+  EXPECT_NEAR(m[0].trajectory[2 * kPoints - 2], 11.f / 3, 1e-5);
+}
+
+// Weiszfeld's iteration against the Fermat point: an equilateral triangle's is its centroid; a
+// triangle with an angle over 120 degrees has it at that vertex; four corners of a square, the centre.
+TEST(Modes, GeometricMedianOfKnownPointSets) {
+  const float equilateral[] = {0, 0, 2, 0, 1, static_cast<float>(std::sqrt(3.0))};
+  auto m = GeometricMedian(equilateral, 3, 2);
+  EXPECT_NEAR(m[0], 1.0, 1e-4);
+  EXPECT_NEAR(m[1], std::sqrt(3.0) / 3, 1e-4);
+  const float obtuse[] = {0, 0, 10, 0, 5, 1};  // the angle at (5, 1) is 157 degrees
+  m = GeometricMedian(obtuse, 3, 2);
+  EXPECT_NEAR(m[0], 5.0, 1e-3);
+  EXPECT_NEAR(m[1], 1.0, 1e-3);
+  const float square[] = {0, 0, 4, 0, 4, 4, 0, 4};
+  m = GeometricMedian(square, 4, 2);
+  EXPECT_NEAR(m[0], 2.0, 1e-6);
+  EXPECT_NEAR(m[1], 2.0, 1e-6);
+  const float same[] = {3, -1, 3, -1};  // every point in one place: that place
+  m = GeometricMedian(same, 2, 2);
+  EXPECT_DOUBLE_EQ(m[0], 3.0);
+  EXPECT_DOUBLE_EQ(m[1], -1.0);
+}
+
+// More seedings keep the tightest clustering: its summed squared distance of each draw to its
+// nearest mode is never above one seeding's (the first seeding is the same), and below it somewhere.
+TEST(Modes, MoreSeedingsNeverLoosenTheClustering) {
+  auto inertia = [](const std::vector<float>& x, const std::vector<Mode>& modes) {
+    double sum = 0;
+    for (size_t i = 0; i < x.size() / (2 * kPoints); ++i) {
+      double best = 1e300;
+      for (const auto& m : modes) {
+        double d = 0;
+        for (int64_t j = 0; j < 2 * kPoints; ++j) {
+          const double e = x[i * 2 * kPoints + j] - m.trajectory[j];
+          d += e * e;
+        }
+        best = std::min(best, d);
+      }
+      sum += best;
+    }
+    return sum;
+  };
+  int tighter = 0;
+  for (unsigned trial = 0; trial < 40; ++trial) {
+    std::mt19937 rng(trial);
+    std::uniform_real_distribution<float> u(-1.f, 4.f);
+    std::vector<float> x;
+    for (int i = 0; i < 200; ++i) Append(x, u(rng), u(rng), rng, 0.3f);
+    ModeOptions one, five;
+    one.restarts = 1;
+    five.restarts = 5;
+    const double a = inertia(x, ClusterModes(x.data(), 200, kPoints, 6, trial, one));
+    const double b = inertia(x, ClusterModes(x.data(), 200, kPoints, 6, trial, five));
+    EXPECT_LE(b, a * (1 + 1e-9)) << trial;
+    tighter += b < a * (1 - 1e-6);
+  }
+  EXPECT_GT(tighter, 0);
+}
+
 }  // namespace
 }  // namespace mmst

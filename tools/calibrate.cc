@@ -1,7 +1,8 @@
-// `mmst calibrate --model IN --data VAL --out OUT [--k 6] [--draws 200] [--onroad 4]`: fits the
-// temperature of the modes' probabilities on a validation split (the T that makes the top mode's
-// probability match how often it is the best of the k: least ECE), and writes the checkpoint again
-// with it ("mode_temperature" in its metadata), which the server and `mmst eval` then use.
+// `mmst calibrate --model IN --data SPLIT --out OUT [--k 6] [--draws 200] [--onroad 4]`: fits the
+// temperature of the modes' probabilities on a held-out split (the T of greatest likelihood of the
+// mode that turned out best: evaluation/mode_calibration.h), and writes the checkpoint again with
+// it ("mode_temperature" in its metadata), which the server and `mmst eval` then use. The
+// benchmark's calibration split is held-out procedural towns (scripts/make-sumo-benchmark.sh).
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -13,7 +14,7 @@
 #include "datasets/dataset.h"
 #include "evaluation/evaluator.h"
 #include "evaluation/load_predictor.h"
-#include "evaluation/metrics.h"
+#include "evaluation/mode_calibration.h"
 #include "model/checkpoint/checkpoint.h"
 #include "model/mmst/modes.h"
 #include "model/util/threads.h"
@@ -27,21 +28,9 @@ struct CalibrateFlags {
   std::string model, data, out;
   size_t k = 6, draws = 200;
   int onroad = 4, threads = 0;
-  long long max_samples = 2000;
+  long long max_samples = 0;
   uint64_t seed = 7;
 };
-
-// One window's modes: their probabilities at T = 1 (cluster shares) and whether the top is best.
-struct WindowModes {
-  std::vector<double> p;
-  bool top_best = false;
-};
-
-double EceAt(const std::vector<WindowModes>& windows, double temperature) {
-  evaluation::Calibration c;
-  for (const auto& w : windows) c.Add(TemperedProbabilities(w.p, temperature)[0], w.top_best);
-  return c.Ece();
-}
 
 int RunCalibrate(const CalibrateFlags& f) {
   auto loaded = evaluation::LoadPredictor(f.model);
@@ -56,7 +45,7 @@ int RunCalibrate(const CalibrateFlags& f) {
   options.onroad_candidates = f.onroad;
   options.max_samples = f.max_samples;
   options.seed = f.seed;
-  options.mode_temperature = 1.0;  // the shares themselves; temperatures are applied below
+  options.modes.temperature = 1.0;  // the shares themselves; temperatures are applied below
   options.per_window_path =
       (std::filesystem::temp_directory_path() / ("mmst_calibrate_" + std::to_string(::getpid()) + ".jsonl")).string();
   console::ProgressBar bar("calibrate");
@@ -66,7 +55,7 @@ int RunCalibrate(const CalibrateFlags& f) {
     std::cerr << "mmst calibrate: " << result.status().message() << "\n";
     return 1;
   }
-  std::vector<WindowModes> windows;
+  std::vector<evaluation::ModeOutcome> windows;
   {
     std::ifstream in(options.per_window_path);
     const std::string key = std::to_string(f.k);
@@ -74,7 +63,7 @@ int RunCalibrate(const CalibrateFlags& f) {
       const auto j = nlohmann::json::parse(line);
       if (!j.contains("modes")) continue;
       const auto& m = j["modes"][key];
-      windows.push_back({m["p"].get<std::vector<double>>(), m["bestADE"].get<size_t>() == 0});
+      windows.push_back({m["p"].get<std::vector<double>>(), m["bestADE"].get<size_t>()});
     }
   }
   std::filesystem::remove(options.per_window_path);
@@ -82,14 +71,9 @@ int RunCalibrate(const CalibrateFlags& f) {
     std::cerr << "mmst calibrate: no window with modes to fit on\n";
     return 1;
   }
-  // The least ECE over a grid of temperatures (0.5 .. 8 in steps of 0.05; ties keep the lower T).
-  double best_t = 1.0, best_ece = EceAt(windows, 1.0);
-  const double before = best_ece;
-  for (int i = 10; i <= 160; ++i) {
-    const double t = 0.05 * i;
-    const double ece = EceAt(windows, t);
-    if (ece < best_ece - 1e-12) best_t = t, best_ece = ece;
-  }
+  const double best_t = evaluation::FitModeTemperature(windows);
+  const double before = evaluation::TopModeEce(windows, 1.0), best_ece = evaluation::TopModeEce(windows, best_t);
+  const double nll_before = evaluation::BestModeNll(windows, 1.0), nll = evaluation::BestModeNll(windows, best_t);
   auto checkpoint = LoadCheckpoint(f.model);
   if (!checkpoint.ok()) {
     std::cerr << "mmst calibrate: " << checkpoint.status().message() << "\n";
@@ -98,13 +82,14 @@ int RunCalibrate(const CalibrateFlags& f) {
   auto metadata = checkpoint->metadata;
   metadata["mode_temperature"] = best_t;
   metadata["mode_calibration"] = {{"data", f.data}, {"windows", windows.size()}, {"k", f.k}, {"draws", f.draws},
-                                  {"onroad_candidates", f.onroad}, {"seed", f.seed}, {"ece_at_1", before},
-                                  {"ece", best_ece}};
+                                  {"onroad_candidates", f.onroad}, {"seed", f.seed}, {"fit", "best-mode likelihood"},
+                                  {"nll_at_1", nll_before}, {"nll", nll}, {"ece_at_1", before}, {"ece", best_ece}};
   if (auto s = SaveCheckpoint(f.out, checkpoint->model, metadata); !s.ok()) {
     std::cerr << "mmst calibrate: " << s.message() << "\n";
     return 1;
   }
-  std::cout << "mode_temperature " << best_t << ": top-mode ECE " << before << " -> " << best_ece << " on "
+  std::cout << "mode_temperature " << best_t << ": best-mode NLL " << nll_before << " -> " << nll << ", top-mode ECE "
+            << before << " -> " << best_ece << " on "
             << windows.size() << " windows of " << f.data << " (k = " << f.k << ", " << f.draws << " draws)\nwrote "
             << f.out << "\n";
   return 0;
@@ -114,9 +99,9 @@ int RunCalibrate(const CalibrateFlags& f) {
 
 void RegisterCalibrate(CLI::App& app) {
   auto f = std::make_shared<CalibrateFlags>();
-  auto* cmd = app.add_subcommand("calibrate", "Fit the modes' probability temperature on validation; write it into the checkpoint");
+  auto* cmd = app.add_subcommand("calibrate", "Fit the modes' probability temperature on a held-out split; write it into the checkpoint");
   cmd->add_option("--model", f->model, "MMST checkpoint")->required()->check(CLI::ExistingFile);
-  cmd->add_option("--data", f->data, "Validation dataset directory")->required()->check(CLI::ExistingDirectory);
+  cmd->add_option("--data", f->data, "Held-out dataset directory (the benchmark's calib split)")->required()->check(CLI::ExistingDirectory);
   cmd->add_option("--out", f->out, "Checkpoint to write (may be --model itself)")->required();
   cmd->add_option("--k", f->k, "Modes per answer")->check(CLI::Range(2, 64));
   cmd->add_option("--draws", f->draws, "Draws clustered into the modes")->check(CLI::Range(2, 8192));

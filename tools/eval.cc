@@ -98,6 +98,13 @@ void RegisterEval(CLI::App& app) {
   cmd->add_option("--mode-temperature", f->mode_temperature,
                   "Modes: their probabilities' calibration T (members^(1/T)); 0 (default): the checkpoint's fitted one, else 1")
       ->check(CLI::Range(0.0, 100.0));
+  cmd->add_option("--mode-restarts", f->options.modes.restarts,
+                  "Modes: k-means++ seedings, the tightest clustering kept (as served: 1)")
+      ->check(CLI::Range(1, 100));
+  cmd->add_option("--one-mode", f->options.modes.one_mode,
+                  "Modes, k = 1: the draws' point-wise geometric median (as served) or their mean")
+      ->transform(CLI::CheckedTransformer(ChoiceMap<OneMode>()).description(""))
+      ->type_name("{" + ChoiceWords<OneMode>() + "}");
   cmd->add_flag("--no-neighbors", f->no_neighbors,
                "Ablation: build every window as if no other vehicle were around (the neighbours layer empty)");
   cmd->add_option("--per-window", f->options.per_window_path,
@@ -135,7 +142,7 @@ void RegisterEval(CLI::App& app) {
       }
       config = loaded->input;
       predictor = std::move(loaded->predictor);
-      f->options.mode_temperature = f->mode_temperature > 0 ? f->mode_temperature : loaded->mode_temperature;
+      f->options.modes.temperature = f->mode_temperature > 0 ? f->mode_temperature : loaded->modes.temperature;
     } else {
       auto c = Preset(f->preset);
       if (!c.ok()) throw CLI::ValidationError("--preset", std::string(c.status().message()));

@@ -60,16 +60,46 @@ std::vector<double> TemperedProbabilities(const std::vector<double>& masses, dou
   return p;
 }
 
-std::vector<Mode> ClusterModes(const float* x, int64_t n, int64_t points, int64_t k, uint64_t seed,
-                               const ModeOptions& options) {
-  if (n < 1 || k < 1 || points < 1) return {};
-  const int64_t dims = points * 2;
-  std::mt19937_64 rng(seed);
+std::array<double, 2> GeometricMedian(const float* xy, int64_t n, int64_t stride) {
+  double mx = 0, my = 0;
+  for (int64_t i = 0; i < n; ++i) mx += xy[i * stride], my += xy[i * stride + 1];
+  mx /= static_cast<double>(n), my /= static_cast<double>(n);
+  for (int step = 0; step < 100; ++step) {
+    // Weiszfeld: the mean of the points weighted by 1 / distance. A point the estimate sits on
+    // is left out of the weights (its weight would be infinite); where every point is, the
+    // estimate stays.
+    double wx = 0, wy = 0, ws = 0;
+    for (int64_t i = 0; i < n; ++i) {
+      const double px = xy[i * stride], py = xy[i * stride + 1];
+      const double r = std::hypot(px - mx, py - my);
+      if (r < 1e-9) continue;
+      wx += px / r, wy += py / r, ws += 1 / r;
+    }
+    if (!(ws > 0)) break;
+    const double nx = wx / ws, ny = wy / ws;
+    const double moved = std::hypot(nx - mx, ny - my);
+    mx = nx, my = ny;
+    if (moved < 1e-4) break;
+  }
+  return {mx, my};
+}
+
+namespace {
+
+// One k-means run from one k-means++ seeding: the labels, the centres and the summed squared
+// distance of the samples to their centres.
+struct Clustering {
+  std::vector<std::vector<float>> centres;
+  std::vector<int64_t> label;
+  double inertia = 0;
+};
+
+Clustering RunKMeans(const float* x, int64_t n, int64_t dims, int64_t k, int max_iterations, std::mt19937_64& rng) {
   auto centres = SeedCentres(x, n, dims, std::min(k, n), rng);
   const int64_t c = static_cast<int64_t>(centres.size());
   std::vector<int64_t> label(n, -1);
   std::vector<double> distance(n, 0.0);  // of each sample to its cluster's centre
-  for (int iteration = 0; iteration < std::max(1, options.max_iterations); ++iteration) {
+  for (int iteration = 0; iteration < std::max(1, max_iterations); ++iteration) {
     bool changed = false;
     std::vector<int64_t> count(c, 0);
     for (int64_t i = 0; i < n; ++i) {
@@ -110,6 +140,36 @@ std::vector<Mode> ClusterModes(const float* x, int64_t n, int64_t points, int64_
     }
     if (!changed) break;
   }
+
+  // The centres moved after the last assignment: measure against the final ones.
+  double inertia = 0;
+  for (int64_t i = 0; i < n; ++i) inertia += SquaredDistance(x + i * dims, centres[label[i]].data(), dims);
+  return {std::move(centres), std::move(label), inertia};
+}
+
+}  // namespace
+
+std::vector<Mode> ClusterModes(const float* x, int64_t n, int64_t points, int64_t k, uint64_t seed,
+                               const ModeOptions& options) {
+  if (n < 1 || k < 1 || points < 1) return {};
+  const int64_t dims = points * 2;
+  if (k == 1 && options.one_mode == OneMode::kMedian) {
+    Mode one{std::vector<float>(dims), 1.0, n};
+    for (int64_t t = 0; t < points; ++t) {
+      const auto m = GeometricMedian(x + 2 * t, n, dims);
+      one.trajectory[2 * t] = static_cast<float>(m[0]), one.trajectory[2 * t + 1] = static_cast<float>(m[1]);
+    }
+    return {one};
+  }
+  std::mt19937_64 rng(seed);
+  Clustering best = RunKMeans(x, n, dims, k, options.max_iterations, rng);
+  for (int r = 1; r < options.restarts; ++r) {
+    Clustering next = RunKMeans(x, n, dims, k, options.max_iterations, rng);
+    if (next.inertia < best.inertia) best = std::move(next);
+  }
+  const auto& centres = best.centres;
+  const auto& label = best.label;
+  const int64_t c = static_cast<int64_t>(centres.size());
 
   std::vector<int64_t> count(c, 0), first(c, n);
   for (int64_t i = 0; i < n; ++i) {

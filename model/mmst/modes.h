@@ -1,14 +1,32 @@
 #pragma once
 // Weighted modes from samples: many trajectories drawn from the model are clustered (k-means with
-// k-means++ seeding, squared distance summed over the points, which ranks as the displacement
-// error does), and each cluster becomes one mode, its mean trajectory with the cluster's share of
-// the draws as its probability. Ranked most likely first. Plain C++, so the server, the evaluator
-// and the simulator share it without LibTorch.
+// k-means++ seeding, several seedings and the tightest clustering kept, squared distance summed
+// over the points, which ranks as the displacement error does), and each cluster becomes one mode,
+// its mean trajectory with the cluster's share of the draws as its probability. Ranked most likely
+// first. One mode is the draws' point-wise geometric median by default: of all single
+// trajectories, the one of least expected displacement error under the draws (docs/DIAGNOSIS.md,
+// "Modes and their probabilities"). Plain C++, so the server, the evaluator and the simulator
+// share it without LibTorch.
 
+#include <array>
 #include <cstdint>
+#include <utility>
 #include <vector>
 
+#include "model/util/choice.h"
+
 namespace mmst {
+
+/// What a single mode (k = 1) is.
+enum class OneMode {
+  kMedian,  ///< the point-wise geometric median of the draws: least expected displacement error
+  kMean,    ///< their mean: least expected squared error (the one cluster of k-means)
+};
+template <>
+struct Choices<OneMode> {
+  static constexpr std::array<std::pair<OneMode, const char*>, 2> names{
+      {{OneMode::kMedian, "median"}, {OneMode::kMean, "mean"}}};
+};
 
 struct Mode {
   std::vector<float> trajectory;  ///< [points * 2]: the mean of the cluster's samples, (x, y) per point
@@ -23,6 +41,11 @@ inline constexpr uint64_t kModesSeedStream = 0x6d6f646573;  // "modes"
 struct ModeOptions {
   /// Lloyd iterations at most; stops earlier when no sample changes cluster.
   int max_iterations = 50;
+  /// k-means++ seedings, each run to convergence; the clustering of least summed squared distance
+  /// to its centres is kept (the first on a tie). One seeding can settle in a poor local optimum.
+  int restarts = 1;
+  /// k = 1: the draws' point-wise geometric median or their mean.
+  OneMode one_mode = OneMode::kMedian;
   /// Calibration of the probabilities: a mode's probability is members^(1 / T), normalised over
   /// the modes (1: the cluster's share of the draws; T > 1 flattens over-confident masses). The
   /// ranking does not change. Fitted on validation per model (`mmst calibrate`, the checkpoint's
@@ -33,6 +56,10 @@ struct ModeOptions {
 /// Probabilities from masses (members, or shares) at a temperature: mass^(1 / T), normalised.
 /// At T = 1 each mass over their sum (members / draws exactly).
 std::vector<double> TemperedProbabilities(const std::vector<double>& masses, double temperature);
+
+/// The geometric median of `n` (x, y) points spaced `stride` floats apart (Weiszfeld's iteration
+/// from their mean, to 1e-4 m or 100 steps): the point of least summed Euclidean distance to them.
+std::array<double, 2> GeometricMedian(const float* xy, int64_t n, int64_t stride);
 
 /// Clusters `draws` trajectories of `points` (x, y) points, laid out [draws, points, 2], into at
 /// most `k` modes. Fewer come back when the draws hold fewer distinct trajectories than k. The same
