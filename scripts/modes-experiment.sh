@@ -15,11 +15,8 @@
 # Writes OUT_DIR/<split>-<variant>-s<seed>.json(l) and OUT_DIR/report.md.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-bench=${1:?usage: modes-experiment.sh BENCH_DIR OUT_DIR [MODEL]}
-out=${2:?usage: modes-experiment.sh BENCH_DIR OUT_DIR [MODEL]}
-model=${3:-model/weights/mmst-cpu.mmst}
-mmst=${MMST:-build/bin/mmst}
-threads=${THREADS:-2}
+(($# >= 2)) || { echo "usage: modes-experiment.sh BENCH_DIR OUT_DIR [MODEL]" >&2; exit 2; }
+bench=$1 out=$2 model=${3:-model/weights/mmst-cpu.mmst} mmst=${MMST:-build/bin/mmst} threads=${THREADS:-2}
 mkdir -p "$out"
 declare -A variant=([mean-r1]="--one-mode mean --mode-restarts 1" [median-r1]="--one-mode median --mode-restarts 1"
                     [median-r5]="--one-mode median --mode-restarts 5")

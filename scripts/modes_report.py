@@ -14,14 +14,20 @@ import sys
 GRID = [0.05 * i for i in range(10, 161)]  # 0.5 .. 8, as mmst calibrate
 
 
-def windows(path):
+def records(path):
+    """Each window of an `mmst eval --per-window` file: ((six modes' shares, best by ADE, best by
+    FDE, minFDE_6), its key, the speed at t)."""
     out = []
     with open(path) as f:
         for line in f:
             w = json.loads(line)
             m = w["modes"]["6"]
-            out.append((m["p"], m["bestADE"], m["bestFDE"], w["minFDE"]["6"]))
+            out.append(((m["p"], m["bestADE"], m["bestFDE"], w["minFDE"]["6"]), w["key"], w.get("speed_mps", 0.0)))
     return out
+
+
+def windows(path):
+    return [r for r, _, _ in records(path)]
 
 
 def tempered(p, t):
@@ -57,16 +63,6 @@ def fit(ws, by):
     return min(GRID, key=lambda t: (score(t), t))
 
 
-def with_speed(path):
-    out = []
-    with open(path) as f:
-        for line in f:
-            w = json.loads(line)
-            m = w["modes"]["6"]
-            out.append(((m["p"], m["bestADE"], m["bestFDE"], w["minFDE"]["6"]), w["key"], w["speed_mps"]))
-    return out
-
-
 def still_by_key(every, moving):
     """The windows of `every` that `moving` (the same run with windows that move < 0.5 m refused,
     in the same order) lacks: those that stand for all 8.5 s."""
@@ -89,8 +85,8 @@ def two_temperatures(groups, ts):
 
 
 def every_window_section(out):
-    cal_every, cal = with_speed(f"{out}/calib-every-median-r1-s7.jsonl"), with_speed(f"{out}/calib-median-r1-s7.jsonl")
-    ber_every, ber = with_speed(f"{out}/test-every-median-r1-s7.jsonl"), with_speed(f"{out}/test-median-r1-s7.jsonl")
+    cal_every, cal = records(f"{out}/calib-every-median-r1-s7.jsonl"), records(f"{out}/calib-median-r1-s7.jsonl")
+    ber_every, ber = records(f"{out}/test-every-median-r1-s7.jsonl"), records(f"{out}/test-median-r1-s7.jsonl")
     plain = lambda ws: [r for r, _, _ in ws]
     t_move, t_every = fit(plain(cal), "likelihood"), fit(plain(cal_every), "likelihood")
     print("\nEvery window kept (queued and standing cars in): the calib towns and Berlin (seed 7), one temperature or two:\n")
