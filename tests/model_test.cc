@@ -19,6 +19,14 @@
 namespace mmst {
 namespace {
 
+// A model of config `c` in eval mode, its weights drawn from `seed`.
+Mmst EvalModel(const MmstConfig& c, uint64_t seed) {
+  torch::manual_seed(seed);
+  Mmst model(c);
+  model->eval();
+  return model;
+}
+
 using ::testing::HasSubstr;
 using Shape = std::vector<int64_t>;
 
@@ -262,9 +270,7 @@ TEST(FusedRouting, EncodingsAndTrainingGradientsAreTheReferences) {
 TEST(MapInput, NoneIgnoresTheMaps) {
   auto c = PresetConfig("cpu");
   c.map_input = MapInput::kNone;
-  torch::manual_seed(3);
-  Mmst model(c);
-  model->eval();
+  auto model = EvalModel(c, 3);
   auto s = testing::MakeSyntheticBatch(c, 2, 4);
   auto a = SampleTrajectories(model, s.batch, 3, 11);
   s.batch.global_map = torch::rand_like(s.batch.global_map);
@@ -302,9 +308,7 @@ TEST(MapEncoder, CnnHasTheCapsulesShapesPlusBiases) {
 // latent_scale 0 fixes z at the prior's mean: every sample is the generator's output at z = 0.
 TEST(Sampling, LatentScaleZeroFixesZ) {
   const auto c = PresetConfig("cpu");
-  torch::manual_seed(2);
-  Mmst model(c);
-  model->eval();
+  auto model = EvalModel(c, 2);
   auto s = testing::MakeSyntheticBatch(c, 2, 3);
   SamplingOptions fixed;
   fixed.latent_scale = 0;
@@ -350,9 +354,7 @@ TEST(Checkpoint, MissingTruncatedAndForeignFilesAreRefused) {
 
 TEST(Sampling, SameSeedSameSamplesDifferentSeedDifferent) {
   const auto c = PresetConfig("cpu");
-  torch::manual_seed(2);
-  Mmst model(c);
-  model->eval();
+  auto model = EvalModel(c, 2);
   auto s = testing::MakeSyntheticBatch(c, 2, 3);
   auto a = SampleTrajectories(model, s.batch, 16, 1);
   auto b = SampleTrajectories(model, s.batch, 16, 1);
@@ -365,9 +367,7 @@ TEST(Sampling, SameSeedSameSamplesDifferentSeedDifferent) {
 
 TEST(Sampling, SeededAgentIsIndependentOfItsBatch) {
   const auto c = PresetConfig("cpu");
-  torch::manual_seed(2);
-  Mmst model(c);
-  model->eval();
+  auto model = EvalModel(c, 2);
   auto s = testing::MakeSyntheticBatch(c, 3, 3);
   AgentBatch first{s.batch.state.slice(0, 0, 1), s.batch.past.slice(0, 0, 1),
                    s.batch.global_map.slice(0, 0, 1), s.batch.local_maps.slice(0, 0, 1)};
@@ -380,9 +380,7 @@ TEST(Sampling, SeededAgentIsIndependentOfItsBatch) {
 
 TEST(Sampling, AStreamDecodedInRoundsIsTheStreamDecodedAtOnce) {
   const auto c = PresetConfig("cpu");
-  torch::manual_seed(2);
-  Mmst model(c);
-  model->eval();
+  auto model = EvalModel(c, 2);
   auto s = testing::MakeSyntheticBatch(c, 3, 3);
   // Streams of 400, 40 and 4 draws: the first decodes through the per-agent context, as all of
   // them would at once (444 rows >= 64 x 3), and keeps that path for every round.
@@ -409,9 +407,7 @@ TEST(Sampling, AStreamDecodedInRoundsIsTheStreamDecodedAtOnce) {
 // fc3 in bf16, fc4 and the head in fp32), and bf16 weights remade when the weights change.
 TEST(Sampling, Bf16GeneratorIsFp32WithinItsBound) {
   const auto c = PresetConfig("cpu");
-  torch::manual_seed(2);
-  Mmst model(c);
-  model->eval();
+  auto model = EvalModel(c, 2);
   auto s = testing::MakeSyntheticBatch(c, 3, 3);
   SamplingOptions bf16;
   bf16.precision = Precision::kBFloat16;
@@ -502,9 +498,7 @@ namespace {
 // new channel holds, until its new weights move; then the channel changes the answer.
 TEST(GrowByLayer, KeepsTheFunctionUntilTheNewWeightsMove) {
   auto c = PresetConfig("cpu");
-  torch::manual_seed(7);
-  Mmst model(c);
-  model->eval();
+  auto model = EvalModel(c, 7);
   auto s = testing::MakeSyntheticBatch(c, 3, 6);
   auto grown = GrowByLayer(model, features::kNeighborsLayer);
   ASSERT_TRUE(grown.ok()) << grown.status();

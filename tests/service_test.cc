@@ -559,6 +559,20 @@ TEST_F(Server, ModesAreRankedWithProbabilitiesThatSumToOne) {
   EXPECT_EQ(info.onroad_candidates(), 4u);  // the on-road preference, on by default
 }
 
+// SmallRequest(3, 1) spoiled by `spoil` is refused with INVALID_ARGUMENT naming `field` (and `rule`, when given).
+void ExpectRefused(client::PredictorClient& client, const std::string& field, const std::string& rule,
+                   const std::function<void(v1::PredictRequest&)>& spoil) {
+  auto r = SmallRequest(3, 1);
+  spoil(r);
+  v1::PredictResponse out;
+  const auto status = client.Predict(r, &out);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << field << ": " << status.error_message();
+  EXPECT_THAT(status.error_message(), HasSubstr(field));
+  if (!rule.empty()) {
+    EXPECT_THAT(status.error_message(), HasSubstr(rule));
+  }
+}
+
 TEST_F(Server, InvalidRequestsNameTheFieldAndTheServerGoesOn) {
   struct Case {
     const char* field;
@@ -598,14 +612,7 @@ TEST_F(Server, InvalidRequestsNameTheFieldAndTheServerGoesOn) {
       {"neighbors[0].poses[1].time_s", [](v1::PredictRequest& r) { (*r.add_neighbors() = StoppedCar(10)).mutable_poses(1)->set_time_s(9); }},
       {"history.width_m", [](v1::PredictRequest& r) { r.mutable_history()->set_width_m(0); }},
   };
-  for (const auto& c : cases) {
-    auto r = Request(3, 1);
-    c.spoil(r);
-    v1::PredictResponse out;
-    const auto status = client_->Predict(r, &out);
-    EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << c.field << ": " << status.error_message();
-    EXPECT_THAT(status.error_message(), HasSubstr(c.field));
-  }
+  for (const auto& c : cases) ExpectRefused(*client_, c.field, "", c.spoil);
   v1::PredictSceneRequest too_many;
   *too_many.mutable_map() = Request(1, 1).map();
   for (int i = 0; i < 9; ++i) *too_many.add_agents() = Request(1, 1).history();
@@ -771,13 +778,7 @@ TEST_F(Server, ExtremeInputsAndForbiddenGeometryAreRefusedNamingTheRule) {
        }},
   };
   for (const auto& c : cases) {
-    auto r = Request(3, 1);
-    c.spoil(r);
-    v1::PredictResponse out;
-    const auto status = client_->Predict(r, &out);
-    EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << c.field << ": " << status.error_message();
-    EXPECT_THAT(status.error_message(), HasSubstr(c.field));
-    EXPECT_THAT(status.error_message(), HasSubstr(c.rule));
+    ExpectRefused(*client_, c.field, c.rule, c.spoil);
     v1::PredictResponse fine;
     EXPECT_TRUE(client_->Predict(Request(2, 1), &fine).ok()) << "after " << c.field;
   }

@@ -186,13 +186,16 @@ class Client:
         modes=True asks for k weighted modes clustered from `draws` samples (default: the server's).
         `neighbors`: the other vehicles around it (context, not predicted), as predict_scene's
         histories: {id: array} or a list of arrays / AgentHistory messages (box centre poses)."""
+        return self.predict_request(self._request(history, map_patch, k, seed, modes, draws, agent_id, neighbors))
+
+    def _request(self, history, map_patch, k, seed, modes, draws, agent_id, neighbors) -> "pb.PredictRequest":
         request = pb.PredictRequest()
         request.history.CopyFrom(history if isinstance(history, pb.AgentHistory)
                                  else history_from_array(history, agent_id=agent_id))
         request.map.CopyFrom(map_to_proto(map_patch))
         request.neighbors.extend(histories_to_proto(neighbors, prefix="neighbor"))
         self._options(request, k, seed, modes, draws)
-        return self.predict_request(request)
+        return request
 
     def predict_request(self, request: "pb.PredictRequest") -> Prediction:
         """Sends a ready-made PredictRequest."""
@@ -204,12 +207,7 @@ class Client:
                       neighbors=None) -> Future:
         """As predict(), without waiting: a concurrent.futures.Future of the Prediction (one attempt,
         no retry, as the C++ client's PredictAsync); its exception is a PredictionError."""
-        request = pb.PredictRequest()
-        request.history.CopyFrom(history if isinstance(history, pb.AgentHistory)
-                                 else history_from_array(history, agent_id=agent_id))
-        request.map.CopyFrom(map_to_proto(map_patch))
-        request.neighbors.extend(histories_to_proto(neighbors, prefix="neighbor"))
-        self._options(request, k, seed, modes, draws)
+        request = self._request(history, map_patch, k, seed, modes, draws, agent_id, neighbors)
         self._name_model(request)
         result: Future = Future()
         call = self._stub.PredictTrajectories.future(request, timeout=self.deadline_s)
