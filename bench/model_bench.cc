@@ -51,6 +51,14 @@ void RunTrainSteps(benchmark::State& state, const mmst::MmstConfig& config, int6
                                                 benchmark::Counter::kIsIterationInvariantRate);
 }
 
+// A model of `config` in eval mode, its weights drawn from seed 0.
+mmst::Mmst EvalModel(const mmst::MmstConfig& config) {
+  torch::manual_seed(0);
+  mmst::Mmst model(config);
+  model->eval();
+  return model;
+}
+
 void BM_TrainStep(benchmark::State& state, const std::string& preset) { RunTrainSteps(state, PresetOrDie(preset), 64); }
 
 // The machine's limit for the model's arithmetic: a 2048 x 2048 float32 matrix product through the
@@ -73,9 +81,7 @@ void BM_Encode(benchmark::State& state, const std::string& preset, mmst::Routing
   RoutingFor path(routing);
   const auto config = PresetOrDie(preset);
   const int64_t agents = state.range(0);
-  torch::manual_seed(0);
-  mmst::Mmst model(config);
-  model->eval();
+  auto model = EvalModel(config);
   auto sample = mmst::testing::MakeSyntheticBatch(config, agents, 2);
   c10::InferenceMode inference;
   for (int i = 0; i < 3; ++i) model->Encode(sample.batch);  // warm-up
@@ -108,9 +114,7 @@ void BM_Routing(benchmark::State& state, mmst::RoutingPath routing) {
 void BM_Decode(benchmark::State& state, const std::string& preset) {
   const auto config = PresetOrDie(preset);
   const int64_t agents = state.range(0), k = state.range(1);
-  torch::manual_seed(0);
-  mmst::Mmst model(config);
-  model->eval();
+  auto model = EvalModel(config);
   auto sample = mmst::testing::MakeSyntheticBatch(config, agents, 2);
   c10::InferenceMode inference;
   const auto encoding = model->Encode(sample.batch);
@@ -135,9 +139,7 @@ void BM_TrainBatch(benchmark::State& state, const std::string& preset, mmst::Rou
 void BM_Inference(benchmark::State& state, const std::string& preset, mmst::Precision precision) {
   const auto config = PresetOrDie(preset);
   const int64_t agents = state.range(0), k = state.range(1);
-  torch::manual_seed(0);
-  mmst::Mmst model(config);
-  model->eval();
+  auto model = EvalModel(config);
   auto sample = mmst::testing::MakeSyntheticBatch(config, agents, 2);
   mmst::SamplingOptions options;
   options.precision = precision;
@@ -157,9 +159,7 @@ void BM_Inference(benchmark::State& state, const std::string& preset, mmst::Prec
 void BM_Modes(benchmark::State& state, const std::string& preset) {
   const auto config = PresetOrDie(preset);
   const int64_t k = state.range(0), draws = state.range(1);
-  torch::manual_seed(0);
-  mmst::Mmst model(config);
-  model->eval();
+  auto model = EvalModel(config);
   auto sample = mmst::testing::MakeSyntheticBatch(config, 1, 2);
   for (int i = 0; i < 3; ++i) mmst::SampleTrajectories(model, sample.batch, draws, 7);  // warm-up
   for (auto _ : state) {
