@@ -169,6 +169,22 @@ void BM_Modes(benchmark::State& state, const std::string& preset) {
   }
 }
 
+// The clustering alone, on one agent's draws: one mode as the draws' mean or their point-wise
+// geometric median (model/mmst/modes.h), or k modes by k-means (the same either way).
+void BM_ClusterModes(benchmark::State& state, mmst::OneMode one) {
+  const auto config = PresetOrDie("cpu");
+  const int64_t k = state.range(0), draws = state.range(1);
+  auto model = EvalModel(config);
+  auto sample = mmst::testing::MakeSyntheticBatch(config, 1, 2);
+  const auto out = mmst::SampleTrajectories(model, sample.batch, draws, 7)[0].contiguous();  // [draws, F, 2]
+  mmst::ModeOptions options;
+  options.one_mode = one;
+  for (auto _ : state) {
+    auto modes = mmst::ClusterModes(out.data_ptr<float>(), draws, out.size(1), k, 7, options);
+    benchmark::DoNotOptimize(modes.data());
+  }
+}
+
 void InferenceArgs(benchmark::internal::Benchmark* b) {
   b->ArgNames({"agents", "k"})->Args({1, 10})->Args({1, 100})->Args({1, 1000})->Args({1, 8192})->Args({64, 10});
   b->Unit(benchmark::kMillisecond)->UseRealTime();
@@ -206,6 +222,11 @@ BENCHMARK_CAPTURE(BM_TrainBatch, paper_reference, std::string("paper"), mmst::Ro
 BENCHMARK_CAPTURE(BM_Modes, cpu, std::string("cpu"))
     ->ArgNames({"k", "draws"})->Args({1, 200})->Args({10, 200})->Args({10, 1000})
     ->Unit(benchmark::kMillisecond)->UseRealTime();
+
+BENCHMARK_CAPTURE(BM_ClusterModes, mean, mmst::OneMode::kMean)
+    ->ArgNames({"k", "draws"})->Args({1, 200})->Unit(benchmark::kMicrosecond)->UseRealTime();
+BENCHMARK_CAPTURE(BM_ClusterModes, median, mmst::OneMode::kMedian)
+    ->ArgNames({"k", "draws"})->Args({1, 200})->Args({6, 200})->Unit(benchmark::kMicrosecond)->UseRealTime();
 
 int main(int argc, char** argv) {
   mmst::bench::ConfigureBenchThreads();

@@ -71,7 +71,7 @@ std::array<double, 2> GeometricMedian(const float* xy, int64_t n, int64_t stride
     double wx = 0, wy = 0, ws = 0;
     for (int64_t i = 0; i < n; ++i) {
       const double px = xy[i * stride], py = xy[i * stride + 1];
-      const double r = std::hypot(px - mx, py - my);
+      const double r = std::sqrt((px - mx) * (px - mx) + (py - my) * (py - my));  // metres: no overflow to guard
       if (r < 1e-9) continue;
       wx += px / r, wy += py / r, ws += 1 / r;
     }
