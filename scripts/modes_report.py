@@ -146,6 +146,16 @@ def main():
             best = sum(c[2] for c in cal) / len(cal)
             b = sum(brier(berlin[s], t) for s in seeds) / len(seeds)
             print(f"| {v} | {split} | {by} | {t:.2f} | {eces} | {mean_p:.3f} / {best:.3f} | {b:.3f} |")
+    # How much of an ECE difference is the windows' luck: the shipped builder at the calib split's
+    # likelihood T, ECE over 200 bootstrap resamples of Berlin's windows (seed 7's draws).
+    import random
+    t = fit(windows(f"{out}/calib-median-r1-s7.jsonl"), "likelihood")
+    ws, rng, eces = windows(f"{out}/test-median-r1-s7.jsonl"), random.Random(1), []
+    for _ in range(200):
+        eces.append(calibration([ws[rng.randrange(len(ws))] for _ in ws], t)[0])
+    eces.sort()
+    print(f"\nBerlin's top-mode ECE at T = {t:.2f} (median, one seeding, seed 7) over 200 bootstrap resamples of its "
+          f"{len(ws)} windows: median {eces[100]:.4f}, 90 % between {eces[10]:.4f} and {eces[189]:.4f}.")
     import os
     if os.path.exists(f"{out}/test-every-median-r1-s7.jsonl"):
         every_window_section(out)
