@@ -1,7 +1,7 @@
 #pragma once
 // Weighted modes from samples: many trajectories drawn from the model are clustered (k-means with
-// k-means++ seeding, several seedings and the tightest clustering kept, squared distance summed
-// over the points, which ranks as the displacement error does), and each cluster becomes one mode,
+// k-means++ seeding, optionally the tightest of several seedings, squared distance summed over
+// the points, which ranks as the displacement error does), and each cluster becomes one mode,
 // its mean trajectory with the cluster's share of the draws as its probability. Ranked most likely
 // first. One mode is the draws' point-wise geometric median by default: of all single
 // trajectories, the one of least expected displacement error under the draws (docs/DIAGNOSIS.md,
@@ -29,7 +29,7 @@ struct Choices<OneMode> {
 };
 
 struct Mode {
-  std::vector<float> trajectory;  ///< [points * 2]: the mean of the cluster's samples, (x, y) per point
+  std::vector<float> trajectory;  ///< [points * 2]: the mean of the cluster's samples (one mode: OneMode), (x, y) per point
   double probability = 0;         ///< members / draws
   int64_t members = 0;
 };
@@ -48,7 +48,7 @@ struct ModeOptions {
   OneMode one_mode = OneMode::kMedian;
   /// Calibration of the probabilities: a mode's probability is members^(1 / T), normalised over
   /// the modes (1: the cluster's share of the draws; T > 1 flattens over-confident masses). The
-  /// ranking does not change. Fitted on validation per model (`mmst calibrate`, the checkpoint's
+  /// ranking does not change. Fitted on a held-out split per model (`mmst calibrate`, the checkpoint's
   /// "mode_temperature").
   double temperature = 1.0;
 };
