@@ -28,9 +28,9 @@ absl::StatusOr<LoadedPredictor> LoadPredictor(const std::string& path, double la
   auto loaded = LoadCheckpoint(path);
   if (!loaded.ok()) return loaded.status();
   out.input = loaded->config.input;
-  auto modes = ModeCalibrationOf(loaded->metadata, path);
-  if (!modes.ok()) return modes.status();
-  out.modes = *modes;
+  auto temperature = ModeTemperatureOf(loaded->metadata, path);
+  if (!temperature.ok()) return temperature.status();
+  out.mode_temperature = *temperature;
   SamplingOptions sampling;
   sampling.latent_scale = latent_scale;
   sampling.precision = precision;

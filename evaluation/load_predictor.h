@@ -8,7 +8,6 @@
 #include "absl/status/statusor.h"
 #include "evaluation/predictor.h"
 #include "features/input_geometry.h"
-#include "model/mmst/modes.h"
 #include "model/util/precision.h"
 
 namespace mmst::evaluation {
@@ -16,9 +15,9 @@ namespace mmst::evaluation {
 struct LoadedPredictor {
   std::unique_ptr<Predictor> predictor;
   features::InputGeometry input;  ///< the time axis and raster geometry its inputs are built with
-  /// The modes' calibration fitted for this checkpoint (model/mmst/mode_metadata.h; T = 1 when
-  /// none was), the other mode options at their defaults.
-  ModeOptions modes;
+  /// The modes' calibration fitted for this checkpoint ("mode_temperature" of its metadata,
+  /// model/mmst/mode_metadata.h), 1 when none was.
+  double mode_temperature = 1.0;
 };
 
 /// `latent_scale` and `precision` apply to MMST only (model/mmst/sampling.h: 1 is the prior, 0

@@ -27,8 +27,8 @@ double TopModeEce(const std::vector<ModeOutcome>& windows, double temperature) {
 }
 
 double FitModeTemperature(const std::vector<ModeOutcome>& windows) {
-  double best_t = 0.1, best = BestModeNll(windows, 0.1);
-  for (int i = 3; i <= 160; ++i) {
+  double best_t = 0.5, best = BestModeNll(windows, 0.5);
+  for (int i = 11; i <= 160; ++i) {
     const double t = 0.05 * i;
     const double nll = BestModeNll(windows, t);
     if (nll < best - 1e-12) best_t = t, best = nll;

@@ -23,7 +23,7 @@ double BestModeNll(const std::vector<ModeOutcome>& windows, double temperature);
 /// The top mode's ECE (metrics.h, 10 buckets) at temperature T.
 double TopModeEce(const std::vector<ModeOutcome>& windows, double temperature);
 
-/// The temperature of least BestModeNll on the grid 0.1, 0.15, ..., 8 (ties keep the lower T).
+/// The temperature of least BestModeNll on the grid 0.5, 0.55, ..., 8 (ties keep the lower T).
 double FitModeTemperature(const std::vector<ModeOutcome>& windows);
 
 }  // namespace mmst::evaluation

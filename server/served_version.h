@@ -56,7 +56,7 @@ struct ModelIdentity {
   std::string config_json;
   int onroad_candidates = 1;  ///< the model pool's on-road preference (features/onroad.h)
   std::string preset = "custom";  ///< the model config's preset name
-  ModeOptions modes;  ///< OUTPUT_MODES: the clustering and the probabilities' calibration
+  double mode_temperature = 1.0;  ///< OUTPUT_MODES probabilities' calibration
   Precision generator_precision = Precision::kFloat32;
 };
 

@@ -219,7 +219,7 @@ void FillModelInfo(const ServedVersion& version, v1::ModelInfo* info) {
   info->set_onroad_candidates(static_cast<uint32_t>(identity.onroad_candidates));
   info->set_generator_precision(PrecisionName(identity.generator_precision));
   info->set_reads_neighbors(c.raster.reads_neighbors());
-  info->set_mode_temperature(identity.modes.temperature);
+  info->set_mode_temperature(identity.mode_temperature);
   info->set_max_neighbors(limits.max_neighbors);
   info->set_max_neighbor_distance_m(limits.max_neighbor_distance_m);
   info->set_max_vehicle_size_m(limits.max_vehicle_size_m);

@@ -42,9 +42,9 @@ absl::StatusOr<std::shared_ptr<ServedVersion>> LoadServedVersion(const std::stri
   po.onroad_search = options.onroad_search;
   po.generator_precision = options.generator_precision;
   po.device = options.device;
-  auto modes = ModeCalibrationOf(loaded->metadata, checkpoint, options.mode_temperature);
-  if (!modes.ok()) return modes.status();
-  po.modes = *modes;
+  auto temperature = ModeTemperatureOf(loaded->metadata, checkpoint, options.mode_temperature);
+  if (!temperature.ok()) return temperature.status();
+  po.modes.temperature = *temperature;
 
   ModelIdentity id;
   id.name = name;
@@ -55,7 +55,7 @@ absl::StatusOr<std::shared_ptr<ServedVersion>> LoadServedVersion(const std::stri
   id.config_json = ToJsonString(loaded->config, -1);
   id.onroad_candidates = po.onroad_candidates;
   id.preset = loaded->config.preset;
-  id.modes = po.modes;
+  id.mode_temperature = po.modes.temperature;
   id.generator_precision = po.generator_precision;
   ServingOptions own = options;
   own.scheduler.workers = static_cast<size_t>(po.workers);

@@ -16,7 +16,6 @@
 #include "evaluation/load_predictor.h"
 #include "evaluation/mode_calibration.h"
 #include "model/checkpoint/checkpoint.h"
-#include "model/mmst/modes.h"
 #include "model/util/threads.h"
 #include "tools/commands.h"
 #include "console/progress_bar.h"

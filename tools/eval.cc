@@ -142,7 +142,7 @@ void RegisterEval(CLI::App& app) {
       }
       config = loaded->input;
       predictor = std::move(loaded->predictor);
-      f->options.modes.temperature = f->mode_temperature > 0 ? f->mode_temperature : loaded->modes.temperature;
+      f->options.modes.temperature = f->mode_temperature > 0 ? f->mode_temperature : loaded->mode_temperature;
     } else {
       auto c = Preset(f->preset);
       if (!c.ok()) throw CLI::ValidationError("--preset", std::string(c.status().message()));

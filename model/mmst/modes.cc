@@ -86,13 +86,18 @@ std::array<double, 2> GeometricMedian(const float* xy, int64_t n, int64_t stride
 
 namespace {
 
-// One k-means run from one k-means++ seeding: the labels, the centres and the summed squared
-// distance of the samples to their centres.
+// One k-means run from one k-means++ seeding: the centres and each sample's cluster.
 struct Clustering {
   std::vector<std::vector<float>> centres;
   std::vector<int64_t> label;
-  double inertia = 0;
 };
+
+// The summed squared distance of the samples to their clusters' (final) centres.
+double Inertia(const float* x, int64_t n, int64_t dims, const Clustering& c) {
+  double sum = 0;
+  for (int64_t i = 0; i < n; ++i) sum += SquaredDistance(x + i * dims, c.centres[c.label[i]].data(), dims);
+  return sum;
+}
 
 Clustering RunKMeans(const float* x, int64_t n, int64_t dims, int64_t k, int max_iterations, std::mt19937_64& rng) {
   auto centres = SeedCentres(x, n, dims, std::min(k, n), rng);
@@ -141,10 +146,7 @@ Clustering RunKMeans(const float* x, int64_t n, int64_t dims, int64_t k, int max
     if (!changed) break;
   }
 
-  // The centres moved after the last assignment: measure against the final ones.
-  double inertia = 0;
-  for (int64_t i = 0; i < n; ++i) inertia += SquaredDistance(x + i * dims, centres[label[i]].data(), dims);
-  return {std::move(centres), std::move(label), inertia};
+  return {std::move(centres), std::move(label)};
 }
 
 }  // namespace
@@ -163,9 +165,14 @@ std::vector<Mode> ClusterModes(const float* x, int64_t n, int64_t points, int64_
   }
   std::mt19937_64 rng(seed);
   Clustering best = RunKMeans(x, n, dims, k, options.max_iterations, rng);
-  for (int r = 1; r < options.restarts; ++r) {
-    Clustering next = RunKMeans(x, n, dims, k, options.max_iterations, rng);
-    if (next.inertia < best.inertia) best = std::move(next);
+  if (options.restarts > 1) {  // measured only where seedings are compared
+    double best_inertia = Inertia(x, n, dims, best);
+    for (int r = 1; r < options.restarts; ++r) {
+      Clustering next = RunKMeans(x, n, dims, k, options.max_iterations, rng);
+      if (const double inertia = Inertia(x, n, dims, next); inertia < best_inertia) {
+        best = std::move(next), best_inertia = inertia;
+      }
+    }
   }
   const auto& centres = best.centres;
   const auto& label = best.label;
