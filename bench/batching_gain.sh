@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# What dynamic batching gains at one load: mmst-server (shipped model) with the default greedy
-# batching (--max-batch 32, no queue delay) against unbatched (--max-batch 1), ROUNDS rounds that
+# What dynamic batching gains at one load: mmst-server (shipped model) with the default batching
+# (--max-batch 32, no queue delay, each worker its share of the queue) against unbatched
+# (--max-batch 1), ROUNDS rounds that
 # alternate the two, each round a fresh server and one closed-loop mmst-load run on loopback.
 # Prints every run, then the median throughput of each mode and the median of the per-round ratios.
 # Usage: bench/batching_gain.sh [CONCURRENCY] [K] [ROUNDS] [SECONDS]   (defaults 16 100 3 8)
@@ -11,16 +12,10 @@ concurrency=${1:-16}
 k=${2:-100}
 rounds=${3:-3}
 seconds=${4:-8}
-. bench/serve_lib.sh  # bin, out (OUT_DIR or a temporary folder), port
-run() {  # run MODE MAX_BATCH ROUND
-  serve_start "$1-$3" --max-queue-delay-us 0 --max-batch "$2" ${WORKERS:+--workers $WORKERS}
-  "$bin/mmst-load" --target "127.0.0.1:$port" --concurrency "$concurrency" --duration "$seconds" --k "$k" \
-    --deadline-ms 10000 --json "$out/$1-$3.json" >/dev/null
-  serve_stop
-}
+. bench/serve_lib.sh  # bin, out (OUT_DIR or a temporary folder), port, load_round
 for r in $(seq 1 "$rounds"); do
-  run greedy 32 "$r"
-  run none 1 "$r"
+  load_round batched "$r" --max-queue-delay-us 0 --max-batch 32
+  load_round none "$r" --max-queue-delay-us 0 --max-batch 1
 done
-/usr/bin/python3 bench/alternated_report.py "$out" "$rounds" greedy none \
-  "concurrency $concurrency, k $k; greedy batching (--max-batch 32) against none (--max-batch 1)"
+/usr/bin/python3 bench/alternated_report.py "$out" "$rounds" batched none \
+  "concurrency $concurrency, k $k; the default batching (--max-batch 32) against none (--max-batch 1)"

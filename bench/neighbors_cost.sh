@@ -12,16 +12,10 @@ with=${1:?usage: neighbors_cost.sh WITH.mmst WITHOUT.mmst DATASET [C] [K] [ROUND
 without=${2:?usage: neighbors_cost.sh WITH.mmst WITHOUT.mmst DATASET}
 dataset=${3:?usage: neighbors_cost.sh WITH.mmst WITHOUT.mmst DATASET}
 concurrency=${4:-16} k=${5:-100} rounds=${6:-3} seconds=${7:-15}
-. bench/serve_lib.sh  # bin, out (OUT_DIR or a temporary folder), port
-run() {  # run NAME MODEL ROUND
-  serve_start "$1-$3" --model "$2"
-  "$bin/mmst-load" --target "127.0.0.1:$port" --concurrency "$concurrency" --duration "$seconds" --k "$k" \
-    --dataset "$dataset" --mix "${MIX:-200}" --deadline-ms 10000 --json "$out/$1-$3.json" >/dev/null
-  serve_stop
-}
+. bench/serve_lib.sh  # bin, out (OUT_DIR or a temporary folder), port, load_round
 for r in $(seq 1 "$rounds"); do
-  run with "$with" "$r"
-  run without "$without" "$r"
+  load_round with "$r" --model "$with" -- --dataset "$dataset" --mix "${MIX:-200}"
+  load_round without "$r" --model "$without" -- --dataset "$dataset" --mix "${MIX:-200}"
 done
 /usr/bin/python3 bench/alternated_report.py "$out" "$rounds" with without \
   "concurrency $concurrency, k $k; a model reading the neighbours (with) against one that does not (without), the same requests"

@@ -1,6 +1,6 @@
 # Sourced by the benchmarks that alternate servers: start one mmst-server on loopback, wait until
-# it answers, stop it. Sets $bin (build/bin), $out (OUT_DIR, else a temporary folder: the reports)
-# and $port (a random one) for them.
+# it answers, stop it; or a whole round (load_round). Sets $bin (build/bin), $out (OUT_DIR, else a
+# temporary folder: the reports) and $port (a random one) for them.
 bin=build/bin
 out=${OUT_DIR:-$(mktemp -d)}
 mkdir -p "$out"
@@ -23,4 +23,17 @@ serve_stop() {
   kill -TERM "$server"
   wait "$server" || true
   server=
+}
+load_round() {  # load_round NAME ROUND SERVER_ARGS... [-- LOAD_ARGS...]: a fresh server (WORKERS
+  # workers where set), one closed-loop mmst-load run of $concurrency callers, $k and $seconds,
+  # its report in $out/NAME-ROUND.json, the server stopped
+  local name=$1 round=$2
+  shift 2
+  local server_args=()
+  while (($#)) && [[ $1 != -- ]]; do server_args+=("$1"); shift; done
+  (($#)) && shift
+  serve_start "$name-$round" "${server_args[@]}" ${WORKERS:+--workers $WORKERS}
+  "$bin/mmst-load" --target "127.0.0.1:$port" --concurrency "$concurrency" --duration "$seconds" --k "$k" \
+    --deadline-ms 10000 "$@" --json "$out/$name-$round.json" >/dev/null
+  serve_stop
 }

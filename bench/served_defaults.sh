@@ -17,21 +17,13 @@ concurrency=${1:-16}
 k=${2:-100}
 rounds=${3:-3}
 seconds=${4:-10}
-. bench/serve_lib.sh  # bin, out (OUT_DIR or a temporary folder), port
-run() {  # run MODE ROUND SERVER_ARGS...
-  local mode=$1 round=$2
-  shift 2
-  serve_start "$mode-$round" "$@" ${WORKERS:+--workers $WORKERS}
-  "$bin/mmst-load" --target "127.0.0.1:$port" --concurrency "$concurrency" --duration "$seconds" --k "$k" \
-    --deadline-ms 10000 --json "$out/$mode-$round.json" >/dev/null
-  serve_stop
-}
+. bench/serve_lib.sh  # bin, out (OUT_DIR or a temporary folder), port, load_round
 for r in $(seq 1 "$rounds"); do
-  run before "$r" --onroad-search exhaustive --share-queue false --generator-precision fp32
-  run adaptive "$r" --share-queue false --generator-precision fp32
-  run fp32 "$r" --generator-precision fp32
-  run defaults "$r"
-  run unbatched "$r" --max-batch 1
+  load_round before "$r" --onroad-search exhaustive --share-queue false --generator-precision fp32
+  load_round adaptive "$r" --share-queue false --generator-precision fp32
+  load_round fp32 "$r" --generator-precision fp32
+  load_round defaults "$r"
+  load_round unbatched "$r" --max-batch 1
 done
 /usr/bin/python3 bench/alternated_report.py "$out" "$rounds" before adaptive fp32 defaults unbatched \
   "concurrency $concurrency, k $k; the earlier defaults, the adaptive on-road search, its share of the queue, today's defaults (auto precision), --max-batch 1"

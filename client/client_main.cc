@@ -42,6 +42,8 @@ int Fail(const std::string& message, int rc = 2) {
   std::cerr << "mmst-client: " << message << "\n";
   return rc;
 }
+// A call the server answered with an error: its code and message, exit code 1.
+int CallFailed(const grpc::Status& s) { return Fail(mmst::wire::CodeName(s.error_code()) + " " + s.error_message(), 1); }
 
 struct PredictOptions {
   std::string request_path, dataset, sumo_net, sumo_fcd, vehicle, nuscenes, version = "v1.0-mini", key;
@@ -100,8 +102,7 @@ int RunPredict(mmst::client::PredictorClient& client, const PredictOptions& o) {
     if (o.seed) request.set_seed(*o.seed);
     SetOutput(o, request);
     mmst::v1::PredictSceneResponse response;
-    if (auto s = client.PredictScene(request, &response); !s.ok())
-      return Fail(mmst::wire::CodeName(s.error_code()) + " " + s.error_message(), 1);
+    if (auto s = client.PredictScene(request, &response); !s.ok()) return CallFailed(s);
     std::cout << ToJson(response);
     if (o.png.empty()) return 0;
     std::vector<const mmst::v1::AgentHistory*> histories;
@@ -142,8 +143,7 @@ int RunPredict(mmst::client::PredictorClient& client, const PredictOptions& o) {
     if (!out) return Fail("cannot write '" + o.save_request + "'");
   }
   mmst::v1::PredictResponse response;
-  if (auto s = client.Predict(built.request, &response); !s.ok())
-    return Fail(mmst::wire::CodeName(s.error_code()) + " " + s.error_message(), 1);
+  if (auto s = client.Predict(built.request, &response); !s.ok()) return CallFailed(s);
   std::cout << ToJson(response);
   if (o.png.empty()) return 0;
   return Draw(info, built.request.map(), {&built.request.history()}, {&response.prediction()}, built.future, o.png);
@@ -222,21 +222,19 @@ int main(int argc, char** argv) {
     grpc::health::v1::HealthCheckRequest check;
     grpc::health::v1::HealthCheckResponse response;
     const auto s = stub->Check(&context, check, &response);
-    if (!s.ok()) return Fail(mmst::wire::CodeName(s.error_code()) + " " + s.error_message(), 1);
+    if (!s.ok()) return CallFailed(s);
     std::cout << grpc::health::v1::HealthCheckResponse::ServingStatus_Name(response.status()) << "\n";
     return response.status() == grpc::health::v1::HealthCheckResponse::SERVING ? 0 : 1;
   }
   if (*models) {
     mmst::v1::ListModelsResponse response;
-    if (auto s = (*client)->ListModels(&response); !s.ok())
-      return Fail(mmst::wire::CodeName(s.error_code()) + " " + s.error_message(), 1);
+    if (auto s = (*client)->ListModels(&response); !s.ok()) return CallFailed(s);
     std::cout << ToJson(response);
     return 0;
   }
   if (*info) {
     mmst::v1::ModelInfo response;
-    if (auto s = (*client)->GetModelInfo(&response); !s.ok())
-      return Fail(mmst::wire::CodeName(s.error_code()) + " " + s.error_message(), 1);
+    if (auto s = (*client)->GetModelInfo(&response); !s.ok()) return CallFailed(s);
     std::cout << ToJson(response);
     return 0;
   }

@@ -151,28 +151,17 @@ void MetricsAccumulator::Add(const std::vector<Trajectory>& samples, const Traje
   }
 }
 
-std::optional<double> MetricsAccumulator::MinAde(size_t k) const {
+std::optional<double> MetricsAccumulator::MeanOver(size_t k, double Sums::*sum, size_t Sums::*count) const {
   auto it = sums_.find(k);
-  if (it == sums_.end() || it->second.agents == 0 || it->second.agents != agents_) return std::nullopt;
-  return it->second.ade / static_cast<double>(it->second.agents);
+  if (it == sums_.end() || it->second.*count == 0 || it->second.*count != agents_) return std::nullopt;
+  return it->second.*sum / static_cast<double>(it->second.*count);
 }
 
-std::optional<double> MetricsAccumulator::MinFde(size_t k) const {
-  auto it = sums_.find(k);
-  if (it == sums_.end() || it->second.agents == 0 || it->second.agents != agents_) return std::nullopt;
-  return it->second.fde / static_cast<double>(it->second.agents);
-}
-
-std::optional<double> MetricsAccumulator::MissRate(size_t k) const {
-  auto it = sums_.find(k);
-  if (it == sums_.end() || it->second.agents == 0 || it->second.agents != agents_) return std::nullopt;
-  return it->second.miss / static_cast<double>(it->second.agents);
-}
-
+std::optional<double> MetricsAccumulator::MinAde(size_t k) const { return MeanOver(k, &Sums::ade, &Sums::agents); }
+std::optional<double> MetricsAccumulator::MinFde(size_t k) const { return MeanOver(k, &Sums::fde, &Sums::agents); }
+std::optional<double> MetricsAccumulator::MissRate(size_t k) const { return MeanOver(k, &Sums::miss, &Sums::agents); }
 std::optional<double> MetricsAccumulator::BrierMinFde(size_t k) const {
-  auto it = sums_.find(k);
-  if (it == sums_.end() || it->second.brier_agents == 0 || it->second.brier_agents != agents_) return std::nullopt;
-  return it->second.brier / static_cast<double>(it->second.brier_agents);
+  return MeanOver(k, &Sums::brier, &Sums::brier_agents);
 }
 
 std::optional<double> MetricsAccumulator::OffRoadRate() const {

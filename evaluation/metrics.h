@@ -90,6 +90,9 @@ class MetricsAccumulator {
     double ade = 0, fde = 0, miss = 0, brier = 0;
     size_t agents = 0, brier_agents = 0;
   };
+  /// The mean of one sum over k's agents, where every agent added counted in it (else none:
+  /// a k that some agents could not answer has no mean over the split).
+  std::optional<double> MeanOver(size_t k, double Sums::*sum, size_t Sums::*count) const;
   Calibration top_mode_;
   std::vector<size_t> ks_;
   std::map<size_t, Sums> sums_;

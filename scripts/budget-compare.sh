@@ -53,13 +53,8 @@ run() {  # run MODEL: train on to the budget, then score
       --json "$out/$m.eval.json" >"$out/$m.eval.txt" 2>&1
   fi
 }
-i=0
-for m in "${models[@]}"; do
-  [[ -n "${flags[$m]+x}" ]] || { echo "budget-compare: unknown model '$m' (known: ${order[*]})" >&2; exit 2; }
-  run "$m" &
-  if ((++i % jobs == 0)); then wait; fi
-done
-wait
+. scripts/runs_lib.sh  # run_named, cv_reference
+run_named model "${models[@]}"
 # Reference: the shipped model (its own, longer budget: docs/DIAGNOSIS.md) on the same windows.
 shipped=${SHIPPED:-model/weights/mmst-cpu.mmst}
 if [[ ! -f "$out/shipped.eval.json" || "$out/shipped.eval.json" -ot "$shipped" ]]; then
@@ -67,8 +62,7 @@ if [[ ! -f "$out/shipped.eval.json" || "$out/shipped.eval.json" -ot "$shipped" ]
   # Its whole training: a pretraining log beside it (a fine-tuned model) comes first.
   cat "${shipped%.mmst}.pretrain.log.jsonl" "$shipped.log.jsonl" >"$out/shipped.mmst.log.jsonl" 2>/dev/null || true
 fi
-[[ -f "$out/cv.eval.json" ]] || "$mmst" eval --baseline cv --data "$bench/test" --k 1 --max-samples "$eval_n" \
-  --json "$out/cv.eval.json" >/dev/null 2>&1
+cv_reference "$mmst" "$bench/test" "$out" "$eval_n"
 {
   echo "Budget: $minutes training minutes per model, $threads LibTorch thread(s), $jobs run(s) at a time;"
   echo "machine: $(nproc) cores, $(lscpu | sed -n 's/^Model name: *//p' | head -1); $(date -u +%Y-%m-%d)."

@@ -12,7 +12,8 @@
 # Usage: scripts/dense-traffic-experiment.sh BENCH_DIR OUT_DIR
 #   BENCH_DIR: scripts/make-sumo-benchmark.sh output (its networks and Berlin FCD are reused).
 #   Env: BASE (model/weights/mmst-cpu-2026-12-18.mmst: the model before the layer) and every
-#   setting of scripts/neighbors-experiment.sh (EPOCHS, STEPS, ANNEAL, JOBS, ONROAD, ...).
+#   setting of scripts/neighbors-experiment.sh (EPOCHS, STEPS, ANNEAL, JOBS, ONROAD, ...);
+#   DATA_ONLY=1 stops after the splits (what scripts/train-mixed.sh needs).
 # Writes OUT_DIR/bench (train/val/test), OUT_DIR/arms (the pair; the shipped model scored on the
 # same windows; both arms on the benchmark's own test split in arms/std; report.md).
 set -euo pipefail
@@ -60,6 +61,7 @@ if [[ ! -f "$out/bench/test/dataset.json" ]]; then
 fi
 end=$(date +%s)
 echo "simulation: $((sim_done - start)) s, datasets: $((end - sim_done)) s" | tee "$out/bench/timing.txt"
+[[ -z "${DATA_ONLY:-}" ]] || exit 0
 BASE=${BASE:-model/weights/mmst-cpu-2026-12-18.mmst} NO_REPORT=1 scripts/neighbors-experiment.sh "$out/bench" "$out/arms"
 
 # The shipped model on the same windows, and both arms on the benchmark's own test split (the

@@ -2,15 +2,16 @@
 """The dense-traffic pair (scripts/dense-traffic-experiment.sh) on the benchmark's own Berlin test
 split (windows that move at least 0.5 m, as docs/RESULTS.md scores), beside the shipped model.
 Usage: dense_report.py BENCH_DIR ARMS_DIR   (reads ARMS_DIR/std/*.json)"""
-import json
 import sys
 from pathlib import Path
+
+from report_lib import load as load_from, modes_cell, samples_cell
 
 std = Path(sys.argv[2]) / "std"
 
 
 def load(name):
-    return json.loads((std / f"{name}.json").read_text())
+    return load_from(std, name)
 
 
 cv = load("cv")["minADE"]["1"]
@@ -20,7 +21,5 @@ print("| model | samples minADE_1 / 5 / 10 | top mode minADE_1 / CV | modes minA
 print("|---|---|---|---|---|---|")
 for name in ("shipped", "control", "neighbors"):
     s, m = load(f"{name}-samples"), load(f"{name}-modes")
-    top = m["topMode"]["6"]
-    print(f"| {name} | {s['minADE']['1']:.2f} / {s['minADE']['5']:.2f} / {s['minADE']['10']:.2f} | "
-          f"{m['minADE']['1']:.2f} ({m['minADE']['1'] / cv:.2f}x) | {m['minADE']['6']:.2f}, {m['minFDE']['6']:.2f}, "
-          f"{m['brierMinFDE']['6']:.2f} | {top['ece']:.3f} | {s['offRoadRate']:.3f} |")
+    print(f"| {name} | {samples_cell(s)} | {m['minADE']['1']:.2f} ({m['minADE']['1'] / cv:.2f}x) | {modes_cell(m)} | "
+          f"{m['topMode']['6']['ece']:.3f} | {s['offRoadRate']:.3f} |")

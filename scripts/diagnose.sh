@@ -61,15 +61,9 @@ run() {  # run VARIANT
   # Samples, modes, and (is the latent used?) the same model with z fixed at the prior's mean.
   MMST=$mmst EVAL_SAMPLES=$eval_n THREADS=1 scripts/score.sh "$out/$v.mmst" "$bench/test" "$out/$v"
 }
-i=0
-for v in "${variants[@]}"; do
-  [[ -n "${flags[$v]+x}" ]] || { echo "diagnose: unknown variant '$v' (known: ${order[*]})" >&2; exit 2; }
-  run "$v" &
-  if ((++i % jobs == 0)); then wait; fi
-done
-wait
-[[ -f "$out/cv.eval.json" ]] || "$mmst" eval --baseline cv --data "$bench/test" --k 1 --max-samples "$eval_n" \
-  --json "$out/cv.eval.json" >/dev/null 2>&1
+. scripts/runs_lib.sh  # run_named, cv_reference
+run_named variant "${variants[@]}"
+cv_reference "$mmst" "$bench/test" "$out" "$eval_n"
 # Reference rows: the model shipped before these options (the faithful cpu preset, 12 epochs of SPS
 # on the earlier, smaller train split) and the model shipped now (model/weights/mmst-cpu.mmst).
 for ref in old-shipped:model/weights/mmst-cpu-faithful.mmst shipped:model/weights/mmst-cpu.mmst; do

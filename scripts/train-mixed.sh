@@ -22,9 +22,9 @@ mkdir -p "$out"
 
 if [[ ! -f "$out/mixed-train/dataset.json" ]]; then
   args=()
-  for fcd in "$bench"/sumo/*.fcd.xml.gz; do  # the benchmark's training networks (not validation's, not Berlin)
+  for fcd in "$bench"/sumo/*.fcd.xml.gz; do  # the benchmark's training networks (not validation's, calib's or Berlin)
     name=$(basename "$fcd" .fcd.xml.gz)
-    [[ "$name" == grid-v || "$name" == rand-v || "$name" == berlin ]] && continue
+    [[ "$name" == grid-v || "$name" == rand-v || "$name" == town-v1 || "$name" == town-v2 || "$name" == berlin ]] && continue
     args+=(--net "$bench/sumo/$name.net.xml" --fcd "$fcd")
   done
   for fcd in "$dense"/bench/sumo/*.fcd.xml.gz; do

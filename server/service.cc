@@ -31,6 +31,16 @@ absl::Status ParseBody(const grpc::ByteBuffer* body, Message* out) {
   return absl::OkStatus();
 }
 
+v1::ModelVersionStatus::State WireState(VersionState::State state) {
+  switch (state) {
+    case VersionState::State::kLoading: return v1::ModelVersionStatus::LOADING;
+    case VersionState::State::kAvailable: return v1::ModelVersionStatus::AVAILABLE;
+    case VersionState::State::kDraining: return v1::ModelVersionStatus::DRAINING;
+    case VersionState::State::kFailed: return v1::ModelVersionStatus::FAILED;
+  }
+  return v1::ModelVersionStatus::STATE_UNKNOWN;
+}
+
 absl::Status SerializeBody(const google::protobuf::Message& message, grpc::ByteBuffer* body) {
   bool own = false;
   const auto s = grpc::SerializationTraits<google::protobuf::Message>::Serialize(message, body, &own);
@@ -249,20 +259,7 @@ grpc::ServerUnaryReactor* PredictorService::ListModels(grpc::CallbackServerConte
     out->set_version(v.version);
     out->set_checkpoint(v.checkpoint);
     out->set_error(v.error);
-    switch (v.state) {
-      case VersionState::State::kLoading:
-        out->set_state(v1::ModelVersionStatus::LOADING);
-        break;
-      case VersionState::State::kAvailable:
-        out->set_state(v1::ModelVersionStatus::AVAILABLE);
-        break;
-      case VersionState::State::kDraining:
-        out->set_state(v1::ModelVersionStatus::DRAINING);
-        break;
-      case VersionState::State::kFailed:
-        out->set_state(v1::ModelVersionStatus::FAILED);
-        break;
-    }
+    out->set_state(WireState(v.state));
   }
   return AnswerNow(context, "ListModels", SerializeBody(response, response_body));
 }

@@ -10,7 +10,14 @@ data=$(realpath "$3")
 cd "$work"
 
 # Not running: a clear failure, not a hang.
-if "$bin/mmst-client" health --target "127.0.0.1:$(port)" --deadline-ms 500 >out 2>err; then fail "health of no server"; fi
+none="127.0.0.1:$(port)"
+if "$bin/mmst-client" health --target "$none" --deadline-ms 500 >out 2>err; then fail "health of no server"; fi
+for call in info models; do
+  rc=0
+  timeout 30 "$bin/mmst-client" "$call" --target "$none" --deadline-ms 500 --attempts 1 >out 2>err || rc=$?
+  [[ $rc == 1 ]] || fail "$call of no server: exit $rc (1 expected; 124: it hung)"
+  grep -q "UNAVAILABLE" err || fail "$call of no server: $(cat err)"
+done
 
 # A long warm-up (the pool's passes at real shapes) so the NOT_SERVING window can be seen.
 p=$(port)

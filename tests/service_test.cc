@@ -92,6 +92,15 @@ pid_t StartServer(int port, int metrics_port, std::vector<std::string> flags) {
   return StartServerWith(port, metrics_port, flags);
 }
 
+// The exit code of a server started with the test model and `flags` that is expected to refuse
+// them at start (-1: it did not exit normally).
+int ExitCodeAtStart(std::vector<std::string> flags) {
+  const pid_t pid = StartServer(FreePort(), 0, std::move(flags));
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
 bool Serving(grpc::health::v1::Health::Stub& health) {
   grpc::ClientContext c;
   c.set_deadline(std::chrono::system_clock::now() + std::chrono::milliseconds(200));
@@ -398,20 +407,14 @@ TEST_F(Server, AdaptiveOnRoadSearchAnswersAsTheExhaustiveOne) {
 }
 
 TEST(ServerFlags, AnUnknownOnRoadSearchIsRefusedAtStart) {
-  const pid_t pid = StartServer(FreePort(), 0, {"--onroad-search", "greedy"});
-  int status = 0;
-  ::waitpid(pid, &status, 0);
-  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 2);
+  EXPECT_EQ(ExitCodeAtStart({"--onroad-search", "greedy"}), 2);
 }
 
 // bf16 for the generator: refused at start on a CPU without AVX512-BF16 (the detection
 // overridden), `auto` falls back to fp32 there, and ModelInfo says which runs.
 TEST(ServerFlags, Bf16IsRefusedOnACpuWithoutItAndAutoFallsBackToFp32) {
   ::setenv("MMST_CPU_BF16", "0", 1);
-  const pid_t refused = StartServer(FreePort(), 0, {"--generator-precision", "bf16"});
-  int status = 0;
-  ::waitpid(refused, &status, 0);
-  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 2);
+  EXPECT_EQ(ExitCodeAtStart({"--generator-precision", "bf16"}), 2);
   OwnServer fallback({"--workers", "1", "--generator-precision", "auto"});
   ::unsetenv("MMST_CPU_BF16");
   v1::ModelInfo info;
@@ -439,16 +442,9 @@ TEST(ServerFlags, Bf16AnswersNearFp32WhereTheCpuHasIt) {
 }
 
 TEST(ServerFlags, OnRoadCandidatesOutOfRangeIsRefusedAtStart) {
-  for (const char* bad : {"0", "65"}) {
-    const pid_t pid = StartServer(FreePort(), 0, {"--onroad-candidates", bad});
-    int status = 0;
-    ::waitpid(pid, &status, 0);
-    EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 2) << bad;
-  }
+  for (const char* bad : {"0", "65"}) EXPECT_EQ(ExitCodeAtStart({"--onroad-candidates", bad}), 2) << bad;
 }
 
-// The modes' calibration: a temperature above 1 flattens their probabilities (the ranking and the
-// trajectories stay), ModelInfo reports it, and a bad one is refused at start.
 // MMST_<FLAG> in the environment sets a flag (the Kubernetes ConfigMap's way); the command line wins.
 TEST(ServerFlags, EnvironmentOverridesAFlagAndTheCommandLineWins) {
   ::setenv("MMST_MAX_K", "5", 1);
@@ -462,13 +458,10 @@ TEST(ServerFlags, EnvironmentOverridesAFlagAndTheCommandLineWins) {
   EXPECT_EQ(info.max_agents_per_call(), 3u);
 }
 
+// The modes' calibration: a temperature above 1 flattens their probabilities (the ranking and the
+// trajectories stay), ModelInfo reports it, and a bad one is refused at start.
 TEST(ServerFlags, ModeTemperatureFlattensTheModesProbabilities) {
-  for (const char* bad : {"-1", "101"}) {
-    const pid_t pid = StartServer(FreePort(), 0, {"--mode-temperature", bad});
-    int status = 0;
-    ::waitpid(pid, &status, 0);
-    EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 2) << bad;
-  }
+  for (const char* bad : {"-1", "101"}) EXPECT_EQ(ExitCodeAtStart({"--mode-temperature", bad}), 2) << bad;
   std::vector<v1::PredictResponse> answers;
   for (const char* t : {"1", "3"}) {
     OwnServer server({"--workers", "1", "--mode-temperature", t});

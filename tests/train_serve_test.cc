@@ -54,6 +54,17 @@ absl::StatusOr<TrainingPath> ThroughADataset(const std::string& name, const feat
   return out;
 }
 
+// The map chunks the model reads, byte for byte; with the motion state and the past as well.
+void ExpectSameMaps(const features::FeatureSample& a, const features::FeatureSample& b) {
+  EXPECT_EQ(a.global_map, b.global_map);
+  EXPECT_EQ(a.local_maps, b.local_maps);
+}
+void ExpectSameInputs(const features::FeatureSample& a, const features::FeatureSample& b) {
+  EXPECT_EQ(a.state, b.state);
+  EXPECT_EQ(a.past, b.past);
+  ExpectSameMaps(a, b);
+}
+
 TEST(TrainServe, DatasetPathAndRequestPathGiveIdenticalInputs) {
   const auto config = *Preset("cpu");
   // A junction: a road along x, one along y, a sidewalk, a crossing, a polygon with a hole.
@@ -90,10 +101,7 @@ TEST(TrainServe, DatasetPathAndRequestPathGiveIdenticalInputs) {
   auto served = builder.Build(agent->history, {}, *raster);
   ASSERT_TRUE(served.ok()) << served.status();
 
-  EXPECT_EQ(trained->state, served->state);
-  EXPECT_EQ(trained->past, served->past);
-  EXPECT_EQ(trained->global_map, served->global_map);
-  EXPECT_EQ(trained->local_maps, served->local_maps);
+  ExpectSameInputs(*trained, *served);
   long long set = 0;
   for (auto v : served->global_map) set += v;
   EXPECT_GT(set, 100);  // the chunks are not empty
@@ -113,9 +121,7 @@ TEST(TrainServe, DatasetPathAndRequestPathGiveIdenticalInputs) {
   ASSERT_TRUE(agent2.ok()) << agent2.status();
   auto from_patch = builder.Build(agent2->history, {}, *patch);
   ASSERT_TRUE(from_patch.ok()) << from_patch.status();
-  EXPECT_EQ(trained->state, from_patch->state);
-  EXPECT_EQ(trained->global_map, from_patch->global_map);
-  EXPECT_EQ(trained->local_maps, from_patch->local_maps);
+  ExpectSameInputs(*trained, *from_patch);
   // The patch is no bigger than the model needs: about (100 + 5 + margins) m a side at 0.25 m.
   EXPECT_LT(request.map().raster().layers(0).rows() * request.map().raster().layers(0).cols(), 700u * 700u);
 }
@@ -152,8 +158,7 @@ TEST(TrainServe, VectorPatchIsRenderedOnlyWhereTheAgentsRead) {
   auto a = builder.Build(agent->history, {}, *clipped);
   auto b = builder.Build(agent->history, {}, *reference);
   ASSERT_TRUE(a.ok() && b.ok());
-  EXPECT_EQ(a->global_map, b->global_map);
-  EXPECT_EQ(a->local_maps, b->local_maps);
+  ExpectSameMaps(*a, *b);
   long long set = 0;
   for (auto v : a->global_map) set += v;
   EXPECT_GT(set, 100);
@@ -216,8 +221,7 @@ TEST(TrainServe, NeighborsThroughTheDatasetAndThroughRequestsAreIdentical) {
   const auto& a = agents->front();
   auto served = builder.Build(a.history, {}, *patch, *a.neighbors, a.self);
   ASSERT_TRUE(served.ok()) << served.status();
-  EXPECT_EQ(trained->global_map, served->global_map);
-  EXPECT_EQ(trained->local_maps, served->local_maps);
+  ExpectSameMaps(*trained, *served);
 
   // PredictScene: the car ahead is an agent of the call (its last 5 poses), "turning" a neighbour.
   v1::PredictSceneRequest scene;
@@ -236,8 +240,7 @@ TEST(TrainServe, NeighborsThroughTheDatasetAndThroughRequestsAreIdentical) {
   const auto& first = scene_agents->front();
   auto from_scene = builder.Build(first.history, {}, *patch, *first.neighbors, first.self);
   ASSERT_TRUE(from_scene.ok()) << from_scene.status();
-  EXPECT_EQ(trained->global_map, from_scene->global_map);
-  EXPECT_EQ(trained->local_maps, from_scene->local_maps);
+  ExpectSameMaps(*trained, *from_scene);
 }
 
 }  // namespace

@@ -44,6 +44,15 @@ TrainOptions SmallRun(const std::string& data, const std::string& out, int epoch
   return o;
 }
 
+// A small run of its own: a 32-sample straight-road dataset `data_NAME` and a checkpoint NAME.mmst
+// with no state left from an earlier test run.
+TrainOptions FreshRun(const std::string& name, int epochs) {
+  const auto data = datasets::testing::WriteStraightRoadDataset((Dir() / ("data_" + name)).string(), 32);
+  const auto out = (Dir() / (name + ".mmst")).string();
+  fs::remove(out + ".state");
+  return SmallRun(data, out, epochs);
+}
+
 TEST(Trainer, ResumedRunEqualsUninterruptedRun) {
   const auto data = datasets::testing::WriteStraightRoadDataset((Dir() / "data").string(), 32);
   const auto whole = (Dir() / "whole.mmst").string(), parts = (Dir() / "parts.mmst").string();
@@ -122,10 +131,8 @@ TEST(Trainer, ModelOptionsTrainAndRoundTrip) {
 // Cosine: lr * (1 + cos(pi * step / total)) / 2, logged at the end of each epoch. Two epochs of
 // two steps: after step 2 of 4 the rate is lr / 2, after step 4 it is 0.
 TEST(Trainer, CosineScheduleFollowsHalfACosine) {
-  const auto data = datasets::testing::WriteStraightRoadDataset((Dir() / "data_cos").string(), 32);
-  const auto out = (Dir() / "cosine.mmst").string();
-  fs::remove(out + ".state");
-  auto o = SmallRun(data, out, 2);
+  auto o = FreshRun("cosine", 2);
+  const auto out = o.out;
   o.train.max_steps_per_epoch = 2;
   o.train.optimizer = Optimizer::kAdam;
   o.train.adam_lr = 1e-3;
@@ -140,10 +147,8 @@ TEST(Trainer, CosineScheduleFollowsHalfACosine) {
 
 // A spent wall-clock budget ends the epoch at the next step, checkpointed; --resume goes on.
 TEST(Trainer, TimeBudgetStopsAtAStepAndResumes) {
-  const auto data = datasets::testing::WriteStraightRoadDataset((Dir() / "data_budget").string(), 32);
-  const auto out = (Dir() / "budget.mmst").string();
-  fs::remove(out + ".state");
-  auto o = SmallRun(data, out, 2);
+  auto o = FreshRun("budget", 2);
+  const auto out = o.out;
   o.max_minutes = 1e-9;  // spent after the first step
   auto log = Train(o);
   ASSERT_TRUE(log.ok()) << log.status();
@@ -323,10 +328,8 @@ TEST(Trainer, BadConfigIsNamed) {
 }
 
 TEST(Trainer, OffRoadTermWithoutADrivableLayerIsRefusedBeforeTraining) {
-  const auto data = datasets::testing::WriteStraightRoadDataset((Dir() / "data_nodrive").string(), 32);
-  const auto out = (Dir() / "nodrive.mmst").string();
-  fs::remove(out + ".state");
-  auto o = SmallRun(data, out, 1);
+  auto o = FreshRun("nodrive", 1);
+  const auto out = o.out;
   o.model.input.raster.layers = {"lane", "walkway"};
   o.train.loss.offroad_weight = 1.0;
   auto s = Train(o);
