@@ -41,8 +41,12 @@ struct BatchSchedulerOptions {
   /// Most units (agents) in one batch; a single larger task still runs, alone.
   size_t max_batch_size = 32;
   /// Most draws in one batch (0: no limit), so that small requests do not wait behind a large
-  /// decode; a single larger task still runs, alone.
-  size_t max_batch_draws = 65536;
+  /// decode; a single larger task still runs, alone. Company saves per-operation overhead in the
+  /// encoders, nothing in the generator, whose work grows with the draws; and every task of a
+  /// batch waits for all of it. 2048 (five agents at k = 100 with four on-road candidates, 51 at
+  /// k = 10) gave the best tail at 16 callers, k = 100, with batching's gain kept at 64 callers,
+  /// k = 10 (bench/README.md, "Batch limits").
+  size_t max_batch_draws = 2048;
   /// A draw's cost as a share of an agent's, until mixed traffic measures it (cost_model.h).
   double prior_draw_share = kPriorDrawShare;
   /// Longest a task waits for others to join its batch. 0: no waiting; whatever is queued when a

@@ -284,6 +284,34 @@ TEST(Scheduler, BatchesAreCappedByDraws) {
   EXPECT_EQ(sizes(s.NextBatch()), (std::vector<size_t>{10}));
 }
 
+// The default limits under a deep queue (16 one-agent tasks, two workers, their share 8): at
+// k = 100 with four on-road candidates (400 draws each) a batch stops at 2048 draws, five agents;
+// at k = 10 (40 each) batches form up to the share. A queue of one is a batch of one, at once.
+TEST(Scheduler, DefaultLimitsCapLargeKBatchesAndKeepSmallKBatches) {
+  for (auto [draws, expected] : {std::pair<size_t, size_t>{400, 5}, {40, 8}}) {
+    TestClock clock;
+    BatchSchedulerOptions o;
+    o.workers = 2;
+    o.now = [&clock] { return clock.now; };
+    BatchScheduler<FakeTask> s(o);
+    for (int i = 0; i < 16; ++i) {
+      auto t = std::make_unique<FakeTask>();
+      t->drawn = draws;
+      ASSERT_TRUE(s.Schedule(t).ok());
+    }
+    EXPECT_EQ(s.NextBatch().size(), expected) << draws << " draws a task";
+  }
+  TestClock clock;
+  BatchSchedulerOptions o;
+  o.workers = 2;
+  o.now = [&clock] { return clock.now; };
+  BatchScheduler<FakeTask> s(o);
+  auto t = std::make_unique<FakeTask>();
+  t->drawn = 400;
+  ASSERT_TRUE(s.Schedule(t).ok());
+  EXPECT_EQ(s.NextBatch().size(), 1u);  // no clock advanced: nothing waited for company
+}
+
 // Overload: 25 ms per unit on one worker and 8 units queued: a new 1-unit task finishes after
 // (8 + 1) x 25 = 225 ms. One due in 200 ms is refused at once; one due in 350 ms is queued, and
 // dropped (not run) once less than its own 25 ms is left to it.
