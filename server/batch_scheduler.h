@@ -43,10 +43,10 @@ struct BatchSchedulerOptions {
   /// Most draws in one batch (0: no limit), so that small requests do not wait behind a large
   /// decode; a single larger task still runs, alone. Company saves per-operation overhead in the
   /// encoders, nothing in the generator, whose work grows with the draws; and every task of a
-  /// batch waits for all of it. 2048 (five agents at k = 100 with four on-road candidates, 51 at
-  /// k = 10) gave the best tail at 16 callers, k = 100, with batching's gain kept at 64 callers,
-  /// k = 10 (bench/README.md, "Batch limits").
-  size_t max_batch_draws = 2048;
+  /// batch waits for all of it. 1200 (three agents at k = 100 with four on-road candidates, 30 at
+  /// k = 10) kept the p99 at 16 callers, k = 100 below that of no batching in every round, and
+  /// batching's gain at 64 callers, k = 10 (bench/README.md, "Batch limits").
+  size_t max_batch_draws = 1200;
   /// A draw's cost as a share of an agent's, until mixed traffic measures it (cost_model.h).
   double prior_draw_share = kPriorDrawShare;
   /// Longest a task waits for others to join its batch. 0: no waiting; whatever is queued when a

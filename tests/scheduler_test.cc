@@ -285,10 +285,10 @@ TEST(Scheduler, BatchesAreCappedByDraws) {
 }
 
 // The default limits under a deep queue (16 one-agent tasks, two workers, their share 8): at
-// k = 100 with four on-road candidates (400 draws each) a batch stops at 2048 draws, five agents;
+// k = 100 with four on-road candidates (400 draws each) a batch stops at 1200 draws, three agents;
 // at k = 10 (40 each) batches form up to the share. A queue of one is a batch of one, at once.
 TEST(Scheduler, DefaultLimitsCapLargeKBatchesAndKeepSmallKBatches) {
-  for (auto [draws, expected] : {std::pair<size_t, size_t>{400, 5}, {40, 8}}) {
+  for (auto [draws, expected] : {std::pair<size_t, size_t>{400, 3}, {40, 8}}) {
     TestClock clock;
     BatchSchedulerOptions o;
     o.workers = 2;
