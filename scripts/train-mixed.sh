@@ -7,7 +7,8 @@
 # No real-world network goes into training.
 # Usage: scripts/train-mixed.sh BENCH_DIR DENSE_DIR OUT_DIR
 #   BENCH_DIR: scripts/make-sumo-benchmark.sh output; DENSE_DIR: dense-traffic-experiment.sh output.
-#   Env: BASE (model/weights/mmst-cpu-2026-12-22.mmst: the model it fine-tuned into the shipped one), EPOCHS (8) x STEPS (500), ANNEAL (2), LR (3e-4), THREADS (2),
+#   Env: BASE (model/weights/mmst-cpu-2026-12-22.mmst: the model it fine-tuned into the shipped one), EPOCHS (52: the
+#   shipped model's; about an hour at 2 threads) x STEPS (500), ANNEAL (2), LR (3e-4), THREADS (2),
 #   MMST (build/bin/mmst). Every stage resumes from its checkpoint when rerun.
 # Writes OUT_DIR/mixed-train (the dataset), OUT_DIR/mixed.mmst (+ .log.jsonl, .state),
 # OUT_DIR/mixed-annealed.mmst (calibrated), OUT_DIR/{all,std}/*.json and OUT_DIR/report.md.
@@ -17,7 +18,7 @@ bench=${1:?usage: train-mixed.sh BENCH_DIR DENSE_DIR OUT_DIR}
 dense=${2:?usage: train-mixed.sh BENCH_DIR DENSE_DIR OUT_DIR}
 out=${3:?usage: train-mixed.sh BENCH_DIR DENSE_DIR OUT_DIR}
 mmst=${MMST:-build/bin/mmst}
-base=${BASE:-model/weights/mmst-cpu-2026-12-22.mmst} epochs=${EPOCHS:-8} steps=${STEPS:-500} lr=${LR:-3e-4} threads=${THREADS:-2}
+base=${BASE:-model/weights/mmst-cpu-2026-12-22.mmst} epochs=${EPOCHS:-52} steps=${STEPS:-500} lr=${LR:-3e-4} threads=${THREADS:-2}
 mkdir -p "$out"
 
 if [[ ! -f "$out/mixed-train/dataset.json" ]]; then
