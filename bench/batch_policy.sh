@@ -11,12 +11,9 @@
 # Env: DRAWS (caps to try, default "4096 2048 1200"), WORKERS (default: all CPUs), OUT_DIR.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-concurrency=${1:-16}
-k=${2:-100}
-rounds=${3:-3}
-seconds=${4:-10}
 read -r -a caps <<<"${DRAWS:-4096 2048 1200}"
-. bench/serve_lib.sh  # bin, out (OUT_DIR or a temporary folder), port, load_round
+. bench/serve_lib.sh  # bin, out (OUT_DIR or a temporary folder), port, load_args, load_round
+load_args 10 "$@"
 for r in $(seq 1 "$rounds"); do
   load_round defaults "$r"
   for d in "${caps[@]}"; do load_round "draws-$d" "$r" --max-batch-draws "$d"; done

@@ -11,8 +11,8 @@ cd "$(dirname "$0")/.."
 with=${1:?usage: neighbors_cost.sh WITH.mmst WITHOUT.mmst DATASET [C] [K] [ROUNDS] [SECONDS]}
 without=${2:?usage: neighbors_cost.sh WITH.mmst WITHOUT.mmst DATASET}
 dataset=${3:?usage: neighbors_cost.sh WITH.mmst WITHOUT.mmst DATASET}
-concurrency=${4:-16} k=${5:-100} rounds=${6:-3} seconds=${7:-15}
-. bench/serve_lib.sh  # bin, out (OUT_DIR or a temporary folder), port, load_round
+. bench/serve_lib.sh  # bin, out (OUT_DIR or a temporary folder), port, load_args, load_round
+load_args 15 "${@:4}"
 for r in $(seq 1 "$rounds"); do
   load_round with "$r" --model "$with" -- --dataset "$dataset" --mix "${MIX:-200}"
   load_round without "$r" --model "$without" -- --dataset "$dataset" --mix "${MIX:-200}"

@@ -2,6 +2,9 @@
 # it answers, stop it; or a whole round (load_round). Sets $bin (build/bin), $out (OUT_DIR, else a
 # temporary folder: the reports) and $port (a random one) for them.
 bin=build/bin
+load_args() {  # load_args DEFAULT_SECONDS [CONCURRENCY] [K] [ROUNDS] [SECONDS]: one load of the rounds
+  concurrency=${2:-16} k=${3:-100} rounds=${4:-3} seconds=${5:-$1}
+}
 out=${OUT_DIR:-$(mktemp -d)}
 mkdir -p "$out"
 port=$((20000 + RANDOM % 20000))

@@ -13,11 +13,8 @@
 # Env: WORKERS (default: all CPUs), OUT_DIR (reports; default a temporary folder).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-concurrency=${1:-16}
-k=${2:-100}
-rounds=${3:-3}
-seconds=${4:-10}
-. bench/serve_lib.sh  # bin, out (OUT_DIR or a temporary folder), port, load_round
+. bench/serve_lib.sh  # bin, out (OUT_DIR or a temporary folder), port, load_args, load_round
+load_args 10 "$@"
 for r in $(seq 1 "$rounds"); do
   load_round before "$r" --onroad-search exhaustive --share-queue false --generator-precision fp32
   load_round adaptive "$r" --share-queue false --generator-precision fp32
