@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # What dynamic batching gains at one load: mmst-server (shipped model) with the default batching
-# (--max-batch 32, no queue delay, each worker its share of the queue) against unbatched
-# (--max-batch 1), ROUNDS rounds that
-# alternate the two, each round a fresh server and one closed-loop mmst-load run on loopback.
+# (--max-batch 32, no queue delay, each worker its share of the queue, the default cap on draws)
+# against unbatched (--max-batch 1), ROUNDS rounds that alternate the two, each round a fresh
+# server and one closed-loop mmst-load run on loopback.
 # Prints every run, then the median throughput of each mode and the median of the per-round ratios.
 # Usage: bench/batching_gain.sh [CONCURRENCY] [K] [ROUNDS] [SECONDS]   (defaults 16 100 3 8)
 # Env: WORKERS (default: all CPUs), OUT_DIR (reports; default a temporary folder).

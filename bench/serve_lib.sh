@@ -1,10 +1,7 @@
 # Sourced by the benchmarks that alternate servers: start one mmst-server on loopback, wait until
-# it answers, stop it; or a whole round (load_round). Sets $bin (build/bin), $out (OUT_DIR, else a
+# it answers, stop it; or a whole round (load_args, load_round). Sets $bin (build/bin), $out (OUT_DIR, else a
 # temporary folder: the reports) and $port (a random one) for them.
 bin=build/bin
-load_args() {  # load_args DEFAULT_SECONDS [CONCURRENCY] [K] [ROUNDS] [SECONDS]: one load of the rounds
-  concurrency=${2:-16} k=${3:-100} rounds=${4:-3} seconds=${5:-$1}
-}
 out=${OUT_DIR:-$(mktemp -d)}
 mkdir -p "$out"
 port=$((20000 + RANDOM % 20000))
@@ -26,6 +23,9 @@ serve_stop() {
   kill -TERM "$server"
   wait "$server" || true
   server=
+}
+load_args() {  # load_args DEFAULT_SECONDS [CONCURRENCY] [K] [ROUNDS] [SECONDS]: one load of the rounds
+  concurrency=${2:-16} k=${3:-100} rounds=${4:-3} seconds=${5:-$1}
 }
 load_round() {  # load_round NAME ROUND SERVER_ARGS... [-- LOAD_ARGS...]: a fresh server (WORKERS
   # workers where set), one closed-loop mmst-load run of $concurrency callers, $k and $seconds,

@@ -23,9 +23,14 @@ mkdir -p "$out"
 
 if [[ ! -f "$out/mixed-train/dataset.json" ]]; then
   args=()
-  for fcd in "$bench"/sumo/*.fcd.xml.gz; do  # the benchmark's training networks (not validation's, calib's or Berlin)
+  # The benchmark's training networks, as its train split records them (never validation's, calib's or
+  # Berlin), in the folder's order.
+  train_nets=" $(/usr/bin/python3 -c 'import json, os, sys
+print(" ".join(os.path.basename(i["net"])[:-len(".net.xml")] for i in json.load(open(sys.argv[1]))["inputs"]))' \
+    "$bench/train/dataset.json") "
+  for fcd in "$bench"/sumo/*.fcd.xml.gz; do
     name=$(basename "$fcd" .fcd.xml.gz)
-    [[ "$name" == grid-v || "$name" == rand-v || "$name" == town-v1 || "$name" == town-v2 || "$name" == berlin ]] && continue
+    [[ "$train_nets" == *" $name "* ]] || continue
     args+=(--net "$bench/sumo/$name.net.xml" --fcd "$fcd")
   done
   for fcd in "$dense"/bench/sumo/*.fcd.xml.gz; do

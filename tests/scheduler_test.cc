@@ -288,28 +288,22 @@ TEST(Scheduler, BatchesAreCappedByDraws) {
 // k = 100 with four on-road candidates (400 draws each) a batch stops at 1200 draws, three agents;
 // at k = 10 (40 each) batches form up to the share. A queue of one is a batch of one, at once.
 TEST(Scheduler, DefaultLimitsCapLargeKBatchesAndKeepSmallKBatches) {
-  for (auto [draws, expected] : {std::pair<size_t, size_t>{400, 3}, {40, 8}}) {
-    TestClock clock;
-    BatchSchedulerOptions o;
-    o.workers = 2;
-    o.now = [&clock] { return clock.now; };
-    BatchScheduler<FakeTask> s(o);
-    for (int i = 0; i < 16; ++i) {
+  TestClock clock;
+  BatchSchedulerOptions defaults;
+  defaults.workers = 2;
+  defaults.now = [&clock] { return clock.now; };
+  auto queue = [&](size_t tasks, size_t draws) {
+    auto s = std::make_unique<BatchScheduler<FakeTask>>(defaults);
+    for (size_t i = 0; i < tasks; ++i) {
       auto t = std::make_unique<FakeTask>();
       t->drawn = draws;
-      ASSERT_TRUE(s.Schedule(t).ok());
+      EXPECT_TRUE(s->Schedule(t).ok());
     }
-    EXPECT_EQ(s.NextBatch().size(), expected) << draws << " draws a task";
-  }
-  TestClock clock;
-  BatchSchedulerOptions o;
-  o.workers = 2;
-  o.now = [&clock] { return clock.now; };
-  BatchScheduler<FakeTask> s(o);
-  auto t = std::make_unique<FakeTask>();
-  t->drawn = 400;
-  ASSERT_TRUE(s.Schedule(t).ok());
-  EXPECT_EQ(s.NextBatch().size(), 1u);  // no clock advanced: nothing waited for company
+    return s;
+  };
+  EXPECT_EQ(queue(16, 400)->NextBatch().size(), 3u);  // k = 100
+  EXPECT_EQ(queue(16, 40)->NextBatch().size(), 8u);   // k = 10: the worker's share
+  EXPECT_EQ(queue(1, 400)->NextBatch().size(), 1u);   // no clock advanced: nothing waited for company
 }
 
 // Overload: 25 ms per unit on one worker and 8 units queued: a new 1-unit task finishes after
