@@ -10,7 +10,7 @@ BaselinePredictor::BaselinePredictor(BaselineNet model) : model_(std::move(model
 std::string BaselinePredictor::name() const { return BaselineName(model_->config); }
 
 size_t BaselinePredictor::modes() const {
-  return static_cast<size_t>(model_->config.kind == "mtp" ? model_->config.modes : model_->config.set_size);
+  return static_cast<size_t>(model_->config.kind == BaselineKind::kMtp ? model_->config.modes : model_->config.set_size);
 }
 
 std::vector<std::vector<Trajectory>> BaselinePredictor::Predict(const std::vector<const features::FeatureSample*>& samples,

@@ -217,6 +217,7 @@ absl::StatusOr<nlohmann::json> Evaluate(Predictor& predictor, const datasets::Da
     out["modeTemperature"] = options.modes.temperature;
     out["modeRestarts"] = options.modes.restarts;
     out["oneMode"] = ChoiceName(options.modes.one_mode);
+    out["modeCentre"] = ChoiceName(options.modes.centre);
   }
   if (onroad) out["onroadCandidates"] = options.onroad_candidates;
   out["model"] = predictor.name();

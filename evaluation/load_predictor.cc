@@ -11,7 +11,7 @@
 namespace mmst::evaluation {
 
 absl::StatusOr<LoadedPredictor> LoadPredictor(const std::string& path, double latent_scale, const std::string& device_name,
-                                              Precision precision) {
+                                              Precision precision, std::optional<double> modes_spread) {
   auto device = ParseDevice(device_name);
   if (!device.ok()) return device.status();
   auto format = checkpoint_io::ReadFormat(path);
@@ -31,8 +31,12 @@ absl::StatusOr<LoadedPredictor> LoadPredictor(const std::string& path, double la
   auto temperature = ModeTemperatureOf(loaded->metadata, path);
   if (!temperature.ok()) return temperature.status();
   out.mode_temperature = *temperature;
+  auto spread = ModeLatentScaleOf(loaded->metadata, path, modes_spread.value_or(0));
+  if (!spread.ok()) return spread.status();
+  out.mode_latent_scale = *spread;
+  out.drawn_latent_scale = modes_spread ? latent_scale * *spread : latent_scale;
   SamplingOptions sampling;
-  sampling.latent_scale = latent_scale;
+  sampling.latent_scale = out.drawn_latent_scale;
   sampling.precision = precision;
   loaded->model->to(*device);
   out.predictor = std::make_unique<MmstPredictor>(loaded->model, "MMST (" + loaded->config.preset + ")", sampling);

@@ -3,6 +3,7 @@
 // baseline (mmst-baseline-v1), by its format record.
 
 #include <memory>
+#include <optional>
 #include <string>
 
 #include "absl/status/statusor.h"
@@ -18,13 +19,20 @@ struct LoadedPredictor {
   /// The modes' calibration fitted for this checkpoint ("mode_temperature" of its metadata,
   /// model/mmst/mode_metadata.h), 1 when none was.
   double mode_temperature = 1.0;
+  /// The spread its modes' draws are made at ("mode_latent_scale"), 1 when none was fitted.
+  double mode_latent_scale = 1.0;
+  /// The latent scale the predictor draws at (latent_scale, times the modes' spread for modes).
+  double drawn_latent_scale = 1.0;
 };
 
 /// `latent_scale` and `precision` apply to MMST only (model/mmst/sampling.h: 1 is the prior, 0
 /// fixes z; the generator's arithmetic, resolved for the device). `device`: where the model runs
-/// (mmst::ParseDevice: cpu, cuda, cuda:i); answers come back on the CPU.
+/// (mmst::ParseDevice: cpu, cuda, cuda:i); answers come back on the CPU. `modes_spread`: set, the
+/// predictor's draws are clustered into modes and made at latent_scale times the modes' spread, as
+/// served: *modes_spread where > 0, else the checkpoint's mode_latent_scale.
 absl::StatusOr<LoadedPredictor> LoadPredictor(const std::string& path, double latent_scale = 1.0,
                                               const std::string& device = "cpu",
-                                              Precision precision = Precision::kFloat32);
+                                              Precision precision = Precision::kFloat32,
+                                              std::optional<double> modes_spread = std::nullopt);
 
 }  // namespace mmst::evaluation

@@ -118,7 +118,7 @@ std::vector<wire::AgentAnswer> Answers(Mmst& model, const std::vector<BatchAgent
   for (const auto& a : agents) {
     ptrs.push_back(&a.sample);
     const int64_t limit = features::CandidateDraws(a.needed, options.onroad_candidates, kMaxSamplesPerAgent);
-    streams.push_back({limit, a.request->seed});
+    streams.push_back({limit, a.request->seed, a.request->draws ? options.mode_latent_scale : 1.0});
     specs.push_back({a.needed, limit, limit > a.needed ? features::DrivableLayer(a.sample, raster) : nullptr});
   }
   SamplingOptions sampling;

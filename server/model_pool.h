@@ -33,6 +33,8 @@ struct ModelPoolOptions {
   Precision generator_precision = Precision::kFloat32;
   /// OUTPUT_MODES: how modes are built and their probabilities calibrated (model/mmst/modes.h).
   ModeOptions modes;
+  /// OUTPUT_MODES: the draws are made at z ~ N(0, s^2 I) (model/mmst/mode_metadata.h); samples at 1.
+  double mode_latent_scale = 1.0;
   /// Where the replicas run (mmst::ParseDevice): cpu, cuda, cuda:i. Answers come back on the CPU.
   std::string device = "cpu";
 };

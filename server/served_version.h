@@ -39,6 +39,7 @@ struct ServingOptions {
   features::OnRoadSearch onroad_search = features::OnRoadSearch::kAdaptive;
   Precision generator_precision = Precision::kFloat32;  ///< resolved for the device (precision.h)
   double mode_temperature = 0;  ///< 0: the checkpoint's fitted one (mmst calibrate), else 1
+  double mode_latent_scale = 0;  ///< 0: the checkpoint's fitted one (mmst calibrate), else 1
   std::string device = "cpu";
   int inject_fault_every = 0;
   std::string inject_fault_kind = "throw";
@@ -57,6 +58,7 @@ struct ModelIdentity {
   int onroad_candidates = 1;  ///< the model pool's on-road preference (features/onroad.h)
   std::string preset = "custom";  ///< the model config's preset name
   double mode_temperature = 1.0;  ///< OUTPUT_MODES probabilities' calibration
+  double mode_latent_scale = 1.0;  ///< OUTPUT_MODES draws' spread
   Precision generator_precision = Precision::kFloat32;
 };
 

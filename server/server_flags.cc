@@ -69,6 +69,9 @@ void AddFlags(CLI::App& app, ServerFlags& f) {
   add("mode-temperature", f.mode_temperature,
       "OUTPUT_MODES: calibration of the modes' probabilities, members^(1/T) normalised (1: the clusters' shares of the "
       "draws); 0: each checkpoint's fitted mode_temperature (mmst calibrate), else 1");
+  add("mode-latent-scale", f.mode_latent_scale,
+      "OUTPUT_MODES: the draws the modes are clustered from are made at z ~ N(0, s^2 I) (samples always at the "
+      "prior, 1); 0: each checkpoint's fitted mode_latent_scale (mmst calibrate), else 1");
   add("max-agents", f.max_agents, "Most agents per PredictScene call");
   add("render-threads", f.render_threads,
       "Threads drawing vector map patches per model version (the map stage, beside the model workers)");
@@ -135,6 +138,11 @@ absl::StatusOr<ServingOptions> ServingOptionsFromFlags(const ServerFlags& f) {
   if (!(o.mode_temperature >= 0 && o.mode_temperature <= 100)) {
     return absl::InvalidArgumentError(
         absl::StrCat("--mode-temperature must be in (0, 100] (or 0: the checkpoint's), got ", o.mode_temperature));
+  }
+  o.mode_latent_scale = f.mode_latent_scale;
+  if (!(o.mode_latent_scale >= 0 && o.mode_latent_scale <= 10)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("--mode-latent-scale must be in (0, 10] (or 0: the checkpoint's), got ", o.mode_latent_scale));
   }
   o.max_checkpoint_mb = f.max_checkpoint_mb;
   if (o.max_checkpoint_mb < 1) return absl::InvalidArgumentError("--max-checkpoint-mb must be at least 1");

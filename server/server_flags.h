@@ -38,6 +38,7 @@ struct ServerFlags {
   std::string onroad_search = features::OnRoadSearchName(defaults.onroad_search);
   std::string generator_precision = "auto";
   double mode_temperature = defaults.mode_temperature;
+  double mode_latent_scale = defaults.mode_latent_scale;
   int max_agents = static_cast<int>(defaults.limits.max_agents_per_call);
   int render_threads = defaults.render.threads;
   int max_render_queue = static_cast<int>(defaults.render.max_queue_tasks);

@@ -230,6 +230,7 @@ void FillModelInfo(const ServedVersion& version, v1::ModelInfo* info) {
   info->set_generator_precision(PrecisionName(identity.generator_precision));
   info->set_reads_neighbors(c.raster.reads_neighbors());
   info->set_mode_temperature(identity.mode_temperature);
+  info->set_mode_latent_scale(identity.mode_latent_scale);
   info->set_max_neighbors(limits.max_neighbors);
   info->set_max_neighbor_distance_m(limits.max_neighbor_distance_m);
   info->set_max_vehicle_size_m(limits.max_vehicle_size_m);

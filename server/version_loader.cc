@@ -45,6 +45,9 @@ absl::StatusOr<std::shared_ptr<ServedVersion>> LoadServedVersion(const std::stri
   auto temperature = ModeTemperatureOf(loaded->metadata, checkpoint, options.mode_temperature);
   if (!temperature.ok()) return temperature.status();
   po.modes.temperature = *temperature;
+  auto spread = ModeLatentScaleOf(loaded->metadata, checkpoint, options.mode_latent_scale);
+  if (!spread.ok()) return spread.status();
+  po.mode_latent_scale = *spread;
 
   ModelIdentity id;
   id.name = name;
@@ -56,6 +59,7 @@ absl::StatusOr<std::shared_ptr<ServedVersion>> LoadServedVersion(const std::stri
   id.onroad_candidates = po.onroad_candidates;
   id.preset = loaded->config.preset;
   id.mode_temperature = po.modes.temperature;
+  id.mode_latent_scale = po.mode_latent_scale;
   id.generator_precision = po.generator_precision;
   ServingOptions own = options;
   own.scheduler.workers = static_cast<size_t>(po.workers);

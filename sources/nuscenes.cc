@@ -4,6 +4,7 @@
 #include <cmath>
 #include <map>
 #include <fstream>
+#include <functional>
 #include <unordered_set>
 
 #include <nlohmann/json.hpp>
@@ -59,6 +60,39 @@ absl::Status ForEachRecord(const std::string& path, Visit&& visit) {
   return absl::OkStatus();
 }
 
+std::string Token(const json& record) { return record.at("token").get<std::string>(); }
+
+// What a record's foreign key `field` names in `table`; NOT_FOUND naming the key where it names
+// nothing (ForEachRecord adds the file and the record).
+template <class Table>
+absl::StatusOr<typename Table::mapped_type> Resolve(const Table& table, const json& record, const char* field) {
+  const auto key = record.at(field).get<std::string>();
+  auto it = table.find(key);
+  if (it == table.end()) return absl::NotFoundError(absl::StrCat("unknown ", field, " '", key, "'"));
+  return it->second;
+}
+
+using TokenMap = std::unordered_map<std::string, std::string>;
+using RecordReader = std::function<absl::Status(const json&)>;
+
+// A reader that files each record's `field` under its token.
+RecordReader Index(TokenMap& into, const char* field) {
+  return [&into, field](const json& r) {
+    into[Token(r)] = r.at(field).get<std::string>();
+    return absl::OkStatus();
+  };
+}
+
+// A reader that files under each record's token what its foreign key `key` names in `from`.
+RecordReader Join(TokenMap& into, const TokenMap& from, const char* key) {
+  return [&into, &from, key](const json& r) {
+    auto value = Resolve(from, r, key);
+    if (!value.ok()) return value.status();
+    into[Token(r)] = *value;
+    return absl::OkStatus();
+  };
+}
+
 }  // namespace
 
 double QuaternionYaw(double w, double x, double y, double z) {
@@ -69,72 +103,58 @@ absl::StatusOr<std::unique_ptr<NuScenes>> NuScenes::Load(const std::string& data
   auto db = std::unique_ptr<NuScenes>(new NuScenes());
   db->dataroot_ = dataroot;
   const std::string dir = dataroot + "/" + version + "/";
-  std::unordered_map<std::string, std::string> log_location, category_name;
-  auto ok = absl::OkStatus;
-  absl::Status s = ForEachRecord(dir + "log.json", [&](const json& r) {
-    log_location[r.at("token").get<std::string>()] = r.at("location").get<std::string>();
-    return ok();
-  });
-  if (!s.ok()) return s;
-  s = ForEachRecord(dir + "scene.json", [&](const json& r) {
-    const auto log = r.at("log_token").get<std::string>();
-    auto it = log_location.find(log);
-    if (it == log_location.end()) return absl::NotFoundError(absl::StrCat("unknown log_token '", log, "'"));
-    db->scene_location_[r.at("token").get<std::string>()] = it->second;
-    return ok();
-  });
-  if (!s.ok()) return s;
-  s = ForEachRecord(dir + "sample.json", [&](const json& r) {
-    const auto token = r.at("token").get<std::string>();
-    const auto scene = r.at("scene_token").get<std::string>();
-    if (!db->scene_location_.count(scene)) return absl::NotFoundError(absl::StrCat("unknown scene_token '", scene, "'"));
-    db->sample_time_s_[token] = r.at("timestamp").get<double>() * 1e-6;  // microseconds
-    db->sample_scene_[token] = scene;
-    return ok();
-  });
-  if (!s.ok()) return s;
-  s = ForEachRecord(dir + "category.json", [&](const json& r) {
-    category_name[r.at("token").get<std::string>()] = r.at("name").get<std::string>();
-    return ok();
-  });
-  if (!s.ok()) return s;
-  s = ForEachRecord(dir + "instance.json", [&](const json& r) {
-    const auto category = r.at("category_token").get<std::string>();
-    auto it = category_name.find(category);
-    if (it == category_name.end()) return absl::NotFoundError(absl::StrCat("unknown category_token '", category, "'"));
-    db->instance_category_[r.at("token").get<std::string>()] = it->second;
-    return ok();
-  });
-  if (!s.ok()) return s;
-  s = ForEachRecord(dir + "sample_annotation.json", [&](const json& r) {
-    Annotation a;
-    a.token = r.at("token").get<std::string>();
-    a.sample_token = r.at("sample_token").get<std::string>();
-    a.instance_token = r.at("instance_token").get<std::string>();
-    a.prev = r.at("prev").get<std::string>();
-    a.next = r.at("next").get<std::string>();
-    const auto t = r.at("translation").get<std::vector<double>>();
-    const auto q = r.at("rotation").get<std::vector<double>>();
-    if (t.size() != 3 || q.size() != 4) return absl::InvalidArgumentError("translation needs 3 and rotation 4 values");
-    if (!db->sample_time_s_.count(a.sample_token))
-      return absl::NotFoundError(absl::StrCat("unknown sample_token '", a.sample_token, "'"));
-    if (!db->instance_category_.count(a.instance_token))
-      return absl::NotFoundError(absl::StrCat("unknown instance_token '", a.instance_token, "'"));
-    a.pose = {t[0], t[1], QuaternionYaw(q[0], q[1], q[2], q[3])};
-    if (r.contains("size")) {
-      const auto size = r.at("size").get<std::vector<double>>();
-      if (size.size() != 3 || !(size[0] > 0) || !(size[1] > 0) || !std::isfinite(size[0]) || !std::isfinite(size[1]))
-        return absl::InvalidArgumentError("size needs 3 finite values > 0 ([width, length, height])");
-      a.width_m = size[0];
-      a.length_m = size[1];
-    }
-    if (db->instance_category_.at(a.instance_token).rfind("vehicle.", 0) == 0)
-      db->scene_vehicle_annotations_[db->sample_scene_.at(a.sample_token)].push_back(a.token);
-    db->by_instance_sample_[a.instance_token + "_" + a.sample_token] = a.token;
-    db->annotations_[a.token] = std::move(a);
-    return ok();
-  });
-  if (!s.ok()) return s;
+  TokenMap log_location, category_name;
+  // The tables in the order their foreign keys need them, each record handed to its reader.
+  const std::pair<const char*, RecordReader> tables[] = {
+      {"log.json", Index(log_location, "location")},
+      {"scene.json", Join(db->scene_location_, log_location, "log_token")},
+      {"sample.json",
+       [&](const json& r) {
+         auto scene = Resolve(db->scene_location_, r, "scene_token");
+         if (!scene.ok()) return scene.status();
+         db->sample_time_s_[Token(r)] = r.at("timestamp").get<double>() * 1e-6;  // microseconds
+         db->sample_scene_[Token(r)] = r.at("scene_token").get<std::string>();
+         return absl::OkStatus();
+       }},
+      {"category.json", Index(category_name, "name")},
+      {"instance.json", Join(db->instance_category_, category_name, "category_token")},
+      {"sample_annotation.json",
+       [&](const json& r) {
+         Annotation a;
+         a.token = Token(r);
+         a.sample_token = r.at("sample_token").get<std::string>();
+         a.instance_token = r.at("instance_token").get<std::string>();
+         a.prev = r.at("prev").get<std::string>();
+         a.next = r.at("next").get<std::string>();
+         const auto t = r.at("translation").get<std::vector<double>>();
+         const auto q = r.at("rotation").get<std::vector<double>>();
+         if (t.size() != 3 || q.size() != 4) {
+           return absl::InvalidArgumentError("translation needs 3 and rotation 4 values");
+         }
+         if (auto time = Resolve(db->sample_time_s_, r, "sample_token"); !time.ok()) return time.status();
+         auto category = Resolve(db->instance_category_, r, "instance_token");
+         if (!category.ok()) return category.status();
+         a.pose = {t[0], t[1], QuaternionYaw(q[0], q[1], q[2], q[3])};
+         if (r.contains("size")) {
+           const auto size = r.at("size").get<std::vector<double>>();
+           if (size.size() != 3 || !(size[0] > 0) || !(size[1] > 0) || !std::isfinite(size[0]) ||
+               !std::isfinite(size[1])) {
+             return absl::InvalidArgumentError("size needs 3 finite values > 0 ([width, length, height])");
+           }
+           a.width_m = size[0];
+           a.length_m = size[1];
+         }
+         if (category->rfind("vehicle.", 0) == 0) {
+           db->scene_vehicle_annotations_[db->sample_scene_.at(a.sample_token)].push_back(a.token);
+         }
+         db->by_instance_sample_[a.instance_token + "_" + a.sample_token] = a.token;
+         db->annotations_[a.token] = std::move(a);
+         return absl::OkStatus();
+       }},
+  };
+  for (const auto& [file, read] : tables) {
+    if (auto s = ForEachRecord(dir + file, read); !s.ok()) return s;
+  }
   // The prev / next chain may point forward, so it is checked once everything is read.
   for (const auto& [token, a] : db->annotations_) {
     for (const std::string* link : {&a.prev, &a.next}) {

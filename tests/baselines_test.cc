@@ -133,7 +133,7 @@ TEST(ResNet, ParameterCountsMatchTorchvision) {
 
 BaselineConfig Small(const std::string& kind) {
   BaselineConfig c;
-  c.kind = kind;
+  c.kind = *ParseChoice<BaselineKind>(kind);
   c.backbone_width = 4;
   c.hidden = 32;
   c.modes = 3;

@@ -93,6 +93,15 @@ if command -v netgenerate >/dev/null && command -v sumo >/dev/null && [[ -f /usr
     >/dev/null 2>&1 || fail "eval of the calibrated model"
   /usr/bin/python3 -c "import json,sys; j=json.load(open('$work/cal.json')); sys.exit(abs(j['modeTemperature'] - $t) > 1e-9)" \
     || fail "eval did not use the checkpoint's temperature $t"
+  # ... and so does the spread of the modes' draws (fitted first); samples are drawn from the prior.
+  s=$(sed -n 's/^mode_latent_scale \([0-9.]*\):.*/\1/p' "$work/cal.out")
+  [[ -n "$s" ]] || fail "calibrate printed no latent scale: $(cat "$work/cal.out")"
+  /usr/bin/python3 -c "import json,sys; j=json.load(open('$work/cal.json')); sys.exit(abs(j['latentScale'] - $s) > 1e-9)" \
+    || fail "eval's modes were not drawn at the checkpoint's spread $s"
+  "$mmst" eval --model "$work/cal.mmst" --data "$work/sumo" --k 1,3 --max-samples 5 --json "$work/cal-samples.json" \
+    >/dev/null 2>&1 || fail "samples eval of the calibrated model"
+  /usr/bin/python3 -c "import json,sys; sys.exit(json.load(open('$work/cal-samples.json'))['latentScale'] != 1)" \
+    || fail "eval's samples were not drawn from the prior"
   # The learned baselines through the same tools: train, eval (k above the modes: null), viz --modes.
   "$mmst" train --kind covernet --epsilon 4 --backbone-width 4 --hidden 16 --data "$work/sumo" --preset cpu \
     --out "$work/cn.mmst" --epochs 1 --max-steps 2 --batch 8 --optimizer adam --threads 1 >/dev/null 2>"$work/cn.err" \

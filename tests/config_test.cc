@@ -73,6 +73,36 @@ TEST(Config, BadSizesAreRefused) {
   EXPECT_FALSE(MmstConfigFromJsonString("{not json").ok());
 }
 
+// Each size of the model (every number of its JSON but the leaky slope), and each capsule field,
+// set to 0 in turn, is refused naming its dotted path; the leaky slope takes 0 and refuses 1.
+TEST(Config, EverySizeAtZeroIsRefusedByName) {
+  const nlohmann::json cpu = *Preset("cpu");
+  int checked = 0;
+  for (const auto& [key, value] : cpu.items()) {
+    if (key == "leaky_slope") continue;
+    std::vector<std::pair<std::string, nlohmann::json>> zeroed;
+    if (value.is_number()) {
+      zeroed.push_back({key, {{key, 0}}});
+    } else if (key == "local_caps" || key == "global_caps") {
+      for (const auto& item : value.items()) zeroed.push_back({key + "." + item.key(), {{key, {{item.key(), 0}}}}});
+    }
+    for (const auto& [path, patch] : zeroed) {
+      auto config = cpu;
+      config.merge_patch(patch);
+      auto parsed = MmstConfigFromJsonString(config.dump());
+      ASSERT_FALSE(parsed.ok()) << path;
+      EXPECT_THAT(std::string(parsed.status().message()), HasSubstr("'" + path + "'")) << path;
+      ++checked;
+    }
+  }
+  EXPECT_GE(checked, 30);  // 10 per capsule struct, the model's sizes and the input's steps
+  auto config = cpu;
+  config["leaky_slope"] = 0;
+  EXPECT_TRUE(MmstConfigFromJsonString(config.dump()).ok());
+  config["leaky_slope"] = 1;
+  EXPECT_THAT(std::string(MmstConfigFromJsonString(config.dump()).status().message()), HasSubstr("leaky_slope"));
+}
+
 TEST(InputGeometry, RefusalsNameTheField) {
   features::InputGeometry g;
   EXPECT_TRUE(features::Validate(g).ok());
@@ -122,6 +152,30 @@ TEST(InputGeometry, SitsAtTheTopOfAnMmstConfigAndIsABaselinesInput) {
   EXPECT_EQ(legacy->input.raster.global_rows_px, 80);
   bj["features"]["raster"]["local_size_px"] = 0;
   EXPECT_THAT(std::string(BaselineConfigFromJson(bj).status().message()), HasSubstr("local_size_px"));
+}
+
+TEST(BaselineConfig, KindIsAChoiceAndEveryFieldRoundTrips) {
+  nlohmann::json j = {{"kind", "covernet"}, {"backbone_depth", 50}, {"backbone_width", 16}, {"hidden", 128},
+                      {"modes", 5}, {"mtp_angle_threshold_deg", 7.5}, {"mtp_regression_weight", 0.5},
+                      {"epsilon_m", 2.5}, {"set_size", 415}};
+  j["input"] = InputGeometryToJson(Preset("cpu")->input);
+  auto back = BaselineConfigFromJson(j);
+  ASSERT_TRUE(back.ok()) << back.status();
+  EXPECT_EQ(back->kind, BaselineKind::kCoverNet);
+  EXPECT_EQ(back->backbone_depth, 50);
+  EXPECT_EQ(back->set_size, 415);
+  EXPECT_EQ(nlohmann::json(*back), j);  // every field written back as it was read
+
+  auto bad = j;
+  bad["kind"] = "lstm";
+  EXPECT_THAT(std::string(BaselineConfigFromJson(bad).status().message()),
+              HasSubstr("baseline field 'kind' must be mtp or covernet, got 'lstm'"));
+  bad = j;
+  bad["depth"] = 18;
+  EXPECT_THAT(std::string(BaselineConfigFromJson(bad).status().message()), HasSubstr("unknown baseline field 'depth'"));
+  bad = j;
+  bad["modes"] = "five";
+  EXPECT_THAT(std::string(BaselineConfigFromJson(bad).status().message()), HasSubstr("'modes' has the wrong type"));
 }
 
 TEST(Config, PrimaryGrid) {

@@ -13,6 +13,7 @@
 #include "model/mmst/grow.h"
 #include "model/mmst/losses.h"
 #include "model/mmst/mmst.h"
+#include "model/mmst/mode_metadata.h"
 #include "model/mmst/sampling.h"
 #include "model/testing/synthetic.h"
 
@@ -318,6 +319,39 @@ TEST(Sampling, LatentScaleZeroFixesZ) {
   for (int64_t j = 0; j < 5; ++j) EXPECT_TRUE(torch::allclose(y.select(1, j), at_mean, 1e-5, 1e-5)) << j;
   fixed.latent_scale = -1;
   EXPECT_THROW(SampleTrajectories(model, s.batch, 5, 1, fixed), c10::Error);
+}
+
+// An agent's own latent scale multiplies its z alone: agent 0 at 2 draws what every agent draws at
+// SamplingOptions::latent_scale 2 (the same seed), agent 1 at 1 what the prior draws; 0 fixes z.
+TEST(Sampling, AnAgentsLatentScaleSpreadsItsDrawsAlone) {
+  const auto c = PresetConfig("cpu");
+  auto model = EvalModel(c, 2);
+  auto s = testing::MakeSyntheticBatch(c, 2, 3);
+  auto mixed = SampleTrajectories(model, s.batch, {{5, 3, 2.0}, {5, 4, 1.0}});
+  auto prior = SampleTrajectories(model, s.batch, {{5, 3}, {5, 4}});
+  SamplingOptions wide;
+  wide.latent_scale = 2;
+  auto wider = SampleTrajectories(model, s.batch, {{5, 3}, {5, 4}}, wide);
+  EXPECT_TRUE(torch::allclose(mixed[0], wider[0], 1e-5, 1e-5));
+  EXPECT_FALSE(torch::allclose(mixed[0], prior[0], 1e-3, 1e-3));
+  EXPECT_TRUE(torch::equal(mixed[1], prior[1]));
+  auto fixed = SampleTrajectories(model, s.batch, {{5, 3, 0.0}, {5, 4}});
+  for (int64_t j = 1; j < 5; ++j) EXPECT_TRUE(torch::allclose(fixed[0][j], fixed[0][0], 1e-5, 1e-5)) << j;
+  EXPECT_THROW(SampleTrajectories(model, s.batch, {{5, 3, -1.0}, {5, 4}}), c10::Error);
+}
+
+// The modes' spread a checkpoint carries: absent, the prior's 1; an override wins; outside (0, 10]
+// refused naming the checkpoint.
+TEST(ModeMetadata, LatentScaleIsReadOverriddenAndChecked) {
+  EXPECT_EQ(*ModeLatentScaleOf(nlohmann::json::object(), "m.mmst"), 1.0);
+  const nlohmann::json fitted = {{"mode_latent_scale", 1.2}};
+  EXPECT_EQ(*ModeLatentScaleOf(fitted, "m.mmst"), 1.2);
+  EXPECT_EQ(*ModeLatentScaleOf(fitted, "m.mmst", 1.5), 1.5);
+  for (double bad : {0.0, -1.0, 11.0}) {
+    auto read = ModeLatentScaleOf({{"mode_latent_scale", bad}}, "m.mmst");
+    ASSERT_FALSE(read.ok()) << bad;
+    EXPECT_THAT(std::string(read.status().message()), ::testing::HasSubstr("'m.mmst': its mode_latent_scale"));
+  }
 }
 
 TEST(Checkpoint, MismatchedShapeIsRefusedNamingTheParameter) {

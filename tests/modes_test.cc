@@ -39,6 +39,30 @@ TEST(Modes, TwoSeparatedGroupsGiveTheirShares) {
   EXPECT_NEAR(modes[1].trajectory[2 * kPoints - 1], 24.f, 0.2f);
 }
 
+// A cluster's trajectory: its members' mean, or their point-wise geometric median. One point per
+// trajectory: five draws at (0, 0) and one at (0, 6) form one cluster, four at (100, 0) the other;
+// the first cluster's mean is (0, 1), its median the origin (five of six points there). The
+// members and probabilities are the same either way.
+TEST(Modes, ACentreIsItsMembersMeanOrTheirMedian) {
+  std::vector<float> x = {0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 6, 100, 0, 100, 0, 100, 0, 100, 0};
+  ModeOptions median;
+  median.centre = ModeCentre::kMedian;
+  auto by_mean = ClusterModes(x.data(), 10, 1, 2, /*seed=*/4);
+  auto by_median = ClusterModes(x.data(), 10, 1, 2, /*seed=*/4, median);
+  ASSERT_EQ(by_mean.size(), 2u);
+  ASSERT_EQ(by_median.size(), 2u);
+  EXPECT_EQ(by_mean[0].members, 6);
+  EXPECT_NEAR(by_mean[0].trajectory[0], 0.f, 1e-6f);
+  EXPECT_NEAR(by_mean[0].trajectory[1], 1.f, 1e-5f);
+  EXPECT_NEAR(by_median[0].trajectory[0], 0.f, 1e-3f);
+  EXPECT_NEAR(by_median[0].trajectory[1], 0.f, 1e-3f);
+  EXPECT_NEAR(by_median[1].trajectory[0], 100.f, 1e-3f);
+  for (size_t i = 0; i < 2; ++i) {
+    EXPECT_EQ(by_median[i].members, by_mean[i].members);
+    EXPECT_EQ(by_median[i].probability, by_mean[i].probability);
+  }
+}
+
 TEST(Modes, MoreModesThanDistinctSamplesGivesTheDistinctOnes) {
   std::mt19937 rng(1);
   std::vector<float> x;

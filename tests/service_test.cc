@@ -458,22 +458,30 @@ TEST(ServerFlags, EnvironmentOverridesAFlagAndTheCommandLineWins) {
   EXPECT_EQ(info.max_agents_per_call(), 3u);
 }
 
+// What a server started with one flag value serves: its ModelInfo, and the samples and the modes
+// (64 draws) of SmallRequest(4, seed 21).
+struct ServedWith {
+  ServedWith(const char* flag, const char* value) {
+    OwnServer server({"--workers", "1", flag, value});
+    EXPECT_TRUE(server.client->GetModelInfo(&info).ok());
+    auto r = SmallRequest(4, 21);
+    EXPECT_TRUE(server.client->Predict(r, &samples).ok());
+    r.set_output(v1::OUTPUT_MODES);
+    r.set_draws(64);
+    EXPECT_TRUE(server.client->Predict(r, &modes).ok());
+  }
+  v1::ModelInfo info;
+  v1::PredictResponse samples, modes;
+};
+
 // The modes' calibration: a temperature above 1 flattens their probabilities (the ranking and the
 // trajectories stay), ModelInfo reports it, and a bad one is refused at start.
 TEST(ServerFlags, ModeTemperatureFlattensTheModesProbabilities) {
   for (const char* bad : {"-1", "101"}) EXPECT_EQ(ExitCodeAtStart({"--mode-temperature", bad}), 2) << bad;
-  std::vector<v1::PredictResponse> answers;
-  for (const char* t : {"1", "3"}) {
-    OwnServer server({"--workers", "1", "--mode-temperature", t});
-    v1::ModelInfo info;
-    ASSERT_TRUE(server.client->GetModelInfo(&info).ok());
-    EXPECT_DOUBLE_EQ(info.mode_temperature(), std::stod(t));
-    auto r = SmallRequest(4, 21);
-    r.set_output(v1::OUTPUT_MODES);
-    r.set_draws(64);
-    ASSERT_TRUE(server.client->Predict(r, &answers.emplace_back()).ok());
-  }
-  const auto& cold = answers[0].prediction(), &hot = answers[1].prediction();
+  const ServedWith one("--mode-temperature", "1"), three("--mode-temperature", "3");
+  EXPECT_DOUBLE_EQ(one.info.mode_temperature(), 1);
+  EXPECT_DOUBLE_EQ(three.info.mode_temperature(), 3);
+  const auto& cold = one.modes.prediction(), &hot = three.modes.prediction();
   ASSERT_EQ(cold.trajectories_size(), hot.trajectories_size());
   ASSERT_GE(cold.trajectories_size(), 2);
   EXPECT_LT(hot.trajectories(0).probability(), cold.trajectories(0).probability());
@@ -483,6 +491,29 @@ TEST(ServerFlags, ModeTemperatureFlattensTheModesProbabilities) {
     EXPECT_EQ(hot.trajectories(i).world(11).x(), cold.trajectories(i).world(11).x());  // the same modes
   }
   EXPECT_NEAR(sum, 1.0, 1e-9);
+}
+
+// How far the modes' endpoints lie from their mean.
+double ModesSpread(const v1::AgentPrediction& p) {
+  double x = 0, y = 0, out = 0;
+  for (const auto& t : p.trajectories()) x += t.world(11).x(), y += t.world(11).y();
+  x /= p.trajectories_size(), y /= p.trajectories_size();
+  for (const auto& t : p.trajectories()) out += std::hypot(t.world(11).x() - x, t.world(11).y() - y);
+  return out / p.trajectories_size();
+}
+
+// The modes' spread: their draws are made at z ~ N(0, s^2 I) (ModelInfo reports s), so a wider s
+// gives modes further apart, while samples are drawn from the prior whatever s is: the same seed,
+// the same samples. (The checkpoint's own s, read as the evaluator reads it: tests/cli_test.sh.)
+TEST(ServerFlags, ModeLatentScaleSpreadsTheModesDrawsAndNotTheSamples) {
+  for (const char* bad : {"-1", "11"}) EXPECT_EQ(ExitCodeAtStart({"--mode-latent-scale", bad}), 2) << bad;
+  const ServedWith prior("--mode-latent-scale", "1"), wide("--mode-latent-scale", "2");
+  EXPECT_DOUBLE_EQ(prior.info.mode_latent_scale(), 1);
+  EXPECT_DOUBLE_EQ(wide.info.mode_latent_scale(), 2);
+  EXPECT_EQ(prior.samples.prediction().SerializeAsString(), wide.samples.prediction().SerializeAsString());
+  ASSERT_GE(wide.modes.prediction().trajectories_size(), 2);
+  // 1.24 x here: the on-road preference keeps them on the 7 m road.
+  EXPECT_GT(ModesSpread(wide.modes.prediction()), 1.1 * ModesSpread(prior.modes.prediction()));
 }
 
 // Replaces the request's map with a raster patch of one 10 x 10 drivable_area layer of `bytes` bytes.

@@ -1,6 +1,8 @@
 // SPS optimiser against the formula, its cap, the smooth variant, and convergence.
 #include <gtest/gtest.h>
 
+#include <sstream>
+
 #include "model/optim/sps.h"
 
 namespace mmst {
@@ -19,6 +21,50 @@ torch::Tensor Step(SPS& optimizer, Quadratic& f) {
     loss.backward();
     return loss;
   });
+}
+
+TEST(Sps, OptionsRoundTripThroughAnArchive) {
+  const auto options = SPSOptions(3.5).c(0.25).f_star(-1.5).smooth(true).batches_per_epoch(7).min_grad_norm(1e-5);
+  torch::serialize::OutputArchive out;
+  static_cast<const torch::optim::OptimizerOptions&>(options).serialize(out);  // the optimiser interface's
+  std::stringstream bytes;
+  out.save_to(bytes);
+  torch::serialize::InputArchive in;
+  in.load_from(bytes);
+  SPSOptions back;
+  static_cast<torch::optim::OptimizerOptions&>(back).serialize(in);
+  EXPECT_EQ(back.gamma_b(), 3.5);
+  EXPECT_EQ(back.c(), 0.25);
+  EXPECT_EQ(back.f_star(), -1.5);
+  EXPECT_TRUE(back.smooth());
+  EXPECT_EQ(back.batches_per_epoch(), 7);
+  EXPECT_EQ(back.min_grad_norm(), 1e-5);
+}
+
+// A resumed run's optimiser takes up where the saved one stopped: the same step count, the smooth
+// variant's last bound, and so the same next step. The formula's 0.5 is above every bound here, so
+// the bound doubles each step: 0.02, 0.04, then 0.08 (a fresh optimiser's next would be 0.02).
+TEST(Sps, StateRoundTripsThroughAnArchive) {
+  Quadratic f, g;
+  SPS first({f.x}, SPSOptions(0.01).smooth(true));
+  Step(first, f);
+  Step(first, f);
+  torch::serialize::OutputArchive out;
+  first.save(out);
+  std::stringstream bytes;
+  out.save_to(bytes);
+  torch::serialize::InputArchive in;
+  in.load_from(bytes);
+  SPS second({g.x}, SPSOptions(0.01).smooth(true));
+  second.load(in);
+  EXPECT_EQ(second.steps(), 2);
+  EXPECT_EQ(second.last_step_size(), first.last_step_size());
+  g.x.data().copy_(f.x.data());
+  Step(first, f);
+  Step(second, g);
+  EXPECT_DOUBLE_EQ(first.last_step_size(), 0.08);
+  EXPECT_EQ(second.last_step_size(), first.last_step_size());
+  EXPECT_TRUE(torch::equal(g.x, f.x));
 }
 
 TEST(Sps, OneStepEqualsTheFormula) {

@@ -1,8 +1,12 @@
 // `mmst calibrate --model IN --data SPLIT --out OUT [--k 6] [--draws 200] [--onroad 4]`: fits the
-// temperature of the modes' probabilities on a held-out split (the T of greatest likelihood of the
-// mode that turned out best: evaluation/mode_calibration.h), and writes the checkpoint again with
-// it ("mode_temperature" in its metadata), which the server and `mmst eval` then use. The
+// modes on a held-out split: first the spread of the draws they are clustered from (the latent
+// scale s of least minFDE_k among --latent-scales: z ~ N(0, s^2 I); the model's draws are
+// narrower than real futures, docs/DIAGNOSIS.md), then the temperature of their probabilities at
+// it (the T of greatest likelihood of the mode that turned out best: evaluation/mode_calibration.h),
+// and writes the checkpoint again with both ("mode_latent_scale", "mode_temperature" in its
+// metadata), which the server and `mmst eval` then use. The
 // benchmark's calibration split is held-out procedural towns (scripts/make-sumo-benchmark.sh).
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -11,11 +15,13 @@
 
 #include <nlohmann/json.hpp>
 
+#include "absl/strings/str_cat.h"
 #include "datasets/dataset.h"
 #include "evaluation/evaluator.h"
 #include "evaluation/load_predictor.h"
 #include "evaluation/mode_calibration.h"
 #include "model/checkpoint/checkpoint.h"
+#include "model/util/precision.h"
 #include "model/util/threads.h"
 #include "tools/commands.h"
 #include "console/progress_bar.h"
@@ -29,15 +35,19 @@ struct CalibrateFlags {
   int onroad = 4, threads = 0;
   long long max_samples = 0;
   uint64_t seed = 7;
+  /// The modes' spreads tried (z ~ N(0, s^2 I) for the draws they are clustered from).
+  std::vector<double> latent_scales = {1.0, 1.1, 1.2, 1.3, 1.4, 1.5};
 };
 
-int RunCalibrate(const CalibrateFlags& f) {
-  auto loaded = evaluation::LoadPredictor(f.model);
-  auto dataset = datasets::Dataset::Open(f.data);
-  if (!loaded.ok() || !dataset.ok()) {
-    std::cerr << "mmst calibrate: " << (loaded.ok() ? dataset.status() : loaded.status()).message() << "\n";
-    return 1;
-  }
+// The modes of one spread on the split: their minFDE_k and each window's outcome.
+struct SpreadFit {
+  double latent_scale = 1, min_fde = 0;
+  std::vector<evaluation::ModeOutcome> windows;
+};
+
+absl::StatusOr<SpreadFit> FitAt(const CalibrateFlags& f, const datasets::Dataset& dataset, double latent_scale) {
+  auto loaded = evaluation::LoadPredictor(f.model, 1.0, "cpu", Precision::kFloat32, latent_scale);
+  if (!loaded.ok()) return loaded.status();
   evaluation::EvalOptions options;
   options.ks = {f.k};
   options.mode_draws = f.draws;
@@ -47,29 +57,48 @@ int RunCalibrate(const CalibrateFlags& f) {
   options.modes.temperature = 1.0;  // the shares themselves; temperatures are applied below
   options.per_window_path =
       (std::filesystem::temp_directory_path() / ("mmst_calibrate_" + std::to_string(::getpid()) + ".jsonl")).string();
-  console::ProgressBar bar("calibrate");
-  auto result = evaluation::Evaluate(*loaded->predictor, **dataset, features::FeatureBuilder(loaded->input), options,
+  console::ProgressBar bar(absl::StrCat("calibrate s=", latent_scale));
+  auto result = evaluation::Evaluate(*loaded->predictor, dataset, features::FeatureBuilder(loaded->input), options,
                                      [&](long long done, long long total) { bar.Update(done, total); });
-  if (!result.ok()) {
-    std::cerr << "mmst calibrate: " << result.status().message() << "\n";
-    return 1;
-  }
-  std::vector<evaluation::ModeOutcome> windows;
-  {
-    std::ifstream in(options.per_window_path);
-    const std::string key = std::to_string(f.k);
-    for (std::string line; std::getline(in, line);) {
-      const auto j = nlohmann::json::parse(line);
-      if (!j.contains("modes")) continue;
-      const auto& m = j["modes"][key];
-      windows.push_back({m["p"].get<std::vector<double>>(), m["bestADE"].get<size_t>()});
-    }
+  if (!result.ok()) return result.status();
+  SpreadFit fit;
+  fit.latent_scale = latent_scale;
+  const std::string key = std::to_string(f.k);
+  fit.min_fde = (*result)["minFDE"][key].get<double>();
+  std::ifstream in(options.per_window_path);
+  for (std::string line; std::getline(in, line);) {
+    const auto j = nlohmann::json::parse(line);
+    if (!j.contains("modes")) continue;
+    const auto& m = j["modes"][key];
+    fit.windows.push_back({m["p"].get<std::vector<double>>(), m["bestADE"].get<size_t>()});
   }
   std::filesystem::remove(options.per_window_path);
-  if (windows.empty()) {
-    std::cerr << "mmst calibrate: no window with modes to fit on\n";
+  if (fit.windows.empty()) return absl::InvalidArgumentError("no window with modes to fit on");
+  return fit;
+}
+
+int RunCalibrate(const CalibrateFlags& f) {
+  auto dataset = datasets::Dataset::Open(f.data);
+  if (!dataset.ok()) {
+    std::cerr << "mmst calibrate: " << dataset.status().message() << "\n";
     return 1;
   }
+  // First the spread (probability-free: the least minFDE_k), then the temperature at it.
+  std::vector<SpreadFit> fits;
+  nlohmann::json tried = nlohmann::json::array();
+  for (double s : f.latent_scales) {
+    auto fit = FitAt(f, **dataset, s);
+    if (!fit.ok()) {
+      std::cerr << "mmst calibrate: " << fit.status().message() << "\n";
+      return 1;
+    }
+    tried.push_back({{"latent_scale", s}, {"minFDE", fit->min_fde}});
+    fits.push_back(std::move(*fit));
+  }
+  const auto& chosen = *std::min_element(fits.begin(), fits.end(), [](const SpreadFit& a, const SpreadFit& b) {
+    return a.min_fde < b.min_fde;  // the first listed on a tie
+  });
+  const auto& windows = chosen.windows;
   const double best_t = evaluation::FitModeTemperature(windows);
   const double before = evaluation::TopModeEce(windows, 1.0), best_ece = evaluation::TopModeEce(windows, best_t);
   const double nll_before = evaluation::BestModeNll(windows, 1.0), nll = evaluation::BestModeNll(windows, best_t);
@@ -80,13 +109,17 @@ int RunCalibrate(const CalibrateFlags& f) {
   }
   auto metadata = checkpoint->metadata;
   metadata["mode_temperature"] = best_t;
+  metadata["mode_latent_scale"] = chosen.latent_scale;
   metadata["mode_calibration"] = {{"data", f.data}, {"windows", windows.size()}, {"k", f.k}, {"draws", f.draws},
+                                  {"latent_scales", tried}, {"spread_fit", "least minFDE_k"},
                                   {"onroad_candidates", f.onroad}, {"seed", f.seed}, {"fit", "best-mode likelihood"},
                                   {"nll_at_1", nll_before}, {"nll", nll}, {"ece_at_1", before}, {"ece", best_ece}};
   if (auto s = SaveCheckpoint(f.out, checkpoint->model, metadata); !s.ok()) {
     std::cerr << "mmst calibrate: " << s.message() << "\n";
     return 1;
   }
+  std::cout << "mode_latent_scale " << chosen.latent_scale << ": minFDE_" << f.k << " " << fits.front().min_fde
+            << " at s = " << fits.front().latent_scale << " -> " << chosen.min_fde << "\n";
   std::cout << "mode_temperature " << best_t << ": best-mode NLL " << nll_before << " -> " << nll << ", top-mode ECE "
             << before << " -> " << best_ece << " on "
             << windows.size() << " windows of " << f.data << " (k = " << f.k << ", " << f.draws << " draws)\nwrote "
@@ -98,7 +131,7 @@ int RunCalibrate(const CalibrateFlags& f) {
 
 void RegisterCalibrate(CLI::App& app) {
   auto f = std::make_shared<CalibrateFlags>();
-  auto* cmd = app.add_subcommand("calibrate", "Fit the modes' probability temperature on a held-out split; write it into the checkpoint");
+  auto* cmd = app.add_subcommand("calibrate", "Fit the modes' draws' spread and probabilities' temperature on a held-out split; write both into the checkpoint");
   cmd->add_option("--model", f->model, "MMST checkpoint")->required()->check(CLI::ExistingFile);
   cmd->add_option("--data", f->data, "Held-out dataset directory (the benchmark's calib split)")->required()->check(CLI::ExistingDirectory);
   cmd->add_option("--out", f->out, "Checkpoint to write (may be --model itself)")->required();
@@ -108,6 +141,11 @@ void RegisterCalibrate(CLI::App& app) {
   cmd->add_option("--max-samples", f->max_samples, "Windows to fit on (0: all)");
   cmd->add_option("--seed", f->seed, "Sampling seed");
   cmd->add_option("--threads", f->threads, "LibTorch threads (default: CPUs allowed)");
+  cmd->add_option("--latent-scales", f->latent_scales,
+                  "Spreads tried for the modes' draws (z ~ N(0, s^2 I)); the one of least minFDE_k is kept (1 alone: "
+                  "the prior, the temperature only)")
+      ->delimiter(',')
+      ->check(CLI::Range(0.01, 10.0));
   cmd->callback([f] {
     ConfigureTorchThreads(f->threads);
     if (int rc = RunCalibrate(*f); rc != 0) throw CLI::RuntimeError(rc);

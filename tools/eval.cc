@@ -1,5 +1,6 @@
 // `mmst eval (--model FILE | --baseline cv|oracle|truth) --data DIR [--k 1,5,10] [--json OUT]`.
 #include <fstream>
+#include <optional>
 #include <iomanip>
 #include <iostream>
 #include <memory>
@@ -30,6 +31,7 @@ struct EvalFlags {
   int threads = 0;
   bool no_neighbors = false;
   double mode_temperature = 0;
+  double mode_latent_scale = 0;
 };
 
 // The paper's table layout: one row per model, minADE_k / minFDE_k per k; "-" where a model has
@@ -98,6 +100,10 @@ void RegisterEval(CLI::App& app) {
   cmd->add_option("--mode-temperature", f->mode_temperature,
                   "Modes: their probabilities' calibration T (members^(1/T)); 0 (default): the checkpoint's fitted one, else 1")
       ->check(CLI::Range(0.0, 100.0));
+  cmd->add_option("--mode-latent-scale", f->mode_latent_scale,
+                  "Modes: the draws they are clustered from are made at z ~ N(0, (s * --latent-scale)^2 I); 0 (default): "
+                  "the checkpoint's fitted mode_latent_scale (mmst calibrate), else 1")
+      ->check(CLI::Range(0.0, 10.0));
   cmd->add_option("--mode-restarts", f->options.modes.restarts,
                   "Modes: k-means++ seedings, the tightest clustering kept (as served: 1)")
       ->check(CLI::Range(1, 100));
@@ -105,6 +111,11 @@ void RegisterEval(CLI::App& app) {
                   "Modes, k = 1: the draws' point-wise geometric median (as served) or their mean")
       ->transform(CLI::CheckedTransformer(ChoiceMap<OneMode>()).description(""))
       ->type_name("{" + ChoiceWords<OneMode>() + "}");
+  cmd->add_option("--mode-centre", f->options.modes.centre,
+                  "Modes, k >= 2: each cluster's k-means centre (its members' mean, as served) or its members' point-wise "
+                  "geometric median")
+      ->transform(CLI::CheckedTransformer(ChoiceMap<ModeCentre>()).description(""))
+      ->type_name("{" + ChoiceWords<ModeCentre>() + "}");
   cmd->add_flag("--no-neighbors", f->no_neighbors,
                "Ablation: build every window as if no other vehicle were around (the neighbours layer empty)");
   cmd->add_option("--per-window", f->options.per_window_path,
@@ -132,10 +143,12 @@ void RegisterEval(CLI::App& app) {
     if (f->no_neighbors) (*dataset)->HideNeighbors();
     std::unique_ptr<evaluation::Predictor> predictor;
     features::InputGeometry config;
+    double drawn_latent_scale = 1.0;
     if (!f->model.empty()) {
       auto precision = ResolvePrecision(f->precision, f->device);
       if (!precision.ok()) throw CLI::ValidationError("--generator-precision", std::string(precision.status().message()));
-      auto loaded = evaluation::LoadPredictor(f->model, f->latent_scale, f->device, *precision);
+      const auto spread = f->options.mode_draws > 0 ? std::optional<double>(f->mode_latent_scale) : std::nullopt;
+      auto loaded = evaluation::LoadPredictor(f->model, f->latent_scale, f->device, *precision, spread);
       if (!loaded.ok()) {
         std::cerr << "mmst eval: " << loaded.status().message() << "\n";
         throw CLI::RuntimeError(1);
@@ -143,6 +156,7 @@ void RegisterEval(CLI::App& app) {
       config = loaded->input;
       predictor = std::move(loaded->predictor);
       f->options.modes.temperature = f->mode_temperature > 0 ? f->mode_temperature : loaded->mode_temperature;
+      drawn_latent_scale = loaded->drawn_latent_scale;
     } else {
       auto c = Preset(f->preset);
       if (!c.ok()) throw CLI::ValidationError("--preset", std::string(c.status().message()));
@@ -160,6 +174,7 @@ void RegisterEval(CLI::App& app) {
     if (!f->model.empty()) {
       (*result)["checkpoint"] = f->model;
       (*result)["generatorPrecision"] = PrecisionName(*ResolvePrecision(f->precision, f->device));
+      (*result)["latentScale"] = drawn_latent_scale;
     }
     PrintTable(*result);
     if (!f->json_out.empty()) {

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <iostream>
 #include <memory>
+#include <optional>
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -38,7 +39,9 @@ int RunViz(const VizOptions& o) {
   std::unique_ptr<evaluation::Predictor> model;
   absl::StatusOr<features::InputGeometry> config = absl::UnknownError("no config");
   if (!o.model.empty()) {
-    auto loaded = evaluation::LoadPredictor(o.model);
+    // Modes are drawn at the checkpoint's fitted spread, as the server draws them.
+    auto loaded = evaluation::LoadPredictor(o.model, 1.0, "cpu", Precision::kFloat32,
+                                            o.draws > 0 ? std::optional<double>(0.0) : std::nullopt);
     if (!loaded.ok()) {
       std::cerr << "mmst viz: " << loaded.status().message() << "\n";
       return 1;

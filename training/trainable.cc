@@ -12,14 +12,28 @@
 namespace mmst::training {
 namespace {
 
-class TrainableMmst final : public Trainable {
+// What every trainable network shares: its module, its input geometry and a replica that predicts
+// with a copy of its weights (the validation workers'); each kind adds its loss and its checkpoint.
+template <class Net, class Predictor>
+class TrainableNet : public Trainable {
  public:
-  explicit TrainableMmst(Mmst model) : model_(std::move(model)) {
+  explicit TrainableNet(Net model) : model_(std::move(model)) {}
+  torch::nn::Module& module() override { return *model_; }
+  const features::InputGeometry& input() const override { return model_->config.input; }
+  std::unique_ptr<evaluation::Predictor> Replica() override {
+    return std::make_unique<Predictor>(std::dynamic_pointer_cast<typename Net::ContainedType>(model_->clone()));
+  }
+
+ protected:
+  Net model_;
+};
+
+class TrainableMmst final : public TrainableNet<Mmst, evaluation::MmstPredictor> {
+ public:
+  explicit TrainableMmst(Mmst model) : TrainableNet(std::move(model)) {
     const auto& layers = model_->config.input.raster.layers;
     drivable_ = std::find(layers.begin(), layers.end(), "drivable_area") - layers.begin();
   }
-  torch::nn::Module& module() override { return *model_; }
-  const features::InputGeometry& input() const override { return model_->config.input; }
   BatchLoss Loss(const AgentBatch& inputs, const torch::Tensor& future, const TrainConfig& tc) override {
     auto out = model_->ForwardTrain(inputs, future, tc.loss.n_samples, rows_);
     auto loss = ComputeMmstLoss(out.predictions, future, out.posterior.mu, out.posterior.logvar, tc.loss);
@@ -36,24 +50,18 @@ class TrainableMmst final : public Trainable {
                     const std::function<void(torch::serialize::OutputArchive&)>& extra) override {
     return SaveCheckpoint(path, model_, metadata, extra);
   }
-  std::unique_ptr<evaluation::Predictor> Replica() override {
-    return std::make_unique<evaluation::MmstPredictor>(std::dynamic_pointer_cast<MmstImpl>(model_->clone()));
-  }
 
  private:
-  Mmst model_;
   int64_t drivable_ = 0;  ///< the drivable_area channel of the global chunk (layers.size() when absent)
 };
 
-class TrainableBaseline final : public Trainable {
+class TrainableBaseline final : public TrainableNet<BaselineNet, evaluation::BaselinePredictor> {
  public:
-  explicit TrainableBaseline(BaselineNet model) : model_(std::move(model)) {}
-  torch::nn::Module& module() override { return *model_; }
-  const features::InputGeometry& input() const override { return model_->config.input; }
+  using TrainableNet::TrainableNet;
   BatchLoss Loss(const AgentBatch& inputs, const torch::Tensor& future, const TrainConfig&) override {
     auto [trajectories, logits] = model_->Modes(inputs);
     const auto& c = model_->config;
-    const auto loss = c.kind == "mtp"
+    const auto loss = c.kind == BaselineKind::kMtp
                           ? MtpLoss(trajectories, logits, future, c.mtp_angle_threshold_deg, c.mtp_regression_weight, rows_)
                           : CoverNetLoss(model_->trajectory_set, logits, future);
     return {loss.total,
@@ -63,12 +71,6 @@ class TrainableBaseline final : public Trainable {
                     const std::function<void(torch::serialize::OutputArchive&)>& extra) override {
     return SaveBaselineCheckpoint(path, model_, metadata, extra);
   }
-  std::unique_ptr<evaluation::Predictor> Replica() override {
-    return std::make_unique<evaluation::BaselinePredictor>(std::dynamic_pointer_cast<BaselineNetImpl>(model_->clone()));
-  }
-
- private:
-  BaselineNet model_;
 };
 
 }  // namespace

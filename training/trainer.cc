@@ -96,11 +96,13 @@ absl::StatusOr<std::unique_ptr<Trainable>> NewModel(const TrainOptions& options,
     return MakeTrainable(model);
   }
   BaselineConfig c = o.baseline;
-  c.kind = o.kind;
+  auto kind = ParseChoice<BaselineKind>(o.kind);
+  if (!kind.ok()) return absl::InvalidArgumentError(absl::StrCat("model kind '", o.kind, "': ", kind.status().message(), " (or mmst)"));
+  c.kind = *kind;
   c.input = o.model.input;
   if (auto s = Validate(c); !s.ok()) return s;
   torch::Tensor set;
-  if (c.kind == "covernet") {
+  if (c.kind == BaselineKind::kCoverNet) {
     const auto start = Clock::now();
     set = BuildTrajectorySet(data, c.input.future_steps, c.epsilon_m);
     if (set.size(0) == 0) return absl::InvalidArgumentError("no training future to build CoverNet's trajectory set from");

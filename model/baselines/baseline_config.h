@@ -8,16 +8,25 @@
 // Both read the same global chunk M and motion state as MMST (`input` holds that geometry).
 
 #include <string>
+#include <type_traits>
 
 #include <nlohmann/json_fwd.hpp>
 
 #include "absl/status/statusor.h"
 #include "features/input_geometry.h"
+#include "model/util/choice.h"
 
 namespace mmst {
 
+enum class BaselineKind { kMtp, kCoverNet };
+template <>
+struct Choices<BaselineKind> {
+  static constexpr std::array<std::pair<BaselineKind, const char*>, 2> names{
+      {{BaselineKind::kMtp, "mtp"}, {BaselineKind::kCoverNet, "covernet"}}};
+};
+
 struct BaselineConfig {
-  std::string kind = "mtp";  ///< "mtp" or "covernet"
+  BaselineKind kind = BaselineKind::kMtp;
   int backbone_depth = 18;   ///< ResNet-18 or ResNet-50
   int backbone_width = 64;   ///< first-stage channels (64: the standard ResNet)
   /// The devkit's head: FC(backbone + 3 state features -> hidden) then FC(hidden -> outputs), no
@@ -30,6 +39,21 @@ struct BaselineConfig {
   int set_size = 0;                      ///< CoverNet: members (filled when the set is built)
   features::InputGeometry input;         ///< time axis and raster geometry (an MMST preset's)
 };
+
+/// Every field but `input` once, by its JSON key (model/util/option_json.h maps both directions;
+/// baselines take their few flags in tools/train.cc, so flag and help stay empty).
+template <class C, class V, std::enable_if_t<std::is_same_v<std::remove_const_t<C>, BaselineConfig>, int> = 0>
+void VisitOptions(C& c, V&& v) {
+  v("kind", "", "", c.kind);
+  v("backbone_depth", "", "", c.backbone_depth);
+  v("backbone_width", "", "", c.backbone_width);
+  v("hidden", "", "", c.hidden);
+  v("modes", "", "", c.modes);
+  v("mtp_angle_threshold_deg", "", "", c.mtp_angle_threshold_deg);
+  v("mtp_regression_weight", "", "", c.mtp_regression_weight);
+  v("epsilon_m", "", "", c.epsilon_m);
+  v("set_size", "", "", c.set_size);
+}
 
 absl::Status Validate(const BaselineConfig& c);
 void to_json(nlohmann::json& j, const BaselineConfig& c);

@@ -7,7 +7,7 @@ namespace mmst {
 
 BaselineNetImpl::BaselineNetImpl(BaselineConfig config_, torch::Tensor set) : config(std::move(config_)) {
   if (auto s = Validate(config); !s.ok()) throw std::invalid_argument(std::string(s.message()));
-  if (config.kind == "covernet") {
+  if (config.kind == BaselineKind::kCoverNet) {
     if (!set.defined() || set.dim() != 3 || set.size(0) < 1 || set.size(1) != config.input.future_steps ||
         set.size(2) != 2)
       throw std::invalid_argument("CoverNet needs a trajectory set [M, future_steps, 2]");
@@ -21,7 +21,7 @@ BaselineNetImpl::BaselineNetImpl(BaselineConfig config_, torch::Tensor set) : co
 
 int64_t BaselineNetImpl::outputs() const {
   const int64_t f = config.input.future_steps;
-  return config.kind == "mtp" ? config.modes * (f * 2 + 1) : config.set_size;
+  return config.kind == BaselineKind::kMtp ? config.modes * (f * 2 + 1) : config.set_size;
 }
 
 void BaselineNetImpl::reset() {
@@ -45,7 +45,7 @@ torch::Tensor BaselineNetImpl::forward(const AgentBatch& batch) {
 std::pair<torch::Tensor, torch::Tensor> BaselineNetImpl::Modes(const AgentBatch& batch) {
   const auto out = forward(batch);
   const int64_t b = out.size(0), f = config.input.future_steps;
-  if (config.kind == "mtp") {
+  if (config.kind == BaselineKind::kMtp) {
     const int64_t m = config.modes;
     return {out.narrow(1, 0, m * f * 2).view({b, m, f, 2}), out.narrow(1, m * f * 2, m)};
   }

@@ -31,7 +31,7 @@ absl::StatusOr<LoadedBaseline> LoadBaselineCheckpoint(const std::string& path) {
   loaded.metadata = *metadata;
   try {
     // A placeholder set of the stored size; CopyWeights fills it.
-    const auto set = config->kind == "covernet"
+    const auto set = config->kind == BaselineKind::kCoverNet
                          ? torch::zeros({std::max(1, config->set_size), config->input.future_steps, 2})
                          : torch::Tensor();
     loaded.model = BaselineNet(*config, set);

@@ -161,16 +161,23 @@ absl::Status Positive(const std::string& name, double value) {
   return absl::InvalidArgumentError(absl::StrCat("config field '", name, "' must be > 0, got ", value));
 }
 
+// Every number of the struct's field list (VisitFields) must be > 0, but those named in `except`;
+// nested structs are checked on their own (the input geometry's numbers, by features::Validate
+// first, pass again here).
+template <class Config>
+absl::Status EveryNumberPositive(Config c, const std::string& prefix, std::set<std::string> except = {}) {
+  absl::Status status;
+  VisitFields(c, [&](const char* key, auto& field) {
+    using T = std::remove_reference_t<decltype(field)>;
+    if constexpr (std::is_arithmetic_v<T> && !std::is_same_v<T, bool>) {
+      if (status.ok() && !except.count(key)) status = Positive(prefix + key, field);
+    }
+  });
+  return status;
+}
+
 absl::Status ValidateCaps(const std::string& name, const CapsNetConfig& c, int rows, int cols) {
-  const std::pair<const char*, int> fields[] = {
-      {"base_channels", c.base_channels},   {"base_kernel", c.base_kernel},
-      {"base_stride", c.base_stride},       {"primary_types", c.primary_types},
-      {"primary_dim", c.primary_dim},       {"primary_kernel", c.primary_kernel},
-      {"primary_stride", c.primary_stride}, {"higher_caps", c.higher_caps},
-      {"higher_dim", c.higher_dim},         {"routing_iterations", c.routing_iterations}};
-  for (const auto& [field, value] : fields) {
-    if (auto s = Positive(absl::StrCat(name, ".", field), value); !s.ok()) return s;
-  }
+  if (auto s = EveryNumberPositive(c, absl::StrCat(name, ".")); !s.ok()) return s;
   if (c.PrimaryGrid(rows) < 1 || c.PrimaryGrid(cols) < 1) {
     return absl::InvalidArgumentError(absl::StrCat(
         "config '", name, "': a ", rows, " x ", cols,
@@ -229,18 +236,12 @@ int CapsNetConfig::PrimaryGrid(int in) const {
 
 absl::Status Validate(const MmstConfig& c) {
   if (auto s = features::Validate(c.input); !s.ok()) return s;
-  const std::pair<const char*, double> fields[] = {
-      {"local_final_caps", c.local_final_caps + 0.0}, {"local_final_dim", c.local_final_dim + 0.0},
-      {"state_fc", c.state_fc + 0.0},           {"lstm_hidden", c.lstm_hidden + 0.0},
-      {"past_fc", c.past_fc + 0.0},             {"future_fc", c.future_fc + 0.0},
-      {"latent_dim", c.latent_dim + 0.0},       {"recognition_hidden", c.recognition_hidden + 0.0},
-      {"generator_hidden", c.generator_hidden + 0.0}, {"position_scale_m", c.position_scale_m}};
-  for (const auto& [field, value] : fields) {
-    if (auto s = Positive(field, value); !s.ok()) return s;
-  }
+  // Every size is a count or a length: > 0. The leaky slope, the one number that may be 0, has its
+  // own range; the capsule structs are checked against their inputs below.
   if (!(c.leaky_slope >= 0 && c.leaky_slope < 1)) {
     return absl::InvalidArgumentError("config field 'leaky_slope' must be in [0, 1)");
   }
+  if (auto s = EveryNumberPositive(c, "", {"leaky_slope"}); !s.ok()) return s;
   if (auto s = ValidateCaps("local_caps", c.local_caps, c.input.raster.local_size_px, c.input.raster.local_size_px);
       !s.ok())
     return s;

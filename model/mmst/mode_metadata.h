@@ -1,5 +1,6 @@
 #pragma once
-// The modes' calibration a checkpoint carries in its metadata (written by `mmst calibrate`), read
+// The modes' calibration a checkpoint carries in its metadata (written by `mmst calibrate`): the
+// spread of the draws they are clustered from and the temperature of their probabilities, read
 // the same way by the server and the evaluator.
 
 #include <nlohmann/json.hpp>
@@ -11,14 +12,28 @@
 
 namespace mmst {
 
-/// The modes' temperature of `metadata` ("mode_temperature"; absent: 1), or `override_temperature`
-/// where that is > 0. A temperature outside (0, 100] is refused, naming `source`.
+/// The number `key` of `metadata` (absent: 1, the uncalibrated value), or `override_value` where
+/// that is > 0. A value outside (0, max] is refused, naming `source` and the key.
+inline absl::StatusOr<double> ModeCalibrationOf(const nlohmann::json& metadata, const char* key, double max,
+                                                const std::string& source, double override_value) {
+  const double v = override_value > 0 ? override_value : metadata.value(key, 1.0);
+  if (!(v > 0 && v <= max))
+    return absl::InvalidArgumentError(absl::StrCat("'", source, "': its ", key, " ", v, " is outside (0, ", max, "]"));
+  return v;
+}
+
+/// The modes' temperature ("mode_temperature", in (0, 100]): a mode's probability is its
+/// cluster's members^(1 / T), normalised.
 inline absl::StatusOr<double> ModeTemperatureOf(const nlohmann::json& metadata, const std::string& source,
                                                 double override_temperature = 0) {
-  const double t = override_temperature > 0 ? override_temperature : metadata.value("mode_temperature", 1.0);
-  if (!(t > 0 && t <= 100))
-    return absl::InvalidArgumentError(absl::StrCat("'", source, "': its mode_temperature ", t, " is outside (0, 100]"));
-  return t;
+  return ModeCalibrationOf(metadata, "mode_temperature", 100, source, override_temperature);
+}
+
+/// The spread the modes' draws are made at ("mode_latent_scale", in (0, 10]): z ~ N(0, s^2 I) for
+/// the draws clustered into modes (1: the prior). Samples are always drawn from the prior.
+inline absl::StatusOr<double> ModeLatentScaleOf(const nlohmann::json& metadata, const std::string& source,
+                                                double override_scale = 0) {
+  return ModeCalibrationOf(metadata, "mode_latent_scale", 10, source, override_scale);
 }
 
 }  // namespace mmst

@@ -195,6 +195,21 @@ std::vector<Mode> ClusterModes(const float* x, int64_t n, int64_t points, int64_
   const auto p = TemperedProbabilities(members, options.temperature);
   std::vector<Mode> modes;
   for (size_t i = 0; i < order.size(); ++i) modes.push_back({centres[order[i]], p[i], count[order[i]]});
+  if (options.centre == ModeCentre::kMedian) {
+    std::vector<float> members_xy;
+    for (size_t i = 0; i < order.size(); ++i) {
+      members_xy.clear();
+      for (int64_t d = 0; d < n; ++d) {
+        if (label[d] == order[i]) members_xy.insert(members_xy.end(), x + d * dims, x + (d + 1) * dims);
+      }
+      const int64_t m = static_cast<int64_t>(members_xy.size()) / dims;
+      for (int64_t t = 0; t < points; ++t) {
+        const auto median = GeometricMedian(members_xy.data() + 2 * t, m, dims);
+        modes[i].trajectory[2 * t] = static_cast<float>(median[0]);
+        modes[i].trajectory[2 * t + 1] = static_cast<float>(median[1]);
+      }
+    }
+  }
   return modes;
 }
 

@@ -28,6 +28,17 @@ struct Choices<OneMode> {
       {{OneMode::kMedian, "median"}, {OneMode::kMean, "mean"}}};
 };
 
+/// What trajectory stands for a cluster of k >= 2 modes.
+enum class ModeCentre {
+  kMean,    ///< its k-means centre: the members' mean (between two branches where a cluster holds both)
+  kMedian,  ///< its members' point-wise geometric median (on the branch most of them take)
+};
+template <>
+struct Choices<ModeCentre> {
+  static constexpr std::array<std::pair<ModeCentre, const char*>, 2> names{
+      {{ModeCentre::kMean, "mean"}, {ModeCentre::kMedian, "median"}}};
+};
+
 struct Mode {
   std::vector<float> trajectory;  ///< [points * 2]: the mean of the cluster's samples (one mode: OneMode), (x, y) per point
   double probability = 0;         ///< members / draws
@@ -46,6 +57,8 @@ struct ModeOptions {
   int restarts = 1;
   /// k = 1: the draws' point-wise geometric median or their mean.
   OneMode one_mode = OneMode::kMedian;
+  /// k >= 2: each cluster's trajectory (its members and probability are the same either way).
+  ModeCentre centre = ModeCentre::kMean;
   /// Calibration of the probabilities: a mode's probability is members^(1 / T), normalised over
   /// the modes (1: the cluster's share of the draws; T > 1 flattens over-confident masses). The
   /// ranking does not change. Fitted on a held-out split per model (`mmst calibrate`, the checkpoint's

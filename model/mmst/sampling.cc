@@ -24,6 +24,8 @@ PriorDraws::PriorDraws(Mmst model, const AgentBatch& batch, const std::vector<Sa
   for (const auto& spec : specs) {
     TORCH_CHECK(spec.k >= 1 && spec.k <= kMaxSamplesPerAgent, "k must be in [1, ",
                 kMaxSamplesPerAgent, "], got ", spec.k);
+    TORCH_CHECK(std::isfinite(spec.latent_scale) && spec.latent_scale >= 0, "an agent's latent_scale must be >= 0, got ",
+                spec.latent_scale);
     rows += spec.k;
   }
   c10::InferenceMode inference;
@@ -33,7 +35,7 @@ PriorDraws::PriorDraws(Mmst model, const AgentBatch& batch, const std::vector<Sa
   encoding_ = model_->Encode(batch.To(device));
   for (const auto& spec : specs) {
     auto z = PriorLatents(spec.k, model_->config.latent_dim, spec.seed ? *spec.seed : FreshSeed());
-    if (options.latent_scale != 1.0) z.mul_(options.latent_scale);
+    if (const double scale = options.latent_scale * spec.latent_scale; scale != 1.0) z.mul_(scale);
     streams_.push_back(z.to(device));
   }
   per_agent_context_ = MmstImpl::ContextPays(rows, batch.size());

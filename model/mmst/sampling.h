@@ -18,6 +18,9 @@ namespace mmst {
 struct SampleSpec {
   int64_t k = 1;                  ///< number of trajectories, 1 .. kMaxSamplesPerAgent
   std::optional<uint64_t> seed;   ///< fixed seed: the same samples for the same input, whatever else is in the batch
+  /// This agent's latents are drawn from N(0, (latent_scale * SamplingOptions::latent_scale)^2 I):
+  /// the modes' draws at their fitted spread ("mode_latent_scale", model/mmst/mode_metadata.h).
+  double latent_scale = 1.0;
 };
 
 struct SamplingOptions {

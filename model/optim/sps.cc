@@ -5,30 +5,36 @@
 
 namespace mmst {
 
-void SPSOptions::serialize(torch::serialize::OutputArchive& archive) const {
-  archive.write("gamma_b", c10::IValue(gamma_b()));
-  archive.write("c", c10::IValue(c()));
-  archive.write("f_star", c10::IValue(f_star()));
-  archive.write("smooth", c10::IValue(smooth()));
-  archive.write("batches_per_epoch", c10::IValue(batches_per_epoch()));
-  archive.write("min_grad_norm", c10::IValue(min_grad_norm()));
+namespace {
+
+// Every option once, for both directions of the archive (its keys are the options' names).
+template <class Options, class Visit>
+void VisitOptions(Options& o, Visit&& visit) {
+  visit("gamma_b", o.gamma_b());
+  visit("c", o.c());
+  visit("f_star", o.f_star());
+  visit("smooth", o.smooth());
+  visit("batches_per_epoch", o.batches_per_epoch());
+  visit("min_grad_norm", o.min_grad_norm());
 }
 
-void SPSOptions::serialize(torch::serialize::InputArchive& archive) {
-  c10::IValue v;
-  archive.read("gamma_b", v);
-  gamma_b(v.toDouble());
-  archive.read("c", v);
-  c(v.toDouble());
-  archive.read("f_star", v);
-  f_star(v.toDouble());
-  archive.read("smooth", v);
-  smooth(v.toBool());
-  archive.read("batches_per_epoch", v);
-  batches_per_epoch(v.toInt());
-  archive.read("min_grad_norm", v);
-  min_grad_norm(v.toDouble());
+// (key, value) -> the archive, and the archive -> (key, value&), for the options and the state.
+auto Writer(torch::serialize::OutputArchive& archive) {
+  return [&archive](const char* key, const auto& value) { archive.write(key, c10::IValue(value)); };
 }
+auto Reader(torch::serialize::InputArchive& archive) {
+  return [&archive](const char* key, auto& value) {
+    c10::IValue v;
+    archive.read(key, v);
+    value = v.to<std::remove_reference_t<decltype(value)>>();
+  };
+}
+
+}  // namespace
+
+void SPSOptions::serialize(torch::serialize::OutputArchive& archive) const { VisitOptions(*this, Writer(archive)); }
+
+void SPSOptions::serialize(torch::serialize::InputArchive& archive) { VisitOptions(*this, Reader(archive)); }
 
 SPS::SPS(std::vector<torch::Tensor> params, SPSOptions options)
     : torch::optim::Optimizer({torch::optim::OptimizerParamGroup(std::move(params))},
@@ -80,20 +86,15 @@ void SPS::StepWithLoss(const torch::Tensor& loss) {
   }
 }
 
-void SPS::save(torch::serialize::OutputArchive& archive) const {
-  archive.write("sps_previous_step_size", c10::IValue(previous_step_size_));
-  archive.write("sps_last_step_size", c10::IValue(last_step_size_));
-  archive.write("sps_steps", c10::IValue(steps_));
+template <class Self, class Visit>
+void SPS::VisitState(Self& self, Visit&& visit) {
+  visit("sps_previous_step_size", self.previous_step_size_);
+  visit("sps_last_step_size", self.last_step_size_);
+  visit("sps_steps", self.steps_);
 }
 
-void SPS::load(torch::serialize::InputArchive& archive) {
-  c10::IValue v;
-  archive.read("sps_previous_step_size", v);
-  previous_step_size_ = v.toDouble();
-  archive.read("sps_last_step_size", v);
-  last_step_size_ = v.toDouble();
-  archive.read("sps_steps", v);
-  steps_ = v.toInt();
-}
+void SPS::save(torch::serialize::OutputArchive& archive) const { VisitState(*this, Writer(archive)); }
+
+void SPS::load(torch::serialize::InputArchive& archive) { VisitState(*this, Reader(archive)); }
 
 }  // namespace mmst

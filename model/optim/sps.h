@@ -50,6 +50,10 @@ class SPS : public torch::optim::Optimizer {
   void load(torch::serialize::InputArchive& archive) override;
 
  private:
+  /// The state a resumed run needs, once for save and load (its options come from the run's config).
+  template <class Self, class Visit>
+  static void VisitState(Self& self, Visit&& visit);
+
   double previous_step_size_;  // gamma_{k-1} of the smooth variant
   double last_step_size_ = 0.0;
   int64_t steps_ = 0;

@@ -1,0 +1,50 @@
+#!/usr/bin/env bash
+# The spread of the draws the modes are clustered from (docs/DIAGNOSIS.md, "The modes' spread"):
+# MODEL's six modes of 200 draws, as served (on-road preference ONROAD, seed 7), with the draws made
+# at z ~ N(0, s^2 I) for each s of SCALES (`mmst eval --mode-latent-scale`), on the calib split
+# (where `mmst calibrate` chooses s: the least minFDE_6) and on the Berlin test split; and each
+# cluster's trajectory as its members' point-wise median instead of their mean (--mode-centre) at
+# s = 1 and at the checkpoint's fitted s. Probabilities at the checkpoint's temperature.
+# Usage: scripts/modes-spread-experiment.sh BENCH_DIR OUT_DIR [MODEL]   (default model/weights/mmst-cpu.mmst)
+#   Env: SCALES ("0.8 1 1.2 1.25 1.5 1.75 2 2.5"), ONROAD (4), PRECISION (fp32: the generator's arithmetic
+#   of docs/RESULTS.md's figures), THREADS (2), MMST (build/bin/mmst).
+# Writes OUT_DIR/{calib,test}-*.json and OUT_DIR/report.md.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bench=${1:?usage: modes-spread-experiment.sh BENCH_DIR OUT_DIR [MODEL]}
+out=${2:?usage: modes-spread-experiment.sh BENCH_DIR OUT_DIR [MODEL]}
+model=${3:-model/weights/mmst-cpu.mmst}
+mmst=${MMST:-build/bin/mmst}
+mkdir -p "$out"
+run() {  # run SPLIT NAME ARGS...
+  local split=$1 name=$2; shift 2
+  [[ -f "$out/$split-$name.json" && "$out/$split-$name.json" -nt "$model" ]] && return
+  "$mmst" eval --model "$model" --data "$bench/$split" --k 1,6 --modes 200 --seed 7 --onroad "${ONROAD:-4}" \
+    --max-samples 0 --generator-precision "${PRECISION:-fp32}" --threads "${THREADS:-2}" \
+    --json "$out/$split-$name.json" "$@" >/dev/null 2>&1
+}
+for split in calib test; do
+  for s in ${SCALES:-0.8 1 1.2 1.25 1.5 1.75 2 2.5}; do run "$split" "mean-$s" --mode-latent-scale "$s"; done
+  run "$split" median-1 --mode-latent-scale 1 --mode-centre median
+  run "$split" median-fitted --mode-centre median
+done
+machine="$(nproc) cores, $(lscpu | sed -n 's/^Model name: *//p' | head -1), $(date -u +%Y-%m-%d)"
+/usr/bin/python3 - "$out" "$model" "$machine" >"$out/report.md" <<'PY'
+import json, sys
+from pathlib import Path
+out, model, machine = Path(sys.argv[1]), sys.argv[2], sys.argv[3]
+first = json.loads(next(out.glob("calib-*.json")).read_text())
+print(f"Model `{model}`, six modes of 200 draws as served (on-road preference {first['onroadCandidates']}, seed 7, "
+      f"{first['generatorPrecision']} generator, T = {first['modeTemperature']:.2f}); machine: {machine}.\n")
+print("| split | centre | s | one mode minADE_1 | minADE_6 | minFDE_6 | brier-minFDE_6 | top-mode ECE (p, best) | OffRoadRate |")
+print("|---|---|---|---|---|---|---|---|---|")
+for split, title in (("calib", "calib (2 held-out towns)"), ("test", "Berlin (test)")):
+    runs = sorted(out.glob(f"{split}-*.json"), key=lambda p: (p.stem.split("-")[1] != "mean", json.loads(p.read_text())["latentScale"]))
+    for p in runs:
+        d = json.loads(p.read_text())
+        t = d["topMode"]["6"]
+        print(f"| {title} | {d['modeCentre']} | {d['latentScale']:g} | {d['minADE']['1']:.2f} | {d['minADE']['6']:.3f} | "
+              f"{d['minFDE']['6']:.3f} | {d['brierMinFDE']['6']:.3f} | {t['ece']:.3f} ({t['probability']:.2f}, {t['best']:.2f}) | "
+              f"{d['offRoadRate']:.3f} |")
+PY
+cat "$out/report.md"
