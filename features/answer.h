@@ -28,17 +28,9 @@ enum class OnRoadSearch {
   kAdaptive,    ///< decode what is needed, then more only for the answers that are short
   kExhaustive,  ///< decode every candidate at once (the same choice, the earlier cost)
 };
-}  // namespace mmst::features
-
-namespace mmst {
-template <>
-struct Choices<features::OnRoadSearch> {
-  static constexpr std::array<std::pair<features::OnRoadSearch, const char*>, 2> names{
-      {{features::OnRoadSearch::kAdaptive, "adaptive"}, {features::OnRoadSearch::kExhaustive, "exhaustive"}}};
-};
-}  // namespace mmst
-
-namespace mmst::features {
+constexpr ChoiceList<OnRoadSearch, 2> ChoiceNames(OnRoadSearch) {
+  return {{{OnRoadSearch::kAdaptive, "adaptive"}, {OnRoadSearch::kExhaustive, "exhaustive"}}};
+}
 
 /// "adaptive" / "exhaustive" (flags, docs); anything else is refused naming the choices.
 absl::StatusOr<OnRoadSearch> ParseOnRoadSearch(const std::string& name);

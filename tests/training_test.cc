@@ -276,9 +276,10 @@ TEST(TrainOptions, EachOptionRoundTripsAndItsFlagSetsItAndWinsOverTheFile) {
       if constexpr (std::is_same_v<T, bool>) {
         field = !field;
       } else if constexpr (kIsChoice<T>) {
-        for (size_t i = 0; i < Choices<T>::names.size(); ++i)
-          if (Choices<T>::names[i].first == field) {
-            field = Choices<T>::names[(i + 1) % Choices<T>::names.size()].first;
+        constexpr auto names = ChoiceNamesOf<T>();
+        for (size_t i = 0; i < names.size(); ++i)
+          if (names[i].first == field) {
+            field = names[(i + 1) % names.size()].first;
             break;
           }
         word = ChoiceName(field);

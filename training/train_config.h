@@ -16,23 +16,10 @@ enum class Optimizer { kSps, kAdam };
 /// Adam's learning rate over the run: constant, or cosine (from adam_lr down to 0 over epochs x
 /// steps per epoch, half a cosine period).
 enum class LrSchedule { kConstant, kCosine };
-
-}  // namespace mmst::training
-
-namespace mmst {
-template <>
-struct Choices<training::Optimizer> {
-  static constexpr std::array<std::pair<training::Optimizer, const char*>, 2> names{
-      {{training::Optimizer::kSps, "sps"}, {training::Optimizer::kAdam, "adam"}}};
-};
-template <>
-struct Choices<training::LrSchedule> {
-  static constexpr std::array<std::pair<training::LrSchedule, const char*>, 2> names{
-      {{training::LrSchedule::kConstant, "constant"}, {training::LrSchedule::kCosine, "cosine"}}};
-};
-}  // namespace mmst
-
-namespace mmst::training {
+constexpr ChoiceList<Optimizer, 2> ChoiceNames(Optimizer) { return {{{Optimizer::kSps, "sps"}, {Optimizer::kAdam, "adam"}}}; }
+constexpr ChoiceList<LrSchedule, 2> ChoiceNames(LrSchedule) {
+  return {{{LrSchedule::kConstant, "constant"}, {LrSchedule::kCosine, "cosine"}}};
+}
 
 using mmst::operator<<;  // the choices above print as their words
 

@@ -19,11 +19,9 @@
 namespace mmst {
 
 enum class BaselineKind { kMtp, kCoverNet };
-template <>
-struct Choices<BaselineKind> {
-  static constexpr std::array<std::pair<BaselineKind, const char*>, 2> names{
-      {{BaselineKind::kMtp, "mtp"}, {BaselineKind::kCoverNet, "covernet"}}};
-};
+constexpr ChoiceList<BaselineKind, 2> ChoiceNames(BaselineKind) {
+  return {{{BaselineKind::kMtp, "mtp"}, {BaselineKind::kCoverNet, "covernet"}}};
+}
 
 struct BaselineConfig {
   BaselineKind kind = BaselineKind::kMtp;

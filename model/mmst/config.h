@@ -40,21 +40,13 @@ enum class OutputHead { kPositions, kDisplacements };
 enum class MapInput { kRasters, kNone };
 enum class MapEncoder { kCapsules, kCnn };
 
-template <>
-struct Choices<OutputHead> {
-  static constexpr std::array<std::pair<OutputHead, const char*>, 2> names{
-      {{OutputHead::kPositions, "positions"}, {OutputHead::kDisplacements, "displacements"}}};
-};
-template <>
-struct Choices<MapInput> {
-  static constexpr std::array<std::pair<MapInput, const char*>, 2> names{
-      {{MapInput::kRasters, "rasters"}, {MapInput::kNone, "none"}}};
-};
-template <>
-struct Choices<MapEncoder> {
-  static constexpr std::array<std::pair<MapEncoder, const char*>, 2> names{
-      {{MapEncoder::kCapsules, "capsules"}, {MapEncoder::kCnn, "cnn"}}};
-};
+constexpr ChoiceList<OutputHead, 2> ChoiceNames(OutputHead) {
+  return {{{OutputHead::kPositions, "positions"}, {OutputHead::kDisplacements, "displacements"}}};
+}
+constexpr ChoiceList<MapInput, 2> ChoiceNames(MapInput) { return {{{MapInput::kRasters, "rasters"}, {MapInput::kNone, "none"}}}; }
+constexpr ChoiceList<MapEncoder, 2> ChoiceNames(MapEncoder) {
+  return {{{MapEncoder::kCapsules, "capsules"}, {MapEncoder::kCnn, "cnn"}}};
+}
 
 /// The whole MMST model. One struct, saved inside every checkpoint.
 struct MmstConfig {

@@ -18,11 +18,9 @@ namespace mmst {
 ///   kL1:  mean_t ||y_t - y_hat_t||_1
 ///   kMix: lambda * (L1 + L2)
 enum class Distance { kL2, kL1, kMix };
-template <>
-struct Choices<Distance> {
-  static constexpr std::array<std::pair<Distance, const char*>, 3> names{
-      {{Distance::kL2, "l2"}, {Distance::kL1, "l1"}, {Distance::kMix, "mix"}}};
-};
+constexpr ChoiceList<Distance, 3> ChoiceNames(Distance) {
+  return {{{Distance::kL2, "l2"}, {Distance::kL1, "l1"}, {Distance::kMix, "mix"}}};
+}
 
 absl::StatusOr<Distance> ParseDistance(const std::string& name);  // "l2", "l1", "mix"
 std::string DistanceName(Distance d);

@@ -22,22 +22,16 @@ enum class OneMode {
   kMedian,  ///< the point-wise geometric median of the draws: least expected displacement error
   kMean,    ///< their mean: least expected squared error (the one cluster of k-means)
 };
-template <>
-struct Choices<OneMode> {
-  static constexpr std::array<std::pair<OneMode, const char*>, 2> names{
-      {{OneMode::kMedian, "median"}, {OneMode::kMean, "mean"}}};
-};
+constexpr ChoiceList<OneMode, 2> ChoiceNames(OneMode) { return {{{OneMode::kMedian, "median"}, {OneMode::kMean, "mean"}}}; }
 
 /// What trajectory stands for a cluster of k >= 2 modes.
 enum class ModeCentre {
   kMean,    ///< its k-means centre: the members' mean (between two branches where a cluster holds both)
   kMedian,  ///< its members' point-wise geometric median (on the branch most of them take)
 };
-template <>
-struct Choices<ModeCentre> {
-  static constexpr std::array<std::pair<ModeCentre, const char*>, 2> names{
-      {{ModeCentre::kMean, "mean"}, {ModeCentre::kMedian, "median"}}};
-};
+constexpr ChoiceList<ModeCentre, 2> ChoiceNames(ModeCentre) {
+  return {{{ModeCentre::kMean, "mean"}, {ModeCentre::kMedian, "median"}}};
+}
 
 struct Mode {
   std::vector<float> trajectory;  ///< [points * 2]: the mean of the cluster's samples (one mode: OneMode), (x, y) per point

@@ -1,7 +1,10 @@
 #pragma once
 // Named choices: an enum in C++, the same words in JSON, on the command line and in logs. A choice
-// E names its words once, in a specialisation of Choices<E>; parsing refuses anything else, naming
-// the words it takes. Plain C++ (configs, flags and checkpoints share it without LibTorch).
+// E names its words once, beside the enum: a function ChoiceNames(E) in E's own namespace (found
+// by argument-dependent lookup) returning them as a ChoiceList; parsing refuses anything else,
+// naming the words it takes. Plain C++ (configs, flags and checkpoints share it without LibTorch).
+//   enum class Head { kA, kB };
+//   constexpr ChoiceList<Head, 2> ChoiceNames(Head) { return {{{Head::kA, "a"}, {Head::kB, "b"}}}; }
 
 #include <array>
 #include <map>
@@ -16,20 +19,26 @@
 
 namespace mmst {
 
-/// Specialise with `static constexpr std::array<std::pair<E, const char*>, N> names`.
+/// Each value of a choice with its word, in the order help texts list them.
+template <class E, size_t N>
+using ChoiceList = std::array<std::pair<E, const char*>, N>;
+
+/// The words of choice E (its ChoiceNames, by argument-dependent lookup).
 template <class E>
-struct Choices;
+constexpr auto ChoiceNamesOf() {
+  return ChoiceNames(E{});
+}
 
 template <class E, class = void>
 struct IsChoice : std::false_type {};
 template <class E>
-struct IsChoice<E, std::void_t<decltype(Choices<E>::names)>> : std::true_type {};
+struct IsChoice<E, std::void_t<decltype(ChoiceNames(std::declval<E>()))>> : std::true_type {};
 template <class E>
 inline constexpr bool kIsChoice = IsChoice<E>::value;
 
 template <class E>
 std::string ChoiceName(E value) {
-  for (const auto& [e, name] : Choices<E>::names)
+  for (const auto& [e, name] : ChoiceNamesOf<E>())
     if (e == value) return name;
   return "?";
 }
@@ -38,7 +47,7 @@ std::string ChoiceName(E value) {
 template <class E>
 std::string ChoiceWords() {
   std::string out;
-  const auto& names = Choices<E>::names;
+  constexpr auto names = ChoiceNamesOf<E>();
   for (size_t i = 0; i < names.size(); ++i) {
     if (i > 0) out += i + 1 == names.size() ? " or " : ", ";
     out += names[i].second;
@@ -49,7 +58,7 @@ std::string ChoiceWords() {
 /// The choice named `word`; else InvalidArgument "must be a or b, got 'word'".
 template <class E>
 absl::StatusOr<E> ParseChoice(std::string_view word) {
-  for (const auto& [e, name] : Choices<E>::names)
+  for (const auto& [e, name] : ChoiceNamesOf<E>())
     if (word == name) return e;
   return absl::InvalidArgumentError(absl::StrCat("must be ", ChoiceWords<E>(), ", got '", std::string(word), "'"));
 }
@@ -59,7 +68,7 @@ absl::StatusOr<E> ParseChoice(std::string_view word) {
 template <class E>
 std::map<std::string, E> ChoiceMap() {
   std::map<std::string, E> out;
-  for (const auto& [e, name] : Choices<E>::names) out.emplace(name, e);
+  for (const auto& [e, name] : ChoiceNamesOf<E>()) out.emplace(name, e);
   return out;
 }
 
