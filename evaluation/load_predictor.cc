@@ -34,9 +34,8 @@ absl::StatusOr<LoadedPredictor> LoadPredictor(const std::string& path, double la
   auto spread = ModeLatentScaleOf(loaded->metadata, path, modes_spread.value_or(0));
   if (!spread.ok()) return spread.status();
   out.mode_latent_scale = *spread;
-  out.drawn_latent_scale = modes_spread ? latent_scale * *spread : latent_scale;
   SamplingOptions sampling;
-  sampling.latent_scale = out.drawn_latent_scale;
+  sampling.latent_scale = modes_spread ? latent_scale * *spread : latent_scale;
   sampling.precision = precision;
   loaded->model->to(*device);
   out.predictor = std::make_unique<MmstPredictor>(loaded->model, "MMST (" + loaded->config.preset + ")", sampling);

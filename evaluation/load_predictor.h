@@ -19,10 +19,9 @@ struct LoadedPredictor {
   /// The modes' calibration fitted for this checkpoint ("mode_temperature" of its metadata,
   /// model/mmst/mode_metadata.h), 1 when none was.
   double mode_temperature = 1.0;
-  /// The spread its modes' draws are made at ("mode_latent_scale"), 1 when none was fitted.
+  /// The spread its modes' draws are made at ("mode_latent_scale", or the override), 1 when none
+  /// was fitted.
   double mode_latent_scale = 1.0;
-  /// The latent scale the predictor draws at (latent_scale, times the modes' spread for modes).
-  double drawn_latent_scale = 1.0;
 };
 
 /// `latent_scale` and `precision` apply to MMST only (model/mmst/sampling.h: 1 is the prior, 0

@@ -2,9 +2,11 @@
 
 #include <algorithm>
 #include <cctype>
+#include <tuple>
 
 #include "absl/strings/str_cat.h"
 #include "features/onroad.h"
+#include "model/mmst/mode_metadata.h"
 #include "model/util/device.h"
 #include "model/util/threads.h"
 
@@ -134,16 +136,16 @@ absl::StatusOr<ServingOptions> ServingOptionsFromFlags(const ServerFlags& f) {
     return absl::Status(precision.status().code(), absl::StrCat("--generator-precision: ", precision.status().message()));
   }
   o.generator_precision = *precision;
+  // The modes' calibration: a value in (0, max], or 0 for the checkpoint's own.
+  for (const auto& [flag, value, max] : {std::tuple{"--mode-temperature", f.mode_temperature, kMaxModeTemperature},
+                                         std::tuple{"--mode-latent-scale", f.mode_latent_scale, kMaxModeLatentScale}}) {
+    if (!(value >= 0 && value <= max)) {
+      return absl::InvalidArgumentError(
+          absl::StrCat(flag, " must be in (0, ", max, "] (or 0: the checkpoint's), got ", value));
+    }
+  }
   o.mode_temperature = f.mode_temperature;
-  if (!(o.mode_temperature >= 0 && o.mode_temperature <= 100)) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("--mode-temperature must be in (0, 100] (or 0: the checkpoint's), got ", o.mode_temperature));
-  }
   o.mode_latent_scale = f.mode_latent_scale;
-  if (!(o.mode_latent_scale >= 0 && o.mode_latent_scale <= 10)) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("--mode-latent-scale must be in (0, 10] (or 0: the checkpoint's), got ", o.mode_latent_scale));
-  }
   o.max_checkpoint_mb = f.max_checkpoint_mb;
   if (o.max_checkpoint_mb < 1) return absl::InvalidArgumentError("--max-checkpoint-mb must be at least 1");
   return o;

@@ -19,6 +19,7 @@
 #include "datasets/dataset.h"
 #include "evaluation/evaluator.h"
 #include "evaluation/load_predictor.h"
+#include "model/mmst/mode_metadata.h"
 #include "evaluation/mode_calibration.h"
 #include "model/checkpoint/checkpoint.h"
 #include "model/util/precision.h"
@@ -145,7 +146,7 @@ void RegisterCalibrate(CLI::App& app) {
                   "Spreads tried for the modes' draws (z ~ N(0, s^2 I)); the one of least minFDE_k is kept (1 alone: "
                   "the prior, the temperature only)")
       ->delimiter(',')
-      ->check(CLI::Range(0.01, 10.0));
+      ->check(CLI::Range(0.01, kMaxModeLatentScale));
   cmd->callback([f] {
     ConfigureTorchThreads(f->threads);
     if (int rc = RunCalibrate(*f); rc != 0) throw CLI::RuntimeError(rc);

@@ -10,6 +10,7 @@
 
 #include "evaluation/evaluator.h"
 #include "evaluation/load_predictor.h"
+#include "model/mmst/mode_metadata.h"
 #include "evaluation/physics.h"
 #include "features/onroad.h"
 #include "model/mmst/config.h"
@@ -99,11 +100,11 @@ void RegisterEval(CLI::App& app) {
   cmd->add_option("--max-samples", f->options.max_samples, "Evaluate the first N samples only");
   cmd->add_option("--mode-temperature", f->mode_temperature,
                   "Modes: their probabilities' calibration T (members^(1/T)); 0 (default): the checkpoint's fitted one, else 1")
-      ->check(CLI::Range(0.0, 100.0));
+      ->check(CLI::Range(0.0, kMaxModeTemperature));
   cmd->add_option("--mode-latent-scale", f->mode_latent_scale,
                   "Modes: the draws they are clustered from are made at z ~ N(0, (s * --latent-scale)^2 I); 0 (default): "
                   "the checkpoint's fitted mode_latent_scale (mmst calibrate), else 1")
-      ->check(CLI::Range(0.0, 10.0));
+      ->check(CLI::Range(0.0, kMaxModeLatentScale));
   cmd->add_option("--mode-restarts", f->options.modes.restarts,
                   "Modes: k-means++ seedings, the tightest clustering kept (as served: 1)")
       ->check(CLI::Range(1, 100));
@@ -143,7 +144,7 @@ void RegisterEval(CLI::App& app) {
     if (f->no_neighbors) (*dataset)->HideNeighbors();
     std::unique_ptr<evaluation::Predictor> predictor;
     features::InputGeometry config;
-    double drawn_latent_scale = 1.0;
+    double drawn_latent_scale = f->latent_scale;
     if (!f->model.empty()) {
       auto precision = ResolvePrecision(f->precision, f->device);
       if (!precision.ok()) throw CLI::ValidationError("--generator-precision", std::string(precision.status().message()));
@@ -156,7 +157,7 @@ void RegisterEval(CLI::App& app) {
       config = loaded->input;
       predictor = std::move(loaded->predictor);
       f->options.modes.temperature = f->mode_temperature > 0 ? f->mode_temperature : loaded->mode_temperature;
-      drawn_latent_scale = loaded->drawn_latent_scale;
+      if (spread) drawn_latent_scale *= loaded->mode_latent_scale;
     } else {
       auto c = Preset(f->preset);
       if (!c.ok()) throw CLI::ValidationError("--preset", std::string(c.status().message()));

@@ -12,6 +12,10 @@
 
 namespace mmst {
 
+/// The largest temperature and spread a checkpoint, a flag or a fit may give the modes.
+inline constexpr double kMaxModeTemperature = 100;
+inline constexpr double kMaxModeLatentScale = 10;
+
 /// The number `key` of `metadata` (absent: 1, the uncalibrated value), or `override_value` where
 /// that is > 0. A value outside (0, max] is refused, naming `source` and the key.
 inline absl::StatusOr<double> ModeCalibrationOf(const nlohmann::json& metadata, const char* key, double max,
@@ -26,14 +30,14 @@ inline absl::StatusOr<double> ModeCalibrationOf(const nlohmann::json& metadata, 
 /// cluster's members^(1 / T), normalised.
 inline absl::StatusOr<double> ModeTemperatureOf(const nlohmann::json& metadata, const std::string& source,
                                                 double override_temperature = 0) {
-  return ModeCalibrationOf(metadata, "mode_temperature", 100, source, override_temperature);
+  return ModeCalibrationOf(metadata, "mode_temperature", kMaxModeTemperature, source, override_temperature);
 }
 
 /// The spread the modes' draws are made at ("mode_latent_scale", in (0, 10]): z ~ N(0, s^2 I) for
 /// the draws clustered into modes (1: the prior). Samples are always drawn from the prior.
 inline absl::StatusOr<double> ModeLatentScaleOf(const nlohmann::json& metadata, const std::string& source,
                                                 double override_scale = 0) {
-  return ModeCalibrationOf(metadata, "mode_latent_scale", 10, source, override_scale);
+  return ModeCalibrationOf(metadata, "mode_latent_scale", kMaxModeLatentScale, source, override_scale);
 }
 
 }  // namespace mmst

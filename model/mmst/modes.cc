@@ -149,20 +149,24 @@ Clustering RunKMeans(const float* x, int64_t n, int64_t dims, int64_t k, int max
   return {std::move(centres), std::move(label)};
 }
 
+// The point-wise geometric median of `n` trajectories of `points` (x, y) points laid out
+// [n, points, 2]: a trajectory of [points * 2].
+std::vector<float> PointwiseMedian(const float* x, int64_t n, int64_t points) {
+  std::vector<float> out(points * 2);
+  for (int64_t t = 0; t < points; ++t) {
+    const auto m = GeometricMedian(x + 2 * t, n, points * 2);
+    out[2 * t] = static_cast<float>(m[0]), out[2 * t + 1] = static_cast<float>(m[1]);
+  }
+  return out;
+}
+
 }  // namespace
 
 std::vector<Mode> ClusterModes(const float* x, int64_t n, int64_t points, int64_t k, uint64_t seed,
                                const ModeOptions& options) {
   if (n < 1 || k < 1 || points < 1) return {};
   const int64_t dims = points * 2;
-  if (k == 1 && options.one_mode == OneMode::kMedian) {
-    Mode one{std::vector<float>(dims), 1.0, n};
-    for (int64_t t = 0; t < points; ++t) {
-      const auto m = GeometricMedian(x + 2 * t, n, dims);
-      one.trajectory[2 * t] = static_cast<float>(m[0]), one.trajectory[2 * t + 1] = static_cast<float>(m[1]);
-    }
-    return {one};
-  }
+  if (k == 1 && options.one_mode == OneMode::kMedian) return {Mode{PointwiseMedian(x, n, points), 1.0, n}};
   std::mt19937_64 rng(seed);
   Clustering best = RunKMeans(x, n, dims, k, options.max_iterations, rng);
   if (options.restarts > 1) {  // measured only where seedings are compared
@@ -202,12 +206,7 @@ std::vector<Mode> ClusterModes(const float* x, int64_t n, int64_t points, int64_
       for (int64_t d = 0; d < n; ++d) {
         if (label[d] == order[i]) members_xy.insert(members_xy.end(), x + d * dims, x + (d + 1) * dims);
       }
-      const int64_t m = static_cast<int64_t>(members_xy.size()) / dims;
-      for (int64_t t = 0; t < points; ++t) {
-        const auto median = GeometricMedian(members_xy.data() + 2 * t, m, dims);
-        modes[i].trajectory[2 * t] = static_cast<float>(median[0]);
-        modes[i].trajectory[2 * t + 1] = static_cast<float>(median[1]);
-      }
+      modes[i].trajectory = PointwiseMedian(members_xy.data(), static_cast<int64_t>(members_xy.size()) / dims, points);
     }
   }
   return modes;
