@@ -143,6 +143,9 @@ absl::StatusOr<nlohmann::json> Evaluate(Predictor& predictor, const datasets::Da
         line["modes"][std::to_string(k)] = {
             {"p", p->second}, {"bestADE", BestAde(set, truth, k)}, {"bestFDE", BestFde(set, truth, k)}};
       }
+      // The best final point's error along and across the truth's travel: a speed or a route.
+      const auto error = FinalErrorAlongTravel(set[BestFde(set, truth, k)], truth);
+      line["finalError"][std::to_string(k)] = {{"along", error.along}, {"across", error.across}};
     }
     *per_window << line.dump() << "\n";
   };

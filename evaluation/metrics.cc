@@ -55,6 +55,25 @@ double FinalDisplacement(const Trajectory& p, const Trajectory& t) {
   return Distance(p.back(), t.back());
 }
 
+FinalError FinalErrorAlongTravel(const Trajectory& p, const Trajectory& t) {
+  Check(p, t);
+  constexpr double kStands = 1e-3;  // metres: a last step shorter than this is no direction
+  const Point& end = t.back();
+  Point from = t.size() > 1 ? t[t.size() - 2] : Point{0, 0};
+  if (Distance(from, end) < kStands) from = {0, 0};
+  double dx = end[0] - from[0], dy = end[1] - from[1];
+  const double norm = std::hypot(dx, dy);
+  if (norm < kStands) {
+    dx = 1;
+    dy = 0;
+  } else {
+    dx /= norm;
+    dy /= norm;
+  }
+  const double ex = p.back()[0] - end[0], ey = p.back()[1] - end[1];
+  return {ex * dx + ey * dy, -ex * dy + ey * dx};
+}
+
 double MaxDisplacement(const Trajectory& p, const Trajectory& t) {
   Check(p, t);
   double worst = 0;

@@ -29,6 +29,15 @@ inline constexpr double kMissThresholdM = 2.0;
 double AverageDisplacement(const Trajectory& prediction, const Trajectory& truth);
 double FinalDisplacement(const Trajectory& prediction, const Trajectory& truth);
 double MaxDisplacement(const Trajectory& prediction, const Trajectory& truth);
+/// The final point's error split along and across the truth's direction of travel at its end (its
+/// last segment; where the truth stands there, its whole displacement from the agent at t, the
+/// origin; where it never moves, the agent frame's +x). `along` > 0: the prediction ends ahead of
+/// the truth (too far or too fast); `across` > 0: to the truth's left. A speed profile's error shows
+/// in `along`, a route's (a turn, a lane) in `across`.
+struct FinalError {
+  double along = 0, across = 0;
+};
+FinalError FinalErrorAlongTravel(const Trajectory& prediction, const Trajectory& truth);
 
 /// Per-agent metrics for the first k of `samples` (k <= samples.size()).
 double MinAde(const std::vector<Trajectory>& samples, const Trajectory& truth, size_t k);

@@ -42,6 +42,9 @@ def main():
     ap.add_argument("--drop", type=float, default=0.12, help="share of lattice links left out")
     ap.add_argument("--curved", type=float, default=0.4, help="share of roads that bend")
     ap.add_argument("--roundabouts", type=float, default=0.12, help="share of inner junctions made roundabouts")
+    ap.add_argument("--junction-weights", default="0.4,0.35,0.15,0.1",
+                    help="relative shares of traffic_light, priority, right_before_left, allway_stop among the "
+                         "junctions of three or more roads (real cities: most are unsignalised priority junctions)")
     a = ap.parse_args()
     rng = random.Random(a.seed)
 
@@ -79,7 +82,9 @@ def main():
     roundabout = {n for n in inner if rng.random() < a.roundabouts}
 
     types = ["traffic_light", "priority", "right_before_left", "allway_stop"]
-    weights = [0.4, 0.35, 0.15, 0.1]
+    weights = [float(w) for w in a.junction_weights.split(",")]
+    if len(weights) != len(types) or min(weights) < 0 or sum(weights) <= 0:
+        ap.error(f"--junction-weights: {len(types)} shares >= 0, not all 0 ({a.junction_weights!r})")
     out_nodes = []  # (id, x, y, type)
     out_edges = []  # (id, from, to, lanes, speed, priority, shape)
 

@@ -6,14 +6,19 @@
 # cluster's trajectory as its members' point-wise median instead of their mean (--mode-centre) at
 # s = 1 and at the checkpoint's fitted s, and more draws (DRAWS) at the fitted s. Probabilities at
 # the checkpoint's temperature.
+# Then where the error lies (docs/DIAGNOSIS.md, "Where Berlin's error lies"): minFDE_6 of each s by
+# the speed at t, with a spread chosen per speed bucket on the calib towns against the checkpoint's
+# one (spread_by_speed_report.py), and the six modes' final error at the fitted spread along and
+# across the truth's travel, by speed, the truth's turn, the next junction and the road's speed
+# limit, read from the SUMO network and tracks each window came from (error_decomposition_report.py).
 # With EVERY (a Berlin split of every window, scripts/dense-traffic-experiment.sh's bench/test): one
 # temperature for the windows that move and the queued ones (finding 39): the calib towns' every
 # window (built from BENCH_DIR/sumo) calibrated at the checkpoint's spread, and the top mode's ECE
 # on both Berlin splits at the checkpoint's T, that fitted T and T = 1.2.
 # Usage: scripts/modes-spread-experiment.sh BENCH_DIR OUT_DIR [MODEL]   (default model/weights/mmst-cpu.mmst)
-#   Env: SCALES ("0.8 1 1.2 1.25 1.5 1.75 2 2.5"), DRAWS ("400 1000"), ONROAD (4), PRECISION (fp32: the generator's arithmetic
+#   Env: SCALES ("0.8 1 1.1 1.2 1.25 1.3 1.4 1.5 1.75 2 2.5"; the checkpoint's fitted s among them), DRAWS ("400 1000"), ONROAD (4), PRECISION (fp32: the generator's arithmetic
 #   of docs/RESULTS.md's figures), THREADS (2), MMST (build/bin/mmst).
-# Writes OUT_DIR/{calib,test}-*.json and OUT_DIR/report.md.
+# Writes OUT_DIR/{calib,test}-*.json, the per-window OUT_DIR/{calib,test}-{mean-S,cv}.jsonl and OUT_DIR/report.md.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bench=${1:?usage: modes-spread-experiment.sh BENCH_DIR OUT_DIR [MODEL]}
@@ -21,32 +26,36 @@ out=${2:?usage: modes-spread-experiment.sh BENCH_DIR OUT_DIR [MODEL]}
 model=${3:-model/weights/mmst-cpu.mmst}
 mmst=${MMST:-build/bin/mmst}
 mkdir -p "$out"
-run() {  # run SPLIT NAME ARGS...   (DRAWS_NOW: the draws, 200 unless set)
-  local split=$1 name=$2; shift 2
-  [[ -f "$out/$split-$name.json" && "$out/$split-$name.json" -nt "$model" ]] && return
+run() {  # run SPLIT NAME ARGS...   (DRAWS_NOW: the draws, 200 unless set; PER_WINDOW=1: one JSON line per window too)
+  local split=$1 name=$2 lines=(); shift 2
+  [[ -n "${PER_WINDOW:-}" ]] && lines=(--per-window "$out/$split-$name.jsonl")
+  [[ -f "$out/$split-$name.json" && "$out/$split-$name.json" -nt "$model" ]] \
+    && [[ -z "${PER_WINDOW:-}" || -f "$out/$split-$name.jsonl" ]] && return
   "$mmst" eval --model "$model" --data "$bench/$split" --k 1,6 --modes "${DRAWS_NOW:-200}" --seed 7 --onroad "${ONROAD:-4}" \
     --max-samples 0 --generator-precision "${PRECISION:-fp32}" --threads "${THREADS:-2}" \
-    --json "$out/$split-$name.json" "$@" >/dev/null 2>&1
+    --json "$out/$split-$name.json" "${lines[@]}" "$@" >/dev/null 2>&1
 }
 for split in calib test; do
-  for s in ${SCALES:-0.8 1 1.2 1.25 1.5 1.75 2 2.5}; do run "$split" "mean-$s" --mode-latent-scale "$s"; done
+  for s in ${SCALES:-0.8 1 1.1 1.2 1.25 1.3 1.4 1.5 1.75 2 2.5}; do PER_WINDOW=1 run "$split" "mean-$s" --mode-latent-scale "$s"; done
   run "$split" median-1 --mode-latent-scale 1 --mode-centre median
   run "$split" median-fitted --mode-centre median
   for n in ${DRAWS:-400 1000}; do DRAWS_NOW=$n run "$split" "draws-$n"; done  # more draws, the fitted spread
+  [[ -f "$out/$split-cv.jsonl" ]] || "$mmst" eval --baseline cv --data "$bench/$split" --k 1 --max-samples 0 \
+    --json "$out/$split-cv.json" --per-window "$out/$split-cv.jsonl" >/dev/null 2>&1
 done
 machine="$(nproc) cores, $(lscpu | sed -n 's/^Model name: *//p' | head -1), $(date -u +%Y-%m-%d)"
 /usr/bin/python3 - "$out" "$model" "$machine" >"$out/report.md" <<'PY'
 import json, sys
 from pathlib import Path
 out, model, machine = Path(sys.argv[1]), sys.argv[2], sys.argv[3]
-first = json.loads(next(out.glob("calib-*.json")).read_text())
+first = json.loads(next(out.glob("calib-mean-*.json")).read_text())
 print(f"Model `{model}`, six modes of 200 draws as served (on-road preference {first['onroadCandidates']}, seed 7, "
       f"{first['generatorPrecision']} generator, T = {first['modeTemperature']:.2f}); machine: {machine}.\n")
 print("| split | centre | s | draws | one mode minADE_1 | minADE_6 | minFDE_6 | brier-minFDE_6 | top-mode ECE (p, best) | OffRoadRate |")
 print("|---|---|---|---|---|---|---|---|---|---|")
 for split, title in (("calib", "calib (2 held-out towns)"), ("test", "Berlin (test)")):
     order = {"mean": 0, "median": 1, "draws": 2}
-    runs = sorted(out.glob(f"{split}-*.json"),
+    runs = sorted((p for p in out.glob(f"{split}-*.json") if p.stem != f"{split}-cv"),
                   key=lambda p: (order[p.stem.split("-")[1]], json.loads(p.read_text())["draws"],
                                  json.loads(p.read_text())["latentScale"]))
     for p in runs:
@@ -56,12 +65,19 @@ for split, title in (("calib", "calib (2 held-out towns)"), ("test", "Berlin (te
               f"{d['minFDE']['6']:.3f} | {d['brierMinFDE']['6']:.3f} | {t['ece']:.3f} ({t['probability']:.2f}, {t['best']:.2f}) | "
               f"{d['offRoadRate']:.3f} |")
 PY
+fitted=$(/usr/bin/python3 -c "import json; print(format(json.load(open('$out/test-median-fitted.json'))['latentScale'], 'g'))")
+{
+  echo
+  /usr/bin/python3 scripts/spread_by_speed_report.py "$out" "$fitted"
+  echo
+  /usr/bin/python3 scripts/error_decomposition_report.py calib "$bench/calib" "$out/calib-mean-$fitted.jsonl" \
+    "$out/calib-cv.jsonl" test "$bench/test" "$out/test-mean-$fitted.jsonl" "$out/test-cv.jsonl"
+} >>"$out/report.md"
 if [[ -n "${EVERY:-}" ]]; then
   [[ -d "$out/calib-every" ]] || "$mmst" data sumo --net "$bench/sumo/town-v1.net.xml" --fcd "$bench/sumo/town-v1.fcd.xml.gz" \
     --net "$bench/sumo/town-v2.net.xml" --fcd "$bench/sumo/town-v2.fcd.xml.gz" --stride-steps 10 --min-travel 0 \
     --out "$out/calib-every" >/dev/null
-  spread=$(/usr/bin/python3 -c "import json; print(json.load(open('$out/test-median-fitted.json'))['latentScale'])")
-  "$mmst" calibrate --model "$model" --data "$out/calib-every" --out "$out/every-calibrated.mmst" --latent-scales "$spread" \
+  "$mmst" calibrate --model "$model" --data "$out/calib-every" --out "$out/every-calibrated.mmst" --latent-scales "$fitted" \
     --threads "${THREADS:-2}" 2>/dev/null >"$out/every-calibrated.txt"
   fitted=$(sed -n 's/^mode_temperature \([0-9.]*\):.*/\1/p' "$out/every-calibrated.txt")
   for t in 0 "$fitted" 1.2; do

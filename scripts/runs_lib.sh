@@ -1,7 +1,8 @@
-# Sourced by the experiment scripts that train named runs side by side (scripts/diagnose.sh,
-# scripts/budget-compare.sh). Needs from its caller: an associative array `flags` (the known
-# names), an array `order` (them, in order, for the error), `jobs` (runs at a time) and a function
-# `run NAME`.
+# shellcheck shell=bash disable=SC2154  # flags, order and jobs come from the caller
+# Sourced by the experiment scripts. run_named (scripts/diagnose.sh, scripts/budget-compare.sh:
+# named runs side by side) needs from its caller an associative array `flags` (the known names), an
+# array `order` (them, in order, for the error), `jobs` (runs at a time) and a function `run NAME`;
+# mixed_train_args serves the scripts that train on the mixed data.
 run_named() {  # run_named WHAT NAME...: `run NAME` for each, `jobs` at a time; an unknown NAME ends the script
   local what=$1 i=0 name
   shift
@@ -15,4 +16,24 @@ run_named() {  # run_named WHAT NAME...: `run NAME` for each, `jobs` at a time; 
 cv_reference() {  # cv_reference MMST TEST_DIR OUT_DIR EVAL_N: constant velocity on the test split, once
   [[ -f "$3/cv.eval.json" ]] || "$1" eval --baseline cv --data "$2" --k 1 --max-samples "$4" \
     --json "$3/cv.eval.json" >/dev/null 2>&1
+}
+mixed_train_args() {  # mixed_train_args BENCH_DIR DENSE_DIR [FREE_DIR]: sets `args` to the --net/--fcd pairs of the mixed
+  # training data (scripts/train-mixed.sh): the benchmark's training networks, as its train split
+  # records them (never validation's, calib's or Berlin), in the folder's order, then the dense
+  # simulations of scripts/dense-traffic-experiment.sh on the same networks. FREE_DIR: the free
+  # traffic's networks and simulations from FREE_DIR/sumo instead of the benchmark's (the same names).
+  local bench=$1 dense=$2 free=${3:-$1} train_nets fcd name
+  args=()
+  train_nets=" $(/usr/bin/python3 -c 'import json, os, sys
+print(" ".join(os.path.basename(i["net"])[:-len(".net.xml")] for i in json.load(open(sys.argv[1]))["inputs"]))' \
+    "$bench/train/dataset.json") "
+  for fcd in "$free"/sumo/*.fcd.xml.gz; do
+    name=$(basename "$fcd" .fcd.xml.gz)
+    [[ "$train_nets" == *" $name "* ]] || continue
+    args+=(--net "$free/sumo/$name.net.xml" --fcd "$fcd")
+  done
+  for fcd in "$dense"/bench/sumo/*.fcd.xml.gz; do
+    name=$(basename "$fcd" .fcd.xml.gz)
+    args+=(--net "$bench/sumo/$name.net.xml" --fcd "$fcd")
+  done
 }

@@ -20,23 +20,11 @@ out=${3:?usage: train-mixed.sh BENCH_DIR DENSE_DIR OUT_DIR}
 mmst=${MMST:-build/bin/mmst}
 base=${BASE:-model/weights/mmst-cpu-2026-12-22.mmst} epochs=${EPOCHS:-52} steps=${STEPS:-500} lr=${LR:-3e-4} threads=${THREADS:-2}
 mkdir -p "$out"
+# shellcheck source=scripts/runs_lib.sh
+source scripts/runs_lib.sh
 
 if [[ ! -f "$out/mixed-train/dataset.json" ]]; then
-  args=()
-  # The benchmark's training networks, as its train split records them (never validation's, calib's or
-  # Berlin), in the folder's order.
-  train_nets=" $(/usr/bin/python3 -c 'import json, os, sys
-print(" ".join(os.path.basename(i["net"])[:-len(".net.xml")] for i in json.load(open(sys.argv[1]))["inputs"]))' \
-    "$bench/train/dataset.json") "
-  for fcd in "$bench"/sumo/*.fcd.xml.gz; do
-    name=$(basename "$fcd" .fcd.xml.gz)
-    [[ "$train_nets" == *" $name "* ]] || continue
-    args+=(--net "$bench/sumo/$name.net.xml" --fcd "$fcd")
-  done
-  for fcd in "$dense"/bench/sumo/*.fcd.xml.gz; do
-    name=$(basename "$fcd" .fcd.xml.gz)
-    args+=(--net "$bench/sumo/$name.net.xml" --fcd "$fcd")
-  done
+  mixed_train_args "$bench" "$dense"
   rm -rf "$out/mixed-train"
   "$mmst" data sumo "${args[@]}" --stride-steps 6 --min-travel 0 --out "$out/mixed-train" >"$out/mixed-train.txt"
 fi

@@ -80,6 +80,13 @@ if command -v netgenerate >/dev/null && command -v sumo >/dev/null && [[ -f /usr
     --per-window "$work/nb.jsonl" >/dev/null 2>&1 || fail "eval --neighbors model"
   grep -q '"brierMinFDE"' "$work/nb.json" && grep -q '"ece"' "$work/nb.json" || fail "eval: no brier-minFDE / ECE"
   [[ $(wc -l <"$work/nb.jsonl") -eq 20 ]] && grep -q '"leader_m"' "$work/nb.jsonl" || fail "eval --per-window"
+  # Each window's best final point split along / across the truth's travel: its length is the window's minFDE_k.
+  /usr/bin/python3 -c 'import json, math, sys
+for line in open(sys.argv[1]):
+    w = json.loads(line)
+    for k, e in w["finalError"].items():
+        assert abs(math.hypot(e["along"], e["across"]) - w["minFDE"][k]) < 1e-6, (k, e, w["minFDE"])' "$work/nb.jsonl" \
+    || fail "eval --per-window: finalError is not the best final point's error"
   "$mmst" viz --data "$work/sumo" --index $((n / 2)) --model "$work/nb.mmst" --k 5 --out "$work/nb.png" >/dev/null \
     || fail "viz --model (neighbours)"
   "$mmst" eval --model "$work/nb.mmst" --data "$work/sumo" --k 1,5 --max-samples 5 --no-neighbors >/dev/null 2>&1 \

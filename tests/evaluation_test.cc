@@ -29,6 +29,23 @@ TEST(Metrics, AdeAndFdeBestSamplesDiffer) {
   EXPECT_DOUBLE_EQ(MinFde(kSamples, kTruth, 1), 2.5);
 }
 
+TEST(Metrics, FinalErrorSplitsAlongAndAcrossTheTruthsTravel) {
+  // A left turn: the truth's last step runs +y, so along is +y and across (its left) is -x.
+  const Trajectory turn = {{5, 0}, {6, 1}, {6, 3}};
+  auto e = FinalErrorAlongTravel({{5, 0}, {7, 0}, {8, 2}}, turn);  // ends 2 m right of it, 1 m short
+  EXPECT_DOUBLE_EQ(e.along, -1.0);
+  EXPECT_DOUBLE_EQ(e.across, -2.0);
+  // The truth stops for its last step: its direction is its displacement from the origin, (3, 4) / 5.
+  const Trajectory stops = {{3, 4}, {3, 4}};
+  e = FinalErrorAlongTravel({{0, 0}, {6, 8}}, stops);  // 5 m further on the same line
+  EXPECT_DOUBLE_EQ(e.along, 5.0);
+  EXPECT_NEAR(e.across, 0.0, 1e-12);
+  // The truth never moves: the agent frame's +x.
+  e = FinalErrorAlongTravel({{0, 0}, {2, -1}}, {{0, 0}, {0, 0}});
+  EXPECT_DOUBLE_EQ(e.along, 2.0);
+  EXPECT_DOUBLE_EQ(e.across, -1.0);
+}
+
 TEST(Metrics, MissRateThresholdIsInclusiveAtTwoMetres) {
   // S1's worst point is exactly 2 m off: still a miss (>= 2 m); S0's is 2.5 m.
   EXPECT_TRUE(Missed(kSamples, kTruth, 2));

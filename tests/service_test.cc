@@ -458,11 +458,13 @@ TEST(ServerFlags, EnvironmentOverridesAFlagAndTheCommandLineWins) {
   EXPECT_EQ(info.max_agents_per_call(), 3u);
 }
 
-// What a server started with one flag value serves: its ModelInfo, and the samples and the modes
+// What a server started with these flags serves: its ModelInfo, and the samples and the modes
 // (64 draws) of SmallRequest(4, seed 21).
 struct ServedWith {
-  ServedWith(const char* flag, const char* value) {
-    OwnServer server({"--workers", "1", flag, value});
+  ServedWith(std::initializer_list<std::string> flags) {
+    std::vector<std::string> all = {"--workers", "1"};
+    all.insert(all.end(), flags);
+    OwnServer server(all);
     EXPECT_TRUE(server.client->GetModelInfo(&info).ok());
     auto r = SmallRequest(4, 21);
     EXPECT_TRUE(server.client->Predict(r, &samples).ok());
@@ -478,7 +480,7 @@ struct ServedWith {
 // trajectories stay), ModelInfo reports it, and a bad one is refused at start.
 TEST(ServerFlags, ModeTemperatureFlattensTheModesProbabilities) {
   for (const char* bad : {"-1", "101"}) EXPECT_EQ(ExitCodeAtStart({"--mode-temperature", bad}), 2) << bad;
-  const ServedWith one("--mode-temperature", "1"), three("--mode-temperature", "3");
+  const ServedWith one({"--mode-temperature", "1"}), three({"--mode-temperature", "3"});
   EXPECT_DOUBLE_EQ(one.info.mode_temperature(), 1);
   EXPECT_DOUBLE_EQ(three.info.mode_temperature(), 3);
   const auto& cold = one.modes.prediction(), &hot = three.modes.prediction();
@@ -504,16 +506,18 @@ double ModesSpread(const v1::AgentPrediction& p) {
 
 // The modes' spread: their draws are made at z ~ N(0, s^2 I) (ModelInfo reports s), so a wider s
 // gives modes further apart, while samples are drawn from the prior whatever s is: the same seed,
-// the same samples. (The checkpoint's own s, read as the evaluator reads it: tests/cli_test.sh.)
+// the same samples. The on-road preference is off here: it keeps the draws on the fixture's 7 m
+// road, where four modes of a few draws need not spread with them (any model's).
+// (The checkpoint's own s, read as the evaluator reads it: tests/cli_test.sh.)
 TEST(ServerFlags, ModeLatentScaleSpreadsTheModesDrawsAndNotTheSamples) {
   for (const char* bad : {"-1", "11"}) EXPECT_EQ(ExitCodeAtStart({"--mode-latent-scale", bad}), 2) << bad;
-  const ServedWith prior("--mode-latent-scale", "1"), wide("--mode-latent-scale", "2");
+  const ServedWith prior({"--mode-latent-scale", "1", "--onroad-candidates", "1"}),
+      wide({"--mode-latent-scale", "3", "--onroad-candidates", "1"});
   EXPECT_DOUBLE_EQ(prior.info.mode_latent_scale(), 1);
-  EXPECT_DOUBLE_EQ(wide.info.mode_latent_scale(), 2);
+  EXPECT_DOUBLE_EQ(wide.info.mode_latent_scale(), 3);
   EXPECT_EQ(prior.samples.prediction().SerializeAsString(), wide.samples.prediction().SerializeAsString());
   ASSERT_GE(wide.modes.prediction().trajectories_size(), 2);
-  // 1.24 x here: the on-road preference keeps them on the 7 m road.
-  EXPECT_GT(ModesSpread(wide.modes.prediction()), 1.1 * ModesSpread(prior.modes.prediction()));
+  EXPECT_GT(ModesSpread(wide.modes.prediction()), 1.5 * ModesSpread(prior.modes.prediction()));  // 3.4 - 3.8 x for the checkpoints here
 }
 
 // Replaces the request's map with a raster patch of one 10 x 10 drivable_area layer of `bytes` bytes.

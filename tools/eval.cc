@@ -120,7 +120,8 @@ void RegisterEval(CLI::App& app) {
   cmd->add_flag("--no-neighbors", f->no_neighbors,
                "Ablation: build every window as if no other vehicle were around (the neighbours layer empty)");
   cmd->add_option("--per-window", f->options.per_window_path,
-                  "Write one JSON line per window (its minADE_k / minFDE_k and the distance to the vehicle ahead)");
+                  "Write one JSON line per window (its minADE_k / minFDE_k, the best final point's error along and across the "
+                  "truth's travel, the speed at t and the distance to the vehicle ahead)");
   cmd->add_option("--batch", f->options.batch_size, "Agents per forward pass");
   cmd->add_option("--preset", f->preset, "Raster geometry for baselines (default cpu)");
   cmd->add_option("--threads", f->threads, "LibTorch threads (default: CPUs allowed)");

@@ -1,0 +1,177 @@
+#!/usr/bin/env bash
+# Priority junctions and U-turns in the training data (docs/DIAGNOSIS.md, "Where Berlin's error
+# lies"): most junctions of a real city are unsignalised priority junctions, and its vehicles turn
+# around at them; the generated training networks' junctions are mostly traffic lights and stops,
+# and they are built without turnarounds (--no-turnarounds), so no training vehicle turns around.
+# Three procedural towns whose junctions are mostly priority ones (scripts/gen_city_net.py
+# --junction-weights) are built twice, without turnarounds (arm `priority`) and with them (arm
+# `turnarounds`: the same towns, SUMO's default), simulated (four seeds each) and added to the mixed training data;
+# the shipped model is fine-tuned on each and, for control, on the mixed data alone: the same steps,
+# seed, schedule and start. A fourth arm (`all-turnarounds`, LONG_EPOCHS x LONG_STEPS) also rebuilds
+# the benchmark's 19 training networks with turnarounds and simulates their free traffic again, so
+# that every free-traffic window may turn around. Each is calibrated on the calib split and scored
+# as served on the calib towns, a fourth held-out priority town of each build (pval, uval) and the
+# Berlin test split; the shipped model and the all-turnarounds arm also calibrated on the calib towns
+# rebuilt with turnarounds (`-ct`, scored on them too: ctval).
+# No real-world network goes into training.
+# Usage: scripts/priority-junctions-experiment.sh BENCH_DIR DENSE_DIR OUT_DIR
+#   BENCH_DIR: scripts/make-sumo-benchmark.sh output; DENSE_DIR: dense-traffic-experiment.sh output.
+#   Env: BASE (model/weights/mmst-cpu.mmst), EPOCHS (4) x STEPS (500), LONG_EPOCHS (4) x LONG_STEPS (2000),
+#   LR (1.5e-4, cosine), WEIGHTS
+#   (0.08,0.72,0.15,0.05: traffic light, priority, right-before-left, all-way stop), THREADS (2),
+#   MMST (build/bin/mmst). Every stage resumes from what it wrote when rerun.
+# Writes OUT_DIR/sumo (the towns), OUT_DIR/free-turnarounds, OUT_DIR/ARM-train, OUT_DIR/{priority,turnarounds}-val,
+# OUT_DIR/ARM.mmst, OUT_DIR/scores/*.json(l) and OUT_DIR/report.md.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bench=${1:?usage: priority-junctions-experiment.sh BENCH_DIR DENSE_DIR OUT_DIR}
+dense=${2:?usage: priority-junctions-experiment.sh BENCH_DIR DENSE_DIR OUT_DIR}
+out=${3:?usage: priority-junctions-experiment.sh BENCH_DIR DENSE_DIR OUT_DIR}
+mmst=${MMST:-build/bin/mmst}
+base=${BASE:-model/weights/mmst-cpu.mmst} threads=${THREADS:-2}
+weights=${WEIGHTS:-0.08,0.72,0.15,0.05}
+export SUMO_HOME=${SUMO_HOME:-/usr/share/sumo}
+tools=$SUMO_HOME/tools sim_s=1200
+mkdir -p "$out/sumo" "$out/scores"
+# shellcheck source=scripts/sumo_lib.sh
+source scripts/sumo_lib.sh
+# shellcheck source=scripts/runs_lib.sh
+source scripts/runs_lib.sh
+
+# Short, bent links and few signals, as a real city's side streets (seeds no other network has).
+priority_town() { town "$1" "$2" --nx "$3" --ny "$4" --spacing "$5" --jitter 0.35 --drop 0.2 --curved 0.5 \
+  --roundabouts 0.05 --junction-weights "$weights"; }
+seeds="101 102 103 104"  # each training town simulated four times, so the towns weigh about an eighth of the data
+towns() {  # towns PREFIX: build PREFIX1-3 (training) and PREFIXv (held out), simulate them, two at a time
+  priority_town "${1}1" 71 9 7 80
+  priority_town "${1}2" 72 8 8 90
+  priority_town "${1}3" 73 10 6 75
+  priority_town "${1}v" 74 8 7 85
+  local i=0 n seed
+  for n in 1 2 3; do
+    for seed in $seeds; do
+      simulate "$1$n-$seed" "$out/sumo/$1$n.net.xml" "$seed" 1.5 &
+      if ((++i % 2 == 0)); then wait; fi
+    done
+  done
+  simulate "${1}v" "$out/sumo/${1}v.net.xml" 201 1.5 600
+  wait
+}
+[[ -f "$out/sumo/town-pv.fcd.xml.gz" ]] || towns town-p
+allow_turnarounds() {  # SUMO's default: a turnaround at every junction (the benchmark builds without)
+  local kept=() flag
+  for flag in "${common[@]}"; do [[ "$flag" == --no-turnarounds ]] || kept+=("$flag"); done
+  common=("${kept[@]}")
+}
+[[ -f "$out/sumo/town-uv.fcd.xml.gz" ]] || (allow_turnarounds; towns town-u)
+# The long arm: the benchmark's 19 training networks rebuilt with turnarounds (the same seeds and
+# demand), their free traffic simulated again.
+free_turnarounds() {  # sumo_lib.sh builds into $out/sumo: here, OUT_DIR/free-turnarounds/sumo
+  local out=$out/free-turnarounds
+  allow_turnarounds
+  mkdir -p "$out/sumo"
+  training_networks
+  simulate_training "$sim_s"
+  touch "$out/done"
+}
+[[ -f "$out/free-turnarounds/done" ]] || (free_turnarounds)
+mixed_train_args "$bench" "$dense"
+build() {  # build NAME ARGS...: a dataset of every window (as the mixed data), once
+  [[ -f "$out/$1/dataset.json" ]] && return
+  local name=$1; shift
+  "$mmst" data sumo "$@" --stride-steps 6 --min-travel 0 --out "$out/$name" >"$out/$name.txt"
+}
+town_pairs() {  # town_pairs PREFIX: --net/--fcd of every simulation of the three training towns
+  local n seed
+  for n in 1 2 3; do for seed in $seeds; do
+    printf -- '--net %s --fcd %s ' "$out/sumo/$1$n.net.xml" "$out/sumo/$1$n-$seed.fcd.xml.gz"
+  done; done
+}
+build control-train "${args[@]}"
+# shellcheck disable=SC2046
+build priority-train "${args[@]}" $(town_pairs town-p)
+# shellcheck disable=SC2046
+build turnarounds-train "${args[@]}" $(town_pairs town-u)
+mixed_train_args "$bench" "$dense" "$out/free-turnarounds"
+# shellcheck disable=SC2046
+build all-turnarounds-train "${args[@]}" $(town_pairs town-u)
+for val in priority:town-pv turnarounds:town-uv; do
+  [[ -f "$out/${val%%:*}-val/dataset.json" ]] || "$mmst" data sumo --net "$out/sumo/${val#*:}.net.xml" \
+    --fcd "$out/sumo/${val#*:}.fcd.xml.gz" --stride-steps 10 \
+    --min-travel 0.5 --out "$out/${val%%:*}-val" >"$out/${val%%:*}-val.txt"
+done
+
+for arm in control priority turnarounds all-turnarounds; do
+  epochs=${EPOCHS:-4} steps=${STEPS:-500}
+  [[ $arm == all-turnarounds ]] && epochs=${LONG_EPOCHS:-4} steps=${LONG_STEPS:-2000}
+  "$mmst" train --data "$out/$arm-train" --val "$bench/val" --init-from "$base" --optimizer adam --lr "${LR:-1.5e-4}" \
+    --lr-schedule cosine --elbo-weight 1 --offroad-weight 2 --epochs "$epochs" --max-steps "$steps" --seed 8 \
+    --threads "$threads" --loader-threads 1 --resume --out "$out/$arm.mmst" >"$out/$arm.train.txt" 2>"$out/$arm.train.err"
+  [[ -f "$out/$arm.calibrated" ]] || {
+    "$mmst" calibrate --model "$out/$arm.mmst" --data "$bench/calib" --out "$out/$arm.mmst" --threads "$threads" \
+      >"$out/$arm.calibrate.txt" && touch "$out/$arm.calibrated"; }
+done
+
+# The calib towns rebuilt with turnarounds (the same seeds and demand): a calibration split built as
+# the all-turnarounds arm's training data is (the benchmark's calib towns have none). The shipped
+# model and that arm calibrated on it (`-ct`), spread and temperature alike.
+calib_turnarounds() {
+  local out=$out/calib-turnarounds
+  allow_turnarounds
+  mkdir -p "$out/sumo"
+  calib_networks
+  sim_s=600 simulate_calib
+  "$mmst" data sumo --net "$out/sumo/town-v1.net.xml" --fcd "$out/sumo/town-v1.fcd.xml.gz" --net "$out/sumo/town-v2.net.xml" \
+    --fcd "$out/sumo/town-v2.fcd.xml.gz" --stride-steps 10 --min-travel 0.5 --out "$out/data" >"$out/data.txt"
+}
+[[ -f "$out/calib-turnarounds/data/dataset.json" ]] || (calib_turnarounds)
+for arm in base:"$base" all-turnarounds:"$out/all-turnarounds.mmst"; do
+  [[ -f "$out/${arm%%:*}-ct.calibrated" ]] || {
+    "$mmst" calibrate --model "${arm#*:}" --data "$out/calib-turnarounds/data" --out "$out/${arm%%:*}-ct.mmst" \
+      --threads "$threads" >"$out/${arm%%:*}-ct.calibrate.txt" && touch "$out/${arm%%:*}-ct.calibrated"; }
+done
+
+score() {  # score NAME MODEL DATA: samples and six modes as served (on-road preference 4), seed 7, fp32 generator
+  local s=$out/scores/$1
+  # A calibration moves the modes only (samples are drawn from the prior): a -ct arm's samples are its model's.
+  [[ $1 == *-ct && -f "${s%-ct}-samples.json" ]] && cp "${s%-ct}-samples.json" "$s-samples.json"
+  [[ -f "$s-samples.json" ]] || "$mmst" eval --data "$3" --seed 7 --max-samples 0 --threads "$threads" --model "$2" \
+    --k 1,5,10 --onroad 4 --generator-precision fp32 --json "$s-samples.json" >/dev/null 2>&1
+  [[ -f "$s-modes.json" ]] || "$mmst" eval --data "$3" --seed 7 --max-samples 0 --threads "$threads" --model "$2" \
+    --k 1,6 --modes 200 --onroad 4 --generator-precision fp32 --json "$s-modes.json" --per-window "$s-modes.jsonl" \
+    >/dev/null 2>&1
+}
+for split in calib:"$bench/calib" ctval:"$out/calib-turnarounds/data" pval:"$out/priority-val" uval:"$out/turnarounds-val" \
+  test:"$bench/test"; do
+  for arm in base:"$base" control:"$out/control.mmst" priority:"$out/priority.mmst" turnarounds:"$out/turnarounds.mmst" \
+    all-turnarounds:"$out/all-turnarounds.mmst" base-ct:"$out/base-ct.mmst" all-turnarounds-ct:"$out/all-turnarounds-ct.mmst"; do
+    [[ ${split%%:*} == ctval && ${arm%%:*} != base* && ${arm%%:*} != all-* ]] && continue  # its split: the two pairs only
+    score "${split%%:*}-${arm%%:*}" "${arm#*:}" "${split#*:}"
+  done
+  [[ -f "$out/scores/${split%%:*}-cv.json" ]] || "$mmst" eval --data "${split#*:}" --baseline cv --k 1 --max-samples 0 \
+    --json "$out/scores/${split%%:*}-cv.json" >/dev/null 2>&1
+done
+/usr/bin/python3 - "$out" "$(nproc) cores, $(lscpu | sed -n 's/^Model name: *//p' | head -1), $(date -u +%Y-%m-%d)" \
+  >"$out/report.md" <<'PY'
+import json, sys
+from pathlib import Path
+out, machine = Path(sys.argv[1]), sys.argv[2]
+print(f"Fine-tuned from the shipped model, the same seed and schedule (all-turnarounds: four times the steps); scored as served (on-road preference 4, seed 7, "
+      f"fp32 generator; modes: six of 200 draws at each checkpoint's fitted spread and temperature); machine: {machine}.\n")
+print("| split | model | s, T | samples minADE_1 / 5 / 10 | one mode minADE_1 (x CV) | minADE_6 | minFDE_6 | brier-minFDE_6 | top-mode ECE | OffRoadRate |")
+print("|---|---|---|---|---|---|---|---|---|---|")
+for split, title in (("calib", "calib (2 held-out towns)"), ("ctval", "calib towns built with turnarounds"),
+                     ("pval", "held-out priority town"),
+                     ("uval", "held-out priority town, turnarounds"), ("test", "Berlin (test)")):
+    cv = json.loads((out / "scores" / f"{split}-cv.json").read_text())["minADE"]["1"]
+    for arm in ("base", "control", "priority", "turnarounds", "all-turnarounds", "base-ct", "all-turnarounds-ct"):
+        if not (out / "scores" / f"{split}-{arm}-modes.json").exists():
+            continue
+        s = json.loads((out / "scores" / f"{split}-{arm}-samples.json").read_text())
+        m = json.loads((out / "scores" / f"{split}-{arm}-modes.json").read_text())
+        print(f"| {title} | {arm} | {m['latentScale']:g}, {m['modeTemperature']:.2f} | {s['minADE']['1']:.2f} / "
+              f"{s['minADE']['5']:.2f} / {s['minADE']['10']:.2f} | {m['minADE']['1']:.2f} ({m['minADE']['1'] / cv:.2f}x) | "
+              f"{m['minADE']['6']:.3f} | {m['minFDE']['6']:.3f} | {m['brierMinFDE']['6']:.3f} | {m['topMode']['6']['ece']:.3f} | "
+              f"{s['offRoadRate']:.3f} |")
+PY
+cat "$out/report.md"
