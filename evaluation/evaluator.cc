@@ -135,17 +135,18 @@ absl::StatusOr<nlohmann::json> Evaluate(Predictor& predictor, const datasets::Da
     for (size_t k : options.ks) {
       const auto& set = set_for(k);
       if (k > set.size()) continue;
-      line["minADE"][std::to_string(k)] = MinAde(set, truth, k);
-      line["minFDE"][std::to_string(k)] = MinFde(set, truth, k);
+      const std::string key = std::to_string(k);
+      const size_t best_fde = BestFde(set, truth, k);
+      line["minADE"][key] = MinAde(set, truth, k);
+      line["minFDE"][key] = FinalDisplacement(set[best_fde], truth);
       // Modes: each mode's probability, and which of the k is best by ADE and by FDE (enough to
       // recompute the top mode's calibration and brier-minFDE under another temperature).
       if (auto p = probabilities.find(k); p != probabilities.end()) {
-        line["modes"][std::to_string(k)] = {
-            {"p", p->second}, {"bestADE", BestAde(set, truth, k)}, {"bestFDE", BestFde(set, truth, k)}};
+        line["modes"][key] = {{"p", p->second}, {"bestADE", BestAde(set, truth, k)}, {"bestFDE", best_fde}};
       }
       // The best final point's error along and across the truth's travel: a speed or a route.
-      const auto error = FinalErrorAlongTravel(set[BestFde(set, truth, k)], truth);
-      line["finalError"][std::to_string(k)] = {{"along", error.along}, {"across", error.across}};
+      const auto error = FinalErrorAlongTravel(set[best_fde], truth);
+      line["finalError"][key] = {{"along", error.along}, {"across", error.across}};
     }
     *per_window << line.dump() << "\n";
   };

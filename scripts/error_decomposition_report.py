@@ -14,23 +14,14 @@ A window's key is "vehicle@t"; its lane, position and speed come from the FCD.
 Usage: error_decomposition_report.py NAME DATASET_DIR MODES_JSONL CV_JSONL [NAME DATASET_DIR MODES_JSONL CV_JSONL...]
 """
 import collections
-import gzip
 import json
 import statistics
 import sys
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
-SPEEDS = [0.5, 3, 6, 9, 12, 15]  # m/s, bucket edges
-
-
-def speed_bucket(v):
-    lo = 0
-    for e in SPEEDS:
-        if v < e:
-            return f"{lo:g} - {e:g}"
-        lo = e
-    return f">= {SPEEDS[-1]:g}"
+sys.path.insert(0, __file__.rsplit("/", 1)[0])
+from report_lib import SPEED_BUCKETS, best_fde_probability, read_fcd, speed_bucket  # noqa: E402
 
 
 def distance_bucket(d):
@@ -60,15 +51,8 @@ def network(path):
 
 
 def tracks(path):
-    """(vehicle, time) -> (lane, speed, position on the lane, heading in degrees)."""
-    out = {}
-    for _, el in ET.iterparse(gzip.open(path)):
-        if el.tag == "timestep":
-            t = round(float(el.get("time")), 2)
-            for v in el:
-                out[(v.get("id"), t)] = (v.get("lane"), float(v.get("speed")), float(v.get("pos")), float(v.get("angle")))
-            el.clear()
-    return out
+    """(vehicle, time) -> its TrackPoint (report_lib.read_fcd)."""
+    return {(vehicle, round(p.time, 2)): p for vehicle, points in read_fcd(path).items() for p in points}
 
 
 def windows(data, modes_path, cv_path):
@@ -87,25 +71,20 @@ def windows(data, modes_path, cv_path):
             vehicle, t = r["key"].rsplit("@", 1)
             t = round(float(t), 2)
             at, end = fcd.get((vehicle, t)), fcd.get((vehicle, round(t + horizon, 2)))
-            road = lanes.get(at[0]) if at else None
+            road = lanes.get(at.lane) if at else None
             rows.append({
                 "speed": r["speed_mps"], "free": r["leader_m"] is None, "fde": r["minFDE"]["6"],
-                "brier": r["minFDE"]["6"] + (1 - best_probability(r["modes"]["6"])) ** 2,
+                "brier": r["minFDE"]["6"] + (1 - best_fde_probability(r["modes"]["6"])) ** 2,
                 "along": r["finalError"]["6"]["along"], "across": r["finalError"]["6"]["across"],
                 "beyond_cv": -cv[r["index"]]["finalError"]["1"]["along"],
                 "junction": kinds.get(road[2]) if road else ("inside a junction" if at else None),
-                "to_junction": road[1] - at[2] if road else 0.0,
+                "to_junction": road[1] - at.pos if road else 0.0,
                 "limit": round(road[0], 1) if road else None,
-                "limit_end": round(lanes[end[0]][0], 1) if end and end[0] in lanes else None,
-                "speed_end": end[1] if end else None,
-                "turn": turn_kind(abs((end[3] - at[3] + 180) % 360 - 180)) if at and end else None})
+                "limit_end": round(lanes[end.lane][0], 1) if end and end.lane in lanes else None,
+                "speed_end": end.speed if end else None,
+                "turn": turn_kind(abs((end.angle - at.angle + 180) % 360 - 180)) if at and end else None})
         start += source["samples"]
     return rows
-
-
-def best_probability(modes):
-    """The best-FDE mode's probability (brier-minFDE's p)."""
-    return modes["p"][modes["bestFDE"]] / sum(modes["p"])
 
 
 def uturn(r):
@@ -131,8 +110,7 @@ def main():
         groups = collections.defaultdict(list)
         for r in rows:
             groups[speed_bucket(r["speed"])].append(r)
-        order = sorted(groups, key=lambda b: float(b.split()[-1]) + (100 if b.startswith(">=") else 0))
-        for b in order + ["all"]:
+        for b in [b for b in SPEED_BUCKETS if b in groups] + ["all"]:
             g = rows if b == "all" else groups[b]
             print(f"| {name} | {b} | {len(g)} | {sum(r['fde'] for r in g) / total:.2f} | {mean(g, 'fde'):.2f} | "
                   f"{mean(g, 'along'):+.2f} | {statistics.fmean(abs(r['along']) for r in g):.2f} | "

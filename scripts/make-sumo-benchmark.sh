@@ -41,7 +41,6 @@ simulate_calib
 simulate berlin "$berlin" 301 1.5
 sim_done=$(date +%s)
 
-pairs() { for n in "$@"; do printf -- '--net %s --fcd %s ' "$out/sumo/$n.net.xml" "$out/sumo/$n.fcd.xml.gz"; done; }
 rm -rf "$out/train" "$out/val" "$out/calib" "$out/test"
 # shellcheck disable=SC2046
 "$mmst" data sumo $(pairs "${train[@]}") --stride-steps 6 --min-travel 0.5 --out "$out/train" | tee "$out/train.txt"

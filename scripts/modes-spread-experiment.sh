@@ -79,8 +79,8 @@ if [[ -n "${EVERY:-}" ]]; then
     --out "$out/calib-every" >/dev/null
   "$mmst" calibrate --model "$model" --data "$out/calib-every" --out "$out/every-calibrated.mmst" --latent-scales "$fitted" \
     --threads "${THREADS:-2}" 2>/dev/null >"$out/every-calibrated.txt"
-  fitted=$(sed -n 's/^mode_temperature \([0-9.]*\):.*/\1/p' "$out/every-calibrated.txt")
-  for t in 0 "$fitted" 1.2; do
+  every_t=$(sed -n 's/^mode_temperature \([0-9.]*\):.*/\1/p' "$out/every-calibrated.txt")
+  for t in 0 "$every_t" 1.2; do
     for split in "$bench/test" "$EVERY"; do
       name=ece-$t-$( [[ "$split" == "$EVERY" ]] && echo every || echo moving )
       [[ -f "$out/$name.json" ]] || "$mmst" eval --model "$model" --data "$split" --k 1,6 --modes 200 --seed 7 \
@@ -88,11 +88,11 @@ if [[ -n "${EVERY:-}" ]]; then
         --mode-temperature "$t" --json "$out/$name.json" >/dev/null 2>&1
     done
   done
-  /usr/bin/python3 - "$out" "$fitted" >>"$out/report.md" <<'PY'
+  /usr/bin/python3 - "$out" "$every_t" >>"$out/report.md" <<'PY'
 import json, sys
 from pathlib import Path
-out, fitted = Path(sys.argv[1]), sys.argv[2]
-print(f"\nOne temperature for both Berlin splits, at the checkpoint's spread (T = {fitted}: fitted by `mmst calibrate` "
+out, every_t = Path(sys.argv[1]), sys.argv[2]
+print(f"\nOne temperature for both Berlin splits, at the checkpoint's spread (T = {every_t}: fitted by `mmst calibrate` "
       "on every window of the calib towns):\n")
 print("| T | windows that move: ECE (p, best) | every window: ECE (p, best) |")
 print("|---|---|---|")

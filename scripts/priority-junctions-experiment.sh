@@ -95,21 +95,26 @@ build turnarounds-train "${args[@]}" $(town_pairs town-u)
 mixed_train_args "$bench" "$dense" "$out/free-turnarounds"
 # shellcheck disable=SC2046
 build all-turnarounds-train "${args[@]}" $(town_pairs town-u)
-for val in priority:town-pv turnarounds:town-uv; do
-  [[ -f "$out/${val%%:*}-val/dataset.json" ]] || "$mmst" data sumo --net "$out/sumo/${val#*:}.net.xml" \
-    --fcd "$out/sumo/${val#*:}.fcd.xml.gz" --stride-steps 10 \
-    --min-travel 0.5 --out "$out/${val%%:*}-val" >"$out/${val%%:*}-val.txt"
-done
+held_out() {  # held_out DIR NAME...: a split of the windows that move (as the benchmark's val, calib, test), once
+  [[ -f "$1/dataset.json" ]] && return
+  local dir=$1; shift
+  # shellcheck disable=SC2046
+  "$mmst" data sumo $(pairs "$@") --stride-steps 10 --min-travel 0.5 --out "$dir" >"$dir.txt"
+}
+held_out "$out/priority-val" town-pv
+held_out "$out/turnarounds-val" town-uv
 
+calibrate() {  # calibrate NAME MODEL DATA: OUT_DIR/NAME.mmst, MODEL with its modes fitted on DATA, once
+  [[ -f "$out/$1.calibrated" ]] || { "$mmst" calibrate --model "$2" --data "$3" --out "$out/$1.mmst" --threads "$threads" \
+    >"$out/$1.calibrate.txt" && touch "$out/$1.calibrated"; }
+}
 for arm in control priority turnarounds all-turnarounds; do
   epochs=${EPOCHS:-4} steps=${STEPS:-500}
   [[ $arm == all-turnarounds ]] && epochs=${LONG_EPOCHS:-4} steps=${LONG_STEPS:-2000}
   "$mmst" train --data "$out/$arm-train" --val "$bench/val" --init-from "$base" --optimizer adam --lr "${LR:-1.5e-4}" \
     --lr-schedule cosine --elbo-weight 1 --offroad-weight 2 --epochs "$epochs" --max-steps "$steps" --seed 8 \
     --threads "$threads" --loader-threads 1 --resume --out "$out/$arm.mmst" >"$out/$arm.train.txt" 2>"$out/$arm.train.err"
-  [[ -f "$out/$arm.calibrated" ]] || {
-    "$mmst" calibrate --model "$out/$arm.mmst" --data "$bench/calib" --out "$out/$arm.mmst" --threads "$threads" \
-      >"$out/$arm.calibrate.txt" && touch "$out/$arm.calibrated"; }
+  calibrate "$arm" "$out/$arm.mmst" "$bench/calib"
 done
 
 # The calib towns rebuilt with turnarounds (the same seeds and demand): a calibration split built as
@@ -121,15 +126,11 @@ calib_turnarounds() {
   mkdir -p "$out/sumo"
   calib_networks
   sim_s=600 simulate_calib
-  "$mmst" data sumo --net "$out/sumo/town-v1.net.xml" --fcd "$out/sumo/town-v1.fcd.xml.gz" --net "$out/sumo/town-v2.net.xml" \
-    --fcd "$out/sumo/town-v2.fcd.xml.gz" --stride-steps 10 --min-travel 0.5 --out "$out/data" >"$out/data.txt"
+  held_out "$out/data" town-v1 town-v2
 }
 [[ -f "$out/calib-turnarounds/data/dataset.json" ]] || (calib_turnarounds)
-for arm in base:"$base" all-turnarounds:"$out/all-turnarounds.mmst"; do
-  [[ -f "$out/${arm%%:*}-ct.calibrated" ]] || {
-    "$mmst" calibrate --model "${arm#*:}" --data "$out/calib-turnarounds/data" --out "$out/${arm%%:*}-ct.mmst" \
-      --threads "$threads" >"$out/${arm%%:*}-ct.calibrate.txt" && touch "$out/${arm%%:*}-ct.calibrated"; }
-done
+calibrate base-ct "$base" "$out/calib-turnarounds/data"
+calibrate all-turnarounds-ct "$out/all-turnarounds.mmst" "$out/calib-turnarounds/data"
 
 score() {  # score NAME MODEL DATA: samples and six modes as served (on-road preference 4), seed 7, fp32 generator
   local s=$out/scores/$1

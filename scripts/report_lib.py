@@ -1,11 +1,18 @@
 """What the experiment reports share: reading `mmst eval`'s JSON (`--json`) and per-window JSONL
-(`--per-window`), the cells their tables have in common, and the windows split by the vehicle
-ahead in the lane at t (`leader_m` of a window: a neighbour within 40 m ahead, 1.75 m sideways,
-heading within 45 degrees)."""
+(`--per-window`), the cells their tables have in common, the windows split by the vehicle ahead in
+the lane at t (`leader_m` of a window: a neighbour within 40 m ahead, 1.75 m sideways, heading
+within 45 degrees) and by the speed at t (`speed_mps`), and a SUMO simulation's tracks (its FCD),
+which a window's key (`VEHICLE@SECONDS`) names."""
+import gzip
 import json
+import xml.etree.ElementTree as ET
+from collections import defaultdict, namedtuple
 from pathlib import Path
 
 LEADER_SPLITS = ("no vehicle ahead within 40 m", "vehicle ahead 15 - 40 m", "vehicle ahead under 15 m")
+SPEED_EDGES = (0.5, 3, 6, 9, 12, 15)  # m/s
+SPEED_BUCKETS = tuple(f"{lo:g} - {hi:g}" for lo, hi in zip((0,) + SPEED_EDGES, SPEED_EDGES)) + (f">= {SPEED_EDGES[-1]:g}",)
+TrackPoint = namedtuple("TrackPoint", "time lane pos speed angle")
 
 
 def jsonl(path):
@@ -18,6 +25,35 @@ def load(folder, name):
 
 def windows(folder, name):
     return jsonl(Path(folder) / f"{name}.jsonl")
+
+
+def speed_bucket(speed):
+    """The window's SPEED_BUCKETS label by its speed at t."""
+    return SPEED_BUCKETS[sum(speed >= e for e in SPEED_EDGES)]
+
+
+def best_fde_probability(modes):
+    """The probability of a window's best-FDE mode (`modes` of one k), normalised over the k: the
+    p of brier-minFDE."""
+    return modes["p"][modes["bestFDE"]] / sum(modes["p"])
+
+
+def read_fcd(path):
+    """A SUMO FCD output (gzip or plain): vehicle -> its TrackPoints in time order."""
+    tracks = defaultdict(list)
+    opener = gzip.open if str(path).endswith(".gz") else open
+    with opener(path, "rb") as f:
+        time = None
+        for event, el in ET.iterparse(f, events=("start", "end")):
+            if event == "start" and el.tag == "timestep":
+                time = float(el.get("time"))
+            elif event == "end" and el.tag == "vehicle":
+                tracks[el.get("id")].append(TrackPoint(time, el.get("lane"), float(el.get("pos")),
+                                                       float(el.get("speed")), float(el.get("angle"))))
+                el.clear()
+            elif event == "end" and el.tag == "timestep":
+                el.clear()
+    return tracks
 
 
 def split_of(leader):

@@ -13,24 +13,12 @@ import statistics
 import sys
 from pathlib import Path
 
-EDGES = [0.5, 3, 6, 9, 12, 15]  # m/s
-
-
-def bucket(v):
-    for i, e in enumerate(EDGES):
-        if v < e:
-            return i
-    return len(EDGES)
-
-
-def name(b):
-    lo = [0] + EDGES
-    return f"{lo[b]:g} - {EDGES[b]:g}" if b < len(EDGES) else f">= {EDGES[-1]:g}"
+sys.path.insert(0, __file__.rsplit("/", 1)[0])
+from report_lib import SPEED_BUCKETS, best_fde_probability, speed_bucket  # noqa: E402
 
 
 def brier(r):
-    m = r["modes"]["6"]
-    return r["minFDE"]["6"] + (1 - m["p"][m["bestFDE"]] / sum(m["p"])) ** 2
+    return r["minFDE"]["6"] + (1 - best_fde_probability(r["modes"]["6"])) ** 2
 
 
 def load(out, split):
@@ -52,20 +40,20 @@ def main():
         first = next(iter(runs.values()))
         buckets = collections.defaultdict(list)
         for i, r in enumerate(first):
-            buckets[bucket(r["speed_mps"])].append(i)
-        for b in sorted(buckets):
+            buckets[speed_bucket(r["speed_mps"])].append(i)
+        for b in [b for b in SPEED_BUCKETS if b in buckets]:
             idx = buckets[b]
             means = {s: statistics.fmean(runs[s][i]["minFDE"]["6"] for i in idx) for s in runs}
             best = min(means, key=means.get)
             if split == "calib":
                 choice[b] = best
-            print(f"| {'calib towns' if split == 'calib' else 'Berlin'} | {name(b)} | {len(idx)} | "
+            print(f"| {'calib towns' if split == 'calib' else 'Berlin'} | {b} | {len(idx)} | "
                   + " | ".join(f"{means[s]:.2f}" for s in runs) + f" | {best:g} |")
     print("\n| split | spread | minFDE_6 | brier-minFDE_6 |")
     print("|---|---|---|---|")
     for split, runs in splits.items():
         first = next(iter(runs.values()))
-        picked = [runs[choice.get(bucket(r["speed_mps"]), fitted)][i] for i, r in enumerate(first)]
+        picked = [runs[choice.get(speed_bucket(r["speed_mps"]), fitted)][i] for i, r in enumerate(first)]
         for label, rows in ((f"one, s = {fitted:g} (fitted)", runs[fitted]),
                             ("per speed bucket, chosen on the calib towns", picked)):
             print(f"| {'calib towns' if split == 'calib' else 'Berlin'} | {label} | "

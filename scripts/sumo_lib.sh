@@ -65,6 +65,11 @@ calib_networks() {  # the calib split's two held-out towns (seeds no training ne
   town town-v2 62 --nx 8 --ny 5 --spacing 110 --roundabouts 0.2 --jitter 0.3
 }
 simulate_calib() {  # their traffic (SIM_S seconds, as validation's)
+  local n
   for n in town-v1 town-v2; do simulate "$n" "$out/sumo/$n.net.xml" 201 1.5 & done
   wait
+}
+pairs() {  # pairs NAME...: `mmst data sumo`'s --net / --fcd of each network NAME in $out/sumo
+  local n
+  for n in "$@"; do printf -- '--net %s --fcd %s ' "$out/sumo/$n.net.xml" "$out/sumo/$n.fcd.xml.gz"; done
 }

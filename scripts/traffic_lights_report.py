@@ -15,14 +15,13 @@ at 2 m/s or more at t and not 1 m/s slower than 1 s before).
 Usage: traffic_lights_report.py NET FCD TLS MODES_JSONL CV_JSONL [--ahead M] [--title T]
 """
 import argparse
-import gzip
 import math
 import sys
 import xml.etree.ElementTree as ET
 from collections import defaultdict
 
 sys.path.insert(0, __file__.rsplit("/", 1)[0])
-from report_lib import jsonl  # noqa: E402
+from report_lib import jsonl, read_fcd  # noqa: E402
 
 SPLITS = ("no light ahead", "light ahead, green", "light ahead, yellow or red", "inside a junction")
 
@@ -39,24 +38,6 @@ def read_net(path):
         if el.tag != "lane":
             el.clear()
     return lengths, links
-
-
-def read_fcd(path):
-    """vehicle -> [(time, lane, pos, speed)] in time order."""
-    tracks = defaultdict(list)
-    opener = gzip.open if path.endswith(".gz") else open
-    with opener(path, "rb") as f:
-        time = None
-        for event, el in ET.iterparse(f, events=("start", "end")):
-            if event == "start" and el.tag == "timestep":
-                time = float(el.get("time"))
-            elif event == "end" and el.tag == "vehicle":
-                tracks[el.get("id")].append(
-                    (time, el.get("lane"), float(el.get("pos")), float(el.get("speed"))))
-                el.clear()
-            elif event == "end" and el.tag == "timestep":
-                el.clear()
-    return tracks
 
 
 def read_tls(path):
@@ -77,11 +58,11 @@ def split_of(key, tracks, lengths, links, states, ahead_m):
     vehicle, seconds = key.rsplit("@", 1)
     now = float(seconds)
     track = tracks[vehicle]
-    i = next(j for j, p in enumerate(track) if abs(p[0] - now) < 1e-6)
-    _, lane, pos, _ = track[i]
+    i = next(j for j, p in enumerate(track) if abs(p.time - now) < 1e-6)
+    lane, pos = track[i].lane, track[i].pos
     if lane.startswith(":"):
         return SPLITS[3]
-    nxt = next((p[1] for p in track[i + 1:] if not p[1].startswith(":") and edge_of(p[1]) != edge_of(lane)), None)
+    nxt = next((p.lane for p in track[i + 1:] if not p.lane.startswith(":") and edge_of(p.lane) != edge_of(lane)), None)
     link = links.get((lane, edge_of(nxt))) if nxt else None
     if link is None or lengths[lane] - pos > ahead_m:
         return SPLITS[0]
@@ -96,8 +77,8 @@ def stops(key, tracks, horizon_s=6.0):
     vehicle, seconds = key.rsplit("@", 1)
     now = float(seconds)
     track = tracks[vehicle]
-    stopped = any(now < t <= now + horizon_s + 1e-6 and v < 0.5 for t, _, _, v in track)
-    speed = {round(t, 2): v for t, _, _, v in track}
+    stopped = any(now < p.time <= now + horizon_s + 1e-6 and p.speed < 0.5 for p in track)
+    speed = {round(p.time, 2): p.speed for p in track}
     at_t = speed[round(now, 2)]
     slowing = speed.get(round(now - 1.0, 2), at_t) - at_t >= 1.0
     return stopped, stopped and at_t >= 2.0 and not slowing
