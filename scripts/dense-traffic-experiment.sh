@@ -13,7 +13,9 @@
 #   BENCH_DIR: scripts/make-sumo-benchmark.sh output (its networks and Berlin FCD are reused).
 #   Env: BASE (model/weights/mmst-cpu-2026-12-18.mmst: the model before the layer) and every
 #   setting of scripts/neighbors-experiment.sh (EPOCHS, STEPS, ANNEAL, JOBS, ONROAD, ...);
-#   DATA_ONLY=1 stops after the splits (what scripts/train-mixed.sh needs).
+#   DATA_ONLY=1 stops after the splits (what scripts/train-mixed.sh needs); NET_DIR: the networks
+#   (NAME.net.xml) from this folder instead of BENCH_DIR/sumo (e.g. the benchmark's networks rebuilt
+#   with turnarounds, scripts/priority-junctions-experiment.sh), each copied beside its simulation.
 # Writes OUT_DIR/bench (train/val/test), OUT_DIR/arms (the pair; the shipped model scored on the
 # same windows; both arms on the benchmark's own test split in arms/std; report.md).
 set -euo pipefail
@@ -25,14 +27,16 @@ export SUMO_HOME=${SUMO_HOME:-/usr/share/sumo}
 tools=$SUMO_HOME/tools
 sumo_dir=$out/bench/sumo
 mkdir -p "$sumo_dir"
+net_dir=$bench/sumo
+[[ -z "${NET_DIR:-}" ]] || net_dir=$sumo_dir  # the networks travel with their simulations (runs_lib.sh's mixed_train_args)
 start=$(date +%s)
 
 simulate() {  # simulate NAME PERIOD: the benchmark's network NAME, new trips every PERIOD s
   local name=$1 period=$2 seconds=900
   [[ -f "$sumo_dir/$name.fcd.xml.gz" ]] && return
-  /usr/bin/python3 "$tools/randomTrips.py" -n "$bench/sumo/$name.net.xml" -o "$sumo_dir/$name.trips.xml" -e "$seconds" \
+  /usr/bin/python3 "$tools/randomTrips.py" -n "$net_dir/$name.net.xml" -o "$sumo_dir/$name.trips.xml" -e "$seconds" \
     -p "$period" --seed 102 --fringe-factor 5 --min-distance 200 --vehicle-class passenger >/dev/null 2>&1
-  sumo -n "$bench/sumo/$name.net.xml" -r "$sumo_dir/$name.trips.xml" --step-length 0.5 --end "$((seconds + 300))" \
+  sumo -n "$net_dir/$name.net.xml" -r "$sumo_dir/$name.trips.xml" --step-length 0.5 --end "$((seconds + 300))" \
     --seed 102 --lanechange.duration 3 --ignore-route-errors --no-step-log --no-warnings --time-to-teleport 120 \
     --fcd-output "$sumo_dir/$name.part.fcd.xml.gz" >/dev/null 2>&1
   mv "$sumo_dir/$name.part.fcd.xml.gz" "$sumo_dir/$name.fcd.xml.gz"
@@ -41,13 +45,14 @@ simulate() {  # simulate NAME PERIOD: the benchmark's network NAME, new trips ev
 nets=(grid-a spider-a rand-a grid-c spider-c rand-b town-a town-d)
 periods=(0.8 0.8 0.8 0.4 0.5 0.5 0.5 0.4)
 for i in "${!nets[@]}"; do
+  [[ -z "${NET_DIR:-}" ]] || cp "$NET_DIR/${nets[$i]}.net.xml" "$net_dir/"
   simulate "${nets[$i]}" "${periods[$i]}" &
   if (((i + 1) % 2 == 0)); then wait; fi
 done
 wait
 sim_done=$(date +%s)
 
-pairs() { for n in "$@"; do printf -- '--net %s --fcd %s ' "$bench/sumo/$n.net.xml" "$sumo_dir/$n.fcd.xml.gz"; done; }
+pairs() { for n in "$@"; do printf -- '--net %s --fcd %s ' "$net_dir/$n.net.xml" "$sumo_dir/$n.fcd.xml.gz"; done; }
 if [[ ! -f "$out/bench/train/dataset.json" ]]; then
   rm -rf "$out/bench/train"
   # shellcheck disable=SC2046

@@ -21,7 +21,7 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 sys.path.insert(0, __file__.rsplit("/", 1)[0])
-from report_lib import SPEED_BUCKETS, best_fde_probability, read_fcd, speed_bucket  # noqa: E402
+from report_lib import SPEED_BUCKETS, best_fde_probability, heading_change, read_fcd, speed_bucket, turn_kind  # noqa: E402
 
 
 def distance_bucket(d):
@@ -29,11 +29,6 @@ def distance_bucket(d):
         if d < e:
             return f"< {e}"
     return ">= 100"
-
-
-def turn_kind(degrees):
-    """The truth's heading change over the horizon."""
-    return "U-turn (>= 135 deg)" if degrees >= 135 else "turn (45 - 135 deg)" if degrees >= 45 else "straight (< 45 deg)"
 
 
 def network(path):
@@ -82,7 +77,7 @@ def windows(data, modes_path, cv_path):
                 "limit": round(road[0], 1) if road else None,
                 "limit_end": round(lanes[end.lane][0], 1) if end and end.lane in lanes else None,
                 "speed_end": end.speed if end else None,
-                "turn": turn_kind(abs((end.angle - at.angle + 180) % 360 - 180)) if at and end else None})
+                "turn": turn_kind(heading_change(at.angle, end.angle)) if at and end else None})
         start += source["samples"]
     return rows
 

@@ -16,10 +16,12 @@
 # No real-world network goes into training.
 # Usage: scripts/priority-junctions-experiment.sh BENCH_DIR DENSE_DIR OUT_DIR
 #   BENCH_DIR: scripts/make-sumo-benchmark.sh output; DENSE_DIR: dense-traffic-experiment.sh output.
-#   Env: BASE (model/weights/mmst-cpu.mmst), EPOCHS (4) x STEPS (500), LONG_EPOCHS (4) x LONG_STEPS (2000),
+#   Env: BASE (model/weights/mmst-cpu-2026-12-24.mmst: the model its arms started from), EPOCHS (4) x STEPS (500), LONG_EPOCHS (4) x LONG_STEPS (2000),
 #   LR (1.5e-4, cosine), WEIGHTS
 #   (0.08,0.72,0.15,0.05: traffic light, priority, right-before-left, all-way stop), THREADS (2),
-#   MMST (build/bin/mmst). Every stage resumes from what it wrote when rerun.
+#   MMST (build/bin/mmst); DATA_ONLY=1 builds only what the long arm is trained, calibrated and
+#   scored on (the towns, free-turnarounds, all-turnarounds-train, the held-out splits,
+#   calib-turnarounds) and stops. Every stage resumes from what it wrote when rerun.
 # Writes OUT_DIR/sumo (the towns), OUT_DIR/free-turnarounds, OUT_DIR/ARM-train, OUT_DIR/{priority,turnarounds}-val,
 # OUT_DIR/ARM.mmst, OUT_DIR/scores/*.json(l) and OUT_DIR/report.md.
 set -euo pipefail
@@ -28,8 +30,8 @@ bench=${1:?usage: priority-junctions-experiment.sh BENCH_DIR DENSE_DIR OUT_DIR}
 dense=${2:?usage: priority-junctions-experiment.sh BENCH_DIR DENSE_DIR OUT_DIR}
 out=${3:?usage: priority-junctions-experiment.sh BENCH_DIR DENSE_DIR OUT_DIR}
 mmst=${MMST:-build/bin/mmst}
-base=${BASE:-model/weights/mmst-cpu.mmst} threads=${THREADS:-2}
-weights=${WEIGHTS:-0.08,0.72,0.15,0.05}
+base=${BASE:-model/weights/mmst-cpu-2026-12-24.mmst} threads=${THREADS:-2}
+weights=${WEIGHTS:-0.08,0.72,0.15,0.05}  # priority_town's (sumo_lib.sh)
 export SUMO_HOME=${SUMO_HOME:-/usr/share/sumo}
 tools=$SUMO_HOME/tools sim_s=1200
 mkdir -p "$out/sumo" "$out/scores"
@@ -38,31 +40,15 @@ source scripts/sumo_lib.sh
 # shellcheck source=scripts/runs_lib.sh
 source scripts/runs_lib.sh
 
-# Short, bent links and few signals, as a real city's side streets (seeds no other network has).
-priority_town() { town "$1" "$2" --nx "$3" --ny "$4" --spacing "$5" --jitter 0.35 --drop 0.2 --curved 0.5 \
-  --roundabouts 0.05 --junction-weights "$weights"; }
-seeds="101 102 103 104"  # each training town simulated four times, so the towns weigh about an eighth of the data
 towns() {  # towns PREFIX: build PREFIX1-3 (training) and PREFIXv (held out), simulate them, two at a time
   priority_town "${1}1" 71 9 7 80
   priority_town "${1}2" 72 8 8 90
   priority_town "${1}3" 73 10 6 75
   priority_town "${1}v" 74 8 7 85
-  local i=0 n seed
-  for n in 1 2 3; do
-    for seed in $seeds; do
-      simulate "$1$n-$seed" "$out/sumo/$1$n.net.xml" "$seed" 1.5 &
-      if ((++i % 2 == 0)); then wait; fi
-    done
-  done
+  simulate_seeds "${1}1" "${1}2" "${1}3"
   simulate "${1}v" "$out/sumo/${1}v.net.xml" 201 1.5 600
-  wait
 }
 [[ -f "$out/sumo/town-pv.fcd.xml.gz" ]] || towns town-p
-allow_turnarounds() {  # SUMO's default: a turnaround at every junction (the benchmark builds without)
-  local kept=() flag
-  for flag in "${common[@]}"; do [[ "$flag" == --no-turnarounds ]] || kept+=("$flag"); done
-  common=("${kept[@]}")
-}
 [[ -f "$out/sumo/town-uv.fcd.xml.gz" ]] || (allow_turnarounds; towns town-u)
 # The long arm: the benchmark's 19 training networks rebuilt with turnarounds (the same seeds and
 # demand), their free traffic simulated again.
@@ -83,15 +69,17 @@ build() {  # build NAME ARGS...: a dataset of every window (as the mixed data), 
 }
 town_pairs() {  # town_pairs PREFIX: --net/--fcd of every simulation of the three training towns
   local n seed
-  for n in 1 2 3; do for seed in $seeds; do
+  for n in 1 2 3; do for seed in $town_seeds; do
     printf -- '--net %s --fcd %s ' "$out/sumo/$1$n.net.xml" "$out/sumo/$1$n-$seed.fcd.xml.gz"
   done; done
 }
-build control-train "${args[@]}"
-# shellcheck disable=SC2046
-build priority-train "${args[@]}" $(town_pairs town-p)
-# shellcheck disable=SC2046
-build turnarounds-train "${args[@]}" $(town_pairs town-u)
+if [[ -z "${DATA_ONLY:-}" ]]; then
+  build control-train "${args[@]}"
+  # shellcheck disable=SC2046
+  build priority-train "${args[@]}" $(town_pairs town-p)
+  # shellcheck disable=SC2046
+  build turnarounds-train "${args[@]}" $(town_pairs town-u)
+fi
 mixed_train_args "$bench" "$dense" "$out/free-turnarounds"
 # shellcheck disable=SC2046
 build all-turnarounds-train "${args[@]}" $(town_pairs town-u)
@@ -103,6 +91,20 @@ held_out() {  # held_out DIR NAME...: a split of the windows that move (as the b
 }
 held_out "$out/priority-val" town-pv
 held_out "$out/turnarounds-val" town-uv
+
+# The calib towns rebuilt with turnarounds (the same seeds and demand): a calibration split built as
+# the all-turnarounds arm's training data is (the benchmark's calib towns have none). The shipped
+# model and that arm calibrated on it (`-ct`), spread and temperature alike.
+calib_turnarounds() {
+  local out=$out/calib-turnarounds
+  allow_turnarounds
+  mkdir -p "$out/sumo"
+  calib_networks
+  sim_s=600 simulate_calib
+  held_out "$out/data" town-v1 town-v2
+}
+[[ -f "$out/calib-turnarounds/data/dataset.json" ]] || (calib_turnarounds)
+[[ -n "${DATA_ONLY:-}" ]] && exit 0
 
 calibrate() {  # calibrate NAME MODEL DATA: OUT_DIR/NAME.mmst, MODEL with its modes fitted on DATA, once
   [[ -f "$out/$1.calibrated" ]] || { "$mmst" calibrate --model "$2" --data "$3" --out "$out/$1.mmst" --threads "$threads" \
@@ -117,18 +119,6 @@ for arm in control priority turnarounds all-turnarounds; do
   calibrate "$arm" "$out/$arm.mmst" "$bench/calib"
 done
 
-# The calib towns rebuilt with turnarounds (the same seeds and demand): a calibration split built as
-# the all-turnarounds arm's training data is (the benchmark's calib towns have none). The shipped
-# model and that arm calibrated on it (`-ct`), spread and temperature alike.
-calib_turnarounds() {
-  local out=$out/calib-turnarounds
-  allow_turnarounds
-  mkdir -p "$out/sumo"
-  calib_networks
-  sim_s=600 simulate_calib
-  held_out "$out/data" town-v1 town-v2
-}
-[[ -f "$out/calib-turnarounds/data/dataset.json" ]] || (calib_turnarounds)
 calibrate base-ct "$base" "$out/calib-turnarounds/data"
 calibrate all-turnarounds-ct "$out/all-turnarounds.mmst" "$out/calib-turnarounds/data"
 
@@ -154,25 +144,16 @@ for split in calib:"$bench/calib" ctval:"$out/calib-turnarounds/data" pval:"$out
 done
 /usr/bin/python3 - "$out" "$(nproc) cores, $(lscpu | sed -n 's/^Model name: *//p' | head -1), $(date -u +%Y-%m-%d)" \
   >"$out/report.md" <<'PY'
-import json, sys
+import sys
 from pathlib import Path
+sys.path.insert(0, "scripts")
+from report_lib import served_arms_table
 out, machine = Path(sys.argv[1]), sys.argv[2]
 print(f"Fine-tuned from the shipped model, the same seed and schedule (all-turnarounds: four times the steps); scored as served (on-road preference 4, seed 7, "
       f"fp32 generator; modes: six of 200 draws at each checkpoint's fitted spread and temperature); machine: {machine}.\n")
-print("| split | model | s, T | samples minADE_1 / 5 / 10 | one mode minADE_1 (x CV) | minADE_6 | minFDE_6 | brier-minFDE_6 | top-mode ECE | OffRoadRate |")
-print("|---|---|---|---|---|---|---|---|---|---|")
-for split, title in (("calib", "calib (2 held-out towns)"), ("ctval", "calib towns built with turnarounds"),
-                     ("pval", "held-out priority town"),
-                     ("uval", "held-out priority town, turnarounds"), ("test", "Berlin (test)")):
-    cv = json.loads((out / "scores" / f"{split}-cv.json").read_text())["minADE"]["1"]
-    for arm in ("base", "control", "priority", "turnarounds", "all-turnarounds", "base-ct", "all-turnarounds-ct"):
-        if not (out / "scores" / f"{split}-{arm}-modes.json").exists():
-            continue
-        s = json.loads((out / "scores" / f"{split}-{arm}-samples.json").read_text())
-        m = json.loads((out / "scores" / f"{split}-{arm}-modes.json").read_text())
-        print(f"| {title} | {arm} | {m['latentScale']:g}, {m['modeTemperature']:.2f} | {s['minADE']['1']:.2f} / "
-              f"{s['minADE']['5']:.2f} / {s['minADE']['10']:.2f} | {m['minADE']['1']:.2f} ({m['minADE']['1'] / cv:.2f}x) | "
-              f"{m['minADE']['6']:.3f} | {m['minFDE']['6']:.3f} | {m['brierMinFDE']['6']:.3f} | {m['topMode']['6']['ece']:.3f} | "
-              f"{s['offRoadRate']:.3f} |")
+served_arms_table(out / "scores", (("calib", "calib (2 held-out towns)"), ("ctval", "calib towns built with turnarounds"),
+                                    ("pval", "held-out priority town"), ("uval", "held-out priority town, turnarounds"),
+                                    ("test", "Berlin (test)")),
+                  ("base", "control", "priority", "turnarounds", "all-turnarounds", "base-ct", "all-turnarounds-ct"))
 PY
 cat "$out/report.md"

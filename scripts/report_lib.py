@@ -38,6 +38,16 @@ def best_fde_probability(modes):
     return modes["p"][modes["bestFDE"]] / sum(modes["p"])
 
 
+def turn_kind(degrees):
+    """A heading change over the horizon, in degrees (0 - 180), named."""
+    return "U-turn (>= 135 deg)" if degrees >= 135 else "turn (45 - 135 deg)" if degrees >= 45 else "straight (< 45 deg)"
+
+
+def heading_change(a, b):
+    """The absolute change from SUMO angle a to b, degrees (0 - 180)."""
+    return abs((b - a + 180) % 360 - 180)
+
+
 def read_fcd(path):
     """A SUMO FCD output (gzip or plain): vehicle -> its TrackPoints in time order."""
     tracks = defaultdict(list)
@@ -91,3 +101,40 @@ def top_mode_by_leader(folder, names):
                 r["cv"] += cvw[w["index"]]
             r[name] += w["minADE"]["1"]
     return rows
+
+
+def paired_difference(a, b, k="6"):
+    """The mean per-window difference in minFDE_k of two per-window files of the same windows (b - a)
+    and its standard error."""
+    first = {w["index"]: w["minFDE"][k] for w in jsonl(a)}
+    d = [w["minFDE"][k] - first[w["index"]] for w in jsonl(b)]
+    mean = sum(d) / len(d)
+    return mean, (sum((x - mean) ** 2 for x in d) / (len(d) - 1) / len(d)) ** 0.5
+
+
+def served_arms_table(scores, splits, arms, reference=None):
+    """The experiments' table of arms scored as served: for each (split, title) and arm with
+    SCORES/SPLIT-ARM-samples.json and -modes.json (and SPLIT-cv.json), the fitted spread and
+    temperature, samples, the one mode against constant velocity, six modes and OffRoadRate; with
+    REFERENCE (an arm), each other arm's paired minFDE_6 difference from it (its -modes.jsonl)."""
+    scores = Path(scores)
+    paired = " paired minFDE_6 |" if reference else ""
+    print(f"| split | model | s, T | samples minADE_1 / 5 / 10 | one mode minADE_1 (x CV) | minADE_6 | minFDE_6 |{paired} "
+          "brier-minFDE_6 | top-mode ECE | OffRoadRate |")
+    print("|---|---|---|---|---|---|---|" + ("---|" if reference else "") + "---|---|---|")
+    for split, title in splits:
+        cv = load(scores, f"{split}-cv")["minADE"]["1"]
+        for arm in arms:
+            if not (scores / f"{split}-{arm}-modes.json").exists():
+                continue
+            s, m = load(scores, f"{split}-{arm}-samples"), load(scores, f"{split}-{arm}-modes")
+            cell = ""
+            if reference and arm == reference:
+                cell = " - |"
+            elif reference:
+                mean, se = paired_difference(scores / f"{split}-{reference}-modes.jsonl", scores / f"{split}-{arm}-modes.jsonl")
+                cell = f" {mean:+.3f} +- {se:.3f} |"
+            print(f"| {title} | {arm} | {m['latentScale']:g}, {m['modeTemperature']:.2f} | {samples_cell(s)} | "
+                  f"{m['minADE']['1']:.2f} ({m['minADE']['1'] / cv:.2f}x) | {m['minADE']['6']:.3f} | "
+                  f"{m['minFDE']['6']:.3f} |{cell} {m['brierMinFDE']['6']:.3f} | {m['topMode']['6']['ece']:.3f} | "
+                  f"{s['offRoadRate']:.3f} |")

@@ -20,9 +20,10 @@ cv_reference() {  # cv_reference MMST TEST_DIR OUT_DIR EVAL_N: constant velocity
 mixed_train_args() {  # mixed_train_args BENCH_DIR DENSE_DIR [FREE_DIR]: sets `args` to the --net/--fcd pairs of the mixed
   # training data (scripts/train-mixed.sh): the benchmark's training networks, as its train split
   # records them (never validation's, calib's or Berlin), in the folder's order, then the dense
-  # simulations of scripts/dense-traffic-experiment.sh on the same networks. FREE_DIR: the free
-  # traffic's networks and simulations from FREE_DIR/sumo instead of the benchmark's (the same names).
-  local bench=$1 dense=$2 free=${3:-$1} train_nets fcd name
+  # simulations of scripts/dense-traffic-experiment.sh on the same networks (DENSE_DIR/bench/sumo's
+  # own copy of a network where it ran with NET_DIR). FREE_DIR: the free traffic's networks and
+  # simulations from FREE_DIR/sumo instead of the benchmark's (the same names).
+  local bench=$1 dense=$2 free=${3:-$1} train_nets fcd name net
   args=()
   train_nets=" $(/usr/bin/python3 -c 'import json, os, sys
 print(" ".join(os.path.basename(i["net"])[:-len(".net.xml")] for i in json.load(open(sys.argv[1]))["inputs"]))' \
@@ -33,7 +34,8 @@ print(" ".join(os.path.basename(i["net"])[:-len(".net.xml")] for i in json.load(
     args+=(--net "$free/sumo/$name.net.xml" --fcd "$fcd")
   done
   for fcd in "$dense"/bench/sumo/*.fcd.xml.gz; do
-    name=$(basename "$fcd" .fcd.xml.gz)
-    args+=(--net "$bench/sumo/$name.net.xml" --fcd "$fcd")
+    name=$(basename "$fcd" .fcd.xml.gz) net=$bench/sumo/$name.net.xml
+    [[ -f "$dense/bench/sumo/$name.net.xml" ]] && net=$dense/bench/sumo/$name.net.xml
+    args+=(--net "$net" --fcd "$fcd")
   done
 }

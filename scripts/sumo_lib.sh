@@ -1,6 +1,6 @@
 # shellcheck shell=bash disable=SC2154  # out, sim_s and tools come from the caller
 # Sourced by the scripts that build SUMO networks and simulate them (scripts/make-sumo-benchmark.sh,
-# scripts/priority-junctions-experiment.sh). Needs from its caller: `out` (networks and simulations
+# scripts/priority-junctions-experiment.sh, scripts/train-turnarounds.sh). Needs from its caller: `out` (networks and simulations
 # go to $out/sumo), `sim_s` (the default simulated seconds) and `tools` ($SUMO_HOME/tools).
 common=(--sidewalks.guess --crossings.guess --no-turnarounds --junctions.corner-detail 5)
 net() {  # net NAME SEED ARGS...   (netgenerate; 2 lanes unless ARGS give -L)
@@ -14,6 +14,29 @@ town() {  # town NAME SEED ARGS...   (scripts/gen_city_net.py, then netconvert)
   /usr/bin/python3 scripts/gen_city_net.py --seed "$seed" --prefix "$out/sumo/$name" "$@"
   netconvert -n "$out/sumo/$name.nod.xml" -e "$out/sumo/$name.edg.xml" --roundabouts.guess "${common[@]}" \
     -o "$out/sumo/$name.net.xml" >/dev/null 2>&1
+}
+allow_turnarounds() {  # SUMO's default: a turnaround at every junction (the benchmark builds without)
+  local kept=() flag
+  for flag in "${common[@]}"; do [[ "$flag" == --no-turnarounds ]] || kept+=("$flag"); done
+  common=("${kept[@]}")
+}
+# A procedural town of short, bent links and few signals, as a real city's side streets; its
+# junctions' kinds drawn by `weights` (the caller's, else mostly priority junctions).
+priority_town() {  # priority_town NAME SEED NX NY SPACING_M
+  town "$1" "$2" --nx "$3" --ny "$4" --spacing "$5" --jitter 0.35 --drop 0.2 --curved 0.5 \
+    --roundabouts 0.05 --junction-weights "${weights:-0.08,0.72,0.15,0.05}"
+}
+town_seeds="101 102 103 104"
+simulate_seeds() {  # simulate_seeds NAME...: each network $out/sumo/NAME.net.xml simulated with each of
+  # town_seeds (NAME-SEED), 1,200 s of trips every 1.5 s, two at a time: four runs, so a town weighs more than its size
+  local i=0 name seed
+  for name in "$@"; do
+    for seed in $town_seeds; do
+      simulate "$name-$seed" "$out/sumo/$name.net.xml" "$seed" 1.5 1200 &
+      if ((++i % 2 == 0)); then wait; fi
+    done
+  done
+  wait
 }
 simulate() {  # simulate NAME NET SEED PERIOD [SECONDS]
   local name=$1 netfile=$2 seed=$3 period=$4 seconds=${5:-$sim_s}
