@@ -123,12 +123,13 @@ print(f"The shipped model (base) and the same trained further on the turnaround 
 served_arms_table(out / "scores", (("calib", "calib (2 held-out towns)"), ("ctval", "calib towns built with turnarounds"),
                                     ("uval", "held-out priority town, turnarounds"), ("test", "Berlin (test)")),
                   ("base", "longer", "dense-turnarounds", "more-towns"), reference="base")
-if all((out / "scores" / f"{split}-{arm}-modes.jsonl").exists() for split in ("calib", "ctval", "uval", "test")
-       for arm in ("longer", "dense-turnarounds")):
-    print("\ndense-turnarounds against longer (the same budget), paired minFDE_6: " + "; ".join(
-        "%s %+.3f +- %.3f" % ((split,) + paired_difference(out / "scores" / f"{split}-longer-modes.jsonl",
-                                                           out / "scores" / f"{split}-dense-turnarounds-modes.jsonl"))
-        for split in ("calib", "ctval", "uval", "test")))
+for arm, reference in (("dense-turnarounds", "longer"), ("more-towns", "dense-turnarounds")):
+    if all((out / "scores" / f"{split}-{a}-modes.jsonl").exists() for split in ("calib", "ctval", "uval", "test")
+           for a in (arm, reference)):
+        print(f"\n{arm} against {reference} (the same budget), paired minFDE_6: " + "; ".join(
+            "%s %+.3f +- %.3f" % ((split,) + paired_difference(out / "scores" / f"{split}-{reference}-modes.jsonl",
+                                                               out / "scores" / f"{split}-{arm}-modes.jsonl"))
+            for split in ("calib", "ctval", "uval", "test")))
 PY
   echo
   echo "Berlin, by the truth's turn and the junction ahead (error_decomposition_report.py), for each model."
