@@ -67,12 +67,7 @@ build() {  # build NAME ARGS...: a dataset of every window (as the mixed data), 
   local name=$1; shift
   "$mmst" data sumo "$@" --stride-steps 6 --min-travel 0 --out "$out/$name" >"$out/$name.txt"
 }
-town_pairs() {  # town_pairs PREFIX: --net/--fcd of every simulation of the three training towns
-  local n seed
-  for n in 1 2 3; do for seed in $town_seeds; do
-    printf -- '--net %s --fcd %s ' "$out/sumo/$1$n.net.xml" "$out/sumo/$1$n-$seed.fcd.xml.gz"
-  done; done
-}
+town_pairs() { seeds_pairs "${1}1" "${1}2" "${1}3"; }  # town_pairs PREFIX: every simulation of the three training towns
 if [[ -z "${DATA_ONLY:-}" ]]; then
   build control-train "${args[@]}"
   # shellcheck disable=SC2046
@@ -126,11 +121,7 @@ score() {  # score NAME MODEL DATA: samples and six modes as served (on-road pre
   local s=$out/scores/$1
   # A calibration moves the modes only (samples are drawn from the prior): a -ct arm's samples are its model's.
   [[ $1 == *-ct && -f "${s%-ct}-samples.json" ]] && cp "${s%-ct}-samples.json" "$s-samples.json"
-  [[ -f "$s-samples.json" ]] || "$mmst" eval --data "$3" --seed 7 --max-samples 0 --threads "$threads" --model "$2" \
-    --k 1,5,10 --onroad 4 --generator-precision fp32 --json "$s-samples.json" >/dev/null 2>&1
-  [[ -f "$s-modes.json" ]] || "$mmst" eval --data "$3" --seed 7 --max-samples 0 --threads "$threads" --model "$2" \
-    --k 1,6 --modes 200 --onroad 4 --generator-precision fp32 --json "$s-modes.json" --per-window "$s-modes.jsonl" \
-    >/dev/null 2>&1
+  served_score "$mmst" "$threads" "$s" "$2" "$3"
 }
 for split in calib:"$bench/calib" ctval:"$out/calib-turnarounds/data" pval:"$out/priority-val" uval:"$out/turnarounds-val" \
   test:"$bench/test"; do

@@ -2,7 +2,7 @@
 # Sourced by the experiment scripts. run_named (scripts/diagnose.sh, scripts/budget-compare.sh:
 # named runs side by side) needs from its caller an associative array `flags` (the known names), an
 # array `order` (them, in order, for the error), `jobs` (runs at a time) and a function `run NAME`;
-# mixed_train_args serves the scripts that train on the mixed data.
+# mixed_train_args serves the scripts that train on the mixed data, served_score those that score arms as served.
 run_named() {  # run_named WHAT NAME...: `run NAME` for each, `jobs` at a time; an unknown NAME ends the script
   local what=$1 i=0 name
   shift
@@ -12,6 +12,15 @@ run_named() {  # run_named WHAT NAME...: `run NAME` for each, `jobs` at a time; 
     if ((++i % jobs == 0)); then wait; fi
   done
   wait
+}
+served_score() {  # served_score MMST THREADS PREFIX MODEL DATA: PREFIX-samples.json (k 1, 5, 10) and
+  # PREFIX-modes.json(l) (six modes of 200 draws, each window's line), as served (on-road preference 4),
+  # seed 7, fp32 generator, each once
+  [[ -f "$3-samples.json" ]] || "$1" eval --data "$5" --seed 7 --max-samples 0 --threads "$2" --model "$4" \
+    --k 1,5,10 --onroad 4 --generator-precision fp32 --json "$3-samples.json" >/dev/null 2>&1
+  [[ -f "$3-modes.json" ]] || "$1" eval --data "$5" --seed 7 --max-samples 0 --threads "$2" --model "$4" \
+    --k 1,6 --modes 200 --onroad 4 --generator-precision fp32 --json "$3-modes.json" --per-window "$3-modes.jsonl" \
+    >/dev/null 2>&1
 }
 cv_reference() {  # cv_reference MMST TEST_DIR OUT_DIR EVAL_N: constant velocity on the test split, once
   [[ -f "$3/cv.eval.json" ]] || "$1" eval --baseline cv --data "$2" --k 1 --max-samples "$4" \

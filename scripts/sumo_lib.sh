@@ -38,6 +38,12 @@ simulate_seeds() {  # simulate_seeds NAME...: each network $out/sumo/NAME.net.xm
   done
   wait
 }
+seeds_pairs() {  # seeds_pairs NAME...: the --net/--fcd arguments of simulate_seeds' runs, one a line
+  local name seed
+  for name in "$@"; do for seed in $town_seeds; do
+    printf -- '--net\n%s\n--fcd\n%s\n' "$out/sumo/$name.net.xml" "$out/sumo/$name-$seed.fcd.xml.gz"
+  done; done
+}
 simulate() {  # simulate NAME NET SEED PERIOD [SECONDS]
   local name=$1 netfile=$2 seed=$3 period=$4 seconds=${5:-$sim_s}
   /usr/bin/python3 "$tools/randomTrips.py" -n "$netfile" -o "$out/sumo/$name.trips.xml" -e "$seconds" -p "$period" \

@@ -31,6 +31,12 @@ bench=${1:?$usage} dense=${2:?$usage} prio=${3:?$usage} out=${4:?$usage}
 mmst=${MMST:-build/bin/mmst}
 base=${BASE:-model/weights/mmst-cpu-2026-12-24-turnarounds.mmst} threads=${THREADS:-2}
 mkdir -p "$out/scores"
+export SUMO_HOME=${SUMO_HOME:-/usr/share/sumo}
+tools=$SUMO_HOME/tools sim_s=1200
+# shellcheck source=scripts/sumo_lib.sh
+source scripts/sumo_lib.sh
+# shellcheck source=scripts/runs_lib.sh
+source scripts/runs_lib.sh
 
 DATA_ONLY=1 MMST=$mmst scripts/priority-junctions-experiment.sh "$bench" "$dense" "$prio"
 read -ra arms <<<"${ARMS:-longer dense-turnarounds}"
@@ -55,8 +61,6 @@ build() {  # build NAME ARGS...: OUT_DIR/NAME-train, every window (as the mixed 
 if [[ " ${arms[*]} " == *" dense-turnarounds "* || " ${arms[*]} " == *" more-towns "* ]]; then
   [[ -f "$out/dense-turnarounds/bench/timing.txt" ]] || NET_DIR=$prio/free-turnarounds/sumo DATA_ONLY=1 MMST=$mmst \
     scripts/dense-traffic-experiment.sh "$bench" "$out/dense-turnarounds" >"$out/dense-turnarounds.txt"
-  # shellcheck source=scripts/runs_lib.sh
-  source scripts/runs_lib.sh
   mixed_train_args "$bench" "$out/dense-turnarounds" "$prio/free-turnarounds"
   # The priority towns with turnarounds, as the long arm's data holds them.
   mapfile -t towns < <(inputs "$prio/all-turnarounds-train" "$(realpath "$prio")/sumo/")
@@ -64,11 +68,7 @@ if [[ " ${arms[*]} " == *" dense-turnarounds "* || " ${arms[*]} " == *" more-tow
 fi
 if [[ " ${arms[*]} " == *" more-towns "* ]]; then
   more_towns() {  # sumo_lib.sh builds into $out/sumo
-    export SUMO_HOME=${SUMO_HOME:-/usr/share/sumo}
-    local tools=$SUMO_HOME/tools sim_s=1200
     mkdir -p "$out/sumo"
-    # shellcheck source=scripts/sumo_lib.sh
-    source scripts/sumo_lib.sh
     allow_turnarounds
     priority_town town-m1 75 9 8 80
     priority_town town-m2 76 8 7 95
@@ -77,10 +77,7 @@ if [[ " ${arms[*]} " == *" more-towns "* ]]; then
     touch "$out/sumo/done"
   }
   [[ -f "$out/sumo/done" ]] || (more_towns)
-  mapfile -t more < <(inputs "$out/dense-turnarounds-train")
-  for n in 1 2 3; do for seed in 101 102 103 104; do
-    more+=(--net "$out/sumo/town-m$n.net.xml" --fcd "$out/sumo/town-m$n-$seed.fcd.xml.gz")
-  done; done
+  mapfile -t more < <(inputs "$out/dense-turnarounds-train"; seeds_pairs town-m1 town-m2 town-m3)
   build more-towns "${more[@]}"
 fi
 for arm in "${arms[@]}"; do
@@ -93,14 +90,7 @@ for arm in "${arms[@]}"; do
     touch "$out/$arm-ct.calibrated"; }
 done
 
-score() {  # score NAME MODEL DATA: samples and six modes as served (on-road preference 4), seed 7, fp32 generator
-  local s=$out/scores/$1
-  [[ -f "$s-samples.json" ]] || "$mmst" eval --data "$3" --seed 7 --max-samples 0 --threads "$threads" --model "$2" \
-    --k 1,5,10 --onroad 4 --generator-precision fp32 --json "$s-samples.json" >/dev/null 2>&1
-  [[ -f "$s-modes.json" ]] || "$mmst" eval --data "$3" --seed 7 --max-samples 0 --threads "$threads" --model "$2" \
-    --k 1,6 --modes 200 --onroad 4 --generator-precision fp32 --json "$s-modes.json" --per-window "$s-modes.jsonl" \
-    >/dev/null 2>&1
-}
+score() { served_score "$mmst" "$threads" "$out/scores/$1" "$2" "$3"; }  # score NAME MODEL DATA
 splits=(calib:"$bench/calib" ctval:"$prio/calib-turnarounds/data" uval:"$prio/turnarounds-val" test:"$bench/test")
 for split in "${splits[@]}"; do
   score "${split%%:*}-base" "$base" "${split#*:}"

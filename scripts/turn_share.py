@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """How often the vehicles of a dataset's simulations go straight, turn or turn around over the
-horizon (docs/DIAGNOSIS.md, "Where Berlin's error lies").
+horizon (docs/DIAGNOSIS.md, "Training on with turnarounds").
 
 Reads each dataset's dataset.json (its window: history and future steps, step, stride) and the SUMO
 FCD of each of its inputs, and counts the tracks' windows: every stride steps along a vehicle's
