@@ -170,15 +170,21 @@ void BM_Modes(benchmark::State& state, const std::string& preset) {
 }
 
 // The clustering alone, on one agent's draws: one mode as the draws' mean or their point-wise
-// geometric median (model/mmst/modes.h), or k modes by k-means (the same either way).
-void BM_ClusterModes(benchmark::State& state, mmst::OneMode one) {
+// geometric median (model/mmst/modes.h), or k modes by k-means from k-means++ seeds (random, drawn
+// toward far draws) or density seeds (the densest draws outside each other's radius).
+mmst::ModeOptions ModesWith(mmst::OneMode one, mmst::ModeSeeding seeding) {
+  mmst::ModeOptions options;
+  options.one_mode = one;
+  options.seeding = seeding;
+  return options;
+}
+
+void BM_ClusterModes(benchmark::State& state, mmst::ModeOptions options) {
   const auto config = PresetOrDie("cpu");
   const int64_t k = state.range(0), draws = state.range(1);
   auto model = EvalModel(config);
   auto sample = mmst::testing::MakeSyntheticBatch(config, 1, 2);
   const auto out = mmst::SampleTrajectories(model, sample.batch, draws, 7)[0].contiguous();  // [draws, F, 2]
-  mmst::ModeOptions options;
-  options.one_mode = one;
   for (auto _ : state) {
     auto modes = mmst::ClusterModes(out.data_ptr<float>(), draws, out.size(1), k, 7, options);
     benchmark::DoNotOptimize(modes.data());
@@ -223,10 +229,14 @@ BENCHMARK_CAPTURE(BM_Modes, cpu, std::string("cpu"))
     ->ArgNames({"k", "draws"})->Args({1, 200})->Args({10, 200})->Args({10, 1000})
     ->Unit(benchmark::kMillisecond)->UseRealTime();
 
-BENCHMARK_CAPTURE(BM_ClusterModes, mean, mmst::OneMode::kMean)
+BENCHMARK_CAPTURE(BM_ClusterModes, mean, ModesWith(mmst::OneMode::kMean, mmst::ModeSeeding::kKMeansPlusPlus))
     ->ArgNames({"k", "draws"})->Args({1, 200})->Unit(benchmark::kMicrosecond)->UseRealTime();
-BENCHMARK_CAPTURE(BM_ClusterModes, median, mmst::OneMode::kMedian)
+BENCHMARK_CAPTURE(BM_ClusterModes, median, ModesWith(mmst::OneMode::kMedian, mmst::ModeSeeding::kKMeansPlusPlus))
     ->ArgNames({"k", "draws"})->Args({1, 200})->Args({6, 200})->Unit(benchmark::kMicrosecond)->UseRealTime();
+BENCHMARK_CAPTURE(BM_ClusterModes, kmeanspp, ModesWith(mmst::OneMode::kMedian, mmst::ModeSeeding::kKMeansPlusPlus))
+    ->ArgNames({"k", "draws"})->Args({6, 1000})->Args({6, 8192})->Unit(benchmark::kMicrosecond)->UseRealTime();
+BENCHMARK_CAPTURE(BM_ClusterModes, density, ModesWith(mmst::OneMode::kMedian, mmst::ModeSeeding::kDensity))
+    ->ArgNames({"k", "draws"})->Args({6, 200})->Args({6, 1000})->Args({6, 8192})->Unit(benchmark::kMicrosecond)->UseRealTime();
 
 int main(int argc, char** argv) {
   mmst::bench::ConfigureBenchThreads();

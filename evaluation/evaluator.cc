@@ -222,6 +222,9 @@ absl::StatusOr<nlohmann::json> Evaluate(Predictor& predictor, const datasets::Da
     out["modeRestarts"] = options.modes.restarts;
     out["oneMode"] = ChoiceName(options.modes.one_mode);
     out["modeCentre"] = ChoiceName(options.modes.centre);
+    out["modeSeeding"] = ChoiceName(options.modes.seeding);
+    if (options.modes.seeding == ModeSeeding::kDensity) out["modeDensityRadius"] = options.modes.density_radius;
+    out["modeIterations"] = options.modes.max_iterations;
   }
   if (onroad) out["onroadCandidates"] = options.onroad_candidates;
   out["model"] = predictor.name();

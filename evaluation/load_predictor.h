@@ -9,6 +9,7 @@
 #include "absl/status/statusor.h"
 #include "evaluation/predictor.h"
 #include "features/input_geometry.h"
+#include "model/mmst/modes.h"
 #include "model/util/precision.h"
 
 namespace mmst::evaluation {
@@ -22,6 +23,10 @@ struct LoadedPredictor {
   /// The spread its modes' draws are made at ("mode_latent_scale", or the override), 1 when none
   /// was fitted.
   double mode_latent_scale = 1.0;
+  /// Where its modes' clustering starts, as it was calibrated ("mode_seeding",
+  /// "mode_density_radius"; k-means++ when none was).
+  ModeSeeding mode_seeding = ModeSeeding::kKMeansPlusPlus;
+  double mode_density_radius = ModeOptions{}.density_radius;
 };
 
 /// `latent_scale` and `precision` apply to MMST only (model/mmst/sampling.h: 1 is the prior, 0

@@ -2,7 +2,8 @@
 # Sourced by the experiment scripts. run_named (scripts/diagnose.sh, scripts/budget-compare.sh:
 # named runs side by side) needs from its caller an associative array `flags` (the known names), an
 # array `order` (them, in order, for the error), `jobs` (runs at a time) and a function `run NAME`;
-# mixed_train_args serves the scripts that train on the mixed data, served_score those that score arms as served.
+# mixed_train_args serves the scripts that train on the mixed data, served_score those that score arms as served,
+# train_calibrated and score_held_out those that train arms on from a shipped model and score them.
 run_named() {  # run_named WHAT NAME...: `run NAME` for each, `jobs` at a time; an unknown NAME ends the script
   local what=$1 i=0 name
   shift
@@ -21,6 +22,31 @@ served_score() {  # served_score MMST THREADS PREFIX MODEL DATA: PREFIX-samples.
   [[ -f "$3-modes.json" ]] || "$1" eval --data "$5" --seed 7 --max-samples 0 --threads "$2" --model "$4" \
     --k 1,6 --modes 200 --onroad 4 --generator-precision fp32 --json "$3-modes.json" --per-window "$3-modes.jsonl" \
     >/dev/null 2>&1
+}
+train_calibrated() {  # train_calibrated MMST THREADS OUT ARM DATA BASE VAL CALIB [FLAGS...]: OUT/ARM.mmst trained
+  # from BASE's weights on DATA (a fresh Adam, a half cosine from LR, the ELBO and off-road 2 terms, FLAGS,
+  # EPOCHS x STEPS, SEED; resumed from its last epoch when rerun), then OUT/ARM-ct.mmst calibrated on CALIB, once
+  local mmst=$1 threads=$2 out=$3 arm=$4 data=$5 base=$6 val=$7 calib=$8
+  shift 8
+  "$mmst" train --data "$data" --val "$val" --init-from "$base" --optimizer adam \
+    --lr "${LR:-1.5e-4}" --lr-schedule cosine --elbo-weight 1 --offroad-weight 2 "$@" --epochs "${EPOCHS:-5}" \
+    --max-steps "${STEPS:-2000}" --seed "${SEED:-9}" --threads "$threads" --loader-threads 1 --resume \
+    --out "$out/$arm.mmst" >"$out/$arm.train.txt" 2>"$out/$arm.train.err"
+  [[ -f "$out/$arm-ct.calibrated" ]] || { "$mmst" calibrate --model "$out/$arm.mmst" \
+    --data "$calib" --out "$out/$arm-ct.mmst" --threads "$threads" >"$out/$arm-ct.calibrate.txt" &&
+    touch "$out/$arm-ct.calibrated"; }
+}
+score_held_out() {  # score_held_out MMST THREADS OUT BENCH PRIO BASE ARM...: BASE and each OUT/ARM-ct.mmst scored as
+  # served (served_score) into OUT/scores on the calib towns (calib), their build with turnarounds (ctval),
+  # the held-out priority town with turnarounds (uval) and Berlin (test), with constant velocity on each
+  local mmst=$1 threads=$2 out=$3 bench=$4 prio=$5 base=$6 split arm
+  shift 6
+  for split in calib:"$bench/calib" ctval:"$prio/calib-turnarounds/data" uval:"$prio/turnarounds-val" test:"$bench/test"; do
+    served_score "$mmst" "$threads" "$out/scores/${split%%:*}-base" "$base" "${split#*:}"
+    for arm in "$@"; do served_score "$mmst" "$threads" "$out/scores/${split%%:*}-$arm" "$out/$arm-ct.mmst" "${split#*:}"; done
+    [[ -f "$out/scores/${split%%:*}-cv.json" ]] || "$mmst" eval --data "${split#*:}" --baseline cv --k 1 --max-samples 0 \
+      --json "$out/scores/${split%%:*}-cv.json" --per-window "$out/scores/${split%%:*}-cv.jsonl" >/dev/null 2>&1
+  done
 }
 cv_reference() {  # cv_reference MMST TEST_DIR OUT_DIR EVAL_N: constant velocity on the test split, once
   [[ -f "$3/cv.eval.json" ]] || "$1" eval --baseline cv --data "$2" --k 1 --max-samples "$4" \

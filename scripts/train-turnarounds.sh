@@ -81,23 +81,9 @@ if [[ " ${arms[*]} " == *" more-towns "* ]]; then
   build more-towns "${more[@]}"
 fi
 for arm in "${arms[@]}"; do
-  "$mmst" train --data "$(data "$arm")" --val "$bench/val" --init-from "$base" --optimizer adam \
-    --lr "${LR:-1.5e-4}" --lr-schedule cosine --elbo-weight 1 --offroad-weight 2 --epochs "${EPOCHS:-5}" \
-    --max-steps "${STEPS:-2000}" --seed "${SEED:-9}" --threads "$threads" --loader-threads 1 --resume \
-    --out "$out/$arm.mmst" >"$out/$arm.train.txt" 2>"$out/$arm.train.err"
-  [[ -f "$out/$arm-ct.calibrated" ]] || { "$mmst" calibrate --model "$out/$arm.mmst" \
-    --data "$prio/calib-turnarounds/data" --out "$out/$arm-ct.mmst" --threads "$threads" >"$out/$arm-ct.calibrate.txt" &&
-    touch "$out/$arm-ct.calibrated"; }
+  train_calibrated "$mmst" "$threads" "$out" "$arm" "$(data "$arm")" "$base" "$bench/val" "$prio/calib-turnarounds/data"
 done
-
-score() { served_score "$mmst" "$threads" "$out/scores/$1" "$2" "$3"; }  # score NAME MODEL DATA
-splits=(calib:"$bench/calib" ctval:"$prio/calib-turnarounds/data" uval:"$prio/turnarounds-val" test:"$bench/test")
-for split in "${splits[@]}"; do
-  score "${split%%:*}-base" "$base" "${split#*:}"
-  for arm in "${arms[@]}"; do score "${split%%:*}-$arm" "$out/$arm-ct.mmst" "${split#*:}"; done
-  [[ -f "$out/scores/${split%%:*}-cv.json" ]] || "$mmst" eval --data "${split#*:}" --baseline cv --k 1 --max-samples 0 \
-    --json "$out/scores/${split%%:*}-cv.json" --per-window "$out/scores/${split%%:*}-cv.jsonl" >/dev/null 2>&1
-done
+score_held_out "$mmst" "$threads" "$out" "$bench" "$prio" "$base" "${arms[@]}"
 {
   /usr/bin/python3 - "$out" "$(nproc) cores, $(lscpu | sed -n 's/^Model name: *//p' | head -1), $(date -u +%Y-%m-%d)" <<'PY'
 import sys

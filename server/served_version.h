@@ -59,6 +59,8 @@ struct ModelIdentity {
   std::string preset = "custom";  ///< the model config's preset name
   double mode_temperature = 1.0;  ///< OUTPUT_MODES probabilities' calibration
   double mode_latent_scale = 1.0;  ///< OUTPUT_MODES draws' spread
+  ModeSeeding mode_seeding = ModeSeeding::kKMeansPlusPlus;  ///< OUTPUT_MODES clustering's start
+  double mode_density_radius = 0;  ///< m, density seeding only
   Precision generator_precision = Precision::kFloat32;
 };
 

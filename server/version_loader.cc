@@ -48,6 +48,7 @@ absl::StatusOr<std::shared_ptr<ServedVersion>> LoadServedVersion(const std::stri
   auto spread = ModeLatentScaleOf(loaded->metadata, checkpoint, options.mode_latent_scale);
   if (!spread.ok()) return spread.status();
   po.mode_latent_scale = *spread;
+  if (auto s = ApplyModeSeeding(loaded->metadata, checkpoint, &po.modes); !s.ok()) return s;
 
   ModelIdentity id;
   id.name = name;
@@ -60,6 +61,8 @@ absl::StatusOr<std::shared_ptr<ServedVersion>> LoadServedVersion(const std::stri
   id.preset = loaded->config.preset;
   id.mode_temperature = po.modes.temperature;
   id.mode_latent_scale = po.mode_latent_scale;
+  id.mode_seeding = po.modes.seeding;
+  if (po.modes.seeding == ModeSeeding::kDensity) id.mode_density_radius = po.modes.density_radius;
   id.generator_precision = po.generator_precision;
   ServingOptions own = options;
   own.scheduler.workers = static_cast<size_t>(po.workers);

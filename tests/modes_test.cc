@@ -196,6 +196,54 @@ TEST(Modes, GeometricMedianOfKnownPointSets) {
   EXPECT_DOUBLE_EQ(m[1], -1.0);
 }
 
+// Density seeding, one point per draw: five draws at (0, 0), one at (0.5, 0), three at (10, 0).
+// Within 2 m of a final point: 6 draws for each of the first six, 3 for the last three. The first
+// seed is the first densest draw (0, 0); (0.5, 0) lies inside its radius, so the second is (10, 0);
+// a third is found only once the radius has halved twice (0.5 m: 0.5 is not inside it). With the
+// seeds kept as centres (0 iterations) each draw counts to its nearest seed.
+TEST(Modes, DensitySeedsAreTheDensestDrawsOutsideEachOthersRadius) {
+  std::vector<float> x = {0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0.5f, 0, 10, 0, 10, 0, 10, 0};
+  ModeOptions kept;
+  kept.seeding = ModeSeeding::kDensity;
+  kept.density_radius = 2.0;
+  kept.max_iterations = 0;
+  auto two = ClusterModes(x.data(), 9, 1, 2, /*seed=*/1, kept);
+  ASSERT_EQ(two.size(), 2u);
+  EXPECT_EQ(two[0].trajectory, (std::vector<float>{0, 0}));
+  EXPECT_EQ(two[0].members, 6);
+  EXPECT_EQ(two[1].trajectory, (std::vector<float>{10, 0}));
+  EXPECT_EQ(two[1].members, 3);
+  EXPECT_DOUBLE_EQ(two[0].probability, 6.0 / 9);
+  auto three = ClusterModes(x.data(), 9, 1, 3, /*seed=*/1, kept);
+  ASSERT_EQ(three.size(), 3u);
+  EXPECT_EQ(three[0].members, 5);
+  EXPECT_EQ(three[1].members, 3);
+  EXPECT_EQ(three[2].trajectory, (std::vector<float>{0.5f, 0}));
+  EXPECT_EQ(three[2].members, 1);
+  // Lloyd's iterations from the same seeds: the first cluster's centre moves to its mean (0.5 / 6).
+  ModeOptions refined = kept;
+  refined.max_iterations = 50;
+  auto moved = ClusterModes(x.data(), 9, 1, 2, /*seed=*/1, refined);
+  ASSERT_EQ(moved.size(), 2u);
+  EXPECT_NEAR(moved[0].trajectory[0], 0.5f / 6, 1e-6f);
+  EXPECT_EQ(moved[0].members, 6);
+  // Deterministic: another seed, the same modes.
+  EXPECT_EQ(ClusterModes(x.data(), 9, 1, 3, /*seed=*/99, kept)[2].trajectory, three[2].trajectory);
+  // Draws that coincide are one seed: four distinct final points give four modes at k = 6.
+  std::vector<float> y = {0, 0, 0, 0, 1, 0, 1, 0, 3, 0, 7, 0};
+  EXPECT_EQ(ClusterModes(y.data(), 6, 1, 6, /*seed=*/1, kept).size(), 4u);
+  // Above 512 draws density is counted among the first 512: 100 draws at (20, 0) first, then 500
+  // at (0, 0); the first 512 hold 412 of the latter, so (0, 0) is the first seed still, and every
+  // draw counts to its own place.
+  std::vector<float> many;
+  for (int i = 0; i < 600; ++i) many.insert(many.end(), {i < 100 ? 20.f : 0.f, 0.f});
+  auto from_many = ClusterModes(many.data(), 600, 1, 2, /*seed=*/1, kept);
+  ASSERT_EQ(from_many.size(), 2u);
+  EXPECT_EQ(from_many[0].trajectory, (std::vector<float>{0, 0}));
+  EXPECT_EQ(from_many[0].members, 500);
+  EXPECT_EQ(from_many[1].members, 100);
+}
+
 // More seedings keep the tightest clustering: its summed squared distance of each draw to its
 // nearest mode is never above one seeding's (the first seeding is the same), and below it somewhere.
 TEST(Modes, MoreSeedingsNeverLoosenTheClustering) {

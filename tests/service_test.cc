@@ -495,6 +495,21 @@ TEST(ServerFlags, ModeTemperatureFlattensTheModesProbabilities) {
   EXPECT_NEAR(sum, 1.0, 1e-9);
 }
 
+// Where the modes' clustering starts is the checkpoint's, as `mmst calibrate` fitted it: the test
+// model (the shipped checkpoint) was calibrated with density seeding and ModelInfo says so with its
+// radius; the faithful reference was never calibrated and clusters from k-means++ seeds.
+TEST(ServerFlags, ModelInfoReportsTheCheckpointsModeSeeding) {
+  const ServedWith shipped({});
+  EXPECT_EQ(shipped.info.mode_seeding(), "density");
+  EXPECT_GT(shipped.info.mode_density_radius_m(), 0);
+  ASSERT_GE(shipped.modes.prediction().trajectories_size(), 2);
+  OwnServer faithful({"--model", MMST_FAITHFUL_MODEL, "--workers", "1"});
+  v1::ModelInfo info;
+  ASSERT_TRUE(faithful.client->GetModelInfo(&info).ok());
+  EXPECT_EQ(info.mode_seeding(), "kmeans++");
+  EXPECT_EQ(info.mode_density_radius_m(), 0);
+}
+
 // How far the modes' endpoints lie from their mean.
 double ModesSpread(const v1::AgentPrediction& p) {
   double x = 0, y = 0, out = 0;

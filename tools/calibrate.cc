@@ -3,8 +3,10 @@
 // scale s of least minFDE_k among --latent-scales: z ~ N(0, s^2 I); the model's draws are
 // narrower than real futures, docs/DIAGNOSIS.md), then the temperature of their probabilities at
 // it (the T of greatest likelihood of the mode that turned out best: evaluation/mode_calibration.h),
-// and writes the checkpoint again with both ("mode_latent_scale", "mode_temperature" in its
-// metadata), which the server and `mmst eval` then use. The
+// both with the modes' k-means started from --mode-seeding (density seeds by default: finding 46 of
+// docs/DIAGNOSIS.md), and writes the checkpoint again with all three ("mode_latent_scale",
+// "mode_temperature", "mode_seeding" and "mode_density_radius" in its metadata), which the server
+// and `mmst eval` then use. The
 // benchmark's calibration split is held-out procedural towns (scripts/make-sumo-benchmark.sh).
 #include <algorithm>
 #include <cstdio>
@@ -38,6 +40,10 @@ struct CalibrateFlags {
   uint64_t seed = 7;
   /// The modes' spreads tried (z ~ N(0, s^2 I) for the draws they are clustered from).
   std::vector<double> latent_scales = {1.0, 1.1, 1.2, 1.3, 1.4, 1.5};
+  /// Where the modes' clustering starts; the spread and temperature are fitted at it and it is
+  /// written beside them.
+  ModeSeeding seeding = ModeSeeding::kDensity;
+  double density_radius = ModeOptions{}.density_radius;
 };
 
 // The modes of one spread on the split: their minFDE_k and each window's outcome.
@@ -56,6 +62,8 @@ absl::StatusOr<SpreadFit> FitAt(const CalibrateFlags& f, const datasets::Dataset
   options.max_samples = f.max_samples;
   options.seed = f.seed;
   options.modes.temperature = 1.0;  // the shares themselves; temperatures are applied below
+  options.modes.seeding = f.seeding;
+  options.modes.density_radius = f.density_radius;
   options.per_window_path =
       (std::filesystem::temp_directory_path() / ("mmst_calibrate_" + std::to_string(::getpid()) + ".jsonl")).string();
   console::ProgressBar bar(absl::StrCat("calibrate s=", latent_scale));
@@ -111,6 +119,12 @@ int RunCalibrate(const CalibrateFlags& f) {
   auto metadata = checkpoint->metadata;
   metadata["mode_temperature"] = best_t;
   metadata["mode_latent_scale"] = chosen.latent_scale;
+  metadata["mode_seeding"] = ChoiceName(f.seeding);
+  if (f.seeding == ModeSeeding::kDensity) {
+    metadata["mode_density_radius"] = f.density_radius;
+  } else {
+    metadata.erase("mode_density_radius");
+  }
   metadata["mode_calibration"] = {{"data", f.data}, {"windows", windows.size()}, {"k", f.k}, {"draws", f.draws},
                                   {"latent_scales", tried}, {"spread_fit", "least minFDE_k"},
                                   {"onroad_candidates", f.onroad}, {"seed", f.seed}, {"fit", "best-mode likelihood"},
@@ -142,6 +156,13 @@ void RegisterCalibrate(CLI::App& app) {
   cmd->add_option("--max-samples", f->max_samples, "Windows to fit on (0: all)");
   cmd->add_option("--seed", f->seed, "Sampling seed");
   cmd->add_option("--threads", f->threads, "LibTorch threads (default: CPUs allowed)");
+  cmd->add_option("--mode-seeding", f->seeding,
+                  "Where the modes' k-means starts: density (the densest draws each outside the others' "
+                  "--mode-density-radius, as served) or k-means++")
+      ->transform(CLI::CheckedTransformer(ChoiceMap<ModeSeeding>()).description(""))
+      ->type_name("{" + ChoiceWords<ModeSeeding>() + "}");
+  cmd->add_option("--mode-density-radius", f->density_radius, "Density seeding: the radius (m) around a draw's final point")
+      ->check(CLI::Range(0.01, kMaxModeDensityRadius));
   cmd->add_option("--latent-scales", f->latent_scales,
                   "Spreads tried for the modes' draws (z ~ N(0, s^2 I)); the one of least minFDE_k is kept (1 alone: "
                   "the prior, the temperature only)")

@@ -117,6 +117,18 @@ void RegisterEval(CLI::App& app) {
                   "geometric median")
       ->transform(CLI::CheckedTransformer(ChoiceMap<ModeCentre>()).description(""))
       ->type_name("{" + ChoiceWords<ModeCentre>() + "}");
+  auto* seeding = cmd->add_option("--mode-seeding", f->options.modes.seeding,
+                  "Modes, k >= 2: where k-means starts: k-means++ or the densest draws each outside the others' "
+                  "--mode-density-radius (non-maximum suppression on the final points); default: the checkpoint's "
+                  "(mmst calibrate), else k-means++")
+      ->transform(CLI::CheckedTransformer(ChoiceMap<ModeSeeding>()).description(""))
+      ->type_name("{" + ChoiceWords<ModeSeeding>() + "}");
+  auto* radius = cmd->add_option("--mode-density-radius", f->options.modes.density_radius,
+                  "Modes, density seeding: the radius (m) around a draw's final point; default: the checkpoint's")
+      ->check(CLI::Range(0.01, kMaxModeDensityRadius));
+  cmd->add_option("--mode-iterations", f->options.modes.max_iterations,
+                  "Modes, k >= 2: Lloyd iterations at most (0: the seeds stay the centres)")
+      ->check(CLI::Range(0, 1000));
   cmd->add_flag("--no-neighbors", f->no_neighbors,
                "Ablation: build every window as if no other vehicle were around (the neighbours layer empty)");
   cmd->add_option("--per-window", f->options.per_window_path,
@@ -126,7 +138,7 @@ void RegisterEval(CLI::App& app) {
   cmd->add_option("--preset", f->preset, "Raster geometry for baselines (default cpu)");
   cmd->add_option("--threads", f->threads, "LibTorch threads (default: CPUs allowed)");
   cmd->add_option("--device", f->device, "Where the model runs: cpu, cuda or cuda:INDEX");
-  cmd->callback([f] {
+  cmd->callback([f, seeding, radius] {
     if (auto device = ParseDevice(f->device); !device.ok()) {
       std::cerr << "mmst eval: " << device.status().message() << "\n";
       throw CLI::RuntimeError(1);
@@ -159,6 +171,9 @@ void RegisterEval(CLI::App& app) {
       predictor = std::move(loaded->predictor);
       f->options.modes.temperature = f->mode_temperature > 0 ? f->mode_temperature : loaded->mode_temperature;
       if (spread) drawn_latent_scale *= loaded->mode_latent_scale;
+      // The seeding its temperature was fitted at, unless the command line names one.
+      if (!seeding->count()) f->options.modes.seeding = loaded->mode_seeding;
+      if (!radius->count()) f->options.modes.density_radius = loaded->mode_density_radius;
     } else {
       auto c = Preset(f->preset);
       if (!c.ok()) throw CLI::ValidationError("--preset", std::string(c.status().message()));

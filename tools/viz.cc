@@ -37,9 +37,11 @@ struct VizOptions {
 
 int RunViz(const VizOptions& o) {
   std::unique_ptr<evaluation::Predictor> model;
+  ModeOptions clustering;
   absl::StatusOr<features::InputGeometry> config = absl::UnknownError("no config");
   if (!o.model.empty()) {
-    // Modes are drawn at the checkpoint's fitted spread, as the server draws them.
+    // Modes are drawn at the checkpoint's fitted spread and clustered from its seeding, as the
+    // server makes them.
     auto loaded = evaluation::LoadPredictor(o.model, 1.0, "cpu", Precision::kFloat32,
                                             o.draws > 0 ? std::optional<double>(0.0) : std::nullopt);
     if (!loaded.ok()) {
@@ -48,6 +50,9 @@ int RunViz(const VizOptions& o) {
     }
     config = loaded->input;  // the model's own raster geometry
     model = std::move(loaded->predictor);
+    clustering.seeding = loaded->mode_seeding;
+    clustering.density_radius = loaded->mode_density_radius;
+    clustering.temperature = loaded->mode_temperature;
   } else {
     auto c = o.config.empty() ? Preset(o.preset) : LoadMmstConfig(o.config);
     if (c.ok()) config = c->input;
@@ -100,7 +105,7 @@ int RunViz(const VizOptions& o) {
     const bool modes = o.draws > 0 && model->modes() == 0;
     const size_t needed = modes ? std::max(o.draws, o.k) : o.k;
     auto predicted = evaluation::DrawFor(*model, {&*sample}, needed, {seed}, o.onroad, config->raster);
-    if (modes) predicted[0] = evaluation::RankedModes(predicted[0], o.k, seed);
+    if (modes) predicted[0] = evaluation::RankedModes(predicted[0], o.k, seed, nullptr, clustering);
     for (const auto& t : predicted[0]) draw_thin(t, {40, 40, 230});
   }
   for (const auto& path : o.mode_models) {

@@ -1,7 +1,7 @@
 #pragma once
 // The modes' calibration a checkpoint carries in its metadata (written by `mmst calibrate`): the
-// spread of the draws they are clustered from and the temperature of their probabilities, read
-// the same way by the server and the evaluator.
+// spread of the draws they are clustered from, where their clustering starts and the temperature
+// of their probabilities, read the same way by the server and the evaluator.
 
 #include <nlohmann/json.hpp>
 
@@ -9,12 +9,15 @@
 
 #include "absl/status/statusor.h"
 #include "absl/strings/str_cat.h"
+#include "model/mmst/modes.h"
 
 namespace mmst {
 
 /// The largest temperature and spread a checkpoint, a flag or a fit may give the modes.
 inline constexpr double kMaxModeTemperature = 100;
 inline constexpr double kMaxModeLatentScale = 10;
+/// The largest density radius (m) a checkpoint or a flag may give the modes' seeding.
+inline constexpr double kMaxModeDensityRadius = 100;
 
 /// The number `key` of `metadata` (absent: 1, the uncalibrated value), or `override_value` where
 /// that is > 0. A value outside (0, max] is refused, naming `source` and the key.
@@ -38,6 +41,24 @@ inline absl::StatusOr<double> ModeTemperatureOf(const nlohmann::json& metadata, 
 inline absl::StatusOr<double> ModeLatentScaleOf(const nlohmann::json& metadata, const std::string& source,
                                                 double override_scale = 0) {
   return ModeCalibrationOf(metadata, "mode_latent_scale", kMaxModeLatentScale, source, override_scale);
+}
+
+/// Where the modes' clustering starts, as the checkpoint was calibrated with it ("mode_seeding":
+/// "kmeans++" or "density", with "mode_density_radius" in metres for density), into `modes`.
+/// Absent: k-means++, the seeding every checkpoint calibrated before it was fitted at. A value it
+/// does not know is refused, naming `source` and the key.
+inline absl::Status ApplyModeSeeding(const nlohmann::json& metadata, const std::string& source, ModeOptions* modes) {
+  const auto word = metadata.value("mode_seeding", std::string("kmeans++"));
+  auto seeding = ParseChoice<ModeSeeding>(word);
+  if (!seeding.ok()) return absl::InvalidArgumentError(absl::StrCat("'", source, "': its mode_seeding ", seeding.status().message()));
+  modes->seeding = *seeding;
+  if (*seeding != ModeSeeding::kDensity) return absl::OkStatus();
+  if (!metadata.contains("mode_density_radius"))
+    return absl::InvalidArgumentError(absl::StrCat("'", source, "': its mode_seeding is density but it has no mode_density_radius"));
+  auto radius = ModeCalibrationOf(metadata, "mode_density_radius", kMaxModeDensityRadius, source, 0);
+  if (!radius.ok()) return radius.status();
+  modes->density_radius = *radius;
+  return absl::OkStatus();
 }
 
 }  // namespace mmst

@@ -48,6 +48,51 @@ std::vector<std::vector<float>> SeedCentres(const float* x, int64_t n, int64_t d
   return centres;
 }
 
+// Greedy non-maximum suppression on the final points: the densest draws (most final points within
+// `radius`), each at least `radius` from the seeds before it; the radius halves while fewer than k
+// are found, down to draws that coincide with a seed. Ties in density go to the earlier draw.
+// Density is counted among the first kDensityReference draws (all of them up to that many): the
+// draws are iid, so those are a sample of the rest, and 8,192 draws cost 16 times 512's count, not
+// 256 times (every pair).
+constexpr int64_t kDensityReference = 512;
+std::vector<std::vector<float>> DensitySeeds(const float* x, int64_t n, int64_t dims, int64_t k, double radius) {
+  auto final_d2 = [&](int64_t a, int64_t b) {
+    const double dx = static_cast<double>(x[a * dims + dims - 2]) - x[b * dims + dims - 2];
+    const double dy = static_cast<double>(x[a * dims + dims - 1]) - x[b * dims + dims - 1];
+    return dx * dx + dy * dy;
+  };
+  std::vector<int64_t> density(n, 0);
+  const double r2 = radius * radius;
+  const int64_t reference = std::min(n, kDensityReference);
+  for (int64_t i = 0; i < n; ++i) {
+    for (int64_t j = 0; j < reference; ++j) density[i] += final_d2(i, j) <= r2;
+  }
+  std::vector<int64_t> order(n);
+  std::iota(order.begin(), order.end(), 0);
+  std::stable_sort(order.begin(), order.end(), [&](int64_t a, int64_t b) { return density[a] > density[b]; });
+  std::vector<int64_t> chosen;
+  std::vector<char> taken(n, 0);
+  for (double r = radius; static_cast<int64_t>(chosen.size()) < k; r /= 2) {
+    const double rr = r * r;
+    for (int64_t i : order) {
+      if (static_cast<int64_t>(chosen.size()) == k) break;
+      if (taken[i]) continue;
+      bool clear = true;
+      for (int64_t c : chosen) {
+        if (final_d2(i, c) < rr || SquaredDistance(x + i * dims, x + c * dims, dims) == 0) {
+          clear = false;
+          break;
+        }
+      }
+      if (clear) chosen.push_back(i), taken[i] = 1;
+    }
+    if (r < 1e-4) break;  // what is left coincides with a seed at the final point
+  }
+  std::vector<std::vector<float>> centres;
+  for (int64_t i : chosen) centres.emplace_back(x + i * dims, x + (i + 1) * dims);
+  return centres;
+}
+
 }  // namespace
 
 std::vector<double> TemperedProbabilities(const std::vector<double>& masses, double temperature) {
@@ -99,8 +144,10 @@ double Inertia(const float* x, int64_t n, int64_t dims, const Clustering& c) {
   return sum;
 }
 
-Clustering RunKMeans(const float* x, int64_t n, int64_t dims, int64_t k, int max_iterations, std::mt19937_64& rng) {
-  auto centres = SeedCentres(x, n, dims, std::min(k, n), rng);
+// Lloyd's iterations from `centres` (at least the first assignment; with max_iterations 0 the
+// centres stay where they are).
+Clustering RunKMeans(const float* x, int64_t n, int64_t dims, std::vector<std::vector<float>> centres,
+                     int max_iterations) {
   const int64_t c = static_cast<int64_t>(centres.size());
   std::vector<int64_t> label(n, -1);
   std::vector<double> distance(n, 0.0);  // of each sample to its cluster's centre
@@ -134,6 +181,7 @@ Clustering RunKMeans(const float* x, int64_t n, int64_t dims, int64_t k, int max
       centres[j].assign(x + far * dims, x + (far + 1) * dims);
       changed = true;
     }
+    if (max_iterations == 0) break;  // the seeds are the centres
     // Means of the clusters.
     std::vector<std::vector<double>> sum(c, std::vector<double>(dims, 0.0));
     for (int64_t i = 0; i < n; ++i) {
@@ -168,11 +216,15 @@ std::vector<Mode> ClusterModes(const float* x, int64_t n, int64_t points, int64_
   const int64_t dims = points * 2;
   if (k == 1 && options.one_mode == OneMode::kMedian) return {Mode{PointwiseMedian(x, n, points), 1.0, n}};
   std::mt19937_64 rng(seed);
-  Clustering best = RunKMeans(x, n, dims, k, options.max_iterations, rng);
-  if (options.restarts > 1) {  // measured only where seedings are compared
+  const bool density = options.seeding == ModeSeeding::kDensity;
+  Clustering best = RunKMeans(x, n, dims,
+                              density ? DensitySeeds(x, n, dims, std::min(k, n), options.density_radius)
+                                      : SeedCentres(x, n, dims, std::min(k, n), rng),
+                              options.max_iterations);
+  if (options.restarts > 1 && !density) {  // measured only where seedings are compared
     double best_inertia = Inertia(x, n, dims, best);
     for (int r = 1; r < options.restarts; ++r) {
-      Clustering next = RunKMeans(x, n, dims, k, options.max_iterations, rng);
+      Clustering next = RunKMeans(x, n, dims, SeedCentres(x, n, dims, std::min(k, n), rng), options.max_iterations);
       if (const double inertia = Inertia(x, n, dims, next); inertia < best_inertia) {
         best = std::move(next), best_inertia = inertia;
       }

@@ -33,6 +33,15 @@ constexpr ChoiceList<ModeCentre, 2> ChoiceNames(ModeCentre) {
   return {{{ModeCentre::kMean, "mean"}, {ModeCentre::kMedian, "median"}}};
 }
 
+/// Where k-means starts from (k >= 2).
+enum class ModeSeeding {
+  kKMeansPlusPlus,  ///< k-means++: random draws, each drawn toward those far from the centres so far
+  kDensity,         ///< the densest draws, each outside the others' radius (greedy non-maximum suppression)
+};
+constexpr ChoiceList<ModeSeeding, 2> ChoiceNames(ModeSeeding) {
+  return {{{ModeSeeding::kKMeansPlusPlus, "kmeans++"}, {ModeSeeding::kDensity, "density"}}};
+}
+
 struct Mode {
   std::vector<float> trajectory;  ///< [points * 2]: the mean of the cluster's samples (one mode: OneMode), (x, y) per point
   double probability = 0;         ///< members / draws
@@ -44,8 +53,16 @@ struct Mode {
 inline constexpr uint64_t kModesSeedStream = 0x6d6f646573;  // "modes"
 
 struct ModeOptions {
-  /// Lloyd iterations at most; stops earlier when no sample changes cluster.
+  /// Lloyd iterations at most; stops earlier when no sample changes cluster. 0: the seeds stay the
+  /// centres (each draw counted to its nearest seed).
   int max_iterations = 50;
+  /// The clusters' starting centres. Density: each draw's density is how many draws end within
+  /// `density_radius` of its final point; the densest draw is the first seed, then the densest whose
+  /// final point lies at least the radius from every seed so far, and so on; where fewer than k are
+  /// found the radius halves for the rest. Deterministic: `restarts` and the seed do not apply.
+  /// Above 512 draws a draw's density is counted among the first 512 (a sample of the iid draws).
+  ModeSeeding seeding = ModeSeeding::kKMeansPlusPlus;
+  double density_radius = 10.0;  ///< metres, > 0 (chosen on the calib towns: docs/DIAGNOSIS.md, "Where the modes start")
   /// k-means++ seedings, each run to convergence; the clustering of least summed squared distance
   /// to its centres is kept (the first on a tie). One seeding can settle in a poor local optimum.
   int restarts = 1;
