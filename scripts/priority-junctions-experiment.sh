@@ -101,10 +101,7 @@ calib_turnarounds() {
 [[ -f "$out/calib-turnarounds/data/dataset.json" ]] || (calib_turnarounds)
 [[ -n "${DATA_ONLY:-}" ]] && exit 0
 
-calibrate() {  # calibrate NAME MODEL DATA: OUT_DIR/NAME.mmst, MODEL with its modes fitted on DATA, once
-  [[ -f "$out/$1.calibrated" ]] || { "$mmst" calibrate --model "$2" --data "$3" --out "$out/$1.mmst" --threads "$threads" \
-    >"$out/$1.calibrate.txt" && touch "$out/$1.calibrated"; }
-}
+calibrate() { calibrate_once "$mmst" "$threads" "$out" "$@"; }  # calibrate NAME MODEL DATA: OUT_DIR/NAME.mmst, once
 for arm in control priority turnarounds all-turnarounds; do
   epochs=${EPOCHS:-4} steps=${STEPS:-500}
   [[ $arm == all-turnarounds ]] && epochs=${LONG_EPOCHS:-4} steps=${LONG_STEPS:-2000}

@@ -32,9 +32,12 @@ train_calibrated() {  # train_calibrated MMST THREADS OUT ARM DATA BASE VAL CALI
     --lr "${LR:-1.5e-4}" --lr-schedule cosine --elbo-weight 1 --offroad-weight 2 "$@" --epochs "${EPOCHS:-5}" \
     --max-steps "${STEPS:-2000}" --seed "${SEED:-9}" --threads "$threads" --loader-threads 1 --resume \
     --out "$out/$arm.mmst" >"$out/$arm.train.txt" 2>"$out/$arm.train.err"
-  [[ -f "$out/$arm-ct.calibrated" ]] || { "$mmst" calibrate --model "$out/$arm.mmst" \
-    --data "$calib" --out "$out/$arm-ct.mmst" --threads "$threads" >"$out/$arm-ct.calibrate.txt" &&
-    touch "$out/$arm-ct.calibrated"; }
+  calibrate_once "$mmst" "$threads" "$out" "$arm-ct" "$out/$arm.mmst" "$calib"
+}
+calibrate_once() {  # calibrate_once MMST THREADS OUT NAME MODEL DATA: OUT/NAME.mmst, MODEL with its modes fitted on
+  # DATA (OUT/NAME.calibrate.txt its report), once
+  [[ -f "$3/$4.calibrated" ]] || { "$1" calibrate --model "$5" --data "$6" --out "$3/$4.mmst" --threads "$2" \
+    >"$3/$4.calibrate.txt" && touch "$3/$4.calibrated"; }
 }
 score_held_out() {  # score_held_out MMST THREADS OUT BENCH PRIO BASE ARM...: BASE and each OUT/ARM-ct.mmst scored as
   # served (served_score) into OUT/scores on the calib towns (calib), their build with turnarounds (ctval),

@@ -71,20 +71,18 @@ std::vector<std::vector<float>> DensitySeeds(const float* x, int64_t n, int64_t 
   std::iota(order.begin(), order.end(), 0);
   std::stable_sort(order.begin(), order.end(), [&](int64_t a, int64_t b) { return density[a] > density[b]; });
   std::vector<int64_t> chosen;
-  std::vector<char> taken(n, 0);
   for (double r = radius; static_cast<int64_t>(chosen.size()) < k; r /= 2) {
-    const double rr = r * r;
+    const double rr = r * r;  // > 0: a seed, and every draw ending where it does, is never clear of itself
     for (int64_t i : order) {
       if (static_cast<int64_t>(chosen.size()) == k) break;
-      if (taken[i]) continue;
       bool clear = true;
       for (int64_t c : chosen) {
-        if (final_d2(i, c) < rr || SquaredDistance(x + i * dims, x + c * dims, dims) == 0) {
+        if (final_d2(i, c) < rr) {
           clear = false;
           break;
         }
       }
-      if (clear) chosen.push_back(i), taken[i] = 1;
+      if (clear) chosen.push_back(i);
     }
     if (r < 1e-4) break;  // what is left coincides with a seed at the final point
   }
