@@ -172,10 +172,12 @@ void BM_Modes(benchmark::State& state, const std::string& preset) {
 // The clustering alone, on one agent's draws: one mode as the draws' mean or their point-wise
 // geometric median (model/mmst/modes.h), or k modes by k-means from k-means++ seeds (random, drawn
 // toward far draws) or density seeds (the densest draws outside each other's radius).
-mmst::ModeOptions ModesWith(mmst::OneMode one, mmst::ModeSeeding seeding) {
+mmst::ModeOptions ModesWith(mmst::OneMode one, mmst::ModeSeeding seeding,
+                            mmst::ModeDistance distance = mmst::ModeDistance::kTrajectory) {
   mmst::ModeOptions options;
   options.one_mode = one;
   options.seeding = seeding;
+  options.distance = distance;
   return options;
 }
 
@@ -236,6 +238,10 @@ BENCHMARK_CAPTURE(BM_ClusterModes, median, ModesWith(mmst::OneMode::kMedian, mms
 BENCHMARK_CAPTURE(BM_ClusterModes, kmeanspp, ModesWith(mmst::OneMode::kMedian, mmst::ModeSeeding::kKMeansPlusPlus))
     ->ArgNames({"k", "draws"})->Args({6, 1000})->Args({6, 8192})->Unit(benchmark::kMicrosecond)->UseRealTime();
 BENCHMARK_CAPTURE(BM_ClusterModes, density, ModesWith(mmst::OneMode::kMedian, mmst::ModeSeeding::kDensity))
+    ->ArgNames({"k", "draws"})->Args({6, 200})->Args({6, 1000})->Args({6, 8192})->Unit(benchmark::kMicrosecond)->UseRealTime();
+// As served: density seeds, k-means on the final points.
+BENCHMARK_CAPTURE(BM_ClusterModes, density_final,
+                  ModesWith(mmst::OneMode::kMedian, mmst::ModeSeeding::kDensity, mmst::ModeDistance::kFinal))
     ->ArgNames({"k", "draws"})->Args({6, 200})->Args({6, 1000})->Args({6, 8192})->Unit(benchmark::kMicrosecond)->UseRealTime();
 
 int main(int argc, char** argv) {

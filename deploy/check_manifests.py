@@ -202,7 +202,7 @@ tdocs, t_kind = load_manifests(kdir / "training")
 # The flags `mmst train` takes, from its source: its own, and one per training option of the
 # options list (training/train_config.h, model/mmst/loss_config.h: v("key", "flag", ...)).
 train_src = (root / "tools" / "train.cc").read_text()
-train_flags = set(re.findall(r'add_(?:option|flag)\("(--[a-z0-9-]+)"', train_src))
+train_flags = set(re.findall(r'(?:add_(?:option|flag)\(|AddChoiceOption\(\*?\w+, )"(--[a-z0-9-]+)"', train_src))
 for options in ("training/train_config.h", "model/mmst/loss_config.h"):
     train_flags |= {"--" + f for f in re.findall(r'\bv\("[a-z_.]+", "([a-z0-9-]+)"', (root / options).read_text())}
 claims = {d["metadata"]["name"]: d for _, d in t_kind.get("PersistentVolumeClaim", [])}

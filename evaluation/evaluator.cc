@@ -223,6 +223,7 @@ absl::StatusOr<nlohmann::json> Evaluate(Predictor& predictor, const datasets::Da
     out["oneMode"] = ChoiceName(options.modes.one_mode);
     out["modeCentre"] = ChoiceName(options.modes.centre);
     out["modeSeeding"] = ChoiceName(options.modes.seeding);
+    out["modeDistance"] = ChoiceName(options.modes.distance);
     if (options.modes.seeding == ModeSeeding::kDensity) out["modeDensityRadius"] = options.modes.density_radius;
     out["modeIterations"] = options.modes.max_iterations;
   }

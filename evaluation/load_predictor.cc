@@ -30,14 +30,11 @@ absl::StatusOr<LoadedPredictor> LoadPredictor(const std::string& path, double la
   out.input = loaded->config.input;
   auto temperature = ModeTemperatureOf(loaded->metadata, path);
   if (!temperature.ok()) return temperature.status();
-  out.mode_temperature = *temperature;
+  out.modes.temperature = *temperature;
   auto spread = ModeLatentScaleOf(loaded->metadata, path, modes_spread.value_or(0));
   if (!spread.ok()) return spread.status();
   out.mode_latent_scale = *spread;
-  ModeOptions seeding;
-  if (auto s = ApplyModeSeeding(loaded->metadata, path, &seeding); !s.ok()) return s;
-  out.mode_seeding = seeding.seeding;
-  out.mode_density_radius = seeding.density_radius;
+  if (auto s = ApplyModeClustering(loaded->metadata, path, &out.modes); !s.ok()) return s;
   SamplingOptions sampling;
   sampling.latent_scale = modes_spread ? latent_scale * *spread : latent_scale;
   sampling.precision = precision;

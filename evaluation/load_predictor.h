@@ -17,16 +17,13 @@ namespace mmst::evaluation {
 struct LoadedPredictor {
   std::unique_ptr<Predictor> predictor;
   features::InputGeometry input;  ///< the time axis and raster geometry its inputs are built with
-  /// The modes' calibration fitted for this checkpoint ("mode_temperature" of its metadata,
-  /// model/mmst/mode_metadata.h), 1 when none was.
-  double mode_temperature = 1.0;
   /// The spread its modes' draws are made at ("mode_latent_scale", or the override), 1 when none
   /// was fitted.
   double mode_latent_scale = 1.0;
-  /// Where its modes' clustering starts, as it was calibrated ("mode_seeding",
-  /// "mode_density_radius"; k-means++ when none was).
-  ModeSeeding mode_seeding = ModeSeeding::kKMeansPlusPlus;
-  double mode_density_radius = ModeOptions{}.density_radius;
+  /// Its modes as calibrated (model/mmst/mode_metadata.h): the probabilities' temperature
+  /// ("mode_temperature", 1 when none was fitted), where the clustering starts and what it
+  /// measures (k-means++ over the whole trajectory when none was); the rest ModeOptions' defaults.
+  ModeOptions modes;
 };
 
 /// `latent_scale` and `precision` apply to MMST only (model/mmst/sampling.h: 1 is the prior, 0

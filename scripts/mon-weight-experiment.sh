@@ -37,24 +37,13 @@ for arm in "${arms[@]}"; do
     "$prio/calib-turnarounds/data" ${flags[$arm]}
 done
 score_held_out "$mmst" "$threads" "$out" "$bench" "$prio" "$base" "${arms[@]}"
-/usr/bin/python3 - "$out" "$(nproc) cores, $(lscpu | sed -n 's/^Model name: *//p' | head -1), $(date -u +%Y-%m-%d)" \
-  "$base" "${arms[@]}" >"$out/report.md" <<'PY'
-import sys
-from pathlib import Path
-sys.path.insert(0, "scripts")
-from report_lib import paired_difference, served_arms_table
-out, machine, base, arms = Path(sys.argv[1]), sys.argv[2], sys.argv[3], sys.argv[4:]
-print(f"`{base}` (base) and the same trained further on its own data with the MoN weight 1 (again), 2 (mon-2) and 4 (mon-4), "
-      f"each at its own fitted spread and temperature; scored as served (on-road preference 4, seed 7, fp32 generator; "
-      f"modes: six of 200 draws; paired: the mean per-window difference in minFDE_6 from base, with its standard "
-      f"error); machine: {machine}.\n")
-splits = (("calib", "calib (2 held-out towns)"), ("ctval", "calib towns built with turnarounds"),
-          ("uval", "held-out priority town, turnarounds"), ("test", "Berlin (test)"))
-served_arms_table(out / "scores", splits, ["base"] + arms, reference="base")
-for arm in (a for a in arms if a != "again" and "again" in arms):
-    print(f"\n{arm} against again (the same budget), paired minFDE_6: " + "; ".join(
-        "%s %+.3f +- %.3f" % ((split,) + paired_difference(out / "scores" / f"{split}-again-modes.jsonl",
-                                                           out / "scores" / f"{split}-{arm}-modes.jsonl"))
-        for split, _ in splits))
-PY
+pairs=()
+for arm in "${arms[@]}"; do [[ "$arm" != again && " ${arms[*]} " == *" again "* ]] && pairs+=(--pair "$arm=again"); done
+/usr/bin/python3 scripts/arms_report.py --scores "$out/scores" --machine "$(nproc) cores, $(lscpu | sed -n 's/^Model name: *//p' | head -1), $(date -u +%Y-%m-%d)" --reference base \
+  --intro "\`$base\` (base) and the same trained further on its own data with the MoN weight 1 (again), 2 (mon-2) and \
+4 (mon-4), each at its own fitted spread and temperature; scored as served (on-road preference 4, seed 7, fp32 \
+generator; modes: six of 200 draws; paired: the mean per-window difference in minFDE_6 from base, with its standard \
+error)." --split "calib=calib (2 held-out towns)" --split "ctval=calib towns built with turnarounds" \
+  --split "uval=held-out priority town, turnarounds" --split "test=Berlin (test)" "${pairs[@]}" base "${arms[@]}" \
+  >"$out/report.md"
 cat "$out/report.md"

@@ -103,13 +103,22 @@ def top_mode_by_leader(folder, names):
     return rows
 
 
-def paired_difference(a, b, k="6"):
-    """The mean per-window difference in minFDE_k of two per-window files of the same windows (b - a)
-    and its standard error."""
-    first = {w["index"]: w["minFDE"][k] for w in jsonl(a)}
-    d = [w["minFDE"][k] - first[w["index"]] for w in jsonl(b)]
+def paired_difference(a, b, k="6", metric="minFDE"):
+    """The mean per-window difference in `metric`_k (minFDE or minADE) of two per-window files of the
+    same windows (b - a) and its standard error."""
+    first = {w["index"]: w[metric][k] for w in jsonl(a)}
+    d = [w[metric][k] - first[w["index"]] for w in jsonl(b)]
     mean = sum(d) / len(d)
     return mean, (sum((x - mean) ** 2 for x in d) / (len(d) - 1) / len(d)) ** 0.5
+
+
+def paired_against(scores, splits, control, arm):
+    """A line: ARM's paired minFDE_6 difference from CONTROL (both SCORES/SPLIT-NAME-modes.jsonl) on
+    each (split, title) of SPLITS."""
+    return f"{arm} against {control} (the same budget), paired minFDE_6: " + "; ".join(
+        "%s %+.3f +- %.3f" % ((split,) + paired_difference(Path(scores) / f"{split}-{control}-modes.jsonl",
+                                                           Path(scores) / f"{split}-{arm}-modes.jsonl"))
+        for split, _ in splits)
 
 
 def served_arms_table(scores, splits, arms, reference=None):

@@ -28,10 +28,12 @@ train_calibrated() {  # train_calibrated MMST THREADS OUT ARM DATA BASE VAL CALI
   # EPOCHS x STEPS, SEED; resumed from its last epoch when rerun), then OUT/ARM-ct.mmst calibrated on CALIB, once
   local mmst=$1 threads=$2 out=$3 arm=$4 data=$5 base=$6 val=$7 calib=$8
   shift 8
-  "$mmst" train --data "$data" --val "$val" --init-from "$base" --optimizer adam \
-    --lr "${LR:-1.5e-4}" --lr-schedule cosine --elbo-weight 1 --offroad-weight 2 "$@" --epochs "${EPOCHS:-5}" \
-    --max-steps "${STEPS:-2000}" --seed "${SEED:-9}" --threads "$threads" --loader-threads 1 --resume \
-    --out "$out/$arm.mmst" >"$out/$arm.train.txt" 2>"$out/$arm.train.err"
+  # A run whose log holds every epoch is done (resuming it would load its data to train nothing).
+  [[ -f "$out/$arm.mmst.log.jsonl" && $(wc -l <"$out/$arm.mmst.log.jsonl") -ge ${EPOCHS:-5} ]] ||
+    "$mmst" train --data "$data" --val "$val" --init-from "$base" --optimizer adam \
+      --lr "${LR:-1.5e-4}" --lr-schedule cosine --elbo-weight 1 --offroad-weight 2 "$@" --epochs "${EPOCHS:-5}" \
+      --max-steps "${STEPS:-2000}" --seed "${SEED:-9}" --threads "$threads" --loader-threads 1 --resume \
+      --out "$out/$arm.mmst" >"$out/$arm.train.txt" 2>"$out/$arm.train.err"
   calibrate_once "$mmst" "$threads" "$out" "$arm-ct" "$out/$arm.mmst" "$calib"
 }
 calibrate_once() {  # calibrate_once MMST THREADS OUT NAME MODEL DATA: OUT/NAME.mmst, MODEL with its modes fitted on

@@ -26,6 +26,12 @@ priority_town() {  # priority_town NAME SEED NX NY SPACING_M
   town "$1" "$2" --nx "$3" --ny "$4" --spacing "$5" --jitter 0.35 --drop 0.2 --curved 0.5 \
     --roundabouts 0.05 --junction-weights "${weights:-0.08,0.72,0.15,0.05}"
 }
+# A procedural town whose junctions come every few tens of metres (lattice spacing SPACING_M, no
+# roundabouts), most of them priority junctions, as a real city's side streets along its main roads.
+close_town() {  # close_town NAME SEED NX NY SPACING_M
+  town "$1" "$2" --nx "$3" --ny "$4" --spacing "$5" --jitter 0.25 --drop 0.3 --curved 0.3 --roundabouts 0 \
+    --junction-weights 0.05,0.8,0.1,0.05
+}
 town_seeds="101 102 103 104"
 simulate_seeds() {  # simulate_seeds NAME...: each network $out/sumo/NAME.net.xml simulated with each of
   # town_seeds (NAME-SEED), 1,200 s of trips every 1.5 s, two at a time: four runs, so a town weighs more than its size

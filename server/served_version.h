@@ -61,6 +61,7 @@ struct ModelIdentity {
   double mode_latent_scale = 1.0;  ///< OUTPUT_MODES draws' spread
   ModeSeeding mode_seeding = ModeSeeding::kKMeansPlusPlus;  ///< OUTPUT_MODES clustering's start
   double mode_density_radius = 0;  ///< m, density seeding only
+  ModeDistance mode_distance = ModeDistance::kTrajectory;  ///< what OUTPUT_MODES clustering measures
   Precision generator_precision = Precision::kFloat32;
 };
 

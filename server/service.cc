@@ -233,6 +233,7 @@ void FillModelInfo(const ServedVersion& version, v1::ModelInfo* info) {
   info->set_mode_latent_scale(identity.mode_latent_scale);
   info->set_mode_seeding(ChoiceName(identity.mode_seeding));
   info->set_mode_density_radius_m(identity.mode_density_radius);
+  info->set_mode_distance(ChoiceName(identity.mode_distance));
   info->set_max_neighbors(limits.max_neighbors);
   info->set_max_neighbor_distance_m(limits.max_neighbor_distance_m);
   info->set_max_vehicle_size_m(limits.max_vehicle_size_m);

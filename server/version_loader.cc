@@ -48,7 +48,7 @@ absl::StatusOr<std::shared_ptr<ServedVersion>> LoadServedVersion(const std::stri
   auto spread = ModeLatentScaleOf(loaded->metadata, checkpoint, options.mode_latent_scale);
   if (!spread.ok()) return spread.status();
   po.mode_latent_scale = *spread;
-  if (auto s = ApplyModeSeeding(loaded->metadata, checkpoint, &po.modes); !s.ok()) return s;
+  if (auto s = ApplyModeClustering(loaded->metadata, checkpoint, &po.modes); !s.ok()) return s;
 
   ModelIdentity id;
   id.name = name;
@@ -63,6 +63,7 @@ absl::StatusOr<std::shared_ptr<ServedVersion>> LoadServedVersion(const std::stri
   id.mode_latent_scale = po.mode_latent_scale;
   id.mode_seeding = po.modes.seeding;
   if (po.modes.seeding == ModeSeeding::kDensity) id.mode_density_radius = po.modes.density_radius;
+  id.mode_distance = po.modes.distance;
   id.generator_precision = po.generator_precision;
   ServingOptions own = options;
   own.scheduler.workers = static_cast<size_t>(po.workers);

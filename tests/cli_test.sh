@@ -93,8 +93,8 @@ for line in open(sys.argv[1]):
     || fail "eval --no-neighbors"
   # Calibrating the modes' probabilities: the fitted temperature travels in the checkpoint.
   "$mmst" calibrate --model "$work/nb.mmst" --data "$work/sumo" --out "$work/cal.mmst" --k 3 --draws 30 \
-    --max-samples 20 --onroad 1 --mode-seeding density --mode-density-radius 7 >"$work/cal.out" 2>/dev/null \
-    || fail "calibrate"
+    --max-samples 20 --onroad 1 --mode-seeding density --mode-density-radius 7 --mode-distance rising \
+    >"$work/cal.out" 2>/dev/null || fail "calibrate"
   t=$(sed -n 's/^mode_temperature \([0-9.]*\):.*/\1/p' "$work/cal.out")
   [[ -n "$t" ]] || fail "calibrate printed no temperature: $(cat "$work/cal.out")"
   "$mmst" eval --model "$work/cal.mmst" --data "$work/sumo" --k 1,3 --modes 30 --max-samples 5 --json "$work/cal.json" \
@@ -106,14 +106,15 @@ for line in open(sys.argv[1]):
   [[ -n "$s" ]] || fail "calibrate printed no latent scale: $(cat "$work/cal.out")"
   /usr/bin/python3 -c "import json,sys; j=json.load(open('$work/cal.json')); sys.exit(abs(j['latentScale'] - $s) > 1e-9)" \
     || fail "eval's modes were not drawn at the checkpoint's spread $s"
-  # ... and the seeding they were fitted at, unless the command line names another.
+  # ... and the clustering they were fitted at (seeding, distance), unless the command line names another.
   /usr/bin/python3 -c "import json,sys; j=json.load(open('$work/cal.json'))
-sys.exit(j['modeSeeding'] != 'density' or j['modeDensityRadius'] != 7)" \
-    || fail "eval did not seed the modes as the checkpoint was calibrated (density, 7 m)"
+sys.exit(j['modeSeeding'] != 'density' or j['modeDensityRadius'] != 7 or j['modeDistance'] != 'rising')" \
+    || fail "eval did not cluster the modes as the checkpoint was calibrated (density, 7 m, rising)"
   "$mmst" eval --model "$work/cal.mmst" --data "$work/sumo" --k 1,3 --modes 30 --max-samples 5 --mode-seeding kmeans++ \
-    --json "$work/cal-kpp.json" >/dev/null 2>&1 || fail "eval --mode-seeding kmeans++"
-  /usr/bin/python3 -c "import json,sys; sys.exit(json.load(open('$work/cal-kpp.json'))['modeSeeding'] != 'kmeans++')" \
-    || fail "--mode-seeding did not override the checkpoint's"
+    --mode-distance final --json "$work/cal-kpp.json" >/dev/null 2>&1 || fail "eval --mode-seeding kmeans++"
+  /usr/bin/python3 -c "import json,sys; j=json.load(open('$work/cal-kpp.json'))
+sys.exit(j['modeSeeding'] != 'kmeans++' or j['modeDistance'] != 'final')" \
+    || fail "--mode-seeding / --mode-distance did not override the checkpoint's"
   "$mmst" eval --model "$work/cal.mmst" --data "$work/sumo" --k 1,3 --max-samples 5 --json "$work/cal-samples.json" \
     >/dev/null 2>&1 || fail "samples eval of the calibrated model"
   /usr/bin/python3 -c "import json,sys; sys.exit(json.load(open('$work/cal-samples.json'))['latentScale'] != 1)" \

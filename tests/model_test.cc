@@ -354,21 +354,30 @@ TEST(ModeMetadata, LatentScaleIsReadOverriddenAndChecked) {
   }
 }
 
-// Where the modes' clustering starts, as the checkpoint was calibrated: absent, k-means++ (every
-// checkpoint calibrated before seeding was a choice); density with its radius; a word it does not
-// know, density without a radius or a radius outside (0, 100] refused naming the checkpoint.
-TEST(ModeMetadata, SeedingIsReadAndChecked) {
+// How the modes are clustered, as the checkpoint was calibrated: absent, k-means++ over the whole
+// trajectory (every checkpoint calibrated before either was a choice); density with its radius,
+// the final point; a word it does not know, density without a radius or a radius outside (0, 100]
+// refused naming the checkpoint.
+TEST(ModeMetadata, ClusteringIsReadAndChecked) {
   ModeOptions modes;
   modes.seeding = ModeSeeding::kDensity;
-  ASSERT_TRUE(ApplyModeSeeding(nlohmann::json::object(), "m.mmst", &modes).ok());
+  modes.distance = ModeDistance::kFinal;
+  ASSERT_TRUE(ApplyModeClustering(nlohmann::json::object(), "m.mmst", &modes).ok());
   EXPECT_EQ(modes.seeding, ModeSeeding::kKMeansPlusPlus);
-  ASSERT_TRUE(ApplyModeSeeding({{"mode_seeding", "density"}, {"mode_density_radius", 7.5}}, "m.mmst", &modes).ok());
+  EXPECT_EQ(modes.distance, ModeDistance::kTrajectory);
+  ASSERT_TRUE(ApplyModeClustering({{"mode_seeding", "density"}, {"mode_density_radius", 7.5}, {"mode_distance", "final"}},
+                                  "m.mmst", &modes)
+                  .ok());
   EXPECT_EQ(modes.seeding, ModeSeeding::kDensity);
   EXPECT_EQ(modes.density_radius, 7.5);
+  EXPECT_EQ(modes.distance, ModeDistance::kFinal);
+  ASSERT_TRUE(ApplyModeClustering({{"mode_distance", "rising"}}, "m.mmst", &modes).ok());
+  EXPECT_EQ(modes.distance, ModeDistance::kRising);
   for (const nlohmann::json& bad : {nlohmann::json{{"mode_seeding", "farthest"}}, nlohmann::json{{"mode_seeding", "density"}},
                                     nlohmann::json{{"mode_seeding", "density"}, {"mode_density_radius", 0.0}},
-                                    nlohmann::json{{"mode_seeding", "density"}, {"mode_density_radius", 101.0}}}) {
-    const auto status = ApplyModeSeeding(bad, "m.mmst", &modes);
+                                    nlohmann::json{{"mode_seeding", "density"}, {"mode_density_radius", 101.0}},
+                                    nlohmann::json{{"mode_distance", "endpoint"}}}) {
+    const auto status = ApplyModeClustering(bad, "m.mmst", &modes);
     ASSERT_FALSE(status.ok()) << bad.dump();
     EXPECT_THAT(std::string(status.message()), ::testing::HasSubstr("'m.mmst': its mode_")) << bad.dump();
   }

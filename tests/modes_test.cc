@@ -246,6 +246,34 @@ TEST(Modes, DensitySeedsAreTheDensestDrawsOutsideEachOthersRadius) {
 
 // More seedings keep the tightest clustering: its summed squared distance of each draw to its
 // nearest mode is never above one seeding's (the first seeding is the same), and below it somewhere.
+// What k-means measures, three draws of two points (x, y): d0 (0, 0) -> (0, 0), d1 (10, 0) ->
+// (0, 0.5), d2 (10, 0) -> (3, 0). Density seeds at 1 m (final points): d0 (two final points within
+// 1 m, the first), then d2 (d1 ends inside d0's radius). d1 to the seeds: over the trajectory
+// 100 + 0.25 = 100.25 to d0 against 0 + 9.25 to d2, so it joins d2; rising (weights 1/2, 1)
+// 50.25 against 9.25, the same; by the final point alone 0.25 against 9.25, so it joins d0. Each
+// mode is its members' mean over both points either way.
+TEST(Modes, TheDistanceDecidesWhichDrawsShareAMode) {
+  const std::vector<float> x = {0, 0, 0, 0, 10, 0, 0, 0.5f, 10, 0, 3, 0};
+  ModeOptions options;
+  options.seeding = ModeSeeding::kDensity;
+  options.density_radius = 1.0;
+  for (const auto distance : {ModeDistance::kTrajectory, ModeDistance::kRising}) {
+    options.distance = distance;
+    const auto modes = ClusterModes(x.data(), 3, 2, 2, /*seed=*/1, options);
+    ASSERT_EQ(modes.size(), 2u);
+    EXPECT_EQ(modes[0].members, 2);
+    EXPECT_EQ(modes[0].trajectory, (std::vector<float>{10, 0, 1.5f, 0.25f}));
+    EXPECT_EQ(modes[1].trajectory, (std::vector<float>{0, 0, 0, 0}));
+  }
+  options.distance = ModeDistance::kFinal;
+  const auto modes = ClusterModes(x.data(), 3, 2, 2, /*seed=*/1, options);
+  ASSERT_EQ(modes.size(), 2u);
+  EXPECT_EQ(modes[0].members, 2);
+  EXPECT_EQ(modes[0].trajectory, (std::vector<float>{5, 0, 0, 0.25f}));
+  EXPECT_DOUBLE_EQ(modes[0].probability, 2.0 / 3);
+  EXPECT_EQ(modes[1].trajectory, (std::vector<float>{10, 0, 3, 0}));
+}
+
 TEST(Modes, MoreSeedingsNeverLoosenTheClustering) {
   auto inertia = [](const std::vector<float>& x, const std::vector<Mode>& modes) {
     double sum = 0;

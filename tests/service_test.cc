@@ -495,19 +495,22 @@ TEST(ServerFlags, ModeTemperatureFlattensTheModesProbabilities) {
   EXPECT_NEAR(sum, 1.0, 1e-9);
 }
 
-// Where the modes' clustering starts is the checkpoint's, as `mmst calibrate` fitted it: the test
-// model (the shipped checkpoint) was calibrated with density seeding and ModelInfo says so with its
-// radius; the faithful reference was never calibrated and clusters from k-means++ seeds.
-TEST(ServerFlags, ModelInfoReportsTheCheckpointsModeSeeding) {
+// How the modes are clustered is the checkpoint's, as `mmst calibrate` fitted it: the test model
+// (the shipped checkpoint) was calibrated with density seeding and the final point's distance, and
+// ModelInfo says so with the radius; the faithful reference was never calibrated and clusters from
+// k-means++ seeds over the whole trajectory.
+TEST(ServerFlags, ModelInfoReportsTheCheckpointsModeClustering) {
   const ServedWith shipped({});
   EXPECT_EQ(shipped.info.mode_seeding(), "density");
   EXPECT_GT(shipped.info.mode_density_radius_m(), 0);
+  EXPECT_EQ(shipped.info.mode_distance(), "final");
   ASSERT_GE(shipped.modes.prediction().trajectories_size(), 2);
   OwnServer faithful({"--model", MMST_FAITHFUL_MODEL, "--workers", "1"});
   v1::ModelInfo info;
   ASSERT_TRUE(faithful.client->GetModelInfo(&info).ok());
   EXPECT_EQ(info.mode_seeding(), "kmeans++");
   EXPECT_EQ(info.mode_density_radius_m(), 0);
+  EXPECT_EQ(info.mode_distance(), "trajectory");
 }
 
 // How far the modes' endpoints lie from their mean.

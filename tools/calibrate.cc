@@ -4,9 +4,10 @@
 // narrower than real futures, docs/DIAGNOSIS.md), then the temperature of their probabilities at
 // it (the T of greatest likelihood of the mode that turned out best: evaluation/mode_calibration.h),
 // both with the modes' k-means started from --mode-seeding (density seeds by default: finding 46 of
-// docs/DIAGNOSIS.md), and writes the checkpoint again with all three ("mode_latent_scale",
-// "mode_temperature", "mode_seeding" and "mode_density_radius" in its metadata), which the server
-// and `mmst eval` then use. The
+// docs/DIAGNOSIS.md) and measuring --mode-distance (the final point by default: finding 48), and
+// writes the checkpoint again with them ("mode_latent_scale", "mode_temperature", "mode_seeding",
+// "mode_density_radius" and "mode_distance" in its metadata), which the server and `mmst eval`
+// then use. The
 // benchmark's calibration split is held-out procedural towns (scripts/make-sumo-benchmark.sh).
 #include <algorithm>
 #include <cstdio>
@@ -17,6 +18,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "model/util/choice_flag.h"
 #include "absl/strings/str_cat.h"
 #include "datasets/dataset.h"
 #include "evaluation/evaluator.h"
@@ -44,6 +46,7 @@ struct CalibrateFlags {
   /// written beside them.
   ModeSeeding seeding = ModeSeeding::kDensity;
   double density_radius = ModeOptions{}.density_radius;
+  ModeDistance distance = ModeDistance::kFinal;  ///< what the clustering measures, written beside them too
 };
 
 // The modes of one spread on the split: their minFDE_k and each window's outcome.
@@ -64,6 +67,7 @@ absl::StatusOr<SpreadFit> FitAt(const CalibrateFlags& f, const datasets::Dataset
   options.modes.temperature = 1.0;  // the shares themselves; temperatures are applied below
   options.modes.seeding = f.seeding;
   options.modes.density_radius = f.density_radius;
+  options.modes.distance = f.distance;
   options.per_window_path =
       (std::filesystem::temp_directory_path() / ("mmst_calibrate_" + std::to_string(::getpid()) + ".jsonl")).string();
   console::ProgressBar bar(absl::StrCat("calibrate s=", latent_scale));
@@ -125,6 +129,7 @@ int RunCalibrate(const CalibrateFlags& f) {
   } else {
     metadata.erase("mode_density_radius");
   }
+  metadata["mode_distance"] = ChoiceName(f.distance);
   metadata["mode_calibration"] = {{"data", f.data}, {"windows", windows.size()}, {"k", f.k}, {"draws", f.draws},
                                   {"latent_scales", tried}, {"spread_fit", "least minFDE_k"},
                                   {"onroad_candidates", f.onroad}, {"seed", f.seed}, {"fit", "best-mode likelihood"},
@@ -156,13 +161,14 @@ void RegisterCalibrate(CLI::App& app) {
   cmd->add_option("--max-samples", f->max_samples, "Windows to fit on (0: all)");
   cmd->add_option("--seed", f->seed, "Sampling seed");
   cmd->add_option("--threads", f->threads, "LibTorch threads (default: CPUs allowed)");
-  cmd->add_option("--mode-seeding", f->seeding,
+  AddChoiceOption(*cmd, "--mode-seeding", f->seeding,
                   "Where the modes' k-means starts: density (the densest draws each outside the others' "
-                  "--mode-density-radius, as served) or k-means++")
-      ->transform(CLI::CheckedTransformer(ChoiceMap<ModeSeeding>()).description(""))
-      ->type_name("{" + ChoiceWords<ModeSeeding>() + "}");
+                  "--mode-density-radius, as served) or k-means++");
   cmd->add_option("--mode-density-radius", f->density_radius, "Density seeding: the radius (m) around a draw's final point")
       ->check(CLI::Range(0.01, kMaxModeDensityRadius));
+  AddChoiceOption(*cmd, "--mode-distance", f->distance,
+                  "What the modes' k-means measures: the final point alone (final, as served), every point alike "
+                  "(trajectory) or point t of T weighted t / T (rising)");
   cmd->add_option("--latent-scales", f->latent_scales,
                   "Spreads tried for the modes' draws (z ~ N(0, s^2 I)); the one of least minFDE_k is kept (1 alone: "
                   "the prior, the temperature only)")

@@ -8,6 +8,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "model/util/choice_flag.h"
 #include "evaluation/evaluator.h"
 #include "evaluation/load_predictor.h"
 #include "model/mmst/mode_metadata.h"
@@ -86,11 +87,9 @@ void RegisterEval(CLI::App& app) {
                   "MMST: draw this many candidates per draw an answer needs and build it from the first that stay on "
                   "the drivable layer (1: off)")
       ->check(CLI::Range(1, features::kMaxOnRoadCandidates));
-  cmd->add_option("--onroad-search", f->options.onroad_search,
+  AddChoiceOption(*cmd, "--onroad-search", f->options.onroad_search,
                   "MMST with --onroad: adaptive (decode what an answer needs, then more only where it is short of "
-                  "on-road draws) or exhaustive (every candidate at once); the same draws either way")
-      ->transform(CLI::CheckedTransformer(ChoiceMap<features::OnRoadSearch>()).description(""))
-      ->type_name("{" + ChoiceWords<features::OnRoadSearch>() + "}");
+                  "on-road draws) or exhaustive (every candidate at once); the same draws either way");
   cmd->add_option("--latent-scale", f->latent_scale,
                   "MMST: draw z from N(0, s^2 I); 1 is the prior, 0 fixes z at its mean (one trajectory per agent)")
       ->check(CLI::NonNegativeNumber);
@@ -108,21 +107,19 @@ void RegisterEval(CLI::App& app) {
   cmd->add_option("--mode-restarts", f->options.modes.restarts,
                   "Modes: k-means++ seedings, the tightest clustering kept (as served: 1)")
       ->check(CLI::Range(1, 100));
-  cmd->add_option("--one-mode", f->options.modes.one_mode,
-                  "Modes, k = 1: the draws' point-wise geometric median (as served) or their mean")
-      ->transform(CLI::CheckedTransformer(ChoiceMap<OneMode>()).description(""))
-      ->type_name("{" + ChoiceWords<OneMode>() + "}");
-  cmd->add_option("--mode-centre", f->options.modes.centre,
+  AddChoiceOption(*cmd, "--one-mode", f->options.modes.one_mode,
+                  "Modes, k = 1: the draws' point-wise geometric median (as served) or their mean");
+  AddChoiceOption(*cmd, "--mode-centre", f->options.modes.centre,
                   "Modes, k >= 2: each cluster's k-means centre (its members' mean, as served) or its members' point-wise "
-                  "geometric median")
-      ->transform(CLI::CheckedTransformer(ChoiceMap<ModeCentre>()).description(""))
-      ->type_name("{" + ChoiceWords<ModeCentre>() + "}");
-  auto* seeding = cmd->add_option("--mode-seeding", f->options.modes.seeding,
+                  "geometric median");
+  auto* distance = AddChoiceOption(*cmd, "--mode-distance", f->options.modes.distance,
+                  "Modes, k >= 2: what k-means measures: squared distance over every point alike (trajectory), "
+                  "weighted t / T toward the end (rising) or at the final point alone (final); default: the "
+                  "checkpoint's (mmst calibrate), else trajectory");
+  auto* seeding = AddChoiceOption(*cmd, "--mode-seeding", f->options.modes.seeding,
                   "Modes, k >= 2: where k-means starts: k-means++ or the densest draws each outside the others' "
                   "--mode-density-radius (non-maximum suppression on the final points); default: the checkpoint's "
-                  "(mmst calibrate), else k-means++")
-      ->transform(CLI::CheckedTransformer(ChoiceMap<ModeSeeding>()).description(""))
-      ->type_name("{" + ChoiceWords<ModeSeeding>() + "}");
+                  "(mmst calibrate), else k-means++");
   auto* radius = cmd->add_option("--mode-density-radius", f->options.modes.density_radius,
                   "Modes, density seeding: the radius (m) around a draw's final point; default: the checkpoint's")
       ->check(CLI::Range(0.01, kMaxModeDensityRadius));
@@ -138,7 +135,7 @@ void RegisterEval(CLI::App& app) {
   cmd->add_option("--preset", f->preset, "Raster geometry for baselines (default cpu)");
   cmd->add_option("--threads", f->threads, "LibTorch threads (default: CPUs allowed)");
   cmd->add_option("--device", f->device, "Where the model runs: cpu, cuda or cuda:INDEX");
-  cmd->callback([f, seeding, radius] {
+  cmd->callback([f, seeding, radius, distance] {
     if (auto device = ParseDevice(f->device); !device.ok()) {
       std::cerr << "mmst eval: " << device.status().message() << "\n";
       throw CLI::RuntimeError(1);
@@ -169,11 +166,12 @@ void RegisterEval(CLI::App& app) {
       }
       config = loaded->input;
       predictor = std::move(loaded->predictor);
-      f->options.modes.temperature = f->mode_temperature > 0 ? f->mode_temperature : loaded->mode_temperature;
+      f->options.modes.temperature = f->mode_temperature > 0 ? f->mode_temperature : loaded->modes.temperature;
       if (spread) drawn_latent_scale *= loaded->mode_latent_scale;
-      // The seeding its temperature was fitted at, unless the command line names one.
-      if (!seeding->count()) f->options.modes.seeding = loaded->mode_seeding;
-      if (!radius->count()) f->options.modes.density_radius = loaded->mode_density_radius;
+      // The clustering its temperature was fitted at, unless the command line names one.
+      if (!seeding->count()) f->options.modes.seeding = loaded->modes.seeding;
+      if (!radius->count()) f->options.modes.density_radius = loaded->modes.density_radius;
+      if (!distance->count()) f->options.modes.distance = loaded->modes.distance;
     } else {
       auto c = Preset(f->preset);
       if (!c.ok()) throw CLI::ValidationError("--preset", std::string(c.status().message()));

@@ -7,6 +7,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "model/util/choice_flag.h"
 #include "model/util/threads.h"
 #include "tools/commands.h"
 #include "console/progress_bar.h"
@@ -55,16 +56,12 @@ void RegisterTrain(CLI::App& app) {
   auto* preset = cmd->add_option("--preset", f->preset, "Model preset (paper, cpu)");
   cmd->add_option("--model-config", f->model_config, "Model config JSON instead of a preset")
       ->excludes(preset)->check(CLI::ExistingFile);
-  cmd->add_option("--output-head", f->output_head,
-                  "MMST generator output: positions (the paper) or displacements (summed steps)")
-      ->transform(CLI::CheckedTransformer(ChoiceMap<OutputHead>()).description(""))
-      ->type_name("{" + ChoiceWords<OutputHead>() + "}");
-  cmd->add_option("--map-input", f->map_input, "Ablation: rasters (default) or none (the encoders see blank maps)")
-      ->transform(CLI::CheckedTransformer(ChoiceMap<MapInput>()).description(""))
-      ->type_name("{" + ChoiceWords<MapInput>() + "}");
-  cmd->add_option("--map-encoder", f->map_encoder, "Map encoders: capsules (the paper) or cnn (same shapes, no routing)")
-      ->transform(CLI::CheckedTransformer(ChoiceMap<MapEncoder>()).description(""))
-      ->type_name("{" + ChoiceWords<MapEncoder>() + "}");
+  AddChoiceOption(*cmd, "--output-head", f->output_head,
+                  "MMST generator output: positions (the paper) or displacements (summed steps)");
+  AddChoiceOption(*cmd, "--map-input", f->map_input,
+                  "Ablation: rasters (default) or none (the encoders see blank maps)");
+  AddChoiceOption(*cmd, "--map-encoder", f->map_encoder,
+                  "Map encoders: capsules (the paper) or cnn (same shapes, no routing)");
   cmd->add_option("--position-scale", f->position_scale, "Metres per unit of the networks' position inputs and outputs")
       ->check(CLI::PositiveNumber);
   cmd->add_option("--init-from", f->options.init_from,

@@ -50,9 +50,10 @@ int RunViz(const VizOptions& o) {
     }
     config = loaded->input;  // the model's own raster geometry
     model = std::move(loaded->predictor);
-    clustering.seeding = loaded->mode_seeding;
-    clustering.density_radius = loaded->mode_density_radius;
-    clustering.temperature = loaded->mode_temperature;
+    clustering.seeding = loaded->modes.seeding;
+    clustering.density_radius = loaded->modes.density_radius;
+    clustering.distance = loaded->modes.distance;
+    clustering.temperature = loaded->modes.temperature;
   } else {
     auto c = o.config.empty() ? Preset(o.preset) : LoadMmstConfig(o.config);
     if (c.ok()) config = c->input;

@@ -5,6 +5,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "model/util/choice_flag.h"
 #include "model/util/option_json.h"
 
 namespace mmst::training {
@@ -16,9 +17,7 @@ void AddTrainFlags(CLI::App& app, TrainConfig& config) {
     if constexpr (std::is_same_v<T, bool>) {
       app.add_flag(name, field, help);
     } else if constexpr (kIsChoice<T>) {
-      app.add_option(name, field, help)
-          ->transform(CLI::CheckedTransformer(ChoiceMap<T>()).description(""))
-          ->type_name("{" + ChoiceWords<T>() + "}");
+      AddChoiceOption(app, name, field, help);
     } else {
       app.add_option(name, field, help);
     }

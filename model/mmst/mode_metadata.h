@@ -1,7 +1,7 @@
 #pragma once
 // The modes' calibration a checkpoint carries in its metadata (written by `mmst calibrate`): the
-// spread of the draws they are clustered from, where their clustering starts and the temperature
-// of their probabilities, read the same way by the server and the evaluator.
+// spread of the draws they are clustered from, where their clustering starts, what it measures and
+// the temperature of their probabilities, read the same way by the server and the evaluator.
 
 #include <nlohmann/json.hpp>
 
@@ -43,13 +43,16 @@ inline absl::StatusOr<double> ModeLatentScaleOf(const nlohmann::json& metadata, 
   return ModeCalibrationOf(metadata, "mode_latent_scale", kMaxModeLatentScale, source, override_scale);
 }
 
-/// Where the modes' clustering starts, as the checkpoint was calibrated with it ("mode_seeding":
-/// "kmeans++" or "density", with "mode_density_radius" in metres for density), into `modes`.
-/// Absent: k-means++, the seeding every checkpoint calibrated before it was fitted at. A value it
-/// does not know is refused, naming `source` and the key.
-inline absl::Status ApplyModeSeeding(const nlohmann::json& metadata, const std::string& source, ModeOptions* modes) {
-  const auto word = metadata.value("mode_seeding", std::string("kmeans++"));
-  auto seeding = ParseChoice<ModeSeeding>(word);
+/// How the modes are clustered, as the checkpoint was calibrated with it, into `modes`: where
+/// k-means starts ("mode_seeding": "kmeans++" or "density", with "mode_density_radius" in metres
+/// for density) and what it measures ("mode_distance": "trajectory", "rising" or "final"). Absent:
+/// k-means++ over the whole trajectory, what every checkpoint calibrated before either was fitted
+/// at. A value it does not know is refused, naming `source` and the key.
+inline absl::Status ApplyModeClustering(const nlohmann::json& metadata, const std::string& source, ModeOptions* modes) {
+  auto distance = ParseChoice<ModeDistance>(metadata.value("mode_distance", std::string("trajectory")));
+  if (!distance.ok()) return absl::InvalidArgumentError(absl::StrCat("'", source, "': its mode_distance ", distance.status().message()));
+  modes->distance = *distance;
+  auto seeding = ParseChoice<ModeSeeding>(metadata.value("mode_seeding", std::string("kmeans++")));
   if (!seeding.ok()) return absl::InvalidArgumentError(absl::StrCat("'", source, "': its mode_seeding ", seeding.status().message()));
   modes->seeding = *seeding;
   if (*seeding != ModeSeeding::kDensity) return absl::OkStatus();

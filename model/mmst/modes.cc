@@ -206,13 +206,47 @@ std::vector<float> PointwiseMedian(const float* x, int64_t n, int64_t points) {
   return out;
 }
 
+
+// The draws with point t scaled by sqrt(w_t): squared distance between them is the weighted one.
+std::vector<float> Weighted(const float* x, int64_t n, int64_t points, ModeDistance distance) {
+  std::vector<float> w(points);
+  for (int64_t t = 0; t < points; ++t) {
+    const double weight = distance == ModeDistance::kRising ? static_cast<double>(t + 1) / points
+                                                            : (t + 1 == points ? 1.0 : 0.0);
+    w[t] = static_cast<float>(std::sqrt(weight));
+  }
+  std::vector<float> out(x, x + n * points * 2);
+  for (int64_t i = 0; i < n; ++i) {
+    for (int64_t t = 0; t < points; ++t) out[(i * points + t) * 2] *= w[t], out[(i * points + t) * 2 + 1] *= w[t];
+  }
+  return out;
+}
+
+// Each cluster's members' mean over every point (the centres of a weighted clustering are
+// weighted, and unknown where a weight is 0).
+void MeansOfMembers(const float* x, int64_t n, int64_t dims, Clustering& c) {
+  std::vector<std::vector<double>> sum(c.centres.size(), std::vector<double>(dims, 0.0));
+  std::vector<int64_t> count(c.centres.size(), 0);
+  for (int64_t i = 0; i < n; ++i) {
+    ++count[c.label[i]];
+    for (int64_t d = 0; d < dims; ++d) sum[c.label[i]][d] += x[i * dims + d];
+  }
+  for (size_t j = 0; j < c.centres.size(); ++j) {
+    if (!count[j]) continue;
+    for (int64_t d = 0; d < dims; ++d) c.centres[j][d] = static_cast<float>(sum[j][d] / count[j]);
+  }
+}
+
 }  // namespace
 
-std::vector<Mode> ClusterModes(const float* x, int64_t n, int64_t points, int64_t k, uint64_t seed,
+std::vector<Mode> ClusterModes(const float* samples, int64_t n, int64_t points, int64_t k, uint64_t seed,
                                const ModeOptions& options) {
   if (n < 1 || k < 1 || points < 1) return {};
   const int64_t dims = points * 2;
-  if (k == 1 && options.one_mode == OneMode::kMedian) return {Mode{PointwiseMedian(x, n, points), 1.0, n}};
+  if (k == 1 && options.one_mode == OneMode::kMedian) return {Mode{PointwiseMedian(samples, n, points), 1.0, n}};
+  const bool weighted = options.distance != ModeDistance::kTrajectory;
+  const std::vector<float> weighted_draws = weighted ? Weighted(samples, n, points, options.distance) : std::vector<float>();
+  const float* x = weighted ? weighted_draws.data() : samples;
   std::mt19937_64 rng(seed);
   const bool density = options.seeding == ModeSeeding::kDensity;
   Clustering best = RunKMeans(x, n, dims,
@@ -228,6 +262,8 @@ std::vector<Mode> ClusterModes(const float* x, int64_t n, int64_t points, int64_
       }
     }
   }
+  if (weighted) MeansOfMembers(samples, n, dims, best);
+  x = samples;
   const auto& centres = best.centres;
   const auto& label = best.label;
   const int64_t c = static_cast<int64_t>(centres.size());

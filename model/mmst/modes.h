@@ -1,7 +1,8 @@
 #pragma once
-// Weighted modes from samples: many trajectories drawn from the model are clustered (k-means with
-// k-means++ seeding, optionally the tightest of several seedings, squared distance summed over
-// the points, which ranks as the displacement error does), and each cluster becomes one mode,
+// Weighted modes from samples: many trajectories drawn from the model are clustered (k-means from
+// k-means++ or density seeds, optionally the tightest of several seedings; squared distance summed
+// over the points, which ranks as the displacement error does, or at the final point, as the final
+// displacement error does), and each cluster becomes one mode,
 // its mean trajectory with the cluster's share of the draws as its probability. Ranked most likely
 // first. One mode is the draws' point-wise geometric median by default: of all single
 // trajectories, the one of least expected displacement error under the draws (docs/DIAGNOSIS.md,
@@ -42,6 +43,18 @@ constexpr ChoiceList<ModeSeeding, 2> ChoiceNames(ModeSeeding) {
   return {{{ModeSeeding::kKMeansPlusPlus, "kmeans++"}, {ModeSeeding::kDensity, "density"}}};
 }
 
+/// What the modes' k-means (k >= 2) measures between two trajectories: squared distance summed over
+/// the points with a weight per point. The final point weighs 1 in each, so density seeding's
+/// radius stays in metres; each mode is still its members' mean (or median) over every point.
+enum class ModeDistance {
+  kTrajectory,  ///< every point alike (as displacement error ranks)
+  kRising,      ///< point t of T weighs t / T: later points, where the branches part, count more
+  kFinal,       ///< the final point alone (as final displacement error ranks)
+};
+constexpr ChoiceList<ModeDistance, 3> ChoiceNames(ModeDistance) {
+  return {{{ModeDistance::kTrajectory, "trajectory"}, {ModeDistance::kRising, "rising"}, {ModeDistance::kFinal, "final"}}};
+}
+
 struct Mode {
   std::vector<float> trajectory;  ///< [points * 2]: the mean of the cluster's samples (one mode: OneMode), (x, y) per point
   double probability = 0;         ///< members / draws
@@ -63,6 +76,8 @@ struct ModeOptions {
   /// Above 512 draws a draw's density is counted among the first 512 (a sample of the iid draws).
   ModeSeeding seeding = ModeSeeding::kKMeansPlusPlus;
   double density_radius = 10.0;  ///< metres, > 0 (chosen on the calib towns: docs/DIAGNOSIS.md, "Where the modes start")
+  /// What k-means measures between trajectories (k >= 2).
+  ModeDistance distance = ModeDistance::kTrajectory;
   /// k-means++ seedings, each run to convergence; the clustering of least summed squared distance
   /// to its centres is kept (the first on a tie). One seeding can settle in a poor local optimum.
   int restarts = 1;
