@@ -206,7 +206,6 @@ std::vector<float> PointwiseMedian(const float* x, int64_t n, int64_t points) {
   return out;
 }
 
-
 // The draws with point t scaled by sqrt(w_t): squared distance between them is the weighted one.
 std::vector<float> Weighted(const float* x, int64_t n, int64_t points, ModeDistance distance) {
   std::vector<float> w(points);

@@ -102,9 +102,9 @@ std::array<double, 2> GeometricMedian(const float* xy, int64_t n, int64_t stride
 
 /// Clusters `draws` trajectories of `points` (x, y) points, laid out [draws, points, 2], into at
 /// most `k` modes. Fewer come back when the draws hold fewer distinct trajectories than k (density
-/// seeding: fewer distinct final points, to 0.1 mm). The same
-/// inputs and seed give the same modes. Ties in membership rank the cluster whose first member
-/// comes first. k >= 1, draws >= 1, temperature > 0.
+/// seeding: fewer distinct final points, to 0.1 mm; the final point's distance: fewer distinct
+/// final points). The same inputs and seed give the same modes. Ties in membership rank the
+/// cluster whose first member comes first. k >= 1, draws >= 1, temperature > 0.
 std::vector<Mode> ClusterModes(const float* samples, int64_t draws, int64_t points, int64_t k, uint64_t seed,
                                const ModeOptions& options = {});
 
