@@ -244,8 +244,6 @@ TEST(Modes, DensitySeedsAreTheDensestDrawsOutsideEachOthersRadius) {
   EXPECT_EQ(from_many[1].members, 100);
 }
 
-// More seedings keep the tightest clustering: its summed squared distance of each draw to its
-// nearest mode is never above one seeding's (the first seeding is the same), and below it somewhere.
 // What k-means measures, three draws of two points (x, y): d0 (0, 0) -> (0, 0), d1 (10, 0) ->
 // (0, 0.5), d2 (10, 0) -> (3, 0). Density seeds at 1 m (final points): d0 (two final points within
 // 1 m, the first), then d2 (d1 ends inside d0's radius). d1 to the seeds: over the trajectory
@@ -274,6 +272,8 @@ TEST(Modes, TheDistanceDecidesWhichDrawsShareAMode) {
   EXPECT_EQ(modes[1].trajectory, (std::vector<float>{10, 0, 3, 0}));
 }
 
+// More seedings keep the tightest clustering: its summed squared distance of each draw to its
+// nearest mode is never above one seeding's (the first seeding is the same), and below it somewhere.
 TEST(Modes, MoreSeedingsNeverLoosenTheClustering) {
   auto inertia = [](const std::vector<float>& x, const std::vector<Mode>& modes) {
     double sum = 0;

@@ -142,6 +142,21 @@ double Inertia(const float* x, int64_t n, int64_t dims, const Clustering& c) {
   return sum;
 }
 
+// Each cluster's centre as its members' mean (a cluster without members keeps its centre).
+void MeansOfMembers(const float* x, int64_t n, int64_t dims, const std::vector<int64_t>& label,
+                    std::vector<std::vector<float>>& centres) {
+  std::vector<std::vector<double>> sum(centres.size(), std::vector<double>(dims, 0.0));
+  std::vector<int64_t> count(centres.size(), 0);
+  for (int64_t i = 0; i < n; ++i) {
+    ++count[label[i]];
+    for (int64_t d = 0; d < dims; ++d) sum[label[i]][d] += x[i * dims + d];
+  }
+  for (size_t j = 0; j < centres.size(); ++j) {
+    if (!count[j]) continue;
+    for (int64_t d = 0; d < dims; ++d) centres[j][d] = static_cast<float>(sum[j][d] / count[j]);
+  }
+}
+
 // Lloyd's iterations from `centres` (at least the first assignment; with max_iterations 0 the
 // centres stay where they are).
 Clustering RunKMeans(const float* x, int64_t n, int64_t dims, std::vector<std::vector<float>> centres,
@@ -180,15 +195,7 @@ Clustering RunKMeans(const float* x, int64_t n, int64_t dims, std::vector<std::v
       changed = true;
     }
     if (max_iterations == 0) break;  // the seeds are the centres
-    // Means of the clusters.
-    std::vector<std::vector<double>> sum(c, std::vector<double>(dims, 0.0));
-    for (int64_t i = 0; i < n; ++i) {
-      for (int64_t d = 0; d < dims; ++d) sum[label[i]][d] += x[i * dims + d];
-    }
-    for (int64_t j = 0; j < c; ++j) {
-      if (!count[j]) continue;
-      for (int64_t d = 0; d < dims; ++d) centres[j][d] = static_cast<float>(sum[j][d] / count[j]);
-    }
+    MeansOfMembers(x, n, dims, label, centres);
     if (!changed) break;
   }
 
@@ -221,21 +228,6 @@ std::vector<float> Weighted(const float* x, int64_t n, int64_t points, ModeDista
   return out;
 }
 
-// Each cluster's members' mean over every point (the centres of a weighted clustering are
-// weighted, and unknown where a weight is 0).
-void MeansOfMembers(const float* x, int64_t n, int64_t dims, Clustering& c) {
-  std::vector<std::vector<double>> sum(c.centres.size(), std::vector<double>(dims, 0.0));
-  std::vector<int64_t> count(c.centres.size(), 0);
-  for (int64_t i = 0; i < n; ++i) {
-    ++count[c.label[i]];
-    for (int64_t d = 0; d < dims; ++d) sum[c.label[i]][d] += x[i * dims + d];
-  }
-  for (size_t j = 0; j < c.centres.size(); ++j) {
-    if (!count[j]) continue;
-    for (int64_t d = 0; d < dims; ++d) c.centres[j][d] = static_cast<float>(sum[j][d] / count[j]);
-  }
-}
-
 }  // namespace
 
 std::vector<Mode> ClusterModes(const float* samples, int64_t n, int64_t points, int64_t k, uint64_t seed,
@@ -245,7 +237,7 @@ std::vector<Mode> ClusterModes(const float* samples, int64_t n, int64_t points, 
   if (k == 1 && options.one_mode == OneMode::kMedian) return {Mode{PointwiseMedian(samples, n, points), 1.0, n}};
   const bool weighted = options.distance != ModeDistance::kTrajectory;
   const std::vector<float> weighted_draws = weighted ? Weighted(samples, n, points, options.distance) : std::vector<float>();
-  const float* x = weighted ? weighted_draws.data() : samples;
+  const float* const x = weighted ? weighted_draws.data() : samples;
   std::mt19937_64 rng(seed);
   const bool density = options.seeding == ModeSeeding::kDensity;
   Clustering best = RunKMeans(x, n, dims,
@@ -261,8 +253,9 @@ std::vector<Mode> ClusterModes(const float* samples, int64_t n, int64_t points, 
       }
     }
   }
-  if (weighted) MeansOfMembers(samples, n, dims, best);
-  x = samples;
+  // The centres of a weighted clustering are weighted (and unknown where a weight is 0): each mode
+  // is its members' mean over every point of the draws themselves.
+  if (weighted) MeansOfMembers(samples, n, dims, best.label, best.centres);
   const auto& centres = best.centres;
   const auto& label = best.label;
   const int64_t c = static_cast<int64_t>(centres.size());
@@ -289,7 +282,7 @@ std::vector<Mode> ClusterModes(const float* samples, int64_t n, int64_t points, 
     for (size_t i = 0; i < order.size(); ++i) {
       members_xy.clear();
       for (int64_t d = 0; d < n; ++d) {
-        if (label[d] == order[i]) members_xy.insert(members_xy.end(), x + d * dims, x + (d + 1) * dims);
+        if (label[d] == order[i]) members_xy.insert(members_xy.end(), samples + d * dims, samples + (d + 1) * dims);
       }
       modes[i].trajectory = PointwiseMedian(members_xy.data(), static_cast<int64_t>(members_xy.size()) / dims, points);
     }

@@ -67,7 +67,8 @@ inline constexpr uint64_t kModesSeedStream = 0x6d6f646573;  // "modes"
 
 struct ModeOptions {
   /// Lloyd iterations at most; stops earlier when no sample changes cluster. 0: the seeds stay the
-  /// centres (each draw counted to its nearest seed).
+  /// centres (each draw counted to its nearest seed; with a weighted `distance` each mode is still
+  /// its members' mean).
   int max_iterations = 50;
   /// The clusters' starting centres. Density: each draw's density is how many draws end within
   /// `density_radius` of its final point; the densest draw is the first seed, then the densest whose
