@@ -34,6 +34,23 @@ fail() { echo "container: FAIL: $*" >&2; exit 1; }
 now() { date +%s.%N; }
 since() { awk -v a="$1" -v b="$(now)" 'BEGIN { printf "%.1f", b - a }'; }
 port() { /usr/bin/python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])'; }
+# wait_serving PORT LOG WHAT: asks health with the image's own client until SERVING; fails naming
+# WHAT (and shows LOG) when the server exits first or is not SERVING after 600 tries.
+wait_serving() {
+  local port=$1 log=$2 what=$3 status=""
+  for _ in $(seq 1 600); do
+    status=$(buildah run --isolation chroot "$ctr" -- /usr/local/bin/mmst-client health --target "127.0.0.1:$port" \
+             --deadline-ms 500 2>/dev/null || true)
+    [[ "$status" == SERVING ]] && return 0
+    kill -0 "$server_pid" 2>/dev/null || { cat "$log"; fail "$what exited"; }
+    sleep 0.2
+  done
+  cat "$log"
+  fail "$what never SERVING"
+}
+# server_on PORT: the server process itself, not the `buildah run` wrapping it (whose command line
+# contains the same words).
+server_on() { pgrep -f "^/usr/local/bin/mmst-server --host 127.0.0.1 --port $1" | head -1; }
 command -v buildah >/dev/null && command -v debootstrap >/dev/null || fail "needs buildah and debootstrap"
 
 t=$(now)
@@ -73,15 +90,7 @@ m=$(port)
 buildah run --isolation chroot "$ctr" -- /usr/local/bin/mmst-server --host 127.0.0.1 --port "$p" --metrics-port "$m" \
   >"$work/server.log" 2>&1 &
 server_pid=$!
-status=""
-for _ in $(seq 1 600); do
-  status=$(buildah run --isolation chroot "$ctr" -- /usr/local/bin/mmst-client health --target "127.0.0.1:$p" \
-           --deadline-ms 500 2>/dev/null || true)
-  [[ "$status" == SERVING ]] && break
-  kill -0 "$server_pid" 2>/dev/null || { cat "$work/server.log"; fail "the server exited"; }
-  sleep 0.2
-done
-[[ "$status" == SERVING ]] || { cat "$work/server.log"; fail "never SERVING"; }
+wait_serving "$p" "$work/server.log" "the server"
 ready_s=$(since "$t")
 buildah run --isolation chroot "$ctr" -- /usr/local/bin/mmst-client predict --target "127.0.0.1:$p" \
   --request /usr/local/share/mmst/examples/request.json --k 8 >"$work/answer.json" || fail "PredictTrajectories"
@@ -91,8 +100,7 @@ grep -q '^mmst_trajectories_sampled_total{model="MMST",version="[^"]*",worker="0
   || fail "metrics lack trajectories"
 grep -q 'mmst_requests_total{code="OK",method="PredictTrajectories",model="MMST",version="[^"]*"} 1' "$work/metrics.txt" \
   || fail "request not counted"
-# The server itself, not the `buildah run` wrapping it (whose command line contains the same words).
-pid=$(pgrep -f "^/usr/local/bin/mmst-server --host 127.0.0.1 --port $p" | head -1)
+pid=$(server_on "$p")
 [[ -n "$pid" ]] || fail "cannot find the server process"
 [[ $(stat -c %u /proc/"$pid") -eq 10001 ]] || fail "the server does not run as uid 10001"
 kill -TERM "$pid"
@@ -107,20 +115,15 @@ p=$(port)
 buildah run --isolation chroot "$ctr" -- /usr/local/bin/mmst-server --host 127.0.0.1 --port "$p" --metrics-port 0 \
   --model-repository /usr/local/share/mmst/models >"$work/repo.log" 2>&1 &
 server_pid=$!
-for _ in $(seq 1 600); do
-  status=$(buildah run --isolation chroot "$ctr" -- /usr/local/bin/mmst-client health --target "127.0.0.1:$p" \
-           --deadline-ms 500 2>/dev/null || true)
-  [[ "$status" == SERVING ]] && break
-  kill -0 "$server_pid" 2>/dev/null || { cat "$work/repo.log"; fail "the repository server exited"; }
-  sleep 0.2
-done
+wait_serving "$p" "$work/repo.log" "the repository server"
 buildah run --isolation chroot "$ctr" -- /usr/local/bin/mmst-client models --target "127.0.0.1:$p" >"$work/models.json" \
   || fail "ListModels"
 [[ $(grep -c '"AVAILABLE"' "$work/models.json") -eq 2 ]] || fail "not two versions available: $(cat "$work/models.json")"
 buildah run --isolation chroot "$ctr" -- /usr/local/bin/mmst-client predict --target "127.0.0.1:$p" --model-name mmst-faithful \
   --request /usr/local/share/mmst/examples/request.json --k 2 >"$work/faithful.json" || fail "a call naming mmst-faithful"
 grep -q '"model_name": "mmst-faithful"' "$work/faithful.json" || fail "not answered by mmst-faithful"
-pid=$(pgrep -f "^/usr/local/bin/mmst-server --host 127.0.0.1 --port $p" | head -1)
+pid=$(server_on "$p")
+[[ -n "$pid" ]] || fail "cannot find the repository server process"
 kill -TERM "$pid"
 wait "$server_pid" || fail "repository server exit code after SIGTERM"
 server_pid=""

@@ -77,6 +77,15 @@ if(BUILDAH_PROGRAM AND DEBOOTSTRAP_PROGRAM)
   set_tests_properties(deploy.container PROPERTIES RUN_SERIAL TRUE TIMEOUT 3600 LABELS container)
 endif()
 
+# Comments and documents that name what no longer exists (a rename that left the old name behind);
+# and the check itself on a fixture tree that holds three stale names.
+add_test(NAME lint.comment_names COMMAND ${MMST_SYSTEM_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/comment_names_test.py
+  ${PROJECT_SOURCE_DIR})
+add_test(NAME lint.comment_names_finds_stale COMMAND ${MMST_SYSTEM_PYTHON3}
+  ${CMAKE_CURRENT_SOURCE_DIR}/comment_names_test.py ${CMAKE_CURRENT_SOURCE_DIR}/data/comment_names)
+set_tests_properties(lint.comment_names_finds_stale PROPERTIES PASS_REGULAR_EXPRESSION
+  "lib/a.h:1: Gone\nlib/a.h:1: lib/missing.cc\nlib/b.h:1: old::Name\ncomment_names: 3 stale")
+
 # Reliability: fault injection against the real binaries.
 add_test(NAME reliability.faults COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/faults_test.sh
   ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} ${PROJECT_SOURCE_DIR}/model/weights/mmst-cpu.mmst)
