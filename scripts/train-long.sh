@@ -1,0 +1,49 @@
+#!/usr/bin/env bash
+# The shipped model trained on, long (docs/DIAGNOSIS.md, "Training long on close junctions"): its own
+# training state (BASE.state: Adam's moments, the step count, the epochs done) resumed on DATA with
+# `mmst train --resume --epochs EPOCHS`, the cosine schedule stretched over EPOCHS (the epochs BASE's
+# log holds count among them), checkpointed every epoch: a stopped run goes on from its last epoch when
+# the script is run again, in this session or the next. Then, once every epoch is done, calibrated on
+# the calib towns built with turnarounds and scored as served on the held-out splits and Berlin
+# against BASE, with paired per-window differences (runs_lib.sh, arms_report.py).
+# Usage: scripts/train-long.sh BENCH_DIR PRIO_DIR CLOSE_DIR OUT_DIR
+#   BENCH_DIR: scripts/make-sumo-benchmark.sh output (validation, calib, Berlin); PRIO_DIR:
+#   priority-junctions-experiment.sh output (calib-turnarounds, turnarounds-val); CLOSE_DIR:
+#   close-junctions-experiment.sh output (close-train, the shipped model's data; close-val).
+#   Env: EPOCHS (15), BASE (model/weights/mmst-cpu.mmst, with its .state and .log.jsonl), THREADS (2),
+#   MMST (build/bin/mmst).
+# Writes OUT_DIR/long.mmst (+ .state, .log.jsonl: the run), OUT_DIR/long-ct.mmst (calibrated),
+# OUT_DIR/scores/*.json(l) and OUT_DIR/report.md.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+usage="usage: train-long.sh BENCH_DIR PRIO_DIR CLOSE_DIR OUT_DIR"
+bench=${1:?$usage} prio=${2:?$usage} close=${3:?$usage} out=${4:?$usage}
+mmst=${MMST:-build/bin/mmst}
+base=${BASE:-model/weights/mmst-cpu.mmst} threads=${THREADS:-2} epochs=${EPOCHS:-15}
+mkdir -p "$out/scores"
+# shellcheck source=scripts/runs_lib.sh
+source scripts/runs_lib.sh
+if [[ ! -f "$out/long.mmst.state" ]]; then
+  [[ -f "$base.state" && -f "$base.log.jsonl" ]] || { echo "train-long.sh: $base has no .state and .log.jsonl to resume" >&2; exit 2; }
+  cp "$base" "$out/long.mmst"
+  cp "$base.state" "$out/long.mmst.state"
+  cp "$base.log.jsonl" "$out/long.mmst.log.jsonl"
+fi
+if [[ $(wc -l <"$out/long.mmst.log.jsonl") -lt $epochs ]]; then
+  "$mmst" train --data "$close/close-train" --val "$bench/val" --resume --epochs "$epochs" --threads "$threads" \
+    --loader-threads 1 --out "$out/long.mmst" >>"$out/train.txt" 2>>"$out/train.err"
+fi
+calibrate_once "$mmst" "$threads" "$out" long-ct "$out/long.mmst" "$prio/calib-turnarounds/data"
+score_held_out "$mmst" "$threads" "$out" "$bench" "$prio" "$base" long
+served_score "$mmst" "$threads" "$out/scores/close-base" "$base" "$close/close-val"
+served_score "$mmst" "$threads" "$out/scores/close-long" "$out/long-ct.mmst" "$close/close-val"
+[[ -f "$out/scores/close-cv.json" ]] || "$mmst" eval --data "$close/close-val" --baseline cv --k 1 --max-samples 0 \
+  --json "$out/scores/close-cv.json" --per-window "$out/scores/close-cv.jsonl" >/dev/null 2>&1
+/usr/bin/python3 scripts/arms_report.py --scores "$out/scores" --machine "$(nproc) cores, $(lscpu | sed -n 's/^Model name: *//p' | head -1), $(date -u +%Y-%m-%d)" --reference base \
+  --intro "\`$base\` (base) and the same trained on from its own state to $epochs epochs of its data (long), \
+calibrated alike; scored as served (on-road preference 4, seed 7, fp32 generator; modes: six of 200 draws; paired: \
+the mean per-window difference in minFDE_6 from base, with its standard error)." \
+  --split "calib=calib (2 held-out towns)" --split "ctval=calib towns built with turnarounds" \
+  --split "uval=held-out priority town, turnarounds" --split "close=held-out close-junction town" \
+  --split "test=Berlin (test)" base long >"$out/report.md"
+cat "$out/report.md"
