@@ -24,7 +24,7 @@ add_library(mmst_model STATIC
   mmst/losses.cc mmst/sampling.cc
   baselines/resnet.cc baselines/baselines.cc
   optim/sps.cc
-  checkpoint/checkpoint.cc checkpoint/baseline_checkpoint.cc
+  checkpoint/checkpoint.cc checkpoint/baseline_checkpoint.cc checkpoint/average.cc
   util/threads.cc util/feature_stats_buffers.cc util/batch_norm.cc util/device.cc)
 target_include_directories(mmst_model PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(mmst_model

@@ -5,14 +5,15 @@
 # log holds count among them), checkpointed every epoch: a stopped run goes on from its last epoch when
 # the script is run again, in this session or the next. Then, once every epoch is done, calibrated on
 # the calib towns built with turnarounds and scored as served on the held-out splits and Berlin
-# against BASE, with paired per-window differences (runs_lib.sh, arms_report.py).
+# against BASE, with paired per-window differences (runs_lib.sh, arms_report.py); so is the average
+# of BASE and the run (WISE: the run's share, 0.5).
 # Usage: scripts/train-long.sh BENCH_DIR PRIO_DIR CLOSE_DIR OUT_DIR
 #   BENCH_DIR: scripts/make-sumo-benchmark.sh output (validation, calib, Berlin); PRIO_DIR:
 #   priority-junctions-experiment.sh output (calib-turnarounds, turnarounds-val); CLOSE_DIR:
 #   close-junctions-experiment.sh output (close-train, the shipped model's data; close-val).
-#   Env: EPOCHS (15), BASE (model/weights/mmst-cpu.mmst, with its .state and .log.jsonl), THREADS (2),
+#   Env: EPOCHS (15), BASE (model/weights/mmst-cpu.mmst, with its .state and .log.jsonl), WISE (0.5), THREADS (2),
 #   MMST (build/bin/mmst).
-# Writes OUT_DIR/long.mmst (+ .state, .log.jsonl: the run), OUT_DIR/long-ct.mmst (calibrated),
+# Writes OUT_DIR/long.mmst (+ .state, .log.jsonl: the run), OUT_DIR/wise.mmst, OUT_DIR/{long,wise}-ct.mmst (calibrated),
 # OUT_DIR/scores/*.json(l) and OUT_DIR/report.md.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -33,17 +34,22 @@ if [[ $(wc -l <"$out/long.mmst.log.jsonl") -lt $epochs ]]; then
   "$mmst" train --data "$close/close-train" --val "$bench/val" --resume --epochs "$epochs" --threads "$threads" \
     --loader-threads 1 --out "$out/long.mmst" >>"$out/train.txt" 2>>"$out/train.err"
 fi
-calibrate_once "$mmst" "$threads" "$out" long-ct "$out/long.mmst" "$prio/calib-turnarounds/data"
-score_held_out "$mmst" "$threads" "$out" "$bench" "$prio" "$base" long
+# And halfway between BASE and the run, weight by weight (`mmst average`, WiSE-FT's interpolation at its
+# paper's default share): training on moves the model towards the generated towns; the average keeps
+# half of where it started.
+[[ -f "$out/wise.mmst" ]] || "$mmst" average --model "$base" --with "$out/long.mmst" --weight "${WISE:-0.5}" \
+  --out "$out/wise.mmst" >/dev/null
+for arm in long wise; do calibrate_once "$mmst" "$threads" "$out" "$arm-ct" "$out/$arm.mmst" "$prio/calib-turnarounds/data"; done
+score_held_out "$mmst" "$threads" "$out" "$bench" "$prio" "$base" long wise
 served_score "$mmst" "$threads" "$out/scores/close-base" "$base" "$close/close-val"
-served_score "$mmst" "$threads" "$out/scores/close-long" "$out/long-ct.mmst" "$close/close-val"
+for arm in long wise; do served_score "$mmst" "$threads" "$out/scores/close-$arm" "$out/$arm-ct.mmst" "$close/close-val"; done
 [[ -f "$out/scores/close-cv.json" ]] || "$mmst" eval --data "$close/close-val" --baseline cv --k 1 --max-samples 0 \
   --json "$out/scores/close-cv.json" --per-window "$out/scores/close-cv.jsonl" >/dev/null 2>&1
 /usr/bin/python3 scripts/arms_report.py --scores "$out/scores" --machine "$(nproc) cores, $(lscpu | sed -n 's/^Model name: *//p' | head -1), $(date -u +%Y-%m-%d)" --reference base \
-  --intro "\`$base\` (base) and the same trained on from its own state to $epochs epochs of its data (long), \
-calibrated alike; scored as served (on-road preference 4, seed 7, fp32 generator; modes: six of 200 draws; paired: \
+  --intro "\`$base\` (base), the same trained on from its own state to $epochs epochs of its data (long) and the \
+weights halfway between the two (wise: \`mmst average --weight ${WISE:-0.5}\`), each calibrated alike; scored as served (on-road preference 4, seed 7, fp32 generator; modes: six of 200 draws; paired: \
 the mean per-window difference in minFDE_6 from base, with its standard error)." \
   --split "calib=calib (2 held-out towns)" --split "ctval=calib towns built with turnarounds" \
   --split "uval=held-out priority town, turnarounds" --split "close=held-out close-junction town" \
-  --split "test=Berlin (test)" base long >"$out/report.md"
+  --split "test=Berlin (test)" base long wise >"$out/report.md"
 cat "$out/report.md"

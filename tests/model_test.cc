@@ -8,6 +8,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "model/checkpoint/average.h"
 #include "model/checkpoint/checkpoint.h"
 #include "model/mmst/capsules.h"
 #include "model/mmst/grow.h"
@@ -549,6 +550,94 @@ TEST(Training, OverfitsAHandfulOfSamples) {
   const double before = first.mon.item<double>(), after = last.mon.item<double>();
   EXPECT_LT(after, before / 10) << "MoN " << before << " -> " << after;
   EXPECT_LT(last.total.item<double>(), first.total.item<double>() / 10);
+}
+
+// mmst average's arithmetic: (1 - w) a + w b for every tensor, and the checks that refuse another network.
+features::FeatureStats AverageTestStats() {
+  features::FeatureStats stats;
+  stats.state_mean = {8.0, 0.1, 0.01};
+  stats.state_std = {3.0, 0.5, 0.2};
+  stats.num_samples = 1234;
+  return stats;
+}
+
+// A `cpu`-preset network with weights from `seed`, saved to `name`.
+std::string SavedNetwork(const std::string& name, uint64_t seed, MmstConfig c = PresetConfig("cpu"),
+                         const nlohmann::json& metadata = nlohmann::json::object()) {
+  torch::manual_seed(seed);
+  Mmst model(c);
+  model->SetFeatureStats(AverageTestStats());
+  const auto path = TempPath(name);
+  EXPECT_TRUE(SaveCheckpoint(path, model, metadata).ok());
+  return path;
+}
+
+TEST(CheckpointAverage, MixesEveryParameterByTheWeight) {
+  const auto a_path = SavedNetwork("average-a.mmst", 1, PresetConfig("cpu"),
+                                    {{"epoch", 3}, {"mode_temperature", 1.45}, {"mode_latent_scale", 1.1}});
+  const auto b_path = SavedNetwork("average-b.mmst", 2);
+  auto a = LoadCheckpoint(a_path), b = LoadCheckpoint(b_path);
+  ASSERT_TRUE(a.ok() && b.ok());
+  auto mixed = AverageCheckpoints(a_path, b_path, 0.25);
+  ASSERT_TRUE(mixed.ok()) << mixed.status();
+  const auto pa = a->model->named_parameters(true), pb = b->model->named_parameters(true);
+  size_t checked = 0;
+  for (const auto& item : mixed->model->named_parameters(true)) {
+    const auto& x = pa[item.key()];
+    const auto& y = pb[item.key()];
+    // One element by hand, then the whole tensor.
+    const float first_a = x.flatten()[0].item<float>(), first_b = y.flatten()[0].item<float>();
+    EXPECT_NEAR(item.value().flatten()[0].item<float>(), 0.75f * first_a + 0.25f * first_b, 1e-6f) << item.key();
+    EXPECT_TRUE(torch::allclose(item.value(), 0.75 * x + 0.25 * y, 1e-5, 1e-7)) << item.key();
+    ++checked;
+  }
+  EXPECT_EQ(checked, pa.size());
+  // The two differ (different seeds), so the mix is neither.
+  EXPECT_FALSE(torch::equal(mixed->model->named_parameters(true)[0].value(), pa[0].value()));
+  // The modes' calibration is a's no longer; the rest of its metadata stays; both sources are named.
+  EXPECT_FALSE(mixed->metadata.contains("mode_temperature"));
+  EXPECT_FALSE(mixed->metadata.contains("mode_latent_scale"));
+  EXPECT_EQ(mixed->metadata.at("epoch"), 3);
+  ASSERT_EQ(mixed->metadata.at("averaged").size(), 2u);
+  EXPECT_EQ(mixed->metadata["averaged"][0]["path"], a_path);
+  EXPECT_DOUBLE_EQ(mixed->metadata["averaged"][0]["weight"].get<double>(), 0.75);
+  EXPECT_EQ(mixed->metadata["averaged"][1]["sha256"], b->sha256);
+  EXPECT_DOUBLE_EQ(mixed->metadata["averaged"][1]["weight"].get<double>(), 0.25);
+  // Weight 0 is the first checkpoint exactly.
+  auto first = AverageCheckpoints(a_path, b_path, 0.0);
+  ASSERT_TRUE(first.ok());
+  for (const auto& item : first->model->named_parameters(true)) {
+    EXPECT_TRUE(torch::equal(item.value(), pa[item.key()])) << item.key();
+  }
+}
+
+TEST(CheckpointAverage, RefusesAnotherNetworkOtherStatisticsAndWeightsOutsideZeroToOne) {
+  const auto a_path = SavedNetwork("average-a2.mmst", 1);
+  auto c = PresetConfig("cpu");
+  c.latent_dim = 8;  // the same parameters, other shapes
+  const auto other = SavedNetwork("average-other.mmst", 2, c);
+  auto refused = AverageCheckpoints(a_path, other, 0.5);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_EQ(refused.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(refused.status().message(), HasSubstr("in the first checkpoint"));
+  EXPECT_THAT(refused.status().message(), HasSubstr(other));
+
+  torch::manual_seed(3);
+  Mmst model(PresetConfig("cpu"));
+  auto stats = AverageTestStats();
+  stats.state_std[1] = 0.6;
+  model->SetFeatureStats(stats);
+  const auto restated = TempPath("average-restated.mmst");
+  ASSERT_TRUE(SaveCheckpoint(restated, model).ok());
+  auto statistics = AverageCheckpoints(a_path, restated, 0.5);
+  ASSERT_FALSE(statistics.ok());
+  EXPECT_THAT(statistics.status().message(), HasSubstr("feature statistics"));
+
+  for (double w : {-0.1, 1.5}) {
+    auto bad = AverageCheckpoints(a_path, a_path, w);
+    ASSERT_FALSE(bad.ok());
+    EXPECT_THAT(bad.status().message(), HasSubstr("must be in [0, 1]"));
+  }
 }
 
 }  // namespace

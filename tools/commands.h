@@ -17,5 +17,7 @@ void RegisterTrain(CLI::App& app);
 void RegisterEval(CLI::App& app);
 /// `mmst calibrate --model IN --data VAL --out OUT`: fit the modes' probability temperature.
 void RegisterCalibrate(CLI::App& app);
+/// `mmst average --model A --with B [--weight W] --out C`: (1 - W) A + W B, weight by weight.
+void RegisterAverage(CLI::App& app);
 
 }  // namespace mmst::tools

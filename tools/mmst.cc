@@ -15,6 +15,7 @@ int main(int argc, char** argv) {
   mmst::tools::RegisterTrain(app);
   mmst::tools::RegisterEval(app);
   mmst::tools::RegisterCalibrate(app);
+  mmst::tools::RegisterAverage(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
