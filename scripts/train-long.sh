@@ -11,7 +11,7 @@
 #   BENCH_DIR: scripts/make-sumo-benchmark.sh output (validation, calib, Berlin); PRIO_DIR:
 #   priority-junctions-experiment.sh output (calib-turnarounds, turnarounds-val); CLOSE_DIR:
 #   close-junctions-experiment.sh output (close-train, the shipped model's data; close-val).
-#   Env: EPOCHS (15), BASE (model/weights/mmst-cpu.mmst, with its .state and .log.jsonl), WISE (0.5), THREADS (2),
+#   Env: EPOCHS (15), BASE (model/weights/mmst-cpu.mmst, with its .state and .log.jsonl), WISE (0.5), EVERY (a Berlin split of every window: scored too), THREADS (2),
 #   MMST (build/bin/mmst).
 # Writes OUT_DIR/long.mmst (+ .state, .log.jsonl: the run), OUT_DIR/wise.mmst, OUT_DIR/{long,wise}-ct.mmst (calibrated),
 # OUT_DIR/scores/*.json(l) and OUT_DIR/report.md.
@@ -22,6 +22,7 @@ bench=${1:?$usage} prio=${2:?$usage} close=${3:?$usage} out=${4:?$usage}
 mmst=${MMST:-build/bin/mmst}
 base=${BASE:-model/weights/mmst-cpu.mmst} threads=${THREADS:-2} epochs=${EPOCHS:-15}
 mkdir -p "$out/scores"
+every=()
 # shellcheck source=scripts/runs_lib.sh
 source scripts/runs_lib.sh
 if [[ ! -f "$out/long.mmst.state" ]]; then
@@ -43,6 +44,16 @@ for arm in long wise; do calibrate_once "$mmst" "$threads" "$out" "$arm-ct" "$ou
 score_held_out "$mmst" "$threads" "$out" "$bench" "$prio" "$base" long wise
 served_score "$mmst" "$threads" "$out/scores/close-base" "$base" "$close/close-val"
 for arm in long wise; do served_score "$mmst" "$threads" "$out/scores/close-$arm" "$out/$arm-ct.mmst" "$close/close-val"; done
+if [[ -n "${EVERY:-}" ]]; then  # Berlin with every window kept (dense-traffic-experiment.sh's bench/test)
+  for arm in base long wise; do
+    model=$out/$arm-ct.mmst
+    [[ $arm == base ]] && model=$base
+    served_score "$mmst" "$threads" "$out/scores/every-$arm" "$model" "$EVERY"
+  done
+  [[ -f "$out/scores/every-cv.json" ]] || "$mmst" eval --data "$EVERY" --baseline cv --k 1 --max-samples 0 \
+    --json "$out/scores/every-cv.json" --per-window "$out/scores/every-cv.jsonl" >/dev/null 2>&1
+  every=(--split "every=Berlin, every window")
+fi
 [[ -f "$out/scores/close-cv.json" ]] || "$mmst" eval --data "$close/close-val" --baseline cv --k 1 --max-samples 0 \
   --json "$out/scores/close-cv.json" --per-window "$out/scores/close-cv.jsonl" >/dev/null 2>&1
 /usr/bin/python3 scripts/arms_report.py --scores "$out/scores" --machine "$(nproc) cores, $(lscpu | sed -n 's/^Model name: *//p' | head -1), $(date -u +%Y-%m-%d)" --reference base \
@@ -51,5 +62,5 @@ weights halfway between the two (wise: \`mmst average --weight ${WISE:-0.5}\`), 
 the mean per-window difference in minFDE_6 from base, with its standard error)." \
   --split "calib=calib (2 held-out towns)" --split "ctval=calib towns built with turnarounds" \
   --split "uval=held-out priority town, turnarounds" --split "close=held-out close-junction town" \
-  --split "test=Berlin (test)" base long wise >"$out/report.md"
+  --split "test=Berlin (test)" "${every[@]}" base long wise >"$out/report.md"
 cat "$out/report.md"
