@@ -44,16 +44,9 @@ if [[ ! -f "$out/calib-close/dataset.json" ]]; then
 fi
 calibrate_once "$mmst" "$threads" "$out" close-calib-ct "$model" "$out/calib-close"
 score_held_out "$mmst" "$threads" "$out" "$bench" "$prio" "$model" close-calib
-served_score "$mmst" "$threads" "$out/scores/close-base" "$model" "$close/close-val"
-served_score "$mmst" "$threads" "$out/scores/close-close-calib" "$out/close-calib-ct.mmst" "$close/close-val"
-[[ -f "$out/scores/close-cv.json" ]] || "$mmst" eval --data "$close/close-val" --baseline cv --k 1 --max-samples 0 \
-  --json "$out/scores/close-cv.json" --per-window "$out/scores/close-cv.jsonl" >/dev/null 2>&1
-/usr/bin/python3 scripts/arms_report.py --scores "$out/scores" --machine "$(nproc) cores, $(lscpu | sed -n 's/^Model name: *//p' | head -1), $(date -u +%Y-%m-%d)" --reference base \
-  --intro "\`$model\` as it is (base: its spread and temperature fitted on the calib towns built with turnarounds) \
+score_split "$mmst" "$threads" "$out" close "$close/close-val" "$model" close-calib
+held_out_report "$out" "\`$model\` as it is (base: its spread and temperature fitted on the calib towns built with turnarounds) \
 and the same weights calibrated on those towns with two towns of close junctions (close-calib: \`$out/calib-close\`); \
 scored as served (on-road preference 4, seed 7, fp32 generator; modes: six of 200 draws; paired: the mean per-window \
 difference in minFDE_6 from base, with its standard error)." \
-  --split "calib=calib (2 held-out towns)" --split "ctval=calib towns built with turnarounds" \
-  --split "uval=held-out priority town, turnarounds" --split "close=held-out close-junction town" \
-  --split "test=Berlin (test)" base close-calib >"$out/report.md"
-cat "$out/report.md"
+  "${held_out_splits[@]}" "${close_split[@]}" "${berlin_split[@]}" base close-calib

@@ -61,6 +61,7 @@ PY
   # shellcheck disable=SC2046  # seeds_pairs' words
   "$mmst" data sumo "${args[@]}" $(seeds_pairs close-1 close-2 close-3) --out "$out/close-train" >"$out/close-train.txt"
 fi
+# shellcheck disable=SC2046  # pairs' words
 [[ -f "$out/close-val/dataset.json" ]] ||
   "$mmst" data sumo $(pairs close-v) --stride-steps 10 --min-travel 0.5 --out "$out/close-val" >"$out/close-val.txt"
 [[ -n "${DATA_ONLY:-}" ]] && exit 0
@@ -78,19 +79,12 @@ for seed in "${seeds[@]}"; do
   done
 done
 score_held_out "$mmst" "$threads" "$out" "$bench" "$prio" "$base" "${arms[@]}"
-served_score "$mmst" "$threads" "$out/scores/close-base" "$base" "$out/close-val"
-for arm in "${arms[@]}"; do served_score "$mmst" "$threads" "$out/scores/close-$arm" "$out/$arm-ct.mmst" "$out/close-val"; done
-[[ -f "$out/scores/close-cv.json" ]] || "$mmst" eval --data "$out/close-val" --baseline cv --k 1 --max-samples 0 \
-  --json "$out/scores/close-cv.json" --per-window "$out/scores/close-cv.jsonl" >/dev/null 2>&1
+score_split "$mmst" "$threads" "$out" close "$out/close-val" "$base" "${arms[@]}"
 pairs=()
 for arm in "${arms[@]}"; do
   [[ "$arm" == close-* && " ${arms[*]} " == *" again-${arm#close-} "* ]] && pairs+=(--pair "$arm=again-${arm#close-}")
 done
-/usr/bin/python3 scripts/arms_report.py --scores "$out/scores" --machine "$(nproc) cores, $(lscpu | sed -n 's/^Model name: *//p' | head -1), $(date -u +%Y-%m-%d)" --reference base \
-  --intro "\`$base\` (base) and the same trained further on its own data (again) or with three towns of close \
-junctions (close), each seed of each at its own fitted spread and temperature; scored as served (on-road preference 4, \
-seed 7, fp32 generator; modes: six of 200 draws; paired: the mean per-window difference in minFDE_6 from base, with \
-its standard error)." --split "calib=calib (2 held-out towns)" --split "ctval=calib towns built with turnarounds" \
-  --split "uval=held-out priority town, turnarounds" --split "close=held-out close-junction town" \
-  --split "test=Berlin (test)" "${pairs[@]}" base "${arms[@]}" >"$out/report.md"
-cat "$out/report.md"
+held_out_report "$out" "\`$base\` (base) and the same trained further on its own data (again) or with three towns of \
+close junctions (close), each seed of each at its own fitted spread and temperature; scored as served (on-road preference \
+4, seed 7, fp32 generator; modes: six of 200 draws; paired: the mean per-window difference in minFDE_6 from base, with \
+its standard error)." "${held_out_splits[@]}" "${close_split[@]}" "${berlin_split[@]}" "${pairs[@]}" base "${arms[@]}"

@@ -39,11 +39,7 @@ done
 score_held_out "$mmst" "$threads" "$out" "$bench" "$prio" "$base" "${arms[@]}"
 pairs=()
 for arm in "${arms[@]}"; do [[ "$arm" != again && " ${arms[*]} " == *" again "* ]] && pairs+=(--pair "$arm=again"); done
-/usr/bin/python3 scripts/arms_report.py --scores "$out/scores" --machine "$(nproc) cores, $(lscpu | sed -n 's/^Model name: *//p' | head -1), $(date -u +%Y-%m-%d)" --reference base \
-  --intro "\`$base\` (base) and the same trained further on its own data with the MoN weight 1 (again), 2 (mon-2) and \
-4 (mon-4), each at its own fitted spread and temperature; scored as served (on-road preference 4, seed 7, fp32 \
-generator; modes: six of 200 draws; paired: the mean per-window difference in minFDE_6 from base, with its standard \
-error)." --split "calib=calib (2 held-out towns)" --split "ctval=calib towns built with turnarounds" \
-  --split "uval=held-out priority town, turnarounds" --split "test=Berlin (test)" "${pairs[@]}" base "${arms[@]}" \
-  >"$out/report.md"
-cat "$out/report.md"
+held_out_report "$out" "\`$base\` (base) and the same trained further on its own data with the MoN weight 1 (again), 2 \
+(mon-2) and 4 (mon-4), each at its own fitted spread and temperature; scored as served (on-road preference 4, seed 7, \
+fp32 generator; modes: six of 200 draws; paired: the mean per-window difference in minFDE_6 from base, with its \
+standard error)." "${held_out_splits[@]}" "${berlin_split[@]}" "${pairs[@]}" base "${arms[@]}"

@@ -1,9 +1,10 @@
-# shellcheck shell=bash disable=SC2154  # flags, order and jobs come from the caller
+# shellcheck shell=bash disable=SC2154,SC2034  # flags, order and jobs come from the caller; the split titles go to it
 # Sourced by the experiment scripts. run_named (scripts/diagnose.sh, scripts/budget-compare.sh:
 # named runs side by side) needs from its caller an associative array `flags` (the known names), an
 # array `order` (them, in order, for the error), `jobs` (runs at a time) and a function `run NAME`;
 # mixed_train_args serves the scripts that train on the mixed data, served_score those that score arms as served,
-# train_calibrated and score_held_out those that train arms on from a shipped model and score them.
+# train_calibrated, score_held_out, score_split and held_out_report those that train arms on from a shipped
+# model, score and report them.
 run_named() {  # run_named WHAT NAME...: `run NAME` for each, `jobs` at a time; an unknown NAME ends the script
   local what=$1 i=0 name
   shift
@@ -41,17 +42,35 @@ calibrate_once() {  # calibrate_once MMST THREADS OUT NAME MODEL DATA: OUT/NAME.
   [[ -f "$3/$4.calibrated" ]] || { "$1" calibrate --model "$5" --data "$6" --out "$3/$4.mmst" --threads "$2" \
     >"$3/$4.calibrate.txt" && touch "$3/$4.calibrated"; }
 }
-score_held_out() {  # score_held_out MMST THREADS OUT BENCH PRIO BASE ARM...: BASE and each OUT/ARM-ct.mmst scored as
-  # served (served_score) into OUT/scores on the calib towns (calib), their build with turnarounds (ctval),
-  # the held-out priority town with turnarounds (uval) and Berlin (test), with constant velocity on each
-  local mmst=$1 threads=$2 out=$3 bench=$4 prio=$5 base=$6 split arm
+score_split() {  # score_split MMST THREADS OUT KEY DATA BASE ARM...: BASE (as OUT/scores/KEY-base) and each
+  # OUT/ARM-ct.mmst (KEY-ARM) scored as served (served_score) on the split DATA, with constant velocity on it (KEY-cv)
+  local mmst=$1 threads=$2 out=$3 key=$4 data=$5 base=$6 arm
+  shift 6
+  served_score "$mmst" "$threads" "$out/scores/$key-base" "$base" "$data"
+  for arm in "$@"; do served_score "$mmst" "$threads" "$out/scores/$key-$arm" "$out/$arm-ct.mmst" "$data"; done
+  [[ -f "$out/scores/$key-cv.json" ]] || "$mmst" eval --data "$data" --baseline cv --k 1 --max-samples 0 \
+    --json "$out/scores/$key-cv.json" --per-window "$out/scores/$key-cv.jsonl" >/dev/null 2>&1
+}
+score_held_out() {  # score_held_out MMST THREADS OUT BENCH PRIO BASE ARM...: score_split on the calib towns (calib),
+  # their build with turnarounds (ctval), the held-out priority town with turnarounds (uval) and Berlin (test)
+  local mmst=$1 threads=$2 out=$3 bench=$4 prio=$5 base=$6 split
   shift 6
   for split in calib:"$bench/calib" ctval:"$prio/calib-turnarounds/data" uval:"$prio/turnarounds-val" test:"$bench/test"; do
-    served_score "$mmst" "$threads" "$out/scores/${split%%:*}-base" "$base" "${split#*:}"
-    for arm in "$@"; do served_score "$mmst" "$threads" "$out/scores/${split%%:*}-$arm" "$out/$arm-ct.mmst" "${split#*:}"; done
-    [[ -f "$out/scores/${split%%:*}-cv.json" ]] || "$mmst" eval --data "${split#*:}" --baseline cv --k 1 --max-samples 0 \
-      --json "$out/scores/${split%%:*}-cv.json" --per-window "$out/scores/${split%%:*}-cv.jsonl" >/dev/null 2>&1
+    score_split "$mmst" "$threads" "$out" "${split%%:*}" "${split#*:}" "$base" "$@"
   done
+}
+# The titles of score_held_out's splits, and of the held-out close-junction town's (close), for arms_report.
+held_out_splits=(--split "calib=calib (2 held-out towns)" --split "ctval=calib towns built with turnarounds"
+  --split "uval=held-out priority town, turnarounds")
+close_split=(--split "close=held-out close-junction town")
+berlin_split=(--split "test=Berlin (test)")
+held_out_report() {  # held_out_report OUT INTRO ARG...: OUT/report.md (and stdout) from arms_report.py over OUT/scores,
+  # paired against base, on this machine; ARG...: the splits in the table's order, any --pair, then the arms
+  local out=$1 intro=$2
+  shift 2
+  /usr/bin/python3 scripts/arms_report.py --scores "$out/scores" --reference base --intro "$intro" \
+    --machine "$(nproc) cores, $(lscpu | sed -n 's/^Model name: *//p' | head -1), $(date -u +%Y-%m-%d)" "$@" >"$out/report.md"
+  cat "$out/report.md"
 }
 cv_reference() {  # cv_reference MMST TEST_DIR OUT_DIR EVAL_N: constant velocity on the test split, once
   [[ -f "$3/cv.eval.json" ]] || "$1" eval --baseline cv --data "$2" --k 1 --max-samples "$4" \

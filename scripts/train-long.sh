@@ -42,25 +42,13 @@ fi
   --out "$out/wise.mmst" >/dev/null
 for arm in long wise; do calibrate_once "$mmst" "$threads" "$out" "$arm-ct" "$out/$arm.mmst" "$prio/calib-turnarounds/data"; done
 score_held_out "$mmst" "$threads" "$out" "$bench" "$prio" "$base" long wise
-served_score "$mmst" "$threads" "$out/scores/close-base" "$base" "$close/close-val"
-for arm in long wise; do served_score "$mmst" "$threads" "$out/scores/close-$arm" "$out/$arm-ct.mmst" "$close/close-val"; done
+score_split "$mmst" "$threads" "$out" close "$close/close-val" "$base" long wise
 if [[ -n "${EVERY:-}" ]]; then  # Berlin with every window kept (dense-traffic-experiment.sh's bench/test)
-  for arm in base long wise; do
-    model=$out/$arm-ct.mmst
-    [[ $arm == base ]] && model=$base
-    served_score "$mmst" "$threads" "$out/scores/every-$arm" "$model" "$EVERY"
-  done
-  [[ -f "$out/scores/every-cv.json" ]] || "$mmst" eval --data "$EVERY" --baseline cv --k 1 --max-samples 0 \
-    --json "$out/scores/every-cv.json" --per-window "$out/scores/every-cv.jsonl" >/dev/null 2>&1
+  score_split "$mmst" "$threads" "$out" every "$EVERY" "$base" long wise
   every=(--split "every=Berlin, every window")
 fi
-[[ -f "$out/scores/close-cv.json" ]] || "$mmst" eval --data "$close/close-val" --baseline cv --k 1 --max-samples 0 \
-  --json "$out/scores/close-cv.json" --per-window "$out/scores/close-cv.jsonl" >/dev/null 2>&1
-/usr/bin/python3 scripts/arms_report.py --scores "$out/scores" --machine "$(nproc) cores, $(lscpu | sed -n 's/^Model name: *//p' | head -1), $(date -u +%Y-%m-%d)" --reference base \
-  --intro "\`$base\` (base), the same trained on from its own state to $epochs epochs of its data (long) and the \
-weights halfway between the two (wise: \`mmst average --weight ${WISE:-0.5}\`), each calibrated alike; scored as served (on-road preference 4, seed 7, fp32 generator; modes: six of 200 draws; paired: \
-the mean per-window difference in minFDE_6 from base, with its standard error)." \
-  --split "calib=calib (2 held-out towns)" --split "ctval=calib towns built with turnarounds" \
-  --split "uval=held-out priority town, turnarounds" --split "close=held-out close-junction town" \
-  --split "test=Berlin (test)" "${every[@]}" base long wise >"$out/report.md"
-cat "$out/report.md"
+held_out_report "$out" "\`$base\` (base), the same trained on from its own state to $epochs epochs of its data (long) \
+and the weights halfway between the two (wise: \`mmst average --weight ${WISE:-0.5}\`), each calibrated alike; scored as \
+served (on-road preference 4, seed 7, fp32 generator; modes: six of 200 draws; paired: the mean per-window difference in \
+minFDE_6 from base, with its standard error)." \
+  "${held_out_splits[@]}" "${close_split[@]}" "${berlin_split[@]}" "${every[@]}" base long wise
