@@ -126,12 +126,17 @@ absl::StatusOr<nlohmann::json> Evaluate(Predictor& predictor, const datasets::Da
   }
   // One window's line: its metrics for `sets` (the answer for each k).
   auto write_window = [&](size_t index, const std::function<const std::vector<Trajectory>&(size_t)>& set_for,
-                          const Trajectory& truth, const std::map<size_t, std::vector<double>>& probabilities) {
+                          const Trajectory& truth, const std::map<size_t, std::vector<double>>& probabilities,
+                          const std::vector<Trajectory>& draws) {
     const auto& s = dataset.samples()[index];
     const double leader = features::LeaderDistance(
         s.window.history, dataset.Neighbors(index, builder.config().raster, builder.tolerance_s()), builder.tolerance_s());
     nlohmann::json line = {{"index", index}, {"key", s.key}, {"leader_m", leader < 0 ? nlohmann::json(nullptr) : nlohmann::json(leader)}};
     line["speed_mps"] = features::SpeedAtEnd(s.window.history);  // at t, from the history
+    // How far the truth travels, and the share of the draws that travel less far: the draws'
+    // speed calibration, whatever their route.
+    line["travel_m"] = PathLength(truth);
+    line["drawsShorter"] = ShareShorter(draws, truth);
     for (size_t k : options.ks) {
       const auto& set = set_for(k);
       if (k > set.size()) continue;
@@ -185,7 +190,7 @@ absl::StatusOr<nlohmann::json> Evaluate(Predictor& predictor, const datasets::Da
       };
       if (!modes) {
         metrics.Add(predictions[i], FutureOf(*samples[i]), off_road_of(predictions[i]));
-        if (per_window) write_window(indices[i], [&](size_t) -> const std::vector<Trajectory>& { return predictions[i]; }, FutureOf(*samples[i]), {});
+        if (per_window) write_window(indices[i], [&](size_t) -> const std::vector<Trajectory>& { return predictions[i]; }, FutureOf(*samples[i]), {}, predictions[i]);
         continue;
       }
       std::map<size_t, std::vector<Trajectory>> sets;
@@ -200,7 +205,7 @@ absl::StatusOr<nlohmann::json> Evaluate(Predictor& predictor, const datasets::Da
           set_probabilities[k] = std::move(probabilities);
         }
       }
-      if (per_window) write_window(indices[i], [&](size_t k) -> const std::vector<Trajectory>& { return sets.at(k); }, FutureOf(*samples[i]), set_probabilities);
+      if (per_window) write_window(indices[i], [&](size_t k) -> const std::vector<Trajectory>& { return sets.at(k); }, FutureOf(*samples[i]), set_probabilities, predictions[i]);
     }
     done += static_cast<long long>(samples.size());
     if (progress) progress(done, total);

@@ -39,7 +39,8 @@ struct EvalOptions {
   int shard_count = 1;
   /// When set, one JSON line per window is written here: {"index", "key", "leader_m" (the
   /// distance to the vehicle ahead in the lane at t, features::LeaderDistance; null: none within
-  /// 40 m), "speed_mps" (at t, features::SpeedAtEnd), "minADE": {k: x}, "minFDE": {k: x}; with modes
+  /// 40 m), "speed_mps" (at t, features::SpeedAtEnd), "travel_m" (the truth's PathLength),
+  /// "drawsShorter" (ShareShorter of the draws the answer is built from), "minADE": {k: x}, "minFDE": {k: x}; with modes
   /// "modes": {k: {"p", "bestADE", "bestFDE"}}}, for splitting the metrics by traffic and fitting calibration.
   std::string per_window_path;
 };

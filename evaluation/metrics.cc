@@ -74,6 +74,27 @@ FinalError FinalErrorAlongTravel(const Trajectory& p, const Trajectory& t) {
   return {ex * dx + ey * dy, -ex * dy + ey * dx};
 }
 
+double PathLength(const Trajectory& t) {
+  double length = 0;
+  Point from{0, 0};
+  for (const Point& p : t) {
+    length += Distance(from, p);
+    from = p;
+  }
+  return length;
+}
+
+double ShareShorter(const std::vector<Trajectory>& draws, const Trajectory& truth) {
+  if (draws.empty()) throw std::invalid_argument("ShareShorter: no draws");
+  const double target = PathLength(truth);
+  double shorter = 0;
+  for (const auto& d : draws) {
+    const double length = PathLength(d);
+    shorter += length < target ? 1.0 : (length == target ? 0.5 : 0.0);
+  }
+  return shorter / static_cast<double>(draws.size());
+}
+
 double MaxDisplacement(const Trajectory& p, const Trajectory& t) {
   Check(p, t);
   double worst = 0;

@@ -38,6 +38,13 @@ struct FinalError {
   double along = 0, across = 0;
 };
 FinalError FinalErrorAlongTravel(const Trajectory& prediction, const Trajectory& truth);
+/// The distance travelled along `t` from the agent at t (the origin): the sum of its steps.
+double PathLength(const Trajectory& t);
+/// The share of `draws` that travel less far than `truth` over the horizon (PathLength), ties
+/// counted half: a probability integral transform of the travelled distance. Draws that match the
+/// futures' distribution in speed give a share uniform on [0, 1] over windows; a share near 1 in
+/// most windows says the draws are too slow.
+double ShareShorter(const std::vector<Trajectory>& draws, const Trajectory& truth);
 
 /// Per-agent metrics for the first k of `samples` (k <= samples.size()).
 double MinAde(const std::vector<Trajectory>& samples, const Trajectory& truth, size_t k);

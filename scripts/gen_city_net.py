@@ -45,7 +45,25 @@ def main():
     ap.add_argument("--junction-weights", default="0.4,0.35,0.15,0.1",
                     help="relative shares of traffic_light, priority, right_before_left, allway_stop among the "
                          "junctions of three or more roads (real cities: most are unsignalised priority junctions)")
+    ap.add_argument("--arterial-lanes", default="2,2,3", help="lane counts an arterial is drawn from (uniformly)")
+    ap.add_argument("--arterial-speeds", default="13.9,16.7,19.4", help="speed limits (m/s) an arterial is drawn from")
+    ap.add_argument("--side-lanes", default="1,1,2", help="lane counts a side street is drawn from")
+    ap.add_argument("--side-speeds", default="8.3,11.1,13.9", help="speed limits (m/s) a side street is drawn from")
     a = ap.parse_args()
+
+    def choices(text, kind, name):
+        try:
+            values = [kind(v) for v in text.split(",")]
+        except ValueError:
+            ap.error(f"{name}: comma-separated numbers ({text!r})")
+        if not values or min(values) <= 0:
+            ap.error(f"{name}: every value > 0 ({text!r})")
+        return values
+
+    arterial_lanes = choices(a.arterial_lanes, int, "--arterial-lanes")
+    arterial_speeds = choices(a.arterial_speeds, float, "--arterial-speeds")
+    side_lanes = choices(a.side_lanes, int, "--side-lanes")
+    side_speeds = choices(a.side_speeds, float, "--side-speeds")
     rng = random.Random(a.seed)
 
     angle = rng.uniform(0, math.pi / 2)
@@ -131,9 +149,9 @@ def main():
         bend = rng.uniform(-0.22, 0.22) if rng.random() < a.curved else 0.0
         shape = bezier(p0, p1, bend)
         if arterial:
-            lanes, speed, prio = rng.choice([2, 2, 3]), rng.choice([13.9, 16.7, 19.4]), 5
+            lanes, speed, prio = rng.choice(arterial_lanes), rng.choice(arterial_speeds), 5
         else:
-            lanes, speed, prio = rng.choice([1, 1, 2]), rng.choice([8.3, 11.1, 13.9]), 2
+            lanes, speed, prio = rng.choice(side_lanes), rng.choice(side_speeds), 2
         out_edges.append((f"{pid}-{qid}", pid, qid, lanes, speed, prio, shape))
         out_edges.append((f"{qid}-{pid}", qid, pid, lanes, speed, prio, list(reversed(shape))))
 

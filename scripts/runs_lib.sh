@@ -3,8 +3,8 @@
 # named runs side by side) needs from its caller an associative array `flags` (the known names), an
 # array `order` (them, in order, for the error), `jobs` (runs at a time) and a function `run NAME`;
 # mixed_train_args serves the scripts that train on the mixed data, served_score those that score arms as served,
-# train_calibrated, score_held_out, score_split and held_out_report those that train arms on from a shipped
-# model, score and report them.
+# train_calibrated, copy_arm, copy_base_scores, score_held_out, score_split and held_out_report those that train
+# arms on from a shipped model (or reuse another experiment's), score and report them.
 run_named() {  # run_named WHAT NAME...: `run NAME` for each, `jobs` at a time; an unknown NAME ends the script
   local what=$1 i=0 name
   shift
@@ -36,6 +36,22 @@ train_calibrated() {  # train_calibrated MMST THREADS OUT ARM DATA BASE VAL CALI
       --max-steps "${STEPS:-2000}" --seed "${SEED:-9}" --threads "$threads" --loader-threads 1 --resume \
       --out "$out/$arm.mmst" >"$out/$arm.train.txt" 2>"$out/$arm.train.err"
   calibrate_once "$mmst" "$threads" "$out" "$arm-ct" "$out/$arm.mmst" "$calib"
+}
+copy_arm() {  # copy_arm FROM OUT ARM: another experiment's trained and calibrated ARM (FROM/ARM.mmst, its log,
+  # FROM/ARM-ct.mmst) and its scores (FROM/scores/*-ARM-*) into OUT, so that train_calibrated and score_split
+  # find them done; each file once
+  local from=$1 out=$2 arm=$3 f dest
+  for f in "$from/$arm".mmst "$from/$arm".mmst.log.jsonl "$from/$arm"-ct.{mmst,calibrated} "$from"/scores/*-"$arm"-*; do
+    [[ -e "$f" ]] || { echo "$(basename "$0" .sh): $f is missing" >&2; exit 2; }
+    [[ "$f" == */scores/* ]] && dest=$out/scores || dest=$out
+    [[ -e "$dest/$(basename "$f")" ]] || cp "$f" "$dest/"
+  done
+}
+copy_base_scores() {  # copy_base_scores FROM OUT: FROM's scores of its base and of constant velocity into OUT/scores, once
+  local f
+  for f in "$1"/scores/*-base-* "$1"/scores/*-cv.json*; do
+    [[ -e "$2/scores/$(basename "$f")" ]] || cp "$f" "$2/scores/"
+  done
 }
 calibrate_once() {  # calibrate_once MMST THREADS OUT NAME MODEL DATA: OUT/NAME.mmst, MODEL with its modes fitted on
   # DATA (OUT/NAME.calibrate.txt its report), once

@@ -32,6 +32,15 @@ close_town() {  # close_town NAME SEED NX NY SPACING_M
   town "$1" "$2" --nx "$3" --ny "$4" --spacing "$5" --jitter 0.25 --drop 0.3 --curved 0.3 --roundabouts 0 \
     --junction-weights 0.05,0.8,0.1,0.05
 }
+# A procedural town of main streets as a real city's: single-lane through roads (mostly; some two) at
+# the urban 50 km/h (13.9 m/s) with priority over single-lane 30 km/h side streets (and some 50) that
+# join them every few tens of metres (lattice spacing SPACING_M, many links dropped so that many
+# junctions are T-junctions), almost all of them priority junctions, no roundabouts.
+main_street_town() {  # main_street_town NAME SEED NX NY SPACING_M
+  town "$1" "$2" --nx "$3" --ny "$4" --spacing "$5" --jitter 0.2 --drop 0.35 --curved 0.3 --roundabouts 0 \
+    --junction-weights 0.04,0.88,0.04,0.04 --arterial-lanes 1,1,1,2 --arterial-speeds 13.9 \
+    --side-lanes 1 --side-speeds 8.3,8.3,13.9
+}
 town_seeds="101 102 103 104"
 simulate_seeds() {  # simulate_seeds NAME...: each network $out/sumo/NAME.net.xml simulated with each of
   # town_seeds (NAME-SEED), 1,200 s of trips every 1.5 s, two at a time: four runs, so a town weighs more than its size

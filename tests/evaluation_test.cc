@@ -46,6 +46,25 @@ TEST(Metrics, FinalErrorSplitsAlongAndAcrossTheTruthsTravel) {
   EXPECT_DOUBLE_EQ(e.across, -1.0);
 }
 
+TEST(Metrics, PathLengthSumsTheStepsFromTheOrigin) {
+  EXPECT_DOUBLE_EQ(PathLength({{3, 4}, {3, 4}, {6, 8}}), 10.0);  // 5, a stop, 5
+  EXPECT_DOUBLE_EQ(PathLength({{0, 0}, {0, 0}}), 0.0);
+  EXPECT_DOUBLE_EQ(PathLength({{-1, 0}, {-1, 2}}), 3.0);  // reversing counts as travel
+}
+
+TEST(Metrics, ShareShorterRanksTheTruthsTravelAmongTheDraws) {
+  const Trajectory truth = {{3, 4}, {6, 8}};  // 10 m
+  const std::vector<Trajectory> draws = {
+      {{1, 0}, {2, 0}},     // 2 m: shorter
+      {{0, 5}, {0, 10}},    // 10 m, another route: a tie, half
+      {{0, 6}, {0, 12}},    // 12 m: longer
+      {{4, 0}, {8, 0}},     // 8 m: shorter
+  };
+  EXPECT_DOUBLE_EQ(ShareShorter(draws, truth), 2.5 / 4);
+  EXPECT_DOUBLE_EQ(ShareShorter({draws[2]}, truth), 0.0);
+  EXPECT_THROW(ShareShorter({}, truth), std::invalid_argument);
+}
+
 TEST(Metrics, MissRateThresholdIsInclusiveAtTwoMetres) {
   // S1's worst point is exactly 2 m off: still a miss (>= 2 m); S0's is 2.5 m.
   EXPECT_TRUE(Missed(kSamples, kTruth, 2));

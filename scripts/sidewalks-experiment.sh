@@ -1,0 +1,98 @@
+#!/usr/bin/env bash
+# Sidewalks on every road of the training networks (docs/DIAGNOSIS.md, "Sidewalks"). netconvert's
+# --sidewalks.guess adds a sidewalk to a road only up to --sidewalks.guess.max-speed (13.89 m/s by
+# default), and the procedural towns' roads of 13.9, 16.7 and 19.4 m/s lie above it: in the training
+# data a sidewalk means a road of 8.3 - 13.89 m/s, none a faster one, and the model reads a sidewalk
+# as a slow road. A real city's 50 km/h streets have sidewalks (Berlin's: 618 of 691). Every network
+# of the shipped model's training set (CLOSE_DIR/close-train) is rebuilt from its own .net.xml with a
+# sidewalk on every road up to MAX_SPEED (nothing else changes: the same roads, lanes between
+# junctions, connections and turnarounds; no pedestrians are simulated, so the simulated tracks are
+# kept), and the calib towns built with turnarounds alike; the model the shipped one was trained from
+# is trained on the rebuilt data from the same start, schedule and steps as close-junctions-experiment.sh's
+# `close` arms (`walk`, each seed of SEEDS), calibrated on the rebuilt calib towns and scored as served
+# on the held-out splits (as they were built, and the calib towns rebuilt), with per-window differences
+# paired against `close` of the same seed. No real-world network goes into training.
+# Usage: scripts/sidewalks-experiment.sh BENCH_DIR PRIO_DIR CLOSE_DIR OUT_DIR
+#   BENCH_DIR: scripts/make-sumo-benchmark.sh output; PRIO_DIR: priority-junctions-experiment.sh output
+#   (its calib-turnarounds and turnarounds-val splits); CLOSE_DIR: close-junctions-experiment.sh output (its
+#   close-train and close-val, its close-sSEED arms and their scores, copied in, are not trained or scored again).
+#   Env: BASE (model/weights/mmst-cpu-2026-12-25.mmst, the close arms' start), MAX_SPEED (20 m/s: above every
+#   generated road), SEEDS (10 11), EPOCHS (3) x STEPS (2000), LR (1.5e-4), THREADS (2), MMST (build/bin/mmst);
+#   DATA_ONLY=1 builds the networks and datasets and stops. Every stage resumes from what it wrote when rerun.
+# Also a diagnostic split, Berlin's windows on its map with its sidewalks removed (scripts/strip_sidewalks.py).
+# Writes OUT_DIR/nets (the rebuilt networks), OUT_DIR/walk-train, OUT_DIR/calib-walk, OUT_DIR/test-nowalk,
+# OUT_DIR/walk-sSEED.mmst
+# (+ -ct.mmst, calibrated), OUT_DIR/scores/*.json(l) and OUT_DIR/report.md.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+usage="usage: sidewalks-experiment.sh BENCH_DIR PRIO_DIR CLOSE_DIR OUT_DIR"
+bench=${1:?$usage} prio=${2:?$usage} close=${3:?$usage} out=${4:?$usage}
+mmst=${MMST:-build/bin/mmst}
+base=${BASE:-model/weights/mmst-cpu-2026-12-25.mmst} threads=${THREADS:-2} max_speed=${MAX_SPEED:-20}
+mkdir -p "$out/nets" "$out/scores"
+# shellcheck source=scripts/runs_lib.sh
+source scripts/runs_lib.sh
+
+# rebuilt_args DATASET_DIR: the dataset's --net / --fcd pairs (one a line) with each network rebuilt
+# into OUT_DIR/nets (once; the Nth input as N-NAME.net.xml), then its window's --stride-steps / --min-travel.
+rebuilt_args() {
+  /usr/bin/python3 - "$1" <<'PY'
+import json, sys
+d = json.load(open(sys.argv[1] + "/dataset.json"))
+for n, i in enumerate(d["inputs"]):
+    print(n, i["net"], i["fcd"])
+w = d["window"]
+print("window", w["stride_steps"], w["min_travel_m"])
+PY
+}
+with_sidewalks() {  # with_sidewalks NET OUT: NET with a sidewalk (and its crossings) on every road that has none, up to
+  # max_speed; its roads, lanes and connections kept as loaded; the corner detail the benchmark's
+  netconvert -s "$1" --sidewalks.guess --sidewalks.guess.max-speed "$max_speed" --crossings.guess \
+    --junctions.corner-detail 5 -o "$2" >/dev/null 2>&1
+}
+without_sidewalks() {  # without_sidewalks NET OUT: NET's map with every sidewalk, walking area and crossing removed
+  /usr/bin/python3 scripts/strip_sidewalks.py "$1" "$2" >/dev/null
+}
+build_rebuilt() {  # build_rebuilt DATASET_DIR OUT_DATASET REBUILD: OUT_DATASET from DATASET_DIR's tracks on its
+  # networks rebuilt by REBUILD NET OUT (with_sidewalks or without_sidewalks), each into OUT_DIR/nets once
+  local n net fcd args=() name rebuilt
+  while read -r n net fcd; do
+    if [[ "$n" == window ]]; then
+      args+=(--stride-steps "$net" --min-travel "$fcd")
+      continue
+    fi
+    name=$(basename "$net" .net.xml) rebuilt=$out/nets/$(basename "$2")-$n-$name.net.xml
+    [[ -f "$rebuilt" ]] || "$3" "$net" "$rebuilt"
+    args+=(--net "$rebuilt" --fcd "$fcd")
+  done < <(rebuilt_args "$1")
+  "$mmst" data sumo "${args[@]}" --out "$2" >"$2.txt"
+}
+[[ -f "$out/walk-train/dataset.json" ]] || build_rebuilt "$close/close-train" "$out/walk-train" with_sidewalks
+[[ -f "$out/calib-walk/dataset.json" ]] || build_rebuilt "$prio/calib-turnarounds/data" "$out/calib-walk" with_sidewalks
+# A diagnostic split: Berlin's windows on its map without sidewalks (what the sidewalks tell a model).
+[[ -f "$out/test-nowalk/dataset.json" ]] || build_rebuilt "$bench/test" "$out/test-nowalk" without_sidewalks
+[[ -n "${DATA_ONLY:-}" ]] && exit 0
+
+read -ra seeds <<<"${SEEDS:-10 11}"
+arms=()
+for seed in "${seeds[@]}"; do
+  copy_arm "$close" "$out" "close-s$seed"  # the control: close-junctions-experiment.sh's arm
+  EPOCHS=${EPOCHS:-3} SEED=$seed train_calibrated "$mmst" "$threads" "$out" "walk-s$seed" "$out/walk-train" "$base" \
+    "$bench/val" "$out/calib-walk"
+  arms+=("close-s$seed" "walk-s$seed")
+done
+copy_base_scores "$close" "$out"
+score_held_out "$mmst" "$threads" "$out" "$bench" "$prio" "$base" "${arms[@]}"
+score_split "$mmst" "$threads" "$out" close "$close/close-val" "$base" "${arms[@]}"
+score_split "$mmst" "$threads" "$out" ctwalk "$out/calib-walk" "$base" "${arms[@]}"
+score_split "$mmst" "$threads" "$out" nowalk "$out/test-nowalk" "$base" "${arms[@]}"
+pairs=()
+for seed in "${seeds[@]}"; do pairs+=(--pair "walk-s$seed=close-s$seed"); done
+held_out_report "$out" "\`$base\` (base) trained on with three towns of close junctions (close: the shipped model is \
+close-s10) or on the same windows with every training network rebuilt with a sidewalk on every road (walk), each seed \
+of each at its own fitted spread and temperature (walk's on the calib towns rebuilt alike); scored as served (on-road \
+preference 4, seed 7, fp32 generator; modes: six of 200 draws; paired: the mean per-window difference in minFDE_6, with \
+its standard error)." "${held_out_splits[@]}" "${close_split[@]}" \
+  --split "ctwalk=calib towns built with turnarounds, a sidewalk on every road" "${berlin_split[@]}" \
+  --split "nowalk=Berlin, its map without sidewalks (diagnostic)" "${pairs[@]}" base \
+  "${arms[@]}"
