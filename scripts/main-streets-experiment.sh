@@ -1,12 +1,12 @@
 #!/usr/bin/env bash
-# Main streets in the training data (docs/DIAGNOSIS.md, "Main streets"): on Berlin the model's
-# draws travel less far than its cars do, most of all on its single-lane 50 km/h streets, where
+# Main streets in the training data (docs/DIAGNOSIS.md, "Main streets and sidewalks"): on Berlin
+# the model's draws travel less far than its cars do, most of all on its single-lane 50 km/h streets, where
 # cars keep their speed past junction after junction of side streets that give way to them. In the
 # generated towns a single-lane road is a side street: slower, crossing other side streets as an
 # equal, its cars turning and yielding. Three procedural towns of main streets (sumo_lib.sh
-# main_street_town), each simulated with eight seeds, are added to the shipped model's training set
-# (CLOSE_DIR/close-train); the model it was trained from is trained on them from the same start,
-# schedule and steps as close-junctions-experiment.sh's `close` arms (`main`, each seed of SEEDS),
+# main_street_town), each simulated with eight seeds, are added to the training set of
+# close-junctions-experiment.sh's `close` arms (CLOSE_DIR/close-train); the model those were trained
+# from is trained on it from the same start, schedule and steps as close-junctions-experiment.sh's `close` arms (`main`, each seed of SEEDS),
 # each calibrated on the calib towns built with turnarounds and scored as served on the held-out
 # splits, a fourth main-street town (main-v, held out) among them, with per-window differences
 # paired against `close` of the same seed. No real-world network goes into training.
@@ -77,8 +77,8 @@ score_split "$mmst" "$threads" "$out" close "$close/close-val" "$base" "${arms[@
 score_split "$mmst" "$threads" "$out" main "$out/main-val" "$base" "${arms[@]}"
 pairs=()
 for seed in "${seeds[@]}"; do pairs+=(--pair "main-s$seed=close-s$seed"); done
-held_out_report "$out" "\`$base\` (base) trained on with three towns of close junctions (close: the shipped model is \
-close-s10) or with three towns of main streets as well (main), each seed of each at its own fitted spread and \
+held_out_report "$out" "\`$base\` (base) trained on with three towns of close junctions (close: close-s10 was shipped on \
+the morning of 2026-12-25) or with three towns of main streets as well (main), each seed of each at its own fitted spread and \
 temperature; scored as served (on-road preference 4, seed 7, fp32 generator; modes: six of 200 draws; paired: the mean \
 per-window difference in minFDE_6, with its standard error)." "${held_out_splits[@]}" "${close_split[@]}" \
   --split "main=held-out main-street town" "${berlin_split[@]}" "${pairs[@]}" base "${arms[@]}"

@@ -1,13 +1,14 @@
 #!/usr/bin/env bash
-# Sidewalks on every road of the training networks (docs/DIAGNOSIS.md, "Sidewalks"). netconvert's
-# --sidewalks.guess adds a sidewalk to a road only up to --sidewalks.guess.max-speed (13.89 m/s by
-# default), and the procedural towns' roads of 13.9, 16.7 and 19.4 m/s lie above it: in the training
+# Sidewalks on every road of the training networks (docs/DIAGNOSIS.md, "Main streets and
+# sidewalks"). netconvert's --sidewalks.guess adds a sidewalk to a road only up to
+# --sidewalks.guess.max-speed (13.89 m/s by default), and the procedural towns' roads of 13.9, 16.7 and 19.4 m/s lie above it: in the training
 # data a sidewalk means a road of 8.3 - 13.89 m/s, none a faster one, and the model reads a sidewalk
 # as a slow road. A real city's 50 km/h streets have sidewalks (Berlin's: 618 of 691). Every network
-# of the shipped model's training set (CLOSE_DIR/close-train) is rebuilt from its own .net.xml with a
+# of the training set of close-junctions-experiment.sh's `close` arms (CLOSE_DIR/close-train; close-s10
+# was shipped on the morning of 2026-12-25) is rebuilt from its own .net.xml with a
 # sidewalk on every road up to MAX_SPEED (nothing else changes: the same roads, lanes between
 # junctions, connections and turnarounds; no pedestrians are simulated, so the simulated tracks are
-# kept), and the calib towns built with turnarounds alike; the model the shipped one was trained from
+# kept), and the calib towns built with turnarounds alike; the model the close arms were trained from
 # is trained on the rebuilt data from the same start, schedule and steps as close-junctions-experiment.sh's
 # `close` arms (`walk`, each seed of SEEDS), calibrated on the rebuilt calib towns and scored as served
 # on the held-out splits (as they were built, and the calib towns rebuilt), with per-window differences
@@ -88,8 +89,8 @@ score_split "$mmst" "$threads" "$out" ctwalk "$out/calib-walk" "$base" "${arms[@
 score_split "$mmst" "$threads" "$out" nowalk "$out/test-nowalk" "$base" "${arms[@]}"
 pairs=()
 for seed in "${seeds[@]}"; do pairs+=(--pair "walk-s$seed=close-s$seed"); done
-held_out_report "$out" "\`$base\` (base) trained on with three towns of close junctions (close: the shipped model is \
-close-s10) or on the same windows with every training network rebuilt with a sidewalk on every road (walk), each seed \
+held_out_report "$out" "\`$base\` (base) trained on with three towns of close junctions (close: close-s10 was shipped on \
+the morning of 2026-12-25) or on the same windows with every training network rebuilt with a sidewalk on every road (walk), each seed \
 of each at its own fitted spread and temperature (walk's on the calib towns rebuilt alike); scored as served (on-road \
 preference 4, seed 7, fp32 generator; modes: six of 200 draws; paired: the mean per-window difference in minFDE_6, with \
 its standard error)." "${held_out_splits[@]}" "${close_split[@]}" \

@@ -1,8 +1,8 @@
 #!/usr/bin/env python3
 """A SUMO network without its sidewalks: every lane that only pedestrians (or bicycles) may use,
 and every walking area and crossing, removed; the vehicle lanes, junctions and connections are left
-as they are (docs/DIAGNOSIS.md, "Sidewalks": what a map's sidewalks tell the model, on the same
-tracks). The result is a map to rasterise, not a network to simulate: connections still name the
+as they are (docs/DIAGNOSIS.md, "Main streets and sidewalks": what a map's sidewalks tell the
+model, on the same tracks). The result is a map to rasterise, not a network to simulate: connections still name the
 removed lanes' indices.
 Usage: strip_sidewalks.py IN.net.xml OUT.net.xml
 """

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Whether the model's draws travel as far as the vehicles do (docs/DIAGNOSIS.md, "Main streets").
+"""Whether the model's draws travel as far as the vehicles do (docs/DIAGNOSIS.md, "Main streets and sidewalks").
 
 `mmst eval --per-window` writes, for each window, `drawsShorter`: the share of the draws an answer
 is built from that travel less far over the horizon than the truth (evaluation::ShareShorter, a
