@@ -19,7 +19,8 @@
 #   close-train and close-val, its close-sSEED arms and their scores, copied in, are not trained or scored again).
 #   Env: BASE (model/weights/mmst-cpu-2026-12-25.mmst, the close arms' start), MAX_SPEED (20 m/s: above every
 #   generated road), SEEDS (10 11), EPOCHS (3) x STEPS (2000), LR (1.5e-4), THREADS (2), MMST (build/bin/mmst);
-#   DATA_ONLY=1 builds the networks and datasets and stops. Every stage resumes from what it wrote when rerun.
+#   DATA_ONLY=1 builds the networks and datasets and stops; MAIN_DIR (main-streets-experiment.sh output) adds the
+#   `walk-main` arms (MAIN_SEEDS, default SEEDS). Every stage resumes from what it wrote when rerun.
 # Also a diagnostic split, Berlin's windows on its map with its sidewalks removed (scripts/strip_sidewalks.py).
 # Writes OUT_DIR/nets (the rebuilt networks), OUT_DIR/walk-train, OUT_DIR/calib-walk, OUT_DIR/test-nowalk,
 # OUT_DIR/walk-sSEED.mmst
@@ -82,18 +83,35 @@ for seed in "${seeds[@]}"; do
     "$bench/val" "$out/calib-walk"
   arms+=("close-s$seed" "walk-s$seed")
 done
+# With MAIN_DIR (main-streets-experiment.sh output): its main-street towns rebuilt alike and added
+# (`walk-main`, each seed of MAIN_SEEDS, paired against `walk` of the same seed), and its held-out
+# main-street town rebuilt alike as a split.
+pairs=()
+for seed in "${seeds[@]}"; do pairs+=(--pair "walk-s$seed=close-s$seed"); done
+main_splits=()
+if [[ -n "${MAIN_DIR:-}" ]]; then
+  [[ -f "$out/walk-main-train/dataset.json" ]] || build_rebuilt "$MAIN_DIR/main-train" "$out/walk-main-train" with_sidewalks
+  [[ -f "$out/main-walk/dataset.json" ]] || build_rebuilt "$MAIN_DIR/main-val" "$out/main-walk" with_sidewalks
+  read -ra main_seeds <<<"${MAIN_SEEDS:-${seeds[*]}}"
+  for seed in "${main_seeds[@]}"; do
+    EPOCHS=${EPOCHS:-3} SEED=$seed train_calibrated "$mmst" "$threads" "$out" "walk-main-s$seed" "$out/walk-main-train" \
+      "$base" "$bench/val" "$out/calib-walk"
+    arms+=("walk-main-s$seed")
+    pairs+=(--pair "walk-main-s$seed=walk-s$seed")
+  done
+  main_splits=(--split "mainwalk=held-out main-street town, a sidewalk on every road")
+fi
 copy_base_scores "$close" "$out"
 score_held_out "$mmst" "$threads" "$out" "$bench" "$prio" "$base" "${arms[@]}"
 score_split "$mmst" "$threads" "$out" close "$close/close-val" "$base" "${arms[@]}"
 score_split "$mmst" "$threads" "$out" ctwalk "$out/calib-walk" "$base" "${arms[@]}"
 score_split "$mmst" "$threads" "$out" nowalk "$out/test-nowalk" "$base" "${arms[@]}"
-pairs=()
-for seed in "${seeds[@]}"; do pairs+=(--pair "walk-s$seed=close-s$seed"); done
+[[ -z "${MAIN_DIR:-}" ]] || score_split "$mmst" "$threads" "$out" mainwalk "$out/main-walk" "$base" "${arms[@]}"
 held_out_report "$out" "\`$base\` (base) trained on with three towns of close junctions (close: close-s10 was shipped on \
-the morning of 2026-12-25) or on the same windows with every training network rebuilt with a sidewalk on every road (walk), each seed \
-of each at its own fitted spread and temperature (walk's on the calib towns rebuilt alike); scored as served (on-road \
-preference 4, seed 7, fp32 generator; modes: six of 200 draws; paired: the mean per-window difference in minFDE_6, with \
-its standard error)." "${held_out_splits[@]}" "${close_split[@]}" \
-  --split "ctwalk=calib towns built with turnarounds, a sidewalk on every road" "${berlin_split[@]}" \
-  --split "nowalk=Berlin, its map without sidewalks (diagnostic)" "${pairs[@]}" base \
-  "${arms[@]}"
+the morning of 2026-12-25) or on the same windows with every training network rebuilt with a sidewalk on every road (walk; \
+walk-main: with main-streets-experiment.sh's towns rebuilt alike as well), each seed of each at its own fitted spread and \
+temperature (walk's on the calib towns rebuilt alike); scored as served (on-road preference 4, seed 7, fp32 generator; \
+modes: six of 200 draws; paired: the mean per-window difference in minFDE_6, with its standard error)." \
+  "${held_out_splits[@]}" "${close_split[@]}" \
+  --split "ctwalk=calib towns built with turnarounds, a sidewalk on every road" "${main_splits[@]}" "${berlin_split[@]}" \
+  --split "nowalk=Berlin, its map without sidewalks (diagnostic)" "${pairs[@]}" base "${arms[@]}"
