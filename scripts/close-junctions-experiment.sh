@@ -49,15 +49,7 @@ towns() {  # three training towns and a held-out one, simulated (the held-out on
 [[ -f "$out/sumo/close-v.fcd.xml.gz" && -f "$out/sumo/close-3-${town_seeds##* }.fcd.xml.gz" ]] || towns
 if [[ ! -f "$out/close-train/dataset.json" ]]; then
   # DATA's own inputs and window, and the towns' simulations.
-  mapfile -t args < <(/usr/bin/python3 - "$data" <<'PY'
-import json, sys
-d = json.load(open(sys.argv[1] + "/dataset.json"))
-for i in d["inputs"]:
-    print("--net", i["net"], "--fcd", i["fcd"], sep="\n")
-w = d["window"]
-print("--stride-steps", w["stride_steps"], "--min-travel", w["min_travel_m"], sep="\n")
-PY
-)
+  mapfile -t args < <(dataset_args "$data")
   # shellcheck disable=SC2046  # seeds_pairs' words
   "$mmst" data sumo "${args[@]}" $(seeds_pairs close-1 close-2 close-3) --out "$out/close-train" >"$out/close-train.txt"
 fi

@@ -46,15 +46,7 @@ towns() {  # three training towns and a held-out one, simulated (the held-out on
 [[ -f "$out/sumo/main-v.fcd.xml.gz" && -f "$out/sumo/main-3-${town_seeds##* }.fcd.xml.gz" ]] || towns
 if [[ ! -f "$out/main-train/dataset.json" ]]; then
   # The close arms' own inputs and window, and the towns' simulations.
-  mapfile -t args < <(/usr/bin/python3 - "$close/close-train" <<'PY'
-import json, sys
-d = json.load(open(sys.argv[1] + "/dataset.json"))
-for i in d["inputs"]:
-    print("--net", i["net"], "--fcd", i["fcd"], sep="\n")
-w = d["window"]
-print("--stride-steps", w["stride_steps"], "--min-travel", w["min_travel_m"], sep="\n")
-PY
-)
+  mapfile -t args < <(dataset_args "$close/close-train")
   # shellcheck disable=SC2046  # seeds_pairs' words
   "$mmst" data sumo "${args[@]}" $(seeds_pairs main-1 main-2 main-3) --out "$out/main-train" >"$out/main-train.txt"
 fi

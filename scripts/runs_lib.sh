@@ -3,7 +3,7 @@
 # named runs side by side) needs from its caller an associative array `flags` (the known names), an
 # array `order` (them, in order, for the error), `jobs` (runs at a time) and a function `run NAME`;
 # mixed_train_args serves the scripts that train on the mixed data, served_score those that score arms as served,
-# train_calibrated, copy_arm, copy_base_scores, score_held_out, score_split and held_out_report those that train
+# dataset_args those that build a dataset from another's inputs; train_calibrated, copy_arm, copy_base_scores, score_held_out, score_split and held_out_report those that train
 # arms on from a shipped model (or reuse another experiment's), score and report them.
 run_named() {  # run_named WHAT NAME...: `run NAME` for each, `jobs` at a time; an unknown NAME ends the script
   local what=$1 i=0 name
@@ -52,6 +52,17 @@ copy_base_scores() {  # copy_base_scores FROM OUT: FROM's scores of its base and
   for f in "$1"/scores/*-base-* "$1"/scores/*-cv.json*; do
     [[ -e "$2/scores/$(basename "$f")" ]] || cp "$f" "$2/scores/"
   done
+}
+dataset_args() {  # dataset_args DATASET_DIR: the `mmst data sumo` words that built it, one a line: each input's
+  # --net NET --fcd FCD, then its window's --stride-steps and --min-travel (read back from its dataset.json)
+  /usr/bin/python3 - "$1" <<'PY'
+import json, sys
+d = json.load(open(sys.argv[1] + "/dataset.json"))
+for i in d["inputs"]:
+    print("--net", i["net"], "--fcd", i["fcd"], sep="\n")
+w = d["window"]
+print("--stride-steps", w["stride_steps"], "--min-travel", w["min_travel_m"], sep="\n")
+PY
 }
 calibrate_once() {  # calibrate_once MMST THREADS OUT NAME MODEL DATA: OUT/NAME.mmst, MODEL with its modes fitted on
   # DATA (OUT/NAME.calibrate.txt its report), once

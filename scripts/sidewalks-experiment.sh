@@ -35,18 +35,6 @@ mkdir -p "$out/nets" "$out/scores"
 # shellcheck source=scripts/runs_lib.sh
 source scripts/runs_lib.sh
 
-# rebuilt_args DATASET_DIR: the dataset's --net / --fcd pairs (one a line) with each network rebuilt
-# into OUT_DIR/nets (once; the Nth input as N-NAME.net.xml), then its window's --stride-steps / --min-travel.
-rebuilt_args() {
-  /usr/bin/python3 - "$1" <<'PY'
-import json, sys
-d = json.load(open(sys.argv[1] + "/dataset.json"))
-for n, i in enumerate(d["inputs"]):
-    print(n, i["net"], i["fcd"])
-w = d["window"]
-print("window", w["stride_steps"], w["min_travel_m"])
-PY
-}
 with_sidewalks() {  # with_sidewalks NET OUT: NET with a sidewalk (and its crossings) on every road that has none, up to
   # max_speed; its roads, lanes and connections kept as loaded; the corner detail the benchmark's
   netconvert -s "$1" --sidewalks.guess --sidewalks.guess.max-speed "$max_speed" --crossings.guess \
@@ -56,17 +44,20 @@ without_sidewalks() {  # without_sidewalks NET OUT: NET's map with every sidewal
   /usr/bin/python3 scripts/strip_sidewalks.py "$1" "$2" >/dev/null
 }
 build_rebuilt() {  # build_rebuilt DATASET_DIR OUT_DATASET REBUILD: OUT_DATASET from DATASET_DIR's tracks on its
-  # networks rebuilt by REBUILD NET OUT (with_sidewalks or without_sidewalks), each into OUT_DIR/nets once
-  local n net fcd args=() name rebuilt
-  while read -r n net fcd; do
-    if [[ "$n" == window ]]; then
-      args+=(--stride-steps "$net" --min-travel "$fcd")
-      continue
+  # networks rebuilt by REBUILD NET OUT (with_sidewalks or without_sidewalks), each into OUT_DIR/nets once (the
+  # Nth input's as OUT_DATASET-N-NAME.net.xml)
+  local words args=() i n=0 rebuilt
+  mapfile -t words < <(dataset_args "$1")
+  for ((i = 0; i < ${#words[@]}; i++)); do
+    if [[ "${words[i]}" == --net ]]; then
+      rebuilt=$out/nets/$(basename "$2")-$n-$(basename "${words[i + 1]}" .net.xml).net.xml
+      [[ -f "$rebuilt" ]] || "$3" "${words[i + 1]}" "$rebuilt"
+      args+=(--net "$rebuilt")
+      ((++i, ++n))
+    else
+      args+=("${words[i]}")
     fi
-    name=$(basename "$net" .net.xml) rebuilt=$out/nets/$(basename "$2")-$n-$name.net.xml
-    [[ -f "$rebuilt" ]] || "$3" "$net" "$rebuilt"
-    args+=(--net "$rebuilt" --fcd "$fcd")
-  done < <(rebuilt_args "$1")
+  done
   "$mmst" data sumo "${args[@]}" --out "$2" >"$2.txt"
 }
 [[ -f "$out/walk-train/dataset.json" ]] || build_rebuilt "$close/close-train" "$out/walk-train" with_sidewalks
