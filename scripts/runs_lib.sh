@@ -64,9 +64,9 @@ w = d["window"]
 print("--stride-steps", w["stride_steps"], "--min-travel", w["min_travel_m"], sep="\n")
 PY
 }
-calibrate_once() {  # calibrate_once MMST THREADS OUT NAME MODEL DATA: OUT/NAME.mmst, MODEL with its modes fitted on
-  # DATA (OUT/NAME.calibrate.txt its report), once
-  [[ -f "$3/$4.calibrated" ]] || { "$1" calibrate --model "$5" --data "$6" --out "$3/$4.mmst" --threads "$2" \
+calibrate_once() {  # calibrate_once MMST THREADS OUT NAME MODEL DATA [FLAGS...]: OUT/NAME.mmst, MODEL with its modes
+  # fitted on DATA (and FLAGS: `mmst calibrate`'s; OUT/NAME.calibrate.txt its report), once
+  [[ -f "$3/$4.calibrated" ]] || { "$1" calibrate --model "$5" --data "$6" --out "$3/$4.mmst" --threads "$2" "${@:7}" \
     >"$3/$4.calibrate.txt" && touch "$3/$4.calibrated"; }
 }
 score_split() {  # score_split MMST THREADS OUT KEY DATA BASE ARM...: BASE (as OUT/scores/KEY-base) and each

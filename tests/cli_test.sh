@@ -119,6 +119,23 @@ sys.exit(j['modeSeeding'] != 'kmeans++' or j['modeDistance'] != 'final')" \
     >/dev/null 2>&1 || fail "samples eval of the calibrated model"
   /usr/bin/python3 -c "import json,sys; sys.exit(json.load(open('$work/cal-samples.json'))['latentScale'] != 1)" \
     || fail "eval's samples were not drawn from the prior"
+  # The temperature fitted on another split (--temperature-data, at the spread chosen on --data) is that
+  # split's own: the same fit (T, NLL and ECE) as calibrating on it alone at that spread, not --data's.
+  "$mmst" data sumo --net "$work/g.net.xml" --fcd "$work/f.xml" --stride-steps 3 --min-travel 0 --out "$work/sumo-all" \
+    >/dev/null 2>&1 || fail "data sumo --min-travel 0"
+  calibrate_t() {  # calibrate_t OUT ARG...: `mmst calibrate`'s temperature line with ARG... (one spread, 1.2)
+    "$mmst" calibrate --model "$work/nb.mmst" --out "$work/$1.mmst" --k 3 --draws 30 --max-samples 20 --onroad 1 \
+      --latent-scales 1.2 "${@:2}" >"$work/$1.out" 2>/dev/null || fail "calibrate ${*:2}"
+    grep '^mode_temperature ' "$work/$1.out"
+  }
+  t_split=$(calibrate_t cal-t --data "$work/sumo" --temperature-data "$work/sumo-all")
+  t_all=$(calibrate_t cal-all --data "$work/sumo-all")
+  t_data=$(calibrate_t cal-data --data "$work/sumo")
+  [[ -n "$t_split" && "$t_split" == "$t_all" ]] || fail "--temperature-data fitted '$t_split', the split alone '$t_all'"
+  [[ "${t_split%% on *}" != "${t_data%% on *}" ]] || fail "--temperature-data fitted what --data alone does: '$t_data'"
+  if "$mmst" calibrate --model "$work/nb.mmst" --data "$work/sumo" --temperature-data "$work/nope" --out "$work/x.mmst" \
+    2>"$work/err" >/dev/null; then fail "a missing --temperature-data accepted"; fi
+  grep -q -- "--temperature-data" "$work/err" || fail "missing --temperature-data message: $(cat "$work/err")"
   # The learned baselines through the same tools: train, eval (k above the modes: null), viz --modes.
   "$mmst" train --kind covernet --epsilon 4 --backbone-width 4 --hidden 16 --data "$work/sumo" --preset cpu \
     --out "$work/cn.mmst" --epochs 1 --max-steps 2 --batch 8 --optimizer adam --threads 1 >/dev/null 2>"$work/cn.err" \

@@ -2,7 +2,9 @@
 // modes on a held-out split: first the spread of the draws they are clustered from (the latent
 // scale s of least minFDE_k among --latent-scales: z ~ N(0, s^2 I); the model's draws are
 // narrower than real futures, docs/DIAGNOSIS.md), then the temperature of their probabilities at
-// it (the T of greatest likelihood of the mode that turned out best: evaluation/mode_calibration.h),
+// it (the T of greatest likelihood of the mode that turned out best: evaluation/mode_calibration.h;
+// on --temperature-data where given: a split that keeps every window, standing cars too, as a server
+// is asked, while the spread is chosen on the windows that move, as they are scored),
 // both with the modes' k-means started from --mode-seeding (density seeds by default: finding 46 of
 // docs/DIAGNOSIS.md) and measuring --mode-distance (the final point by default: finding 48), and
 // writes the checkpoint again with them ("mode_latent_scale", "mode_temperature", "mode_seeding",
@@ -14,6 +16,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <optional>
 #include <unistd.h>
 
 #include <nlohmann/json.hpp>
@@ -36,6 +39,8 @@ namespace {
 
 struct CalibrateFlags {
   std::string model, data, out;
+  /// Where the temperature is fitted (at the spread chosen on `data`); empty: on `data`.
+  std::string temperature_data;
   size_t k = 6, draws = 200;
   int onroad = 4, threads = 0;
   long long max_samples = 0;
@@ -111,7 +116,23 @@ int RunCalibrate(const CalibrateFlags& f) {
   const auto& chosen = *std::min_element(fits.begin(), fits.end(), [](const SpreadFit& a, const SpreadFit& b) {
     return a.min_fde < b.min_fde;  // the first listed on a tie
   });
-  const auto& windows = chosen.windows;
+  // The temperature's windows: the chosen spread's own, or those of --temperature-data at it.
+  std::optional<SpreadFit> at_temperature_data;
+  if (!f.temperature_data.empty()) {
+    auto other = datasets::Dataset::Open(f.temperature_data);
+    if (!other.ok()) {
+      std::cerr << "mmst calibrate: " << other.status().message() << "\n";
+      return 1;
+    }
+    auto fit = FitAt(f, **other, chosen.latent_scale);
+    if (!fit.ok()) {
+      std::cerr << "mmst calibrate: " << f.temperature_data << ": " << fit.status().message() << "\n";
+      return 1;
+    }
+    at_temperature_data = std::move(*fit);
+  }
+  const auto& windows = at_temperature_data ? at_temperature_data->windows : chosen.windows;
+  const std::string& temperature_split = f.temperature_data.empty() ? f.data : f.temperature_data;
   const double best_t = evaluation::FitModeTemperature(windows);
   const double before = evaluation::TopModeEce(windows, 1.0), best_ece = evaluation::TopModeEce(windows, best_t);
   const double nll_before = evaluation::BestModeNll(windows, 1.0), nll = evaluation::BestModeNll(windows, best_t);
@@ -134,6 +155,10 @@ int RunCalibrate(const CalibrateFlags& f) {
                                   {"latent_scales", tried}, {"spread_fit", "least minFDE_k"},
                                   {"onroad_candidates", f.onroad}, {"seed", f.seed}, {"fit", "best-mode likelihood"},
                                   {"nll_at_1", nll_before}, {"nll", nll}, {"ece_at_1", before}, {"ece", best_ece}};
+  if (!f.temperature_data.empty()) {
+    metadata["mode_calibration"]["temperature_data"] = f.temperature_data;
+    metadata["mode_calibration"]["spread_windows"] = chosen.windows.size();
+  }
   if (auto s = SaveCheckpoint(f.out, checkpoint->model, metadata); !s.ok()) {
     std::cerr << "mmst calibrate: " << s.message() << "\n";
     return 1;
@@ -142,7 +167,7 @@ int RunCalibrate(const CalibrateFlags& f) {
             << " at s = " << fits.front().latent_scale << " -> " << chosen.min_fde << "\n";
   std::cout << "mode_temperature " << best_t << ": best-mode NLL " << nll_before << " -> " << nll << ", top-mode ECE "
             << before << " -> " << best_ece << " on "
-            << windows.size() << " windows of " << f.data << " (k = " << f.k << ", " << f.draws << " draws)\nwrote "
+            << windows.size() << " windows of " << temperature_split << " (k = " << f.k << ", " << f.draws << " draws)\nwrote "
             << f.out << "\n";
   return 0;
 }
@@ -154,6 +179,10 @@ void RegisterCalibrate(CLI::App& app) {
   auto* cmd = app.add_subcommand("calibrate", "Fit the modes' draws' spread and probabilities' temperature on a held-out split; write both into the checkpoint");
   cmd->add_option("--model", f->model, "MMST checkpoint")->required()->check(CLI::ExistingFile);
   cmd->add_option("--data", f->data, "Held-out dataset directory (the benchmark's calib split)")->required()->check(CLI::ExistingDirectory);
+  cmd->add_option("--temperature-data", f->temperature_data,
+                  "Fit the temperature on this dataset instead (at the spread chosen on --data): e.g. the same towns "
+                  "with every window kept (mmst data sumo --min-travel 0), standing cars too, as a server is asked")
+      ->check(CLI::ExistingDirectory);
   cmd->add_option("--out", f->out, "Checkpoint to write (may be --model itself)")->required();
   cmd->add_option("--k", f->k, "Modes per answer")->check(CLI::Range(2, 64));
   cmd->add_option("--draws", f->draws, "Draws clustered into the modes")->check(CLI::Range(2, 8192));
