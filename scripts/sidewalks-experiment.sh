@@ -34,12 +34,9 @@ base=${BASE:-model/weights/mmst-cpu-2026-12-25.mmst} threads=${THREADS:-2} max_s
 mkdir -p "$out/nets" "$out/scores"
 # shellcheck source=scripts/runs_lib.sh
 source scripts/runs_lib.sh
+# shellcheck source=scripts/sumo_lib.sh
+source scripts/sumo_lib.sh  # with_sidewalks
 
-with_sidewalks() {  # with_sidewalks NET OUT: NET with a sidewalk (and its crossings) on every road that has none, up to
-  # max_speed; its roads, lanes and connections kept as loaded; the corner detail the benchmark's
-  netconvert -s "$1" --sidewalks.guess --sidewalks.guess.max-speed "$max_speed" --crossings.guess \
-    --junctions.corner-detail 5 -o "$2" >/dev/null 2>&1
-}
 without_sidewalks() {  # without_sidewalks NET OUT: NET's map with every sidewalk, walking area and crossing removed
   /usr/bin/python3 scripts/strip_sidewalks.py "$1" "$2" >/dev/null
 }

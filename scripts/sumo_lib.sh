@@ -15,6 +15,12 @@ town() {  # town NAME SEED ARGS...   (scripts/gen_city_net.py, then netconvert)
   netconvert -n "$out/sumo/$name.nod.xml" -e "$out/sumo/$name.edg.xml" --roundabouts.guess "${common[@]}" \
     -o "$out/sumo/$name.net.xml" >/dev/null 2>&1
 }
+with_sidewalks() {  # with_sidewalks NET OUT: NET with a sidewalk (and its crossings) on every road that has none, up to
+  # max_speed (20 m/s unless the caller sets it: above every generated road); its roads, lanes and connections
+  # kept as loaded; the corner detail the benchmark's
+  netconvert -s "$1" --sidewalks.guess --sidewalks.guess.max-speed "${max_speed:-20}" --crossings.guess \
+    --junctions.corner-detail 5 -o "$2" >/dev/null 2>&1
+}
 allow_turnarounds() {  # SUMO's default: a turnaround at every junction (the benchmark builds without)
   local kept=() flag
   for flag in "${common[@]}"; do [[ "$flag" == --no-turnarounds ]] || kept+=("$flag"); done
