@@ -38,24 +38,13 @@ allow_turnarounds  # as DATA's networks are built
 
 # Eight simulations of each training town, so that the towns are a fifth of the training windows.
 town_seeds=${TOWN_SEEDS:-101 102 103 104 105 106 107 108}
-towns() {  # three training towns and a held-out one, simulated (the held-out one once, as the other held-out splits)
+towns() {  # three training towns and a held-out one (town_splits simulates them)
   close_town close-1 81 14 12 55
   close_town close-2 82 12 14 50
   close_town close-3 83 15 11 60
   close_town close-v 84 13 12 55
-  simulate_seeds close-1 close-2 close-3
-  simulate close-v "$out/sumo/close-v.net.xml" 201 1.5 600
 }
-[[ -f "$out/sumo/close-v.fcd.xml.gz" && -f "$out/sumo/close-3-${town_seeds##* }.fcd.xml.gz" ]] || towns
-if [[ ! -f "$out/close-train/dataset.json" ]]; then
-  # DATA's own inputs and window, and the towns' simulations.
-  mapfile -t args < <(dataset_args "$data")
-  # shellcheck disable=SC2046  # seeds_pairs' words
-  "$mmst" data sumo "${args[@]}" $(seeds_pairs close-1 close-2 close-3) --out "$out/close-train" >"$out/close-train.txt"
-fi
-# shellcheck disable=SC2046  # pairs' words
-[[ -f "$out/close-val/dataset.json" ]] ||
-  "$mmst" data sumo $(pairs close-v) --stride-steps 10 --min-travel 0.5 --out "$out/close-val" >"$out/close-val.txt"
+town_splits "$mmst" close "$data"
 [[ -n "${DATA_ONLY:-}" ]] && exit 0
 
 declare -A data_of=([again]="$data" [close]="$out/close-train")

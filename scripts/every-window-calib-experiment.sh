@@ -28,22 +28,13 @@ mkdir -p "$out/scores"
 # shellcheck source=scripts/runs_lib.sh
 source scripts/runs_lib.sh
 
-every_window() {  # every_window DATASET_DIR OUT: DATASET_DIR built again from its own inputs with no window refused
-  # for standing (--min-travel 0; its stride and everything else as it was), once
-  [[ -f "$2/dataset.json" ]] && return
-  local words
-  mapfile -t words < <(dataset_args "$1")
-  words[-1]=0  # the last word is --min-travel's value
-  "$mmst" data sumo "${words[@]}" --out "$2" >"$2.txt"
-}
-
 splits=("calib=$calib=calibration split" "test=$bench/test=Berlin (test)")
 IFS=';' read -r -a more <<<"${HELD_OUT:-}"
 splits+=("${more[@]}")
 titles=()
 for split in "${splits[@]}"; do
   IFS='=' read -r key dir title <<<"$split"
-  every_window "$dir" "$out/$key-all"
+  dataset_again "$mmst" "$dir" "$out/$key-all" 0  # every window: none refused for standing
 done
 for arm in "${arms[@]}"; do
   case $arm in

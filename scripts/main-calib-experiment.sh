@@ -37,25 +37,17 @@ if [[ ! -f "$out/sumo/main-c2.fcd.xml.gz" ]]; then
   simulate main-c2 "$out/sumo/main-c2.net.xml" 205 1.5 &
   wait
 fi
-for split in calib-main:0.5 calib-main-all:0; do
-  travel=${split#*:} split=$out/${split%%:*}
-  [[ -f "$split/dataset.json" ]] && continue
-  mapfile -t words < <(dataset_args "$walk/calib-walk")
-  words[-1]=$travel  # the last word is --min-travel's value
-  # shellcheck disable=SC2046  # pairs' words
-  "$mmst" data sumo "${words[@]}" $(pairs main-c1 main-c2) --out "$split" >"$split.txt"
-done
+# shellcheck disable=SC2046  # pairs' words
+dataset_again "$mmst" "$walk/calib-walk" "$out/calib-main" 0.5 $(pairs main-c1 main-c2)
+# shellcheck disable=SC2046
+dataset_again "$mmst" "$walk/calib-walk" "$out/calib-main-all" 0 $(pairs main-c1 main-c2)
 arms=()
 for seed in "${seeds[@]}"; do arms+=("walk-s$seed" "walk-main-s$seed"); done
 for arm in "${arms[@]}"; do
   calibrate_once "$mmst" "$threads" "$out" "$arm-ct" "$walk/$arm.mmst" "$out/calib-main" \
     --temperature-data "$out/calib-main-all"
 done
-[[ -f "$out/test-all/dataset.json" ]] || {
-  mapfile -t words < <(dataset_args "$bench/test")
-  words[-1]=0
-  "$mmst" data sumo "${words[@]}" --out "$out/test-all" >"$out/test-all.txt"
-}
+dataset_again "$mmst" "$bench/test" "$out/test-all" 0
 for arm in "${arms[@]}"; do
   served_score "$mmst" "$threads" "$out/scores/test-$arm" "$out/$arm-ct.mmst" "$bench/test"
   served_score "$mmst" "$threads" "$out/scores/test-all-$arm" "$out/$arm-ct.mmst" "$out/test-all"

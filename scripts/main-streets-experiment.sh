@@ -35,24 +35,13 @@ source scripts/runs_lib.sh
 allow_turnarounds  # as the training set's networks are built
 
 town_seeds=${TOWN_SEEDS:-101 102 103 104 105 106 107 108}
-towns() {  # three training towns and a held-out one, simulated (the held-out one once, as the other held-out splits)
+towns() {  # three training towns and a held-out one (town_splits simulates them)
   main_street_town main-1 91 14 12 50
   main_street_town main-2 92 12 14 45
   main_street_town main-3 93 15 11 55
   main_street_town main-v 94 13 12 50
-  simulate_seeds main-1 main-2 main-3
-  simulate main-v "$out/sumo/main-v.net.xml" 201 1.5 600
 }
-[[ -f "$out/sumo/main-v.fcd.xml.gz" && -f "$out/sumo/main-3-${town_seeds##* }.fcd.xml.gz" ]] || towns
-if [[ ! -f "$out/main-train/dataset.json" ]]; then
-  # The close arms' own inputs and window, and the towns' simulations.
-  mapfile -t args < <(dataset_args "$close/close-train")
-  # shellcheck disable=SC2046  # seeds_pairs' words
-  "$mmst" data sumo "${args[@]}" $(seeds_pairs main-1 main-2 main-3) --out "$out/main-train" >"$out/main-train.txt"
-fi
-# shellcheck disable=SC2046  # pairs' words
-[[ -f "$out/main-val/dataset.json" ]] ||
-  "$mmst" data sumo $(pairs main-v) --stride-steps 10 --min-travel 0.5 --out "$out/main-val" >"$out/main-val.txt"
+town_splits "$mmst" main "$close/close-train"
 [[ -n "${DATA_ONLY:-}" ]] && exit 0
 
 read -ra seeds <<<"${SEEDS:-10 11}"

@@ -3,7 +3,8 @@
 # named runs side by side) needs from its caller an associative array `flags` (the known names), an
 # array `order` (them, in order, for the error), `jobs` (runs at a time) and a function `run NAME`;
 # mixed_train_args serves the scripts that train on the mixed data, served_score those that score arms as served,
-# dataset_args those that build a dataset from another's inputs; train_calibrated, copy_arm, copy_base_scores, score_held_out, score_split and held_out_report those that train
+# dataset_args and dataset_again those that build a dataset from another's inputs, town_splits those that add procedural towns
+# to one; train_calibrated, copy_arm, copy_base_scores, score_held_out, score_split and held_out_report those that train
 # arms on from a shipped model (or reuse another experiment's), score and report them.
 run_named() {  # run_named WHAT NAME...: `run NAME` for each, `jobs` at a time; an unknown NAME ends the script
   local what=$1 i=0 name
@@ -63,6 +64,34 @@ for i in d["inputs"]:
 w = d["window"]
 print("--stride-steps", w["stride_steps"], "--min-travel", w["min_travel_m"], sep="\n")
 PY
+}
+dataset_again() {  # dataset_again MMST DATASET_DIR OUT MIN_TRAVEL [ARG...]: OUT from DATASET_DIR's own inputs and window
+  # (dataset_args) with --min-travel MIN_TRAVEL instead (0: no window refused for standing) and ARG... (more --net /
+  # --fcd pairs), once
+  [[ -f "$3/dataset.json" ]] && return
+  local words
+  mapfile -t words < <(dataset_args "$2")
+  words[-1]=$4  # the last word is --min-travel's value
+  "$1" data sumo "${words[@]}" "${@:5}" --out "$3" >"$3.txt"
+}
+town_splits() {  # town_splits MMST PREFIX DATASET_DIR: where they are not yet simulated, the caller's `towns` (sumo_lib.sh
+  # towns, into $out/sumo: PREFIX-1, -2 and -3 to train on, PREFIX-v held out), the three simulated with each of
+  # town_seeds and PREFIX-v once (as the other held-out splits); then, once each, $out/PREFIX-train (DATASET_DIR's own
+  # inputs and window, and the three towns' simulations) and $out/PREFIX-val (PREFIX-v, built as a held-out split is)
+  local mmst=$1 p=$2 args
+  if [[ ! -f "$out/sumo/$p-v.fcd.xml.gz" || ! -f "$out/sumo/$p-3-${town_seeds##* }.fcd.xml.gz" ]]; then
+    towns
+    simulate_seeds "$p-1" "$p-2" "$p-3"
+    simulate "$p-v" "$out/sumo/$p-v.net.xml" 201 1.5 600
+  fi
+  if [[ ! -f "$out/$p-train/dataset.json" ]]; then
+    mapfile -t args < <(dataset_args "$3")
+    # shellcheck disable=SC2046  # seeds_pairs' words
+    "$mmst" data sumo "${args[@]}" $(seeds_pairs "$p-1" "$p-2" "$p-3") --out "$out/$p-train" >"$out/$p-train.txt"
+  fi
+  # shellcheck disable=SC2046  # pairs' words
+  [[ -f "$out/$p-val/dataset.json" ]] ||
+    "$mmst" data sumo $(pairs "$p-v") --stride-steps 10 --min-travel 0.5 --out "$out/$p-val" >"$out/$p-val.txt"
 }
 calibrate_once() {  # calibrate_once MMST THREADS OUT NAME MODEL DATA [FLAGS...]: OUT/NAME.mmst, MODEL with its modes
   # fitted on DATA (and FLAGS: `mmst calibrate`'s; OUT/NAME.calibrate.txt its report), once
